@@ -1,0 +1,347 @@
+#include "bench/Commands.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "bench/OutputDir.hpp"
+#include "bench/Scenario.hpp"
+#include "core/AtomicFile.hpp"
+#include "core/Error.hpp"
+#include "core/Metrics.hpp"
+#include "core/TumDataset.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace scanbench {
+
+namespace {
+
+constexpr const char* kRunMarker = "report.json";
+constexpr const char* kProcessMarker = "process.json";
+constexpr const char* kDatasetMarker = "calibration.yaml";
+
+/// Progress on stderr: a live counter on a terminal, a line every quarter otherwise.
+class Progress {
+ public:
+  explicit Progress(std::string label) : label_(std::move(label)), tty_(isatty(2)) {}
+  ~Progress() {
+    if (tty_ && shown_) std::cerr << "\n";
+  }
+  void operator()(std::size_t done, std::size_t total) {
+    if (tty_) {
+      std::cerr << "\r" << label_ << " " << done << "/" << total << std::flush;
+      shown_ = true;
+    } else if (total > 0 && done * 4 / total > quarter_) {
+      quarter_ = done * 4 / total;
+      std::cerr << label_ << " " << done << "/" << total << "\n";
+    }
+  }
+
+ private:
+  std::string label_;
+  bool tty_;
+  bool shown_ = false;
+  std::size_t quarter_ = 0;
+};
+
+void writeJson(const std::string& path, const json& j) {
+  AtomicOfstream f(path);
+  f.stream() << j.dump(2) << "\n";
+  f.commit();
+}
+
+json readJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": not found");
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    throw InputError(path + ": malformed JSON (" + std::string(e.what()) + ")");
+  }
+}
+
+SimulationStats simulateOne(const RailWorldOptions& world_options, const SimulationOptions& sim,
+                            const std::string& dir, const std::string& label) {
+  const World world = buildRailWorld(world_options);
+  Progress progress("simulate " + label);
+  return simulateRailRun(world, sim, dir, [&](int k, int n) { progress(k, std::max(k, n)); });
+}
+
+struct ProcessOutput {
+  RunResult result;
+  std::size_t frames = 0;
+};
+
+/// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
+/// detections.json into `out`, and the run's map to `map_path`.
+ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
+                             const PointMap* prior, const std::string& out,
+                             const std::string& map_path, const std::string& label) {
+  TumDatasetReader reader(dataset);
+  ProcessOutput o;
+  o.frames = reader.size();
+  {
+    Progress progress("process " + label);
+    try {
+      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); });
+    } catch (const InputError& e) {
+      throw InputError(dataset + ": " + e.what());
+    }
+  }
+  const RunResult& r = o.result;
+  const auto& calib = reader.calibration();
+  for (std::size_t c = 0; c < calib.cameras.size(); ++c) {
+    fs::create_directories(out + "/" + calib.cameras[c].name);
+    writeTumTrajectory(out + "/" + calib.cameras[c].name + "/trajectory.txt", r.cameras[c],
+                       "estimated camera pose in the map frame (" + std::string(prior ? "prior map" : "first cart pose") + ")");
+  }
+  writePly(map_path, r.map);
+  json frames = json::array();
+  for (const auto& f : r.frames) {
+    json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
+              {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information}};
+    if (!f.ok) {
+      j["failure"] = f.failure;
+      std::cerr << "warning: " << dataset << ": frame " << f.index << " (t=" << formatTimestamp(f.t)
+                << "): registration failed: " << f.failure << "; pose taken from the motion prior\n";
+    }
+    frames.push_back(j);
+  }
+  if (prior) {
+    json dets = json::array();
+    for (const auto& d : r.detections)
+      dets.push_back({{"type", d.type}, {"x", d.position.x()}, {"y", d.position.y()},
+                      {"z", d.position.z()}, {"height_mm", d.height_m * 1e3},
+                      {"extent_m", {d.extent.x(), d.extent.y(), d.extent.z()}}, {"points", d.points}});
+    writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}});
+  }
+  writeJson(out + "/" + kProcessMarker,
+            {{"dataset", dataset},
+             {"frames", frames},
+             {"failed_frames", r.failed_frames},
+             {"map_points", r.map.size()},
+             {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame}}}});
+  return o;
+}
+
+PointMap loadPriorMap(const std::string& path) {
+  std::vector<MapPoint> points = readPly(path);
+  if (points.empty()) throw InputError(path + ": prior map has no points");
+  for (const auto& p : points)
+    if (p.normal.squaredNorm() < 0.5)
+      throw InputError(path + ": prior map needs unit normals (nx, ny, nz) on every point");
+  return PointMap(std::move(points));
+}
+
+json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
+  return {{"ate_rmse_m", m.ate_rmse_m},         {"ate_max_m", m.ate_max_m},
+          {"rpe_trans_rmse_m", m.rpe_trans_rmse_m}, {"rpe_rot_rmse_deg", m.rpe_rot_rmse_rad * 180 / M_PI},
+          {"drift_percent", m.drift_percent},   {"path_length_m", m.path_length_m},
+          {"poses", m.poses},                   {"failed_frames", failed_frames}};
+}
+
+/// Scores the process output in `dir` against the truth of `truth_dataset`.
+json scoreDirectory(const std::string& dir, const std::string& truth_dataset, double tolerance_m) {
+  const json process = readJson(dir + "/" + kProcessMarker);
+  const RigCalibration calib = readCalibration(truth_dataset + "/calibration.yaml");
+  const std::string cam0 = calib.cameras.at(0).name;
+  const Trajectory estimate = readTumTrajectory(dir + "/" + cam0 + "/trajectory.txt");
+  const std::string truth_path = truth_dataset + "/" + cam0 + "/groundtruth.txt";
+  if (!fs::exists(truth_path)) throw InputError(truth_path + ": no ground truth in this dataset");
+  const Trajectory truth = readTumTrajectory(truth_path);
+  TrajectoryMetrics m;
+  try {
+    m = evaluateTrajectory(estimate, truth);
+  } catch (const InputError& e) {
+    throw InputError(dir + ": " + e.what());
+  }
+  json report;
+  report["trajectory"] = trajectoryJson(m, process.value("failed_frames", 0));
+  report["trajectory"]["camera"] = cam0;
+
+  // Defects: detections are in the map frame; the trajectory alignment takes them to the world.
+  std::vector<DefectPoint> truth_defects, detected;
+  json truth_list = json::array(), detected_list = json::array();
+  const std::string defects_path = truth_dataset + "/truth/defects.json";
+  const json truth_json = fs::exists(defects_path) ? readJson(defects_path) : json{{"defects", json::array()}};
+  for (const auto& d : truth_json.at("defects"))
+    truth_defects.push_back({d.at("type").get<std::string>(),
+                             Eigen::Vector3d(d.at("x").get<double>(), d.at("y").get<double>(),
+                                             d.at("z").get<double>())});
+  const std::string det_path = dir + "/detections.json";
+  json dets = fs::exists(det_path) ? readJson(det_path).at("detections") : json::array();
+  for (auto& d : dets) {
+    const Eigen::Vector3d p = m.T_truth_estimate_full * Eigen::Vector3d(d.at("x").get<double>(),
+                                                                   d.at("y").get<double>(),
+                                                                   d.at("z").get<double>());
+    detected.push_back({d.at("type").get<std::string>(), p});
+  }
+  const DefectMatch match = matchDefects(detected, truth_defects, tolerance_m);
+  int observable = 0, observable_found = 0;
+  std::vector<int> truth_to_detection(truth_defects.size(), -1);
+  for (std::size_t i = 0; i < detected.size(); ++i) {
+    const int t = match.detection_to_truth[i];
+    if (t >= 0) truth_to_detection[t] = static_cast<int>(i);
+    json j = {{"type", detected[i].type}, {"x", detected[i].position.x()},
+              {"y", detected[i].position.y()}, {"z", detected[i].position.z()},
+              {"height_mm", dets[i].at("height_mm")}, {"truth_id", t >= 0 ? json(truth_json["defects"][t]["id"]) : json(nullptr)}};
+    if (t >= 0) j["error_m"] = (detected[i].position - truth_defects[t].position).norm();
+    detected_list.push_back(j);
+  }
+  for (std::size_t t = 0; t < truth_defects.size(); ++t) {
+    json j = truth_json["defects"][t];
+    j["detected"] = truth_to_detection[t] >= 0;
+    if (j.value("observed_frames", 1) > 0) {
+      ++observable;
+      observable_found += truth_to_detection[t] >= 0;
+    }
+    truth_list.push_back(j);
+  }
+  report["defects"] = {{"precision", match.precision}, {"recall", match.recall}, {"f1", match.f1},
+                       {"true_positives", match.true_positives},
+                       {"false_positives", match.false_positives},
+                       {"false_negatives", match.false_negatives},
+                       {"match_tolerance_m", tolerance_m},
+                       {"observable", observable},
+                       {"recall_observable", observable > 0 ? double(observable_found) / observable : 1.0},
+                       {"truth", truth_list}, {"detected", detected_list}};
+  report["timing"] = process.value("timing", json::object());
+  return report;
+}
+
+void printTable(const json& report) {
+  auto row = [](const std::string& name, const std::string& value) {
+    std::printf("  %-34s %s\n", name.c_str(), value.c_str());
+  };
+  auto num = [](double v, int digits) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.*f", digits, v);
+    return std::string(b);
+  };
+  if (report.contains("scenario")) {
+    const auto& s = report["scenario"];
+    std::printf("scanbench run %s: seed %llu, %.1f m of rail, %.2f m/s, %.1f FPS, registration %s/%s, inspection %s\n",
+                s.value("name", "").c_str(), static_cast<unsigned long long>(s.value("seed", 0ull)),
+                s.value("length_m", 0.0), s.value("speed_mps", 0.0), s.value("fps", 0.0),
+                s.value("registration", "").c_str(), s.value("mapping", "").c_str(),
+                s.value("inspection", "").c_str());
+  }
+  const auto& t = report["trajectory"];
+  row("trajectory.ate_rmse_mm", num(t["ate_rmse_m"].get<double>() * 1e3, 3));
+  row("trajectory.rpe_trans_rmse_mm", num(t["rpe_trans_rmse_m"].get<double>() * 1e3, 3));
+  row("trajectory.rpe_rot_rmse_deg", num(t["rpe_rot_rmse_deg"].get<double>(), 4));
+  row("trajectory.drift_percent", num(t["drift_percent"].get<double>(), 4));
+  row("trajectory.failed_frames", std::to_string(t["failed_frames"].get<int>()) + " of " +
+                                      std::to_string(t["poses"].get<int>()));
+  if (report.contains("survey")) {
+    const auto& s = report["survey"]["trajectory"];
+    row("survey.ate_rmse_mm", num(s["ate_rmse_m"].get<double>() * 1e3, 3));
+    row("survey.drift_percent", num(s["drift_percent"].get<double>(), 4));
+  }
+  const auto& d = report["defects"];
+  row("defects.truth / detected", std::to_string(d["truth"].size()) + " / " + std::to_string(d["detected"].size()));
+  row("defects.precision", num(d["precision"], 3));
+  row("defects.recall", num(d["recall"], 3));
+  row("defects.recall_observable", num(d["recall_observable"], 3) + " (" + std::to_string(d["observable"].get<int>()) +
+                                       " seen by a camera)");
+  row("defects.f1", num(d["f1"], 3));
+  const auto& tm = report["timing"];
+  if (tm.contains("sim_frames_per_s")) row("timing.sim_frames_per_s", num(tm["sim_frames_per_s"], 1));
+  if (tm.contains("registration_ms_per_frame"))
+    row("timing.registration_ms_per_frame", num(tm["registration_ms_per_frame"], 1));
+}
+
+}  // namespace
+
+int commandSimulate(const SimulateArgs& args) {
+  const Scenario sc = loadScenario(args.scenario, args.sets);
+  if (args.run != "survey" && args.run != "inspection")
+    throw InputError("--run '" + args.run + "': expected survey or inspection");
+  StagedDirectory out(args.out, kDatasetMarker);
+  const bool survey = args.run == "survey";
+  const SimulationStats st =
+      simulateOne(survey ? sc.world : sc.inspectionWorld(),
+                  survey ? sc.surveySimulation() : sc.inspectionSimulation(), out.path(), args.run);
+  out.commit();
+  std::printf("%s: %d rig frames (%d camera frames), %.1f simulated frames/s, %.1f MB\n",
+              args.out.c_str(), st.rig_frames, st.camera_frames, st.camera_frames / st.simulate_s,
+              st.bytes_written / 1e6);
+  return 0;
+}
+
+int commandProcess(const ProcessArgs& args) {
+  std::optional<PointMap> prior;
+  if (!args.prior_map.empty()) prior.emplace(loadPriorMap(args.prior_map));
+  StagedDirectory out(args.out, kProcessMarker);
+  const ProcessOutput o = processDataset(args.dataset, PipelineOptions{}, prior ? &*prior : nullptr,
+                                         out.path(), out.path() + "/map.ply", "");
+  out.commit();
+  std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration\n",
+              args.out.c_str(), o.frames, o.result.failed_frames, o.result.map.size(),
+              o.result.detections.size(), o.result.registration_ms_per_frame);
+  return 0;
+}
+
+int commandScore(const ScoreArgs& args) {
+  if (!fs::exists(args.dir + "/" + kProcessMarker))
+    throw InputError(args.dir + ": no " + std::string(kProcessMarker) + " (not a process output)");
+  json report = scoreDirectory(args.dir, args.truth, args.tolerance_m);
+  const std::string path = args.dir + "/report.json";
+  if (fs::exists(path)) {  // keep what `run` recorded beside the scores
+    const json old = readJson(path);
+    for (const char* key : {"scenario", "survey"})
+      if (old.contains(key)) report[key] = old[key];
+    if (old.contains("timing")) report["timing"].update(old["timing"]);
+  }
+  writeJson(path, report);
+  printTable(report);
+  return 0;
+}
+
+int commandRun(const RunArgs& args) {
+  const Scenario sc = loadScenario(args.scenario, args.sets);
+  StagedDirectory out(args.out, kRunMarker);
+  const std::string d = out.path();
+  const SimulationStats s1 = simulateOne(sc.world, sc.surveySimulation(), d + "/survey", "survey");
+  const SimulationStats s2 =
+      simulateOne(sc.inspectionWorld(), sc.inspectionSimulation(), d + "/inspection", "inspection");
+
+  // Survey: build the prior map. Inspection: localise in it and compare.
+  const ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
+                                              d + "/survey_estimate", d + "/map.ply", "survey");
+  const PointMap prior(survey.result.map);
+  processDataset(d + "/inspection", sc.pipeline, &prior, d, d + "/inspection_map.ply", "inspection");
+
+  json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
+  const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
+  report["survey"] = {{"trajectory", survey_score["trajectory"]},
+                      {"map_points", survey.result.map.size()},
+                      {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};
+  const auto& sim = sc.simulation;
+  report["scenario"] = {{"file", sc.path}, {"name", sc.name}, {"seed", sc.seed},
+                        {"world", "rail"}, {"length_m", sc.world.length_m},
+                        {"speed_mps", sim.cart.speed_mps}, {"fps", sim.fps},
+                        {"cameras", 2}, {"registration", sc.registration_method},
+                        {"mapping", sc.mapping_global}, {"inspection", sc.inspection_method},
+                        {"sets", args.sets}};
+  const int frames = s1.camera_frames + s2.camera_frames;
+  report["timing"]["sim_frames_per_s"] = frames / (s1.simulate_s + s2.simulate_s);
+  report["timing"]["sim_write_s"] = s1.write_s + s2.write_s;
+  report["timing"]["dataset_bytes"] = s1.bytes_written + s2.bytes_written;
+  report["timing"]["survey_registration_ms_per_frame"] = survey.result.registration_ms_per_frame;
+  writeJson(d + "/" + kRunMarker, report);
+  out.commit();
+  printTable(report);
+  std::printf("  (report: %s/report.json)\n", args.out.c_str());
+  return 0;
+}
+
+}  // namespace scanbench

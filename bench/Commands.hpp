@@ -1,0 +1,36 @@
+#pragma once
+/// The `scanbench` subcommands (shared/DESIGN.md "The command line"). Each writes its output
+/// into a temporary directory that is renamed into place only when complete.
+#include <string>
+#include <vector>
+
+namespace scanbench {
+
+struct RunArgs {
+  std::string scenario;
+  std::string out;
+  std::vector<std::string> sets;
+};
+struct SimulateArgs {
+  std::string scenario;
+  std::string out;
+  std::vector<std::string> sets;
+  std::string run = "inspection";  ///< survey | inspection
+};
+struct ProcessArgs {
+  std::string dataset;
+  std::string out;
+  std::string prior_map;
+};
+struct ScoreArgs {
+  std::string dir;
+  std::string truth;
+  double tolerance_m = 0.05;
+};
+
+int commandRun(const RunArgs& args);
+int commandSimulate(const SimulateArgs& args);
+int commandProcess(const ProcessArgs& args);
+int commandScore(const ScoreArgs& args);
+
+}  // namespace scanbench

@@ -1,0 +1,309 @@
+#include "bench/Scenario.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "core/Error.hpp"
+
+namespace scanbench {
+
+namespace {
+
+std::vector<std::string> splitKey(const std::string& key) {
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  std::string p;
+  while (std::getline(ss, p, '.')) parts.push_back(p);
+  return parts;
+}
+
+/// Typed, range-checked access to a scenario tree that remembers which keys were read, so that
+/// every key left over can be reported as unknown.
+class Reader {
+ public:
+  Reader(std::string file, YAML::Node root) : file_(std::move(file)), root_(std::move(root)) {}
+
+  YAML::Node find(const std::string& key) {
+    known_.insert(key);
+    YAML::Node n = YAML::Clone(root_);
+    for (const auto& part : splitKey(key)) {
+      if (!n.IsMap()) return YAML::Node();
+      n = n[part];
+      if (!n) return YAML::Node();
+    }
+    return n;
+  }
+
+  template <typename T>
+  T get(const std::string& key, T fallback) {
+    const YAML::Node n = find(key);
+    if (!n || n.IsNull()) return fallback;
+    try {
+      return n.as<T>();
+    } catch (const YAML::Exception&) {
+      fail(key, "expected " + typeName<T>() + ", got '" + scalarText(n) + "'");
+    }
+  }
+
+  double number(const std::string& key, double fallback, double lo, double hi,
+                bool lo_open = false) {
+    const double v = get<double>(key, fallback);
+    if (!(lo_open ? v > lo : v >= lo) || !(v <= hi)) {
+      std::ostringstream e;
+      e << "value " << v << " out of range, expected " << (lo_open ? "(" : "[") << lo << ", "
+        << hi << "]";
+      fail(key, e.str());
+    }
+    return v;
+  }
+
+  int integer(const std::string& key, int fallback, int lo, int hi) {
+    const int v = get<int>(key, fallback);
+    if (v < lo || v > hi)
+      fail(key, "value " + std::to_string(v) + " out of range, expected " + std::to_string(lo) +
+                    ".." + std::to_string(hi));
+    return v;
+  }
+
+  std::string choice(const std::string& key, const std::string& fallback,
+                     const std::vector<std::string>& allowed) {
+    const std::string v = get<std::string>(key, fallback);
+    for (const auto& a : allowed)
+      if (v == a) return v;
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    fail(key, "'" + v + "' is not one of: " + list);
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw InputError(file_ + ": key '" + key + "': " + what);
+  }
+
+  /// Throws for the first key of the tree that no accessor asked for.
+  void rejectUnknown() const { walk(root_, ""); }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  template <typename T>
+  static std::string typeName() {
+    if (std::is_same_v<T, bool>) return "true or false";
+    if (std::is_integral_v<T>) return "an integer";
+    if (std::is_floating_point_v<T>) return "a number";
+    return "a string";
+  }
+  static std::string scalarText(const YAML::Node& n) {
+    if (n.IsScalar()) return n.Scalar();
+    return n.IsSequence() ? "a list" : "a map";
+  }
+  void walk(const YAML::Node& n, const std::string& prefix) const {
+    if (!prefix.empty() && known_.count(prefix)) return;  // read as a whole
+    if (n.IsMap()) {
+      for (const auto& kv : n) {
+        const std::string key = (prefix.empty() ? "" : prefix + ".") + kv.first.as<std::string>();
+        walk(kv.second, key);
+      }
+      return;
+    }
+    std::string siblings;
+    const std::string parent = prefix.substr(0, prefix.rfind('.') == std::string::npos ? 0 : prefix.rfind('.'));
+    for (const auto& k : known_) {
+      const auto dot = k.rfind('.');
+      const std::string kp = dot == std::string::npos ? "" : k.substr(0, dot);
+      if (kp == parent) siblings += (siblings.empty() ? "" : ", ") + k.substr(dot == std::string::npos ? 0 : dot + 1);
+    }
+    throw InputError(file_ + ": unknown key '" + prefix + "'" +
+                     (siblings.empty() ? "" : " (known here: " + siblings + ")"));
+  }
+
+  std::string file_;
+  YAML::Node root_;
+  std::set<std::string> known_;
+};
+
+void applySet(YAML::Node& root, const std::string& assignment, const std::string& file) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set '" + assignment + "': expected key=value");
+  const std::string key = assignment.substr(0, eq);
+  YAML::Node value;
+  try {
+    value = YAML::Load(assignment.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw InputError("--set " + key + ": value is not valid YAML (" + e.msg + ")");
+  }
+  const auto parts = splitKey(key);
+  std::vector<YAML::Node> chain = {root};
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node child = chain.back()[parts[i]];
+    if (child && !child.IsMap() && !child.IsNull())
+      throw InputError(file + ": --set " + key + ": '" + parts[i] + "' is not a map");
+    chain.push_back(child);
+  }
+  chain.back()[parts.back()] = value;
+}
+
+}  // namespace
+
+RailWorldOptions Scenario::inspectionWorld() const {
+  RailWorldOptions w = world;
+  w.raised_spikes = raised_spikes;
+  return w;
+}
+
+SimulationOptions Scenario::surveySimulation() const {
+  SimulationOptions s = simulation;
+  s.noise_seed = seed * 2 + 1;
+  return s;
+}
+
+SimulationOptions Scenario::inspectionSimulation() const {
+  SimulationOptions s = simulation;
+  s.noise_seed = seed * 2 + 2;
+  s.cart.start_x_m += inspection_start_offset_m;
+  return s;
+}
+
+Scenario loadScenario(const std::string& path, const std::vector<std::string>& sets) {
+  if (!std::filesystem::exists(path)) throw InputError(path + ": scenario file not found");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
+                     std::to_string(e.mark.column + 1) + ": malformed YAML: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ": cannot read scenario: " + e.msg);
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) throw InputError(path + ": a scenario must be a YAML map of keys");
+  for (const auto& s : sets) applySet(root, s, path);
+
+  Reader r(path, root);
+  Scenario sc;
+  sc.path = path;
+  sc.name = std::filesystem::path(path).stem().string();
+  sc.seed = r.get<std::uint64_t>("seed", 1);
+
+  // World.
+  r.choice("world.type", "rail", {"rail"});
+  RailWorldOptions& w = sc.world;
+  w.seed = sc.seed;
+  w.length_m = r.number("world.length_m", 10.0, 2.0, 2000.0);
+  w.section = r.choice("world.rail_section", "115RE", {"115RE", "136RE"});
+  w.gauge_m = r.number("world.gauge_mm", 1435.0, 1000.0, 1700.0) * 1e-3;
+  w.tie_spacing_m = r.number("world.tie_spacing_in", 19.5, 18.0, 30.0) * 0.0254;
+  w.first_joint_x_m = r.number("world.first_joint_x_m", 4.0, 0.0, 2000.0);
+  w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", 450.0, 0.0, 3000.0);
+
+  // Vehicle, cameras, sensor.
+  SimulationOptions& sim = sc.simulation;
+  sim.cart.speed_mps = r.number("vehicle.speed_mps", 0.1, 0.0, 5.0, true);
+  sim.cart.start_x_m = r.number("vehicle.start_x_m", 0.6, 0.0, 2000.0);
+  sc.inspection_start_offset_m = r.number("vehicle.inspection_start_offset_m", 0.03, -0.1, 0.1);
+  sim.fps = r.number("cameras.fps", 2.0, 0.0, 30.0, true);
+  sim.rig.distance_m = r.number("cameras.distance_m", 0.6, 0.5, 1.5);
+  sim.rig.angle_deg = r.number("cameras.angle_deg", 30.0, 0.0, 60.0);
+  KinectV2Options& k = sim.sensor;
+  k.noise = r.get<bool>("sensor.noise", true);
+  k.noise_a0_mm = r.number("sensor.noise_a0_mm", 1.5, -10.0, 10.0);
+  k.noise_a1_mm = r.number("sensor.noise_a1_mm", -0.5, -10.0, 10.0);
+  k.noise_a2_mm = r.number("sensor.noise_a2_mm", 0.3, -10.0, 10.0);
+  k.noise_a3_mm = r.number("sensor.noise_a3_mm", 0.1, -10.0, 10.0);
+  k.min_range_m = r.number("sensor.min_range_m", 0.5, 0.1, 10.0);
+  k.max_range_m = r.number("sensor.max_range_m", 4.5, 0.2, 10.0);
+  if (k.max_range_m <= k.min_range_m) r.fail("sensor.max_range_m", "must exceed sensor.min_range_m");
+
+  // Defects: an explicit list and/or random ones.
+  const int tie_count = static_cast<int>(railTiePositions(w).size());
+  const YAML::Node list = r.find("defects.raised_spikes");
+  if (list && !list.IsNull()) {
+    if (!list.IsSequence()) r.fail("defects.raised_spikes", "expected a list");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string key = "defects.raised_spikes[" + std::to_string(i) + "]";
+      const YAML::Node e = list[i];
+      if (!e.IsMap()) r.fail(key, "expected a map {tie, rail, spike, height_mm}");
+      RaisedSpikeSpec s;
+      for (const auto& kv : e) {
+        const std::string f = kv.first.as<std::string>();
+        if (f != "tie" && f != "rail" && f != "spike" && f != "height_mm")
+          r.fail(key + "." + f, "unknown key (known here: tie, rail, spike, height_mm)");
+      }
+      Reader item(path, e);
+      s.tie = item.get<int>("tie", -1);
+      if (s.tie < 0 || s.tie >= tie_count)
+        r.fail(key + ".tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
+                                 " (this track has " + std::to_string(tie_count) + " ties)");
+      const std::string rail = item.get<std::string>("rail", "left");
+      if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+      s.rail = rail == "left" ? 0 : 1;
+      const std::string spike = item.get<std::string>("spike", "0");
+      if (spike == "0" || spike == "gauge") s.spike = 0;
+      else if (spike == "1" || spike == "field") s.spike = 1;
+      else r.fail(key + ".spike", "expected 0 (gauge side) or 1 (field side)");
+      s.height_mm = item.get<double>("height_mm", 15.0);
+      if (!(s.height_mm > 0 && s.height_mm <= 100))
+        r.fail(key + ".height_mm", "expected a height in (0, 100] mm");
+      for (const auto& o : sc.raised_spikes)
+        if (o.tie == s.tie && o.rail == s.rail && o.spike == s.spike)
+          r.fail(key, "the same spike is listed twice");
+      sc.raised_spikes.push_back(s);
+    }
+  }
+  RandomDefectOptions rnd;
+  rnd.count = r.integer("defects.random.count", 0, 0, 10000);
+  rnd.seed = r.get<std::uint64_t>("defects.random.seed", sc.seed + 1000);
+  const YAML::Node types = r.find("defects.random.types");
+  if (types && !types.IsNull()) {
+    if (!types.IsSequence()) r.fail("defects.random.types", "expected a list of defect types");
+    rnd.types.clear();
+    for (const auto& t : types) {
+      const std::string name = t.as<std::string>();
+      if (name != "raised_spike")
+        r.fail("defects.random.types", "'" + name + "' is not available yet (available: raised_spike)");
+      rnd.types.push_back(name);
+    }
+  }
+  const YAML::Node heights = r.find("defects.random.height_mm");
+  if (heights && !heights.IsNull()) {
+    if (!heights.IsSequence() || heights.size() != 2)
+      r.fail("defects.random.height_mm", "expected [min, max] in mm");
+    rnd.height_min_mm = heights[0].as<double>();
+    rnd.height_max_mm = heights[1].as<double>();
+    if (!(rnd.height_min_mm > 0 && rnd.height_max_mm >= rnd.height_min_mm && rnd.height_max_mm <= 100))
+      r.fail("defects.random.height_mm", "expected 0 < min <= max <= 100");
+  }
+  if (rnd.count > 0) {
+    // Random spikes are drawn distinct from each other and from the explicit ones.
+    const std::size_t explicit_count = sc.raised_spikes.size();
+    for (const auto& s : randomRaisedSpikes(rnd.count + static_cast<int>(explicit_count), rnd.seed,
+                                            rnd.height_min_mm, rnd.height_max_mm, tie_count)) {
+      if (sc.raised_spikes.size() == explicit_count + static_cast<std::size_t>(rnd.count)) break;
+      bool duplicate = false;
+      for (std::size_t i = 0; i < explicit_count; ++i) {
+        const auto& o = sc.raised_spikes[i];
+        duplicate |= o.tie == s.tie && o.rail == s.rail && o.spike == s.spike;
+      }
+      if (!duplicate) sc.raised_spikes.push_back(s);
+    }
+  }
+
+  // Methods.
+  sc.registration_method = r.choice("registration.method", "ours", {"ours"});
+  sc.mapping_global = r.choice("mapping.global", "chain", {"chain"});
+  sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis"});
+  PipelineOptions& p = sc.pipeline;
+  p.map_voxel_m = r.number("mapping.voxel_mm", 5.0, 1.0, 50.0) * 1e-3;
+  p.change.octree_resolution_m = r.number("inspection.octree_resolution_mm", 10.0, 2.0, 100.0) * 1e-3;
+  p.change.min_distance_m = r.number("inspection.min_change_mm", 6.0, 1.0, 100.0) * 1e-3;
+  p.change.min_cluster_points = r.integer("inspection.min_cluster_points", 8, 1, 100000);
+  sc.match_tolerance_m = r.number("scoring.match_tolerance_m", 0.05, 0.001, 1.0);
+
+  r.rejectUnknown();
+  return sc;
+}
+
+}  // namespace scanbench

@@ -1,0 +1,59 @@
+// scanbench: simulate, process and score RGB-D rail inspection runs (shared/DESIGN.md).
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+
+#include "bench/Commands.hpp"
+#include "core/Error.hpp"
+
+int main(int argc, char** argv) {
+  using namespace scanbench;
+  CLI::App app{"scanbench: RGB-D rail and road inspection, simulated and scored"};
+  app.require_subcommand(1);
+
+  RunArgs run;
+  auto* c_run = app.add_subcommand("run", "simulate a survey and an inspection run, process, score");
+  c_run->add_option("scenario", run.scenario, "scenario YAML")->required();
+  c_run->add_option("--out", run.out, "output directory")->required();
+  c_run->add_option("--set", run.sets, "override a scenario key: key=value (value read as YAML)");
+
+  SimulateArgs sim;
+  auto* c_sim = app.add_subcommand("simulate", "write a simulated dataset only");
+  c_sim->add_option("scenario", sim.scenario, "scenario YAML")->required();
+  c_sim->add_option("--out", sim.out, "dataset directory")->required();
+  c_sim->add_option("--set", sim.sets, "override a scenario key: key=value");
+  c_sim->add_option("--run", sim.run, "which run: survey (no defects) or inspection")
+      ->check(CLI::IsMember({"survey", "inspection"}));
+
+  ProcessArgs proc;
+  auto* c_proc = app.add_subcommand("process", "run the core on a dataset (simulated or real)");
+  c_proc->add_option("dataset", proc.dataset, "dataset directory (TUM RGB-D layout)")->required();
+  c_proc->add_option("--out", proc.out, "output directory")->required();
+  c_proc->add_option("--prior-map", proc.prior_map, "prior map (PLY with normals) to localise in and compare with");
+
+  ScoreArgs score;
+  auto* c_score = app.add_subcommand("score", "score a process output against a dataset's truth");
+  c_score->add_option("dir", score.dir, "output directory of process or run")->required();
+  c_score->add_option("--truth", score.truth, "dataset with ground truth")->required();
+  c_score->add_option("--tolerance", score.tolerance_m, "defect match distance (m)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    if (*c_run) return commandRun(run);
+    if (*c_sim) return commandSimulate(sim);
+    if (*c_proc) return commandProcess(proc);
+    if (*c_score) return commandScore(score);
+  } catch (const InputError& e) {
+    std::cerr << "scanbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "scanbench: failed: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,20 @@
+add_library(scanbench_core
+  AtomicFile.cpp
+  Calibration.cpp
+  CameraModel.cpp
+  ChangeDetector.cpp
+  Metrics.cpp
+  OrganizedCloud.cpp
+  Pipeline.cpp
+  PointMap.cpp
+  Pose.cpp
+  Registration.cpp
+  TumDataset.cpp
+)
+target_include_directories(scanbench_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(scanbench_core
+  PUBLIC Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs
+  PRIVATE TBB::tbb nanoflann::nanoflann ${PCL_LIBRARIES})
+target_include_directories(scanbench_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(scanbench_core PRIVATE ${PCL_DEFINITIONS})
+scanbench_target_options(scanbench_core)

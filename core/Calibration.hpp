@@ -1,0 +1,29 @@
+#pragma once
+/// Rig calibration: per camera intrinsics, extrinsics to the cart, clock offset; depth scale.
+/// Stored as `calibration.yaml` in OpenCV FileStorage YAML, readable by any YAML parser.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/CameraModel.hpp"
+
+namespace scanbench {
+
+struct CameraCalibration {
+  std::string name = "cam0";
+  PinholeCamera intrinsics;
+  Eigen::Isometry3d T_cart_cam = Eigen::Isometry3d::Identity();
+  double clock_offset_s = 0.0;  ///< camera clock minus cart clock
+};
+
+struct RigCalibration {
+  std::vector<CameraCalibration> cameras;
+  double depth_scale = 5000.0;  ///< depth PNG units per metre (TUM: 5000)
+};
+
+/// Writes calibration.yaml atomically.
+void writeCalibration(const std::string& path, const RigCalibration& calibration);
+/// Reads calibration.yaml; throws InputError naming the file and field when malformed.
+RigCalibration readCalibration(const std::string& path);
+
+}  // namespace scanbench

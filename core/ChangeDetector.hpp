@@ -1,0 +1,37 @@
+#pragma once
+/// Map-based change detection (thesis, sec. 5.3): octree cells of the new run that the prior
+/// map does not hold are changes; they are verified against the map surface and clustered.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/PointMap.hpp"
+
+namespace scanbench {
+
+struct ChangeDetectorOptions {
+  double octree_resolution_m = 0.01;  ///< thesis octree cell size
+  double min_distance_m = 0.006;      ///< a changed point lies at least this far off the map
+  double max_distance_m = 0.15;       ///< beyond this the map simply did not see the place
+  double coverage_cell_m = 0.02;      ///< changes count only where the map covers the ground
+  int coverage_margin_cells = 2;      ///< ... in every cell within this many cells (x, y)
+  std::uint32_t min_observations = 2; ///< a new-run voxel must be seen this often
+  double cluster_link_m = 0.012;      ///< points closer than this join one cluster
+  int min_cluster_points = 8;
+  bool IsValid(std::string* error) const;
+};
+
+/// A change found by the detector, in map coordinates.
+struct Detection {
+  std::string type;                   ///< defect type name (shared/DESIGN.md)
+  Eigen::Vector3d position;           ///< centroid of the changed points
+  Eigen::Vector3d extent;             ///< axis-aligned size of the cluster
+  double height_m = 0.0;              ///< largest distance of a changed point off the map
+  int points = 0;
+};
+
+/// Compares the voxelised new run with the prior map.
+std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const PointMap& prior,
+                                     const ChangeDetectorOptions& options);
+
+}  // namespace scanbench

@@ -1,0 +1,125 @@
+#include "core/Metrics.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <tuple>
+
+#include "core/Error.hpp"
+
+namespace scanbench {
+
+Eigen::Isometry3d alignRigid(const std::vector<Eigen::Vector3d>& source,
+                             const std::vector<Eigen::Vector3d>& target) {
+  const std::size_t n = source.size();
+  Eigen::Vector3d mu_s = Eigen::Vector3d::Zero(), mu_t = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    mu_s += source[i];
+    mu_t += target[i];
+  }
+  mu_s /= double(n);
+  mu_t /= double(n);
+  Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) sigma += (target[i] - mu_t) * (source[i] - mu_s).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1;  // Umeyama eq. 43
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = svd.matrixU() * S * svd.matrixV().transpose();
+  T.translation() = mu_t - T.linear() * mu_s;
+  return T;
+}
+
+TrajectoryMetrics evaluateTrajectory(const Trajectory& estimate, const Trajectory& truth,
+                                     double max_dt_s) {
+  std::vector<std::pair<const TimedPose*, const TimedPose*>> pairs;
+  for (const auto& e : estimate) {
+    const auto it = std::lower_bound(truth.begin(), truth.end(), e.t,
+                                     [](const TimedPose& p, double t) { return p.t < t; });
+    const TimedPose* best = nullptr;
+    double best_dt = max_dt_s;
+    for (auto c : {it, it == truth.begin() ? it : it - 1}) {
+      if (c == truth.end()) continue;
+      const double dt = std::abs(c->t - e.t);
+      if (dt <= best_dt) {
+        best_dt = dt;
+        best = &*c;
+      }
+    }
+    if (best) pairs.emplace_back(&e, best);
+  }
+  if (pairs.size() < 3)
+    throw InputError("trajectory evaluation: only " + std::to_string(pairs.size()) +
+                     " estimated poses have a ground-truth pose within " +
+                     std::to_string(max_dt_s) + " s");
+  TrajectoryMetrics m;
+  m.poses = static_cast<int>(pairs.size());
+  std::vector<Eigen::Vector3d> src, dst;
+  for (const auto& [e, t] : pairs) {
+    src.push_back(e->T.translation());
+    dst.push_back(t->T.translation());
+  }
+  m.T_truth_estimate = alignRigid(src, dst);
+  {
+    // Each pose also contributes the tips of its axes at 1 m, which fixes the rotation.
+    std::vector<Eigen::Vector3d> s_full = src, d_full = dst;
+    for (const auto& [e, t] : pairs)
+      for (int k = 0; k < 3; ++k) {
+        s_full.push_back(e->T * Eigen::Vector3d::Unit(k));
+        d_full.push_back(t->T * Eigen::Vector3d::Unit(k));
+      }
+    m.T_truth_estimate_full = alignRigid(s_full, d_full);
+  }
+  double sq = 0;
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    const double e = (m.T_truth_estimate * src[i] - dst[i]).norm();
+    sq += e * e;
+    m.ate_max_m = std::max(m.ate_max_m, e);
+  }
+  m.ate_rmse_m = std::sqrt(sq / src.size());
+  double sq_t = 0, sq_r = 0;
+  for (std::size_t i = 1; i < pairs.size(); ++i) {
+    const Eigen::Isometry3d dP = pairs[i - 1].first->T.inverse() * pairs[i].first->T;
+    const Eigen::Isometry3d dQ = pairs[i - 1].second->T.inverse() * pairs[i].second->T;
+    const Eigen::Isometry3d E = dQ.inverse() * dP;
+    sq_t += E.translation().squaredNorm();
+    sq_r += std::pow(Eigen::AngleAxisd(E.rotation()).angle(), 2);
+    m.path_length_m += dQ.translation().norm();
+  }
+  m.rpe_trans_rmse_m = std::sqrt(sq_t / (pairs.size() - 1));
+  m.rpe_rot_rmse_rad = std::sqrt(sq_r / (pairs.size() - 1));
+  const Eigen::Isometry3d dP = pairs.front().first->T.inverse() * pairs.back().first->T;
+  const Eigen::Isometry3d dQ = pairs.front().second->T.inverse() * pairs.back().second->T;
+  m.drift_percent =
+      m.path_length_m > 0 ? 100.0 * (dQ.inverse() * dP).translation().norm() / m.path_length_m : 0;
+  return m;
+}
+
+DefectMatch matchDefects(const std::vector<DefectPoint>& detected,
+                         const std::vector<DefectPoint>& truth, double tolerance_m) {
+  std::vector<std::tuple<double, int, int>> candidates;
+  for (int d = 0; d < int(detected.size()); ++d)
+    for (int t = 0; t < int(truth.size()); ++t) {
+      const double dist = (detected[d].position - truth[t].position).norm();
+      if (dist <= tolerance_m) candidates.emplace_back(dist, d, t);
+    }
+  std::sort(candidates.begin(), candidates.end());
+  DefectMatch m;
+  m.detection_to_truth.assign(detected.size(), -1);
+  std::vector<char> truth_used(truth.size(), 0);
+  for (const auto& [dist, d, t] : candidates) {
+    if (m.detection_to_truth[d] >= 0 || truth_used[t]) continue;
+    m.detection_to_truth[d] = t;
+    truth_used[t] = 1;
+    ++m.true_positives;
+  }
+  m.false_positives = int(detected.size()) - m.true_positives;
+  m.false_negatives = int(truth.size()) - m.true_positives;
+  m.precision = detected.empty() ? (truth.empty() ? 1.0 : 0.0)
+                                 : double(m.true_positives) / detected.size();
+  m.recall = truth.empty() ? 1.0 : double(m.true_positives) / truth.size();
+  m.f1 = m.precision + m.recall > 0 ? 2 * m.precision * m.recall / (m.precision + m.recall) : 0;
+  return m;
+}
+
+}  // namespace scanbench

@@ -1,0 +1,36 @@
+#pragma once
+/// Depth image -> organised point cloud with normals, in the camera frame.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "core/CameraModel.hpp"
+
+namespace scanbench {
+
+struct NormalOptions {
+  int window_radius_px = 3;         ///< box window for smoothing points before differencing
+  double max_depth_std_m = 0.01;    ///< windows with more depth spread straddle an edge: no normal
+};
+
+/// Points and normals laid out like the depth image (row-major, width x height). Invalid
+/// pixels have `valid[i] == 0`; normals point towards the camera.
+struct OrganizedCloud {
+  int width = 0;
+  int height = 0;
+  std::vector<Eigen::Vector3f> points;
+  std::vector<Eigen::Vector3f> normals;
+  std::vector<unsigned char> valid;          ///< has a point
+  std::vector<unsigned char> has_normal;     ///< has a point and a normal
+  cv::Mat bgr;                               ///< color registered to depth (may be empty)
+
+  int index(int u, int v) const { return v * width + u; }
+};
+
+/// Back-projects a depth image (CV_32FC1 metres, 0 invalid) and estimates normals from
+/// box-smoothed points (integral images: O(1) per pixel) by central differences.
+OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
+                                  const NormalOptions& options = {});
+
+}  // namespace scanbench

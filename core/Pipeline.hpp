@@ -1,0 +1,63 @@
+#pragma once
+/// The processing of one run: pairwise registration chained into the map frame (the first
+/// frame's cart frame, or the prior map's frame), optional localisation in a prior map, a voxel
+/// map of the run, and change detection against the prior. Frames are streamed: one rig frame
+/// and its predecessor are held at a time.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/ChangeDetector.hpp"
+#include "core/FrameSource.hpp"
+#include "core/PointMap.hpp"
+#include "core/Pose.hpp"
+#include "core/Registration.hpp"
+
+namespace scanbench {
+
+struct PipelineOptions {
+  NormalOptions normals;
+  IcpOptions odometry;           ///< frame-to-frame (projective association)
+  IcpOptions localisation;       ///< frame-to-prior-map (nearest neighbour)
+  double map_voxel_m = 0.005;
+  int integrate_stride_px = 2;
+  /// Along-track search for the first pair (no motion prior yet) and for the first frame in a
+  /// prior map: offsets of the cart's x axis tried, in metres, best residual kept.
+  double initial_search_m = 0.12;
+  double initial_search_step_m = 0.02;
+  ChangeDetectorOptions change;
+  bool IsValid(std::string* error) const;
+};
+
+/// Registration outcome of one rig frame.
+struct FrameRegistration {
+  int index = 0;
+  double t = 0.0;
+  bool ok = true;           ///< false: failed, the pose came from the motion prior
+  std::string failure;
+  double inlier_ratio = 0.0;
+  double rmse_m = 0.0;
+  double min_information = 0.0;
+};
+
+struct RunResult {
+  Trajectory cart;                           ///< T_map_cart per rig frame (time of camera 0)
+  std::vector<Trajectory> cameras;           ///< T_map_camN per camera frame
+  std::vector<FrameRegistration> frames;
+  std::vector<MapPoint> map;                 ///< the run's voxel map
+  std::vector<Detection> detections;         ///< changes against the prior (if any)
+  int failed_frames = 0;
+  double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping)
+};
+
+using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;
+
+/// Processes a run. With `prior`, the run is localised in the prior map and compared with it.
+RunResult processRun(const FrameSource& source, const PipelineOptions& options,
+                     const PointMap* prior = nullptr, const ProgressCallback& progress = {});
+
+/// Prepares a rig frame for registration (organised clouds with normals).
+RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
+                    const NormalOptions& normals);
+
+}  // namespace scanbench

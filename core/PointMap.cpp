@@ -1,0 +1,272 @@
+#include "core/PointMap.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <nanoflann.hpp>
+#include <sstream>
+
+#include "core/AtomicFile.hpp"
+#include "core/Error.hpp"
+
+namespace scanbench {
+
+namespace {
+
+constexpr int kKeyBits = 21;
+constexpr std::int64_t kKeyOffset = std::int64_t{1} << (kKeyBits - 1);
+constexpr std::uint64_t kKeyMask = (std::uint64_t{1} << kKeyBits) - 1;
+
+std::uint64_t voxelKey(const Eigen::Vector3d& p, double inv_voxel) {
+  const auto k = [&](double x) {
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x * inv_voxel)) +
+                                      kKeyOffset) & kKeyMask;
+  };
+  return (k(p.x()) << (2 * kKeyBits)) | (k(p.y()) << kKeyBits) | k(p.z());
+}
+
+}  // namespace
+
+VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {}
+
+void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam,
+                                 int stride) {
+  const double inv = 1.0 / voxel_m_;
+  for (int v = 0; v < cloud.height; v += stride) {
+    for (int u = 0; u < cloud.width; u += stride) {
+      const int i = cloud.index(u, v);
+      if (!cloud.has_normal[i]) continue;
+      const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
+      Sum& s = voxels_[voxelKey(p, inv)];
+      s.position += p;
+      s.normal += T_map_cam.linear() * cloud.normals[i].cast<double>();
+      if (!cloud.bgr.empty()) {
+        const cv::Vec3b c = cloud.bgr.at<cv::Vec3b>(v, u);
+        s.rgb += Eigen::Vector3d(c[2], c[1], c[0]);
+      }
+      ++s.count;
+    }
+  }
+}
+
+std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) const {
+  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
+  sorted.reserve(voxels_.size());
+  for (const auto& [key, sum] : voxels_)
+    if (sum.count >= min_observations) sorted.emplace_back(key, &sum);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<MapPoint> out;
+  out.reserve(sorted.size());
+  for (const auto& [key, s] : sorted) {
+    MapPoint p;
+    p.position = (s->position / s->count).cast<float>();
+    const double nn = s->normal.norm();
+    p.normal = nn > 0 ? Eigen::Vector3f((s->normal / nn).cast<float>()) : Eigen::Vector3f::UnitZ();
+    const Eigen::Vector3d c = s->rgb / s->count;
+    for (int k = 0; k < 3; ++k)
+      p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
+    p.observations = s->count;
+    out.push_back(p);
+  }
+  return out;
+}
+
+struct PointMap::Index {
+  struct Adaptor {
+    const std::vector<MapPoint>* pts;
+    std::size_t kdtree_get_point_count() const { return pts->size(); }
+    float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*pts)[i].position[d]; }
+    template <class BBox>
+    bool kdtree_get_bbox(BBox&) const { return false; }
+  };
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<
+      nanoflann::L2_Simple_Adaptor<float, Adaptor>, Adaptor, 3, std::size_t>;
+  Adaptor adaptor;
+  Tree tree;
+  explicit Index(const std::vector<MapPoint>* pts)
+      : adaptor{pts}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+    tree.buildIndex();
+  }
+};
+
+PointMap::PointMap(std::vector<MapPoint> points)
+    : points_(std::move(points)), index_(std::make_unique<Index>(&points_)) {}
+PointMap::~PointMap() = default;
+PointMap::PointMap(PointMap&& o) noexcept
+    : points_(std::move(o.points_)), index_(std::move(o.index_)) {
+  if (index_) index_->adaptor.pts = &points_;
+}
+PointMap& PointMap::operator=(PointMap&& o) noexcept {
+  points_ = std::move(o.points_);
+  index_ = std::move(o.index_);
+  if (index_) index_->adaptor.pts = &points_;
+  return *this;
+}
+
+bool PointMap::nearest(const Eigen::Vector3d& query, double max_distance_m, std::size_t* index,
+                       double* squared_distance) const {
+  if (points_.empty()) return false;
+  const float q[3] = {float(query.x()), float(query.y()), float(query.z())};
+  std::size_t i = 0;
+  float d2 = 0;
+  nanoflann::KNNResultSet<float, std::size_t> result(1);
+  result.init(&i, &d2);
+  index_->tree.findNeighbors(result, q, nanoflann::SearchParams());
+  if (d2 > max_distance_m * max_distance_m) return false;
+  *index = i;
+  *squared_distance = d2;
+  return true;
+}
+
+void writePly(const std::string& path, const std::vector<MapPoint>& points) {
+  AtomicOfstream file(path, true);
+  auto& out = file.stream();
+  out << "ply\nformat binary_little_endian 1.0\ncomment scanbench map\n"
+      << "element vertex " << points.size() << "\n"
+      << "property float x\nproperty float y\nproperty float z\n"
+      << "property float nx\nproperty float ny\nproperty float nz\n"
+      << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+  std::vector<char> buf;
+  buf.reserve(points.size() * 27);
+  for (const auto& p : points) {
+    const float f[6] = {p.position.x(), p.position.y(), p.position.z(),
+                        p.normal.x(),   p.normal.y(),   p.normal.z()};
+    const char* fb = reinterpret_cast<const char*>(f);
+    buf.insert(buf.end(), fb, fb + sizeof f);
+    buf.insert(buf.end(), p.rgb.begin(), p.rgb.end());
+  }
+  out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+  file.commit();
+}
+
+namespace {
+
+struct PlyProperty {
+  std::string name;
+  std::string type;
+};
+
+std::size_t plyTypeSize(const std::string& t, const std::string& path) {
+  static const std::map<std::string, std::size_t> sizes = {
+      {"char", 1},  {"uchar", 1},  {"int8", 1},   {"uint8", 1},  {"short", 2},  {"ushort", 2},
+      {"int16", 2}, {"uint16", 2}, {"int", 4},    {"uint", 4},   {"int32", 4},  {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  const auto it = sizes.find(t);
+  if (it == sizes.end()) throw InputError(path + ": unsupported PLY property type '" + t + "'");
+  return it->second;
+}
+
+double readBinaryValue(const char* p, const std::string& t) {
+  if (t == "float" || t == "float32") { float v; std::memcpy(&v, p, 4); return v; }
+  if (t == "double" || t == "float64") { double v; std::memcpy(&v, p, 8); return v; }
+  if (t == "uchar" || t == "uint8") return static_cast<unsigned char>(*p);
+  if (t == "char" || t == "int8") return static_cast<signed char>(*p);
+  if (t == "short" || t == "int16") { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+  if (t == "ushort" || t == "uint16") { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+  if (t == "int" || t == "int32") { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+  std::uint32_t v;
+  std::memcpy(&v, p, 4);
+  return v;
+}
+
+}  // namespace
+
+std::vector<MapPoint> readPly(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open PLY file");
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0)
+    throw InputError(path + ": not a PLY file (no 'ply' magic)");
+  std::string format;
+  std::size_t vertex_count = 0;
+  bool in_vertex = false, seen_vertex = false;
+  std::vector<PlyProperty> props;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ss(line);
+    std::string word;
+    ss >> word;
+    if (word == "format") {
+      ss >> format;
+    } else if (word == "element") {
+      std::string name;
+      std::size_t count = 0;
+      ss >> name >> count;
+      if (seen_vertex && name != "vertex") break;  // later elements (faces) are not read
+      in_vertex = name == "vertex";
+      if (in_vertex) {
+        seen_vertex = true;
+        vertex_count = count;
+      }
+    } else if (word == "property" && in_vertex) {
+      PlyProperty p;
+      ss >> p.type;
+      if (p.type == "list") throw InputError(path + ": list properties on vertices unsupported");
+      ss >> p.name;
+      props.push_back(p);
+    } else if (word == "end_header") {
+      break;
+    }
+  }
+  if (line.rfind("end_header", 0) != 0) {
+    // Header ended early at a non-vertex element: skip to end_header.
+    while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {}
+  }
+  if (!seen_vertex) throw InputError(path + ": PLY has no vertex element");
+  auto find = [&](const char* n) {
+    for (std::size_t i = 0; i < props.size(); ++i)
+      if (props[i].name == n) return static_cast<int>(i);
+    return -1;
+  };
+  const int ix = find("x"), iy = find("y"), iz = find("z");
+  if (ix < 0 || iy < 0 || iz < 0) throw InputError(path + ": PLY vertices lack x, y, z");
+  const int inx = find("nx"), iny = find("ny"), inz = find("nz");
+  const int ir = find("red"), ig = find("green"), ib = find("blue");
+  std::vector<MapPoint> points(vertex_count);
+  std::vector<double> values(props.size());
+  if (format == "binary_little_endian") {
+    std::vector<std::size_t> offsets;
+    std::size_t stride = 0;
+    for (const auto& p : props) {
+      offsets.push_back(stride);
+      stride += plyTypeSize(p.type, path);
+    }
+    std::vector<char> row(stride);
+    for (std::size_t n = 0; n < vertex_count; ++n) {
+      if (!in.read(row.data(), static_cast<std::streamsize>(stride)))
+        throw InputError(path + ": truncated at vertex " + std::to_string(n) + " of " +
+                         std::to_string(vertex_count));
+      for (std::size_t k = 0; k < props.size(); ++k)
+        values[k] = readBinaryValue(row.data() + offsets[k], props[k].type);
+      auto& p = points[n];
+      p.position = Eigen::Vector3f(values[ix], values[iy], values[iz]);
+      if (inx >= 0 && iny >= 0 && inz >= 0)
+        p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
+      if (ir >= 0 && ig >= 0 && ib >= 0)
+        p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
+      p.observations = 1;
+    }
+  } else if (format == "ascii") {
+    for (std::size_t n = 0; n < vertex_count; ++n) {
+      for (auto& v : values)
+        if (!(in >> v)) throw InputError(path + ": truncated at vertex " + std::to_string(n));
+      auto& p = points[n];
+      p.position = Eigen::Vector3f(values[ix], values[iy], values[iz]);
+      if (inx >= 0 && iny >= 0 && inz >= 0)
+        p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
+      if (ir >= 0 && ig >= 0 && ib >= 0)
+        p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
+      p.observations = 1;
+    }
+  } else {
+    throw InputError(path + ": unsupported PLY format '" + format + "'");
+  }
+  for (const auto& p : points)
+    if (!p.position.allFinite()) throw InputError(path + ": PLY has non-finite coordinates");
+  return points;
+}
+
+}  // namespace scanbench

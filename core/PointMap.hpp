@@ -1,0 +1,74 @@
+#pragma once
+/// Maps as point sets with normals and color: a voxel accumulator that builds them from
+/// registered frames, an immutable k-d-tree-indexed map for queries, and binary PLY I/O.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/OrganizedCloud.hpp"
+
+namespace scanbench {
+
+struct MapPoint {
+  Eigen::Vector3f position = Eigen::Vector3f::Zero();
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+  std::array<std::uint8_t, 3> rgb{{0, 0, 0}};
+  std::uint32_t observations = 0;  ///< points averaged into this one
+};
+
+/// Averages registered points into voxels (position, normal, color, count).
+class VoxelAccumulator {
+ public:
+  explicit VoxelAccumulator(double voxel_m);
+  /// Adds every `stride`-th pixel of `cloud` that has a normal, placed by `T_map_cam`.
+  void integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam, int stride);
+  /// One point per voxel, ordered by voxel key (deterministic).
+  std::vector<MapPoint> points(std::uint32_t min_observations = 1) const;
+  std::size_t size() const { return voxels_.size(); }
+  double voxelSize() const { return voxel_m_; }
+
+ private:
+  struct Sum {
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    Eigen::Vector3d rgb = Eigen::Vector3d::Zero();
+    std::uint32_t count = 0;
+  };
+  double voxel_m_;
+  std::unordered_map<std::uint64_t, Sum> voxels_;
+};
+
+/// Immutable map with nearest-neighbour queries (nanoflann k-d tree).
+class PointMap {
+ public:
+  explicit PointMap(std::vector<MapPoint> points);
+  ~PointMap();
+  PointMap(PointMap&&) noexcept;
+  PointMap& operator=(PointMap&&) noexcept;
+
+  /// Nearest map point within `max_distance_m`; false if none.
+  bool nearest(const Eigen::Vector3d& query, double max_distance_m, std::size_t* index,
+               double* squared_distance) const;
+  std::size_t size() const { return points_.size(); }
+  Eigen::Vector3d point(std::size_t i) const { return points_[i].position.cast<double>(); }
+  Eigen::Vector3d normal(std::size_t i) const { return points_[i].normal.cast<double>(); }
+  const std::vector<MapPoint>& points() const { return points_; }
+
+ private:
+  struct Index;
+  std::vector<MapPoint> points_;
+  std::unique_ptr<Index> index_;
+};
+
+/// Binary little-endian PLY: x y z nx ny nz (float), red green blue (uchar), written atomically.
+void writePly(const std::string& path, const std::vector<MapPoint>& points);
+/// Reads a PLY with at least x y z (float or double, binary or ASCII); normals and colors when
+/// present. Throws InputError naming the file on malformed input.
+std::vector<MapPoint> readPly(const std::string& path);
+
+}  // namespace scanbench

@@ -1,0 +1,222 @@
+#include "core/Registration.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "core/PointMap.hpp"
+#include "core/Pose.hpp"
+
+namespace scanbench {
+
+bool IcpOptions::IsValid(std::string* error) const {
+  if (sample_stride_px.empty() || sample_stride_px.size() != max_correspondence_m.size()) {
+    if (error) *error = "sample_stride_px and max_correspondence_m need one entry per level";
+    return false;
+  }
+  for (std::size_t i = 0; i < sample_stride_px.size(); ++i) {
+    if (sample_stride_px[i] < 1 || !(max_correspondence_m[i] > 0)) {
+      if (error) *error = "strides must be >= 1 and correspondence gates > 0";
+      return false;
+    }
+  }
+  if (max_iterations_per_level < 1 || !(huber_m > 0)) {
+    if (error) *error = "max_iterations_per_level >= 1 and huber_m > 0 required";
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+/// Normal equations of one block of samples.
+struct Accumulator {
+  Mat6 H = Mat6::Zero();
+  Vec6 b = Vec6::Zero();
+  double sq_residual = 0.0;
+  int correspondences = 0;
+  int samples = 0;
+
+  /// Adds r = n . (p - q) with the Jacobian of a left perturbation about `pivot` (map frame).
+  void add(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& n,
+           const Eigen::Vector3d& pivot, double huber) {
+    const double r = n.dot(p - q);
+    Vec6 J;
+    J.head<3>() = (p - pivot).cross(n);
+    J.tail<3>() = n;
+    const double a = std::abs(r);
+    const double w = a <= huber ? 1.0 : huber / a;
+    H.noalias() += w * J * J.transpose();
+    b.noalias() += w * J * r;
+    sq_residual += r * r;
+    ++correspondences;
+  }
+  void merge(const Accumulator& o) {
+    H += o.H;
+    b += o.b;
+    sq_residual += o.sq_residual;
+    correspondences += o.correspondences;
+    samples += o.samples;
+  }
+};
+
+/// Row bands of every camera's source image; blocks are fixed so that the reduction
+/// order, and hence the result, does not depend on the thread count.
+struct SampleBlock {
+  int camera;
+  int row_begin;
+  int row_end;
+};
+
+std::vector<SampleBlock> makeBlocks(const RigView& source) {
+  std::vector<SampleBlock> blocks;
+  constexpr int kRowsPerBlock = 32;
+  for (std::size_t c = 0; c < source.clouds.size(); ++c) {
+    for (int v = 0; v < source.clouds[c].height; v += kRowsPerBlock)
+      blocks.push_back({static_cast<int>(c), v, std::min(v + kRowsPerBlock, source.clouds[c].height)});
+  }
+  return blocks;
+}
+
+/// Gauss-Newton on SE(3) with a per-block association callback:
+/// associate(block, T_map_cart, stride, gate, acc) adds the block's residuals to acc.
+template <typename Associate>
+RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
+                         const IcpOptions& options, Associate&& associate) {
+  RegistrationResult result;
+  Eigen::Isometry3d T = T_init;
+  Accumulator last;
+  for (std::size_t level = 0; level < options.sample_stride_px.size(); ++level) {
+    const int stride = options.sample_stride_px[level];
+    const double gate = options.max_correspondence_m[level];
+    const auto blocks = makeBlocks(source);
+    for (int it = 0; it < options.max_iterations_per_level; ++it) {
+      std::vector<Accumulator> partial(blocks.size());
+      tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t i) {
+        associate(blocks[i], T, stride, gate, partial[i]);
+      });
+      Accumulator acc;
+      for (const auto& p : partial) acc.merge(p);
+      last = acc;
+      ++result.iterations;
+      if (acc.correspondences < 12) break;
+      const Vec6 xi = acc.H.ldlt().solve(-acc.b);
+      if (!xi.allFinite()) break;
+      const Eigen::Vector3d pivot = T.translation();
+      Eigen::Isometry3d update = Eigen::Isometry3d::Identity();
+      const double angle = xi.head<3>().norm();
+      if (angle > 1e-12)
+        update.linear() = Eigen::AngleAxisd(angle, xi.head<3>() / angle).toRotationMatrix();
+      update.translation() = pivot + xi.tail<3>() - update.linear() * pivot;
+      T = orthonormalized(update * T);
+      if (angle + xi.tail<3>().norm() < options.convergence_step) break;
+    }
+  }
+  // Statistics at the solution (the last linearisation is at most one small step away).
+  result.T_map_cart = T;
+  result.correspondences = last.correspondences;
+  result.inlier_ratio = last.samples > 0 ? double(last.correspondences) / last.samples : 0.0;
+  result.rmse_m = last.correspondences > 0 ? std::sqrt(last.sq_residual / last.correspondences) : 0.0;
+  result.H = last.H;
+  if (last.correspondences > 0) {
+    // Per correspondence, (omega [rad], v [m]): a direction no surface constrains has ~0.
+    const Mat6 Hn = last.H / last.correspondences;
+    result.min_information = Eigen::SelfAdjointEigenSolver<Mat6>(Hn).eigenvalues()(0);
+  }
+  if (last.correspondences < 12) {
+    result.failure = "too few correspondences (" + std::to_string(last.correspondences) + ")";
+  } else if (result.inlier_ratio < options.min_inlier_ratio) {
+    result.failure = "inlier ratio " + std::to_string(result.inlier_ratio) + " below " +
+                     std::to_string(options.min_inlier_ratio);
+  } else if (result.rmse_m > options.max_rmse_m) {
+    result.failure = "residual RMSE " + std::to_string(result.rmse_m * 1e3) + " mm above " +
+                     std::to_string(options.max_rmse_m * 1e3) + " mm";
+  } else if (result.min_information < options.min_information) {
+    result.failure = "ill-conditioned (min information " +
+                     std::to_string(result.min_information) + ")";
+  } else {
+    result.ok = true;
+  }
+  return result;
+}
+
+}  // namespace
+
+RegistrationResult registerToFrame(const RigView& source, const RigView& target,
+                                   const Eigen::Isometry3d& T_map_cart_target,
+                                   const Eigen::Isometry3d& T_map_cart_init,
+                                   const IcpOptions& options) {
+  return solve(source, T_map_cart_init, options,
+               [&](const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
+                   Accumulator& acc) {
+                 const int c = block.camera;
+                 const OrganizedCloud& src = source.clouds[c];
+                 const OrganizedCloud& tgt = target.clouds[c];
+                 const PinholeCamera& K = target.intrinsics[c];
+                 const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
+                 const Eigen::Isometry3d T_map_tgt = T_map_cart_target * target.T_cart_cam[c];
+                 const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
+                 const Eigen::Vector3d pivot = T.translation();
+                 const double gate2 = gate * gate;
+                 for (int v = block.row_begin; v < block.row_end; ++v) {
+                   if (v % stride) continue;
+                   for (int u = 0; u < src.width; u += stride) {
+                     const int i = src.index(u, v);
+                     if (!src.has_normal[i]) continue;
+                     ++acc.samples;
+                     const Eigen::Vector3d p_src = src.points[i].cast<double>();
+                     const Eigen::Vector3d p_t = T_tgt_src * p_src;
+                     if (p_t.z() <= 0.05) continue;
+                     const Eigen::Vector2d px = K.project(p_t);
+                     const int tu = static_cast<int>(std::lround(px.x()));
+                     const int tv = static_cast<int>(std::lround(px.y()));
+                     if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) continue;
+                     const int j = tgt.index(tu, tv);
+                     if (!tgt.has_normal[j]) continue;
+                     const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
+                     if ((p_t - q_t).squaredNorm() > gate2) continue;
+                     const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
+                     const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
+                     if (n_s.dot(n_t) < options.min_normal_dot) continue;
+                     acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot,
+                             options.huber_m);
+                   }
+                 }
+               });
+}
+
+RegistrationResult registerToMap(const RigView& source, const PointMap& map,
+                                 const Eigen::Isometry3d& T_map_cart_init,
+                                 const IcpOptions& options) {
+  return solve(source, T_map_cart_init, options,
+               [&](const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
+                   Accumulator& acc) {
+                 const int c = block.camera;
+                 const OrganizedCloud& src = source.clouds[c];
+                 const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
+                 const Eigen::Vector3d pivot = T.translation();
+                 for (int v = block.row_begin; v < block.row_end; ++v) {
+                   if (v % stride) continue;
+                   for (int u = 0; u < src.width; u += stride) {
+                     const int i = src.index(u, v);
+                     if (!src.has_normal[i]) continue;
+                     ++acc.samples;
+                     const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
+                     std::size_t k;
+                     double d2;
+                     if (!map.nearest(p, gate, &k, &d2)) continue;
+                     const Eigen::Vector3d n = map.normal(k);
+                     const Eigen::Vector3d n_s = T_map_src.linear() * src.normals[i].cast<double>();
+                     if (n_s.dot(n) < options.min_normal_dot) continue;
+                     acc.add(p, map.point(k), n, pivot, options.huber_m);
+                   }
+                 }
+               });
+}
+
+}  // namespace scanbench

@@ -1,0 +1,64 @@
+#pragma once
+/// Rig registration by point-to-plane ICP: projective association against a previous rig frame
+/// (organised depth images, no search structure) and nearest-neighbour association against a
+/// point map. Both cameras of the rig are solved jointly through their known extrinsics.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/OrganizedCloud.hpp"
+
+namespace scanbench {
+
+class PointMap;
+
+/// A rig frame prepared for registration: per camera organised cloud, intrinsics and extrinsic.
+struct RigView {
+  std::vector<OrganizedCloud> clouds;
+  std::vector<PinholeCamera> intrinsics;
+  std::vector<Eigen::Isometry3d> T_cart_cam;
+};
+
+struct IcpOptions {
+  /// Coarse-to-fine: pixel stride of the source samples and correspondence gate per level.
+  std::vector<int> sample_stride_px = {8, 4, 2};
+  std::vector<double> max_correspondence_m = {0.04, 0.015, 0.008};
+  int max_iterations_per_level = 15;
+  double convergence_step = 2e-6;   ///< |rotation (rad)| + |translation (m)| of an update
+  double huber_m = 0.003;           ///< Huber kernel scale on point-to-plane residuals
+  double min_normal_dot = 0.7;      ///< reject pairs whose normals disagree more than this
+  // Failure detection (the result's `ok`):
+  double min_inlier_ratio = 0.3;    ///< correspondences / source samples at the finest level
+  double max_rmse_m = 0.006;        ///< point-to-plane RMSE at the finest level
+  double min_information = 1e-5;    ///< smallest eigenvalue of the 6x6 normal matrix per
+                                    ///< correspondence, (omega, v) in (rad, m): degeneracy
+  bool IsValid(std::string* error) const;
+};
+
+struct RegistrationResult {
+  Eigen::Isometry3d T_map_cart = Eigen::Isometry3d::Identity();
+  bool ok = false;                  ///< converged and passed every failure check
+  std::string failure;              ///< why not, when !ok
+  int iterations = 0;
+  int correspondences = 0;
+  double inlier_ratio = 0.0;
+  double rmse_m = 0.0;
+  double min_information = 0.0;     ///< see IcpOptions::min_information
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();  ///< (omega, v) info
+};
+
+/// Pose of `source` such that its points lie on the surfaces of `target`, whose pose is
+/// `T_map_cart_target`. Each camera of the source is associated with the same camera of the
+/// target by projecting into the target's depth image.
+RegistrationResult registerToFrame(const RigView& source, const RigView& target,
+                                   const Eigen::Isometry3d& T_map_cart_target,
+                                   const Eigen::Isometry3d& T_map_cart_init,
+                                   const IcpOptions& options);
+
+/// Pose of `source` in the frame of `map`, associating each sample with its nearest map point.
+RegistrationResult registerToMap(const RigView& source, const PointMap& map,
+                                 const Eigen::Isometry3d& T_map_cart_init,
+                                 const IcpOptions& options);
+
+}  // namespace scanbench

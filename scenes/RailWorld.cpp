@@ -1,0 +1,217 @@
+#include "scenes/RailWorld.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+#include <stdexcept>
+#include <tuple>
+
+#include "scenes/MeshShapes.hpp"
+#include "scenes/RailProfile.hpp"
+
+namespace scanbench {
+
+namespace {
+
+constexpr double kIn = 0.0254;
+// Timber tie 7 x 9 in x 8 ft 6 in; tie plate ~14 x 7.75 x 0.75 in; cut spike 5/8 in shank.
+constexpr double kTieHeight = 7 * kIn, kTieWidth = 9 * kIn, kTieLength = 102 * kIn;
+constexpr double kPlateLength = 14 * kIn, kPlateWidth = 7.75 * kIn, kPlateThickness = 0.75 * kIn;
+constexpr double kShank = 0.625 * kIn, kShankDepth = 5.5 * kIn;
+constexpr double kHeadLength = 1.375 * kIn, kHeadWidth = 1.0 * kIn, kHeadHeight = 0.625 * kIn;
+constexpr double kSpikeStagger = 0.045;   // gauge and field spikes offset along the tie
+constexpr double kBedZ = -0.045;          // ballast bed surface in the cribs (tie top = 0)
+constexpr double kShoulderY = 1.35, kShoulderToeY = 2.2, kShoulderToeZ = -0.45;
+
+double bedHeight(double y) {
+  const double a = std::abs(y);
+  if (a <= kShoulderY) return kBedZ;
+  const double s = std::min(1.0, (a - kShoulderY) / (kShoulderToeY - kShoulderY));
+  return kBedZ + s * (kShoulderToeZ - kBedZ);
+}
+
+std::vector<Material> railMaterials() {
+  return {
+      {"rail_head", {0.62f, 0.62f, 0.64f}, 0.55f, 0.10f},
+      {"rail_web", {0.36f, 0.22f, 0.13f}, 0.30f, 0.35f},
+      {"tie", {0.28f, 0.21f, 0.15f}, 0.25f, 0.45f},
+      {"tie_plate", {0.24f, 0.20f, 0.18f}, 0.28f, 0.30f},
+      {"spike", {0.33f, 0.21f, 0.14f}, 0.28f, 0.30f},
+      {"ballast_bed", {0.34f, 0.32f, 0.30f}, 0.35f, 0.50f},
+      {"ballast_stone_gray", {0.48f, 0.47f, 0.45f}, 0.45f, 0.25f},
+      {"ballast_stone_dark", {0.30f, 0.29f, 0.28f}, 0.35f, 0.25f},
+      {"ballast_stone_warm", {0.50f, 0.42f, 0.36f}, 0.45f, 0.25f},
+      {"ballast_stone_light", {0.62f, 0.61f, 0.58f}, 0.55f, 0.25f},
+  };
+}
+
+}  // namespace
+
+bool RailWorldOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& e) {
+    if (error) *error = e;
+    return false;
+  };
+  if (!(length_m >= 1.0 && length_m <= 2000.0)) return fail("length_m must be in [1, 2000]");
+  if (section != "115RE" && section != "136RE") return fail("section must be 115RE or 136RE");
+  if (!(gauge_m > 1.0 && gauge_m < 1.8)) return fail("gauge_m must be in (1.0, 1.8)");
+  if (!(tie_spacing_m >= 0.4 && tie_spacing_m <= 0.8)) return fail("tie_spacing_m must be in [0.4, 0.8]");
+  if (!(stone_min_m > 0 && stone_max_m >= stone_min_m)) return fail("stone sizes: 0 < min <= max");
+  if (ballast_stones_per_m2 < 0) return fail("ballast_stones_per_m2 must be >= 0");
+  const int ties = static_cast<int>(railTiePositions(*this).size());
+  for (const auto& s : raised_spikes) {
+    if (s.tie < 0 || s.tie >= ties)
+      return fail("raised spike tie " + std::to_string(s.tie) + " outside 0.." + std::to_string(ties - 1));
+    if (s.rail < 0 || s.rail > 1) return fail("raised spike rail must be left or right");
+    if (s.spike < 0 || s.spike > 1) return fail("raised spike index must be 0 (gauge) or 1 (field)");
+    if (!(s.height_mm > 0 && s.height_mm <= 100)) return fail("raised spike height_mm must be in (0, 100]");
+  }
+  return true;
+}
+
+std::vector<double> railTiePositions(const RailWorldOptions& o) {
+  std::mt19937_64 rng(o.seed ^ 0x7469657300000000ULL);  // "ties"
+  std::uniform_real_distribution<double> jitter(-o.tie_spacing_jitter_m, o.tie_spacing_jitter_m);
+  std::vector<double> x;
+  for (double c = 0.3; c <= o.length_m - 0.3; c += o.tie_spacing_m) x.push_back(c + jitter(rng));
+  return x;
+}
+
+std::vector<RaisedSpikeSpec> randomRaisedSpikes(int count, std::uint64_t seed, double min_mm,
+                                                double max_mm, int tie_count) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> tie(0, tie_count - 1), bit(0, 1);
+  std::uniform_real_distribution<double> height(min_mm, max_mm);
+  std::set<std::tuple<int, int, int>> used;
+  std::vector<RaisedSpikeSpec> out;
+  const int possible = tie_count * 4;
+  while (static_cast<int>(out.size()) < std::min(count, possible)) {
+    RaisedSpikeSpec s{tie(rng), bit(rng), bit(rng), 0.0};
+    s.height_mm = height(rng);
+    if (used.insert({s.tie, s.rail, s.spike}).second) out.push_back(s);
+  }
+  return out;
+}
+
+World buildRailWorld(const RailWorldOptions& o) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  World world;
+  world.type = "rail";
+  world.materials = railMaterials();
+  const RailProfile profile = makeRailProfile(o.section);
+
+  RailGeometry& g = world.rail;
+  g.length_m = o.length_m;
+  g.gauge_m = o.gauge_m;
+  g.head_width_m = profile.head_width_m;
+  g.rail_height_m = profile.height_m;
+  g.rail_top_z_m = kPlateThickness + profile.height_m;
+  // Gauge is measured between the inner faces of the heads.
+  g.rail_center_y_m[0] = (o.gauge_m + profile.head_width_m) / 2;
+  g.rail_center_y_m[1] = -g.rail_center_y_m[0];
+  g.joint_gap_m = o.joint_gap_m;
+  for (double j = o.first_joint_x_m; j < o.length_m; j += o.rail_length_m) g.joint_x_m.push_back(j);
+  g.tie_x_m = railTiePositions(o);
+
+  TriangleMesh& mesh = world.mesh;
+  // Rails, in pieces between joint gaps, extending half a metre past both ends of the track.
+  std::vector<std::uint16_t> edge_material;
+  for (bool head : profile.is_head) edge_material.push_back(head ? kRailHead : kRailWeb);
+  std::vector<double> cuts = {-0.5};
+  for (double j : g.joint_x_m) {
+    cuts.push_back(j - o.joint_gap_m / 2);
+    cuts.push_back(j + o.joint_gap_m / 2);
+  }
+  cuts.push_back(o.length_m + 0.5);
+  for (int r = 0; r < 2; ++r)
+    for (std::size_t k = 0; k + 1 < cuts.size(); k += 2)
+      addExtrusion(mesh, profile.vertices, cuts[k], cuts[k + 1], g.rail_center_y_m[r],
+                   kPlateThickness, edge_material, kRailWeb);
+
+  // Ties, plates and spikes.
+  std::mt19937_64 rng(o.seed ^ 0x7370696b65730000ULL);  // "spikes"
+  std::uniform_real_distribution<double> skew(-o.tie_skew_deg, o.tie_skew_deg);
+  for (std::size_t t = 0; t < g.tie_x_m.size(); ++t) {
+    const double x = g.tie_x_m[t];
+    Eigen::Isometry3d T_tie = Eigen::Isometry3d::Identity();
+    T_tie.translate(Eigen::Vector3d(x, 0, -kTieHeight / 2));
+    T_tie.rotate(Eigen::AngleAxisd(skew(rng) * M_PI / 180, Eigen::Vector3d::UnitZ()));
+    addBox(mesh, T_tie, {kTieWidth / 2, kTieLength / 2, kTieHeight / 2}, kTie);
+    for (int r = 0; r < 2; ++r) {
+      const double yr = g.rail_center_y_m[r];
+      Eigen::Isometry3d T_plate = Eigen::Isometry3d::Identity();
+      T_plate.translate(Eigen::Vector3d(x, yr, kPlateThickness / 2));
+      addBox(mesh, T_plate, {kPlateWidth / 2, kPlateLength / 2, kPlateThickness / 2}, kTiePlate);
+      for (int s = 0; s < 2; ++s) {
+        // Gauge side points to the track centre; the head's lip overhangs the rail base.
+        const double side = (s == 0 ? -1.0 : 1.0) * (yr > 0 ? 1.0 : -1.0);
+        const double shank_y = yr + side * (profile.base_width_m / 2 + kShank / 2 + 0.001);
+        const double sx = x + (s == 0 ? -kSpikeStagger : kSpikeStagger);
+        double raise = 0.0;
+        for (const auto& spec : o.raised_spikes)
+          if (spec.tie == int(t) && spec.rail == r && spec.spike == s) raise = spec.height_mm * 1e-3;
+        const double head_bottom = kPlateThickness + profile.base_edge_thickness_m + raise;
+        const double shank_top = head_bottom + 0.002;
+        const double shank_bottom = kPlateThickness - kShankDepth + raise;
+        Eigen::Isometry3d T_shank = Eigen::Isometry3d::Identity();
+        T_shank.translate(Eigen::Vector3d(sx, shank_y, (shank_top + shank_bottom) / 2));
+        addBox(mesh, T_shank, {kShank / 2, kShank / 2, (shank_top - shank_bottom) / 2}, kSpike);
+        const double head_y = shank_y - side * (kHeadLength - kShank) / 2;
+        Eigen::Isometry3d T_head = Eigen::Isometry3d::Identity();
+        T_head.translate(Eigen::Vector3d(sx, head_y, head_bottom + kHeadHeight / 2));
+        addBox(mesh, T_head, {kHeadWidth / 2, kHeadLength / 2, kHeadHeight / 2}, kSpike);
+        if (raise > 0) {
+          TrueDefect d;
+          d.id = static_cast<int>(world.defects.size());
+          d.type = "raised_spike";
+          d.position = {sx, head_y, head_bottom + kHeadHeight};
+          d.height_mm = raise * 1e3;
+          d.tie = static_cast<int>(t);
+          d.rail = r;
+          d.spike = s;
+          world.defects.push_back(d);
+        }
+      }
+    }
+  }
+
+  // Ballast: a bed with sloped shoulders, and individual stones on it.
+  {
+    const double x0 = -0.6, x1 = o.length_m + 0.6;
+    const double ys[] = {-kShoulderToeY, -kShoulderY, kShoulderY, kShoulderToeY};
+    std::size_t a[4], b[4];
+    for (int i = 0; i < 4; ++i) {
+      a[i] = mesh.addVertex({x0, ys[i], bedHeight(ys[i])});
+      b[i] = mesh.addVertex({x1, ys[i], bedHeight(ys[i])});
+    }
+    for (int i = 0; i < 3; ++i) mesh.addQuad(a[i], a[i + 1], b[i + 1], b[i], kBallastBed);
+  }
+  std::mt19937_64 stones(o.seed ^ 0x62616c6c61737400ULL);  // "ballast"
+  std::uniform_real_distribution<double> ux(-0.4, o.length_m + 0.4), uy(-1.9, 1.9),
+      usize(o.stone_min_m, o.stone_max_m), ulift(0.05, 0.45), uangle(-M_PI, M_PI);
+  std::uniform_int_distribution<int> ukind(0, 3);
+  const double area = (o.length_m + 0.8) * 3.8;
+  const long candidates = std::lround(area * o.ballast_stones_per_m2);
+  for (long k = 0; k < candidates; ++k) {
+    const double x = ux(stones), y = uy(stones), size = usize(stones), lift = ulift(stones);
+    const Eigen::Vector3d axis = Eigen::Vector3d(uangle(stones), uangle(stones), uangle(stones)).normalized();
+    const double angle = uangle(stones);
+    const auto kind = static_cast<std::uint16_t>(kStone0 + ukind(stones));
+    bool under_tie = false;
+    if (std::abs(y) < kTieLength / 2 + 0.3 * size) {
+      const auto it = std::lower_bound(g.tie_x_m.begin(), g.tie_x_m.end(), x);
+      for (auto c : {it, it == g.tie_x_m.begin() ? it : it - 1})
+        if (c != g.tie_x_m.end() && std::abs(*c - x) < kTieWidth / 2 + 0.25 * size) under_tie = true;
+    }
+    if (under_tie) continue;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translate(Eigen::Vector3d(x, y, bedHeight(y) + lift * size));
+    T.rotate(Eigen::AngleAxisd(angle, axis));
+    addStone(mesh, T, size, stones, kind);
+  }
+  return world;
+}
+
+}  // namespace scanbench

@@ -1,0 +1,52 @@
+#pragma once
+/// A synthetic world: geometry with materials, and the ground truth that scores are measured
+/// against.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/TriangleMesh.hpp"
+
+namespace scanbench {
+
+/// Surface optics used by the sensor model.
+struct Material {
+  std::string name;
+  Eigen::Vector3f albedo_rgb{0.5f, 0.5f, 0.5f};  ///< linear reflectance in the color camera
+  float nir_reflectivity = 0.5f;                  ///< at 860 nm (Kinect v2 illumination)
+  float texture_contrast = 0.2f;                  ///< relative mm-scale albedo variation
+};
+
+/// One injected defect as written to truth/defects.json.
+struct TrueDefect {
+  int id = 0;
+  std::string type;                        ///< e.g. raised_spike
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< world; for a spike: top of its head
+  double height_mm = 0.0;                  ///< raise height (raised_spike)
+  int tie = -1;                            ///< tie index (fastening defects)
+  int rail = -1;                           ///< 0 left (+y), 1 right (-y)
+  int spike = -1;                          ///< 0 gauge side, 1 field side
+};
+
+/// Rail track geometry the vehicle needs (straight track along +x).
+struct RailGeometry {
+  double length_m = 0.0;
+  double gauge_m = 1.435;
+  double head_width_m = 0.0;
+  double rail_height_m = 0.0;
+  double rail_top_z_m = 0.0;                 ///< top of the railhead crown
+  double rail_center_y_m[2] = {0.0, 0.0};    ///< left (+y), right (-y)
+  std::vector<double> joint_x_m;             ///< centres of the rail-joint gaps
+  double joint_gap_m = 0.0;
+  std::vector<double> tie_x_m;               ///< tie centres
+};
+
+struct World {
+  std::string type;                          ///< rail | road
+  TriangleMesh mesh;
+  std::vector<Material> materials;
+  std::vector<TrueDefect> defects;
+  RailGeometry rail;
+};
+
+}  // namespace scanbench

@@ -1,0 +1,132 @@
+#include "sim/KinectV2Model.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace scanbench {
+
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+double uniform01(std::uint64_t h) { return ((h >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
+
+/// Standard normal from a 64-bit key (Box-Muller on two derived uniforms).
+double gaussian(std::uint64_t key) {
+  const double u1 = uniform01(splitmix64(key)), u2 = uniform01(splitmix64(key ^ 0x5bd1e995ULL));
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+
+/// Smooth value noise in [-1, 1] on a lattice of `cell` metres (trilinear).
+double valueNoise(const Eigen::Vector3d& p, double cell, std::uint64_t seed) {
+  const Eigen::Vector3d q = p / cell;
+  const Eigen::Vector3d f = q.array().floor();
+  const Eigen::Vector3d w = q - f;
+  const auto lattice = [&](int dx, int dy, int dz) {
+    const std::uint64_t k = seed ^ (std::uint64_t(std::int64_t(f.x()) + dx) * 0x9E3779B1ULL) ^
+                            (std::uint64_t(std::int64_t(f.y()) + dy) * 0x85EBCA77ULL << 1) ^
+                            (std::uint64_t(std::int64_t(f.z()) + dz) * 0xC2B2AE3DULL << 2);
+    return 2.0 * uniform01(splitmix64(k)) - 1.0;
+  };
+  double v = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+    v += lattice(dx, dy, dz) * (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) *
+         (dz ? w.z() : 1 - w.z());
+  }
+  return v;
+}
+
+}  // namespace
+
+bool KinectV2Options::IsValid(std::string* error) const {
+  if (!intrinsics.IsValid(error)) return false;
+  if (!(min_range_m > 0 && max_range_m > min_range_m)) {
+    if (error) *error = "range must satisfy 0 < min_range_m < max_range_m";
+    return false;
+  }
+  if (!(max_incidence_deg > 0 && max_incidence_deg < 90)) {
+    if (error) *error = "max_incidence_deg must be in (0, 90)";
+    return false;
+  }
+  return true;
+}
+
+double kinectAxialSigma(const KinectV2Options& o, double z, double theta) {
+  const double g = theta * theta / std::pow(M_PI / 2 - theta, 2);
+  const double mm = o.noise_a0_mm + o.noise_a1_mm * z + o.noise_a2_mm * z * z +
+                    o.noise_a3_mm * std::pow(z, 1.5) * g;
+  return std::max(0.0, mm) * 1e-3;
+}
+
+KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(options)) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument("sensor: " + error);
+  const auto& K = options_.intrinsics;
+  rays_cam_.resize(static_cast<std::size_t>(K.width) * K.height);
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u)
+      rays_cam_[v * K.width + u] = K.unproject(u, v, 1.0).normalized().cast<float>();
+}
+
+Frame KinectV2Model::render(const RayCaster& caster, const World& world,
+                            const Eigen::Isometry3d& T_world_cam, double t, int camera,
+                            std::uint64_t noise_seed, std::uint64_t frame_key) const {
+  const auto& K = options_.intrinsics;
+  const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
+  std::vector<Eigen::Vector3f> dirs(rays_cam_.size());
+  for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = R * rays_cam_[i];
+  const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
+  std::vector<RayHit> hits;
+  // Rays reach a little past the far limit so that the range check below decides.
+  caster.castImage(origin, dirs, K.width, K.height, float(options_.max_range_m * 1.5), hits);
+
+  Frame frame;
+  frame.t = t;
+  frame.camera = camera;
+  frame.depth_m = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
+  frame.bgr = cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
+  const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key));
+  tbb::parallel_for(0, K.height, [&](int v) {
+    float* depth = frame.depth_m.ptr<float>(v);
+    cv::Vec3b* bgr = frame.bgr.ptr<cv::Vec3b>(v);
+    for (int u = 0; u < K.width; ++u) {
+      const int i = v * K.width + u;
+      const RayHit& h = hits[i];
+      if (h.range <= 0) continue;
+      const Eigen::Vector3f& d_cam = rays_cam_[i];
+      const double z = h.range * d_cam.z();
+      const double cos_inc = std::abs(double(h.normal.dot(dirs[i])));
+      const Eigen::Vector3d p_world = origin.cast<double>() + double(h.range) * dirs[i].cast<double>();
+      const std::uint16_t material_id = world.mesh.materials[h.triangle];
+      const Material& m = world.materials[material_id];
+      // Color: albedo with mm-scale texture, lit by the enclosure's LEDs beside the camera.
+      const double texture =
+          1.0 + m.texture_contrast * (0.6 * valueNoise(p_world, 0.004, 17 + 7919ULL * material_id) +
+                                      0.4 * valueNoise(p_world, 0.015, 101));
+      const double shade = (0.3 + 0.7 * cos_inc) * texture;
+      for (int c = 0; c < 3; ++c) {
+        const double linear = std::clamp(m.albedo_rgb[2 - c] * shade, 0.0, 1.0);
+        bgr[u][c] = static_cast<unsigned char>(std::lround(255.0 * std::pow(linear, 1 / 2.2)));
+      }
+      if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
+      double z_meas = z;
+      if (options_.noise) {
+        const double theta = std::acos(std::min(1.0, cos_inc));
+        z_meas += kinectAxialSigma(options_, z, theta) * gaussian(frame_seed ^ std::uint64_t(i) * 0x2545F4914F6CDD1DULL);
+      }
+      depth[u] = static_cast<float>(z_meas);
+    }
+  });
+  return frame;
+}
+
+}  // namespace scanbench

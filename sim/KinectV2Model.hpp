@@ -1,0 +1,48 @@
+#pragma once
+/// Kinect v2 depth + color at depth resolution: ray-cast geometry, the axial noise model of
+/// Fankhauser et al. 2015, the device's working range, and color from material albedo.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/CameraModel.hpp"
+#include "core/Frame.hpp"
+#include "scenes/World.hpp"
+#include "sim/RayCaster.hpp"
+
+namespace scanbench {
+
+struct KinectV2Options {
+  PinholeCamera intrinsics;            ///< 512 x 424, fx = fy ~ 365 (70.6 x 60 deg)
+  double min_range_m = 0.5;            ///< working range of the device
+  double max_range_m = 4.5;
+  /// Axial noise, Fankhauser 2015 eq. (the fit for Kinect v2):
+  /// sigma_z[mm] = a0 + a1 z + a2 z^2 + a3 z^1.5 theta^2 / (pi/2 - theta)^2, z in m.
+  double noise_a0_mm = 1.5;
+  double noise_a1_mm = -0.5;
+  double noise_a2_mm = 0.3;
+  double noise_a3_mm = 0.1;
+  bool noise = true;
+  double max_incidence_deg = 82.0;     ///< grazing returns beyond this are too weak: invalid
+  bool IsValid(std::string* error) const;
+};
+
+/// Axial standard deviation (m) at depth z (m) and incidence angle theta (rad).
+double kinectAxialSigma(const KinectV2Options& o, double z_m, double theta_rad);
+
+class KinectV2Model {
+ public:
+  explicit KinectV2Model(KinectV2Options options);
+  /// Renders a frame seen from `T_world_cam` (optical frame). Noise is drawn from a counter-based
+  /// generator keyed by (noise_seed, frame_key, pixel): the output does not depend on threads.
+  Frame render(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_cam,
+               double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
+  const KinectV2Options& options() const { return options_; }
+
+ private:
+  KinectV2Options options_;
+  std::vector<Eigen::Vector3f> rays_cam_;  ///< unit pixel rays in the camera frame
+};
+
+}  // namespace scanbench

@@ -1,0 +1,148 @@
+#include "sim/RailCart.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+
+namespace scanbench {
+
+namespace {
+
+// MuJoCo reports errors through a global hook that must not return; we keep the message and
+// unwind by exception (the hook is called from our own calls into the library).
+thread_local std::string g_mujoco_error;
+void onMujocoError(const char* msg) {
+  g_mujoco_error = msg ? msg : "unknown MuJoCo error";
+  throw std::runtime_error("MuJoCo: " + g_mujoco_error);
+}
+void onMujocoWarning(const char*) {}
+
+void installHandlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_error = onMujocoError;
+    mju_user_warning = onMujocoWarning;
+  });
+}
+
+}  // namespace
+
+bool RailCartOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* e) {
+    if (error) *error = e;
+    return false;
+  };
+  if (!(speed_mps > 0 && speed_mps <= 20)) return fail("speed_mps must be in (0, 20]");
+  if (!(wheel_radius_m > 0.02 && wheel_radius_m < 0.5)) return fail("wheel_radius_m must be in (0.02, 0.5)");
+  if (!(wheelbase_m > 0.1)) return fail("wheelbase_m must be > 0.1");
+  if (!(body_mass_kg > 0)) return fail("body_mass_kg must be > 0");
+  if (!(flange_height_m > 0 && flange_clearance_m >= 0)) return fail("flange height > 0, clearance >= 0");
+  if (!(timestep_s > 0 && timestep_s <= 0.01)) return fail("timestep_s must be in (0, 0.01]");
+  if (ramp_s < 0) return fail("ramp_s must be >= 0");
+  return true;
+}
+
+std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
+  std::ostringstream x;
+  x.precision(9);
+  const double R = o.wheel_radius_m;
+  const double head_half = g.head_width_m / 2, rail_box_half_h = 0.02;
+  x << "<mujoco model=\"rail_cart\">\n"
+    << "  <option timestep=\"" << o.timestep_s << "\" integrator=\"implicit\" gravity=\"0 0 -9.81\"/>\n"
+    << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
+    << "  <worldbody>\n";
+  // Railheads as continuous boxes. Box ends at joint gaps made the convex collider push the
+  // wheels backwards and derail them (seen with 6 mm gaps), so joints are not modelled here yet.
+  for (int r = 0; r < 2; ++r)
+    x << "    <geom name=\"rail" << r << "\" type=\"box\" pos=\"" << g.length_m / 2 << " "
+      << g.rail_center_y_m[r] << " " << g.rail_top_z_m - rail_box_half_h << "\" size=\""
+      << g.length_m / 2 + 2.0 << " " << head_half << " " << rail_box_half_h << "\"/>\n";
+  x << "    <body name=\"cart\" pos=\"" << o.start_x_m << " 0 " << g.rail_top_z_m << "\">\n"
+    << "      <freejoint name=\"cart_free\"/>\n"
+    << "      <geom name=\"enclosure\" type=\"box\" pos=\"0 0 " << R + 0.35 << "\" size=\"0.45 "
+    << g.rail_center_y_m[0] + 0.1 << " 0.3\" mass=\"" << o.body_mass_kg
+    << "\" contype=\"0\" conaffinity=\"0\"/>\n";
+  const char* names[2][2] = {{"fl", "fr"}, {"rl", "rr"}};
+  for (int a = 0; a < 2; ++a) {
+    const double ax = a == 0 ? o.wheelbase_m / 2 : -o.wheelbase_m / 2;
+    for (int r = 0; r < 2; ++r) {
+      const double y = g.rail_center_y_m[r];
+      // Flange on the gauge (inner) side of the railhead.
+      const double inner = y > 0 ? -1.0 : 1.0;
+      const double flange_y = inner * (head_half + o.flange_clearance_m + 0.005);
+      x << "      <body name=\"wheel_" << names[a][r] << "\" pos=\"" << ax << " " << y << " " << R
+        << "\">\n"
+        << "        <joint name=\"axle_" << names[a][r] << "\" type=\"hinge\" axis=\"0 1 0\" damping=\"0.01\"/>\n"
+        << "        <geom type=\"cylinder\" size=\"" << R << " 0.03\" zaxis=\"0 1 0\" mass=\"1.5\"/>\n"
+        << "        <geom type=\"cylinder\" size=\"" << R + o.flange_height_m
+        << " 0.005\" pos=\"0 " << flange_y << " 0\" zaxis=\"0 1 0\" mass=\"0.3\"/>\n"
+        << "      </body>\n";
+    }
+  }
+  x << "    </body>\n  </worldbody>\n  <actuator>\n";
+  for (int r = 0; r < 2; ++r)
+    x << "    <velocity name=\"drive_" << names[1][r] << "\" joint=\"axle_" << names[1][r]
+      << "\" kv=\"" << o.servo_gain << "\"/>\n";
+  x << "  </actuator>\n</mujoco>\n";
+  return x.str();
+}
+
+RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument("vehicle: " + error);
+  installHandlers();
+  xml_ = railCartXml(track, options_);
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  const char* name = "rail_cart.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml_.size())) != 0)
+    throw std::runtime_error("MuJoCo: cannot create in-memory model file");
+  const int idx = mj_findFileVFS(vfs.get(), name);
+  std::memcpy(vfs->filedata[idx], xml_.data(), xml_.size());
+  char err[1000] = "";
+  model_ = mj_loadXML(name, vfs.get(), err, sizeof err);
+  mj_deleteVFS(vfs.get());
+  if (!model_) throw std::runtime_error(std::string("MuJoCo: ") + err);
+  data_ = mj_makeData(model_);
+  body_ = mj_name2id(model_, mjOBJ_BODY, "cart");
+  mj_forward(model_, data_);
+}
+
+RailCart::~RailCart() {
+  if (data_) mj_deleteData(data_);
+  if (model_) mj_deleteModel(model_);
+}
+
+double RailCart::time() const { return data_->time; }
+
+void RailCart::advanceTo(double t) {
+  const double R = options_.wheel_radius_m;
+  while (data_->time < t - 0.5 * model_->opt.timestep) {
+    const double ramp = options_.ramp_s > 0 ? std::min(1.0, data_->time / options_.ramp_s) : 1.0;
+    for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = ramp * options_.speed_mps / R;
+    mj_step(model_, data_);
+  }
+  // After mj_step, poses belong to the state before integration (NOTES): recompute them.
+  mj_forward(model_, data_);
+}
+
+Eigen::Isometry3d RailCart::T_world_cart() const {
+  const mjtNum* p = data_->xpos + 3 * body_;
+  const mjtNum* q = data_->xquat + 4 * body_;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  return T;
+}
+
+double RailCart::forwardSpeed() const {
+  // Free joint velocity: linear part in world coordinates (qvel[0..2]).
+  const Eigen::Vector3d v(data_->qvel[0], data_->qvel[1], data_->qvel[2]);
+  return T_world_cart().linear().col(0).dot(v);
+}
+
+}  // namespace scanbench

@@ -1,0 +1,60 @@
+#pragma once
+/// A four-wheeled inspection cart on the world's rails, simulated in MuJoCo 2.2: flanged wheels
+/// on the railheads, rear axle driven by a velocity servo at the speed setpoint.
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+
+#include "scenes/World.hpp"
+
+struct mjModel_;
+struct mjData_;
+
+namespace scanbench {
+
+struct RailCartOptions {
+  double speed_mps = 0.1;          ///< cruise speed setpoint
+  double ramp_s = 1.0;             ///< time to reach the setpoint from rest
+  double start_x_m = 0.6;          ///< cart origin along the track at t = 0
+  double wheel_radius_m = 0.075;
+  double wheelbase_m = 0.6;
+  double body_mass_kg = 25.0;
+  double flange_height_m = 0.04;   ///< flange radius above the tread (NOTES: 4 cm stays on)
+  double flange_clearance_m = 0.005;
+  double servo_gain = 20.0;        ///< velocity servo kv (N m s / rad)
+  double timestep_s = 0.001;
+  bool IsValid(std::string* error) const;
+};
+
+/// The cart frame: origin on the track centreline at railhead-top height, midway between the
+/// axles; x forward, y left, z up.
+class RailCart {
+ public:
+  /// Builds and loads the model; throws std::runtime_error with MuJoCo's message on failure.
+  RailCart(const RailGeometry& track, const RailCartOptions& options);
+  ~RailCart();
+  RailCart(const RailCart&) = delete;
+  RailCart& operator=(const RailCart&) = delete;
+
+  /// Advances the simulation to time t (a multiple of the timestep; never backwards).
+  void advanceTo(double t);
+  double time() const;
+  /// Pose of the cart frame in the world, consistent with the current state.
+  Eigen::Isometry3d T_world_cart() const;
+  /// Forward speed of the cart body (m/s).
+  double forwardSpeed() const;
+  /// The MJCF text the model was built from.
+  const std::string& xml() const { return xml_; }
+
+ private:
+  RailCartOptions options_;
+  std::string xml_;
+  mjModel_* model_ = nullptr;
+  mjData_* data_ = nullptr;
+  int body_ = -1;
+};
+
+/// The MJCF of a cart on `track` (also used by tests).
+std::string railCartXml(const RailGeometry& track, const RailCartOptions& options);
+
+}  // namespace scanbench

@@ -1,0 +1,125 @@
+#include "sim/RayCaster.hpp"
+
+#include <embree3/rtcore.h>
+#include <tbb/parallel_for.h>
+
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace scanbench {
+
+namespace {
+
+/// Embree calls this from C code: keep the message, report it after the call returns.
+void onEmbreeError(void* user, RTCError code, const char* message) {
+  auto* last = static_cast<std::string*>(user);
+  *last = "Embree error " + std::to_string(int(code)) + ": " + (message ? message : "(no message)");
+}
+
+}  // namespace
+
+RayCaster::RayCaster(const TriangleMesh& mesh) {
+  device_ = rtcNewDevice(nullptr);
+  if (!device_) throw std::runtime_error("Embree: cannot create device");
+  rtcSetDeviceErrorFunction(device_, onEmbreeError, &error_);
+  scene_ = rtcNewScene(device_);
+  rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
+  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                        RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                        mesh.vertices.size()));
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+    std::memcpy(v + 3 * i, mesh.vertices[i].data(), 3 * sizeof(float));
+  auto* t = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
+                                                           RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                           mesh.triangles.size()));
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) t[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene_, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(scene_);
+  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE || !error_.empty())
+    throw std::runtime_error(error_.empty() ? "Embree: scene build failed" : error_);
+}
+
+RayCaster::~RayCaster() {
+  if (scene_) rtcReleaseScene(scene_);
+  if (device_) rtcReleaseDevice(device_);
+}
+
+void RayCaster::castImage(const Eigen::Vector3f& origin,
+                          const std::vector<Eigen::Vector3f>& directions, int width, int height,
+                          float max_range, std::vector<RayHit>& hits) const {
+  hits.assign(static_cast<std::size_t>(width) * height, RayHit{});
+  const int tiles_x = (width + 3) / 4, tiles_y = (height + 3) / 4;
+  tbb::parallel_for(0, tiles_y, [&](int ty) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    int pixel[16];
+    for (int tx = 0; tx < tiles_x; ++tx) {
+      for (int k = 0; k < 16; ++k) {
+        const int u = tx * 4 + (k & 3), v = ty * 4 + (k >> 2);
+        const bool inside = u < width && v < height;
+        valid[k] = inside ? -1 : 0;
+        pixel[k] = inside ? v * width + u : -1;
+        const Eigen::Vector3f& d = inside ? directions[pixel[k]] : directions[0];
+        packet.ray.org_x[k] = origin.x();
+        packet.ray.org_y[k] = origin.y();
+        packet.ray.org_z[k] = origin.z();
+        packet.ray.dir_x[k] = d.x();
+        packet.ray.dir_y[k] = d.y();
+        packet.ray.dir_z[k] = d.z();
+        packet.ray.tnear[k] = 0.0f;
+        packet.ray.tfar[k] = max_range;
+        packet.ray.time[k] = 0.0f;
+        packet.ray.mask[k] = 0xFFFFFFFFu;
+        packet.ray.id[k] = k;
+        packet.ray.flags[k] = 0;
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+      }
+      rtcIntersect16(valid, scene_, &context, &packet);
+      for (int k = 0; k < 16; ++k) {
+        if (pixel[k] < 0 || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+        RayHit& h = hits[pixel[k]];
+        h.range = packet.ray.tfar[k];
+        h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
+        h.triangle = packet.hit.primID[k];
+      }
+    }
+  });
+}
+
+}  // namespace scanbench
+
+namespace scanbench {
+
+float RayCaster::castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                         float max_range) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  RTCRayHit rh;
+  rh.ray.org_x = origin.x();
+  rh.ray.org_y = origin.y();
+  rh.ray.org_z = origin.z();
+  rh.ray.dir_x = direction.x();
+  rh.ray.dir_y = direction.y();
+  rh.ray.dir_z = direction.z();
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = max_range;
+  rh.ray.time = 0.0f;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(scene_, &context, &rh);
+  return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? 0.0f : rh.ray.tfar;
+}
+
+}  // namespace scanbench

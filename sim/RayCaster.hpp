@@ -1,0 +1,43 @@
+#pragma once
+/// Embree 3 ray caster over a world mesh, casting pinhole images as 16-ray packets.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "core/TriangleMesh.hpp"
+
+struct RTCDeviceTy;
+struct RTCSceneTy;
+
+namespace scanbench {
+
+struct RayHit {
+  float range = 0.0f;                 ///< distance along the unit ray; 0 = no hit
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  ///< unit geometric normal (world)
+  unsigned triangle = 0;
+};
+
+class RayCaster {
+ public:
+  /// Builds the Embree scene (robust flag: no cracks at shared rail-head edges). Throws
+  /// std::runtime_error with Embree's own message on a device error.
+  explicit RayCaster(const TriangleMesh& mesh);
+  ~RayCaster();
+  RayCaster(const RayCaster&) = delete;
+  RayCaster& operator=(const RayCaster&) = delete;
+
+  /// Casts one ray per pixel of a width x height image from `origin` along the unit world
+  /// directions `directions` (row-major), with 4x4 pixel tiles as packets of 16, in parallel.
+  void castImage(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
+                 int width, int height, float max_range, std::vector<RayHit>& hits) const;
+  /// Range of the first hit along one unit ray, 0 if none within max_range.
+  float castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                float max_range) const;
+
+ private:
+  RTCDeviceTy* device_ = nullptr;
+  RTCSceneTy* scene_ = nullptr;
+  std::string error_;  ///< last message of Embree's error callback
+};
+
+}  // namespace scanbench

@@ -1,0 +1,154 @@
+#include "sim/RunSimulator.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "core/AtomicFile.hpp"
+#include "core/TumDataset.hpp"
+#include "sim/RayCaster.hpp"
+
+namespace scanbench {
+
+bool SimulationOptions::IsValid(std::string* error) const {
+  if (!sensor.IsValid(error) || !cart.IsValid(error) || !rig.IsValid(error)) return false;
+  if (!(fps > 0 && fps <= 30)) {
+    if (error) *error = "fps must be in (0, 30] (Kinect v2 maximum)";
+    return false;
+  }
+  if (settle_s < 0 || end_margin_m < 0 || !(truth_rate_hz > 0)) {
+    if (error) *error = "settle_s and end_margin_m must be >= 0, truth_rate_hz > 0";
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+/// Whether the point is in the camera's image and working range and not occluded.
+bool observes(const RayCaster& caster, const KinectV2Options& sensor,
+              const Eigen::Isometry3d& T_world_cam, const Eigen::Vector3d& p_world) {
+  const Eigen::Vector3d p = T_world_cam.inverse() * p_world;
+  if (p.z() < sensor.min_range_m || p.z() > sensor.max_range_m) return false;
+  const Eigen::Vector2d px = sensor.intrinsics.project(p);
+  if (px.x() < 0 || px.y() < 0 || px.x() > sensor.intrinsics.width - 1 ||
+      px.y() > sensor.intrinsics.height - 1)
+    return false;
+  const Eigen::Vector3d ray = p_world - T_world_cam.translation();
+  const double distance = ray.norm();
+  const float hit = caster.castRay(T_world_cam.translation().cast<float>(),
+                                   (ray / distance).cast<float>(), float(distance + 0.01));
+  return hit > 0 && hit > distance - 0.003;  // the first surface hit is the point itself
+}
+
+void writeTruth(const World& world, const std::vector<int>& observed_frames,
+                const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  nlohmann::json defects = nlohmann::json::array();
+  for (const auto& d : world.defects) {
+    nlohmann::json j = {{"id", d.id}, {"type", d.type},
+                        {"x", d.position.x()}, {"y", d.position.y()}, {"z", d.position.z()},
+                        {"observed_frames", observed_frames[&d - world.defects.data()]}};
+    if (d.type == "raised_spike") {
+      j["height_mm"] = d.height_mm;
+      j["tie"] = d.tie;
+      j["rail"] = d.rail == 0 ? "left" : "right";
+      j["spike"] = d.spike;
+    }
+    defects.push_back(j);
+  }
+  {
+    AtomicOfstream f(dir + "/defects.json");
+    f.stream() << nlohmann::json{{"frame", "world"}, {"units", "m"}, {"defects", defects}}.dump(2) << "\n";
+    f.commit();
+  }
+  const RailGeometry& g = world.rail;
+  nlohmann::json w = {{"type", world.type},
+                      {"length_m", g.length_m},
+                      {"gauge_m", g.gauge_m},
+                      {"rail_top_z_m", g.rail_top_z_m},
+                      {"rail_center_y_m", {g.rail_center_y_m[0], g.rail_center_y_m[1]}},
+                      {"joint_x_m", g.joint_x_m},
+                      {"tie_x_m", g.tie_x_m},
+                      {"triangles", world.mesh.triangles.size()}};
+  AtomicOfstream f(dir + "/world.json");
+  f.stream() << w.dump(2) << "\n";
+  f.commit();
+}
+
+}  // namespace
+
+SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
+                                const std::string& dataset_dir, const SimProgress& progress) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+  using Clock = std::chrono::steady_clock;
+  SimulationStats stats;
+  const auto t_start = Clock::now();
+  RayCaster caster(world.mesh);
+  RailCart cart(world.rail, o.cart);
+  KinectV2Model sensor(o.sensor);
+  RigCalibration calibration;
+  calibration.cameras = railRigCameras(world.rail, o.rig, o.sensor.intrinsics);
+  TumDatasetWriter writer(dataset_dir, calibration);
+  double write_s = 0;
+
+  const double end_x = world.rail.length_m - o.end_margin_m;
+  const int expected = static_cast<int>(
+      std::max(0.0, (end_x - o.cart.start_x_m - o.cart.speed_mps * (o.settle_s - o.cart.ramp_s / 2)) /
+                        o.cart.speed_mps * o.fps));
+  Trajectory cart_truth;
+  std::vector<int> observed_frames(world.defects.size(), 0);
+  const double dt_truth = 1.0 / o.truth_rate_hz;
+  int k_truth = 0;
+  for (int k = 0;; ++k) {
+    const double t_frame = o.settle_s + k / o.fps;
+    // Cart ground truth at its fixed rate up to this frame time.
+    while (k_truth * dt_truth <= t_frame + 1e-9) {
+      cart.advanceTo(k_truth * dt_truth);
+      cart_truth.push_back({cart.time(), cart.T_world_cart()});
+      ++k_truth;
+    }
+    cart.advanceTo(t_frame);
+    const Eigen::Isometry3d T_world_cart = cart.T_world_cart();
+    if (T_world_cart.translation().x() > end_x) break;
+    RigFrame rig;
+    rig.index = k;
+    std::vector<Eigen::Isometry3d> T_world_cam;
+    for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
+      const auto& cam = calibration.cameras[c];
+      T_world_cam.push_back(T_world_cart * cam.T_cart_cam);
+      rig.frames.push_back(sensor.render(caster, world, T_world_cam.back(),
+                                         t_frame + cam.clock_offset_s, static_cast<int>(c),
+                                         o.noise_seed, (std::uint64_t(k) << 8) | c));
+    }
+    for (std::size_t i = 0; i < world.defects.size(); ++i) {
+      bool seen = false;
+      for (const auto& T : T_world_cam) seen |= observes(caster, o.sensor, T, world.defects[i].position);
+      observed_frames[i] += seen;
+    }
+    const auto t_write = Clock::now();
+    writer.write(rig, &T_world_cam);
+    write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
+    ++stats.rig_frames;
+    stats.camera_frames += static_cast<int>(rig.frames.size());
+    if (progress) progress(stats.rig_frames, expected);
+  }
+  if (stats.rig_frames == 0)
+    throw std::invalid_argument("the cart never reaches its recording window: track too short "
+                                "for start_x_m, settle time and end margin");
+  const auto t_write = Clock::now();
+  writer.finish();
+  std::filesystem::create_directories(dataset_dir + "/cart");
+  writeTumTrajectory(dataset_dir + "/cart/groundtruth.txt", cart_truth,
+                     "true cart pose in world (simulation), " + std::to_string(o.truth_rate_hz) + " Hz");
+  writeTruth(world, observed_frames, dataset_dir + "/truth");
+  write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
+  stats.write_s = write_s;
+  stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;
+  stats.bytes_written = writer.bytesWritten();
+  return stats;
+}
+
+}  // namespace scanbench

@@ -1,0 +1,41 @@
+#pragma once
+/// Simulates one run of the rail rig over a world and records it as a dataset (DESIGN.md
+/// "Files"): the cart moves in MuJoCo, each camera renders at its frame times.
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "scenes/World.hpp"
+#include "sim/KinectV2Model.hpp"
+#include "sim/RailCart.hpp"
+#include "sim/RailRig.hpp"
+
+namespace scanbench {
+
+struct SimulationOptions {
+  KinectV2Options sensor;
+  RailCartOptions cart;
+  RailRigOptions rig;
+  double fps = 2.0;                ///< every camera's frame rate
+  double settle_s = 2.0;           ///< recording starts once the cart is at speed
+  double end_margin_m = 0.6;       ///< stop when the cart is this close to the track's end
+  std::uint64_t noise_seed = 1;
+  double truth_rate_hz = 100.0;    ///< cart/groundtruth.txt rate
+  bool IsValid(std::string* error) const;
+};
+
+struct SimulationStats {
+  int rig_frames = 0;
+  int camera_frames = 0;
+  double simulate_s = 0.0;         ///< wall time of physics and rendering
+  double write_s = 0.0;            ///< wall time of encoding and writing
+  std::size_t bytes_written = 0;
+};
+
+using SimProgress = std::function<void(int frame, int expected_frames)>;
+
+/// Records a run into `dataset_dir` (created). Throws on I/O or simulation failure.
+SimulationStats simulateRailRun(const World& world, const SimulationOptions& options,
+                                const std::string& dataset_dir, const SimProgress& progress = {});
+
+}  // namespace scanbench
