@@ -91,6 +91,9 @@ std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const
     std::size_t k;
     double d2;
     if (!prior.nearest(p, options.max_distance_m, &k, &d2)) continue;
+    // Added material only (raised parts, objects): the point lies outside the map surface,
+    // on the side its normal faces. Points behind it are places the prior could not see into.
+    if (prior.normal(k).dot(p - prior.point(k)) <= 0) continue;
     const double d = std::sqrt(d2);
     if (d < options.min_distance_m || !inside_coverage(p)) continue;
     changed.push_back({p, d});

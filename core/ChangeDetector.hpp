@@ -15,7 +15,7 @@ struct ChangeDetectorOptions {
   double max_distance_m = 0.15;       ///< beyond this the map simply did not see the place
   double coverage_cell_m = 0.02;      ///< changes count only where the map covers the ground
   int coverage_margin_cells = 2;      ///< ... in every cell within this many cells (x, y)
-  std::uint32_t min_observations = 2; ///< a new-run voxel must be seen this often
+  std::uint32_t min_observations = 6; ///< points averaged into a new-run voxel: seen this often
   double cluster_link_m = 0.012;      ///< points closer than this join one cluster
   int min_cluster_points = 8;
   bool IsValid(std::string* error) const;

@@ -18,7 +18,13 @@ namespace scanbench {
 struct PipelineOptions {
   NormalOptions normals;
   IcpOptions odometry;           ///< frame-to-frame (projective association)
-  IcpOptions localisation;       ///< frame-to-prior-map (nearest neighbour)
+  /// Frame-to-prior-map (nearest neighbour), refining the odometry estimate: fewer samples.
+  IcpOptions localisation = [] {
+    IcpOptions o;
+    o.sample_stride_px = {8, 4};
+    o.max_correspondence_m = {0.015, 0.008};
+    return o;
+  }();
   double map_voxel_m = 0.005;
   int integrate_stride_px = 2;
   /// Along-track search for the first pair (no motion prior yet) and for the first frame in a

@@ -1,0 +1,55 @@
+// A raised spike is found where it was injected, and nothing is found when nothing changed.
+#include <gtest/gtest.h>
+
+#include "TestWorlds.hpp"
+#include "core/ChangeDetector.hpp"
+#include "core/PointMap.hpp"
+
+namespace scanbench {
+namespace {
+
+/// Voxel map of a pass over `world` with true poses (registration is tested elsewhere).
+std::vector<MapPoint> scan(const World& world, double x0, double x1, std::uint64_t noise_seed) {
+  const RayCaster caster(world.mesh);
+  const KinectV2Model sensor{KinectV2Options{}};
+  const RigCalibration rig = testing::railRig(world);
+  VoxelAccumulator acc(0.005);
+  int k = 0;
+  for (double x = x0; x <= x1 + 1e-9; x += 0.05, ++k) {
+    const Eigen::Isometry3d T = testing::cartAt(world, x);
+    const RigView v = makeRigView(testing::renderRig(world, caster, sensor, rig, T, k, noise_seed), rig, {});
+    for (std::size_t c = 0; c < v.clouds.size(); ++c)
+      acc.integrate(v.clouds[c], T * rig.cameras[c].T_cart_cam, 2);
+  }
+  return acc.points();
+}
+
+TEST(ChangeDetector, FindsRaisedSpikeAndNothingElse) {
+  RailWorldOptions survey = testing::tinyTrack(2.5);
+  RailWorldOptions inspection = survey;
+  inspection.raised_spikes = {{2, 0, 0, 12.0}};  // tie 2, left rail, gauge side, 12 mm
+  const World survey_world = buildRailWorld(survey);
+  const World inspection_world = buildRailWorld(inspection);
+  ASSERT_EQ(inspection_world.defects.size(), 1u);
+  const Eigen::Vector3d truth = inspection_world.defects[0].position;
+
+  const PointMap prior(scan(survey_world, 0.6, 1.9, 1));
+  const auto detections = detectChanges(scan(inspection_world, 0.62, 1.92, 2), prior, {});
+  ASSERT_EQ(detections.size(), 1u);
+  EXPECT_LT((detections[0].position - truth).norm(), 0.02);
+  EXPECT_NEAR(detections[0].height_m, 0.012, 0.004);
+  EXPECT_EQ(detections[0].type, "raised_spike");
+
+  // A second defect-free pass with fresh noise: no change at all.
+  EXPECT_TRUE(detectChanges(scan(survey_world, 0.62, 1.92, 3), prior, {}).empty());
+}
+
+TEST(ChangeDetector, RejectsInvalidOptions) {
+  ChangeDetectorOptions o;
+  o.max_distance_m = o.min_distance_m / 2;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+}
+
+}  // namespace
+}  // namespace scanbench

@@ -1,0 +1,143 @@
+// The command-line contract: exit codes, one-line errors, no half-written output, and a small
+// end-to-end run with its report.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include "TestWorlds.hpp"
+
+namespace scanbench {
+namespace {
+
+struct Outcome {
+  int code;
+  std::string output;  ///< stdout and stderr
+};
+
+Outcome runCli(const std::string& args) {
+  const std::string cmd = std::string(SCANBENCH_EXE) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string writeScenario(const std::string& dir, const std::string& name, const std::string& text) {
+  const std::string path = dir + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+int lineCount(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+void expectCleanFailure(const Outcome& o, const std::string& out, const std::vector<std::string>& mentions) {
+  EXPECT_EQ(o.code, 2) << o.output;
+  EXPECT_EQ(lineCount(o.output), 1) << o.output;
+  for (const auto& m : mentions) EXPECT_NE(o.output.find(m), std::string::npos) << o.output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+}
+
+TEST(Cli, MalformedScenarioExits2NamingFileAndPlace) {
+  const std::string dir = testing::tempDir("cli_bad");
+  const std::string path = writeScenario(dir, "broken.yaml", "seed: 1\nworld: {length_m: [1, 2\n");
+  expectCleanFailure(runCli("run " + path + " --out " + dir + "/out"), dir + "/out", {path, "malformed YAML"});
+}
+
+TEST(Cli, UnknownKeyExits2NamingFileAndKey) {
+  const std::string dir = testing::tempDir("cli_unknown");
+  const std::string path = writeScenario(dir, "typo.yaml", "seed: 1\nvehicle:\n  sped_mps: 0.1\n");
+  expectCleanFailure(runCli("run " + path + " --out " + dir + "/out"), dir + "/out",
+                     {path, "vehicle.sped_mps", "speed_mps"});
+  // The same through --set.
+  const std::string ok = writeScenario(dir, "ok.yaml", "seed: 1\n");
+  expectCleanFailure(runCli("simulate " + ok + " --out " + dir + "/out --set cameras.fsp=5"),
+                     dir + "/out", {"cameras.fsp"});
+}
+
+TEST(Cli, OutOfRangeValueExits2NamingKeyAndRange) {
+  const std::string dir = testing::tempDir("cli_range");
+  const std::string ok = writeScenario(dir, "ok.yaml", "seed: 1\n");
+  expectCleanFailure(runCli("run " + ok + " --out " + dir + "/out --set cameras.fps=60"),
+                     dir + "/out", {"cameras.fps", "60", "30"});
+  expectCleanFailure(runCli("run " + ok + " --out " + dir + "/out --set vehicle.speed_mps=fast"),
+                     dir + "/out", {"vehicle.speed_mps", "a number"});
+}
+
+TEST(Cli, MissingInputsExit2) {
+  const std::string dir = testing::tempDir("cli_missing");
+  expectCleanFailure(runCli("run " + dir + "/nope.yaml --out " + dir + "/out"), dir + "/out", {"nope.yaml"});
+  expectCleanFailure(runCli("process " + dir + "/nodata --out " + dir + "/out"), dir + "/out", {"nodata"});
+}
+
+TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
+  const std::string dir = testing::tempDir("cli_e2e");
+  const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
+world: {length_m: 3.2, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+defects:
+  raised_spikes:
+    - {tie: 2, rail: left, spike: gauge, height_mm: 18}
+)");
+  const std::string out = dir + "/run";
+  const Outcome o = runCli("run " + path + " --out " + out);
+  ASSERT_EQ(o.code, 0) << o.output;
+  for (const char* f : {"report.json", "map.ply", "cam0/trajectory.txt", "cam1/trajectory.txt",
+                        "survey/calibration.yaml", "survey/cam0/depth.txt", "inspection/cam1/rgb.txt",
+                        "inspection/cam0/groundtruth.txt", "inspection/truth/defects.json",
+                        "inspection/cart/groundtruth.txt"})
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
+  const auto report = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  for (const char* k : {"ate_rmse_m", "rpe_trans_rmse_m", "drift_percent"})
+    EXPECT_TRUE(report["trajectory"].contains(k)) << k;
+  for (const char* k : {"precision", "recall", "f1", "truth", "detected"})
+    EXPECT_TRUE(report["defects"].contains(k)) << k;
+  for (const char* k : {"sim_frames_per_s", "registration_ms_per_frame"})
+    EXPECT_TRUE(report["timing"].contains(k)) << k;
+  // Properties of this short run: millimetre trajectory, the one spike found, nothing else.
+  EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 0.003);
+  EXPECT_EQ(report["trajectory"]["failed_frames"].get<int>(), 0);
+  EXPECT_EQ(report["defects"]["truth"].size(), 1u);
+  EXPECT_DOUBLE_EQ(report["defects"]["recall"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(report["defects"]["precision"].get<double>(), 1.0);
+
+  // score re-scores the same directory to the same figures.
+  const Outcome s = runCli("score " + out + " --truth " + out + "/inspection");
+  ASSERT_EQ(s.code, 0) << s.output;
+  const auto rescored = nlohmann::json::parse(std::ifstream(out + "/report.json"));
+  EXPECT_EQ(rescored["trajectory"]["ate_rmse_m"], report["trajectory"]["ate_rmse_m"]);
+  EXPECT_EQ(rescored["defects"]["f1"], report["defects"]["f1"]);
+
+  // A second run with the same seed writes bit-identical trajectories and maps.
+  const std::string again = dir + "/again";
+  ASSERT_EQ(runCli("run " + path + " --out " + again).code, 0);
+  for (const char* f : {"cam0/trajectory.txt", "map.ply", "inspection/cam0/depth/", "detections.json"}) {
+    const std::string a = out + "/" + f, b = again + "/" + f;
+    if (std::filesystem::is_directory(a)) {
+      for (const auto& e : std::filesystem::directory_iterator(a)) {
+        std::ifstream fa(e.path(), std::ios::binary), fb(b + e.path().filename().string(), std::ios::binary);
+        EXPECT_TRUE(std::equal(std::istreambuf_iterator<char>(fa), {}, std::istreambuf_iterator<char>(fb)))
+            << e.path();
+        break;  // one frame is enough here
+      }
+      continue;
+    }
+    std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+    const std::string sa((std::istreambuf_iterator<char>(fa)), {}), sb((std::istreambuf_iterator<char>(fb)), {});
+    EXPECT_FALSE(sa.empty()) << f;
+    EXPECT_EQ(sa, sb) << f;
+  }
+}
+
+}  // namespace
+}  // namespace scanbench

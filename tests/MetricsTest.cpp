@@ -1,0 +1,87 @@
+// Trajectory metrics and defect matching against closed-form cases.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/Metrics.hpp"
+
+namespace scanbench {
+namespace {
+
+Trajectory wavyTrajectory(int n) {
+  Trajectory t;
+  for (int i = 0; i < n; ++i) {
+    TimedPose p;
+    p.t = 0.5 * i;
+    p.T.translation() = Eigen::Vector3d(0.05 * i, 0.01 * std::sin(0.3 * i), 0.002 * std::cos(0.2 * i));
+    p.T.rotate(Eigen::AngleAxisd(0.01 * std::sin(0.1 * i), Eigen::Vector3d::UnitZ()));
+    t.push_back(p);
+  }
+  return t;
+}
+
+TEST(Metrics, IdenticalTrajectoriesHaveZeroError) {
+  const Trajectory t = wavyTrajectory(50);
+  const TrajectoryMetrics m = evaluateTrajectory(t, t);
+  EXPECT_EQ(m.poses, 50);
+  EXPECT_NEAR(m.ate_rmse_m, 0.0, 1e-12);
+  EXPECT_NEAR(m.rpe_trans_rmse_m, 0.0, 1e-12);
+  EXPECT_NEAR(m.drift_percent, 0.0, 1e-9);
+}
+
+TEST(Metrics, RigidlyMovedCopyHasZeroErrorAndTheAlignmentIsRecovered) {
+  const Trajectory truth = wavyTrajectory(50);
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+  G.translate(Eigen::Vector3d(3.0, -2.0, 0.5));
+  G.rotate(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()));
+  Trajectory moved = truth;
+  for (auto& p : moved) p.T = G * p.T;
+  const TrajectoryMetrics m = evaluateTrajectory(moved, truth);
+  EXPECT_NEAR(m.ate_rmse_m, 0.0, 1e-9);
+  EXPECT_NEAR(m.rpe_trans_rmse_m, 0.0, 1e-9);
+  EXPECT_NEAR(m.drift_percent, 0.0, 1e-7);
+  EXPECT_TRUE(m.T_truth_estimate_full.isApprox(G.inverse(), 1e-9));
+}
+
+TEST(Metrics, FullAlignmentIsDeterminedOnAStraightLine) {
+  // Positions on a line leave the rotation about it free; orientations fix it.
+  Trajectory truth;
+  for (int i = 0; i < 20; ++i) {
+    TimedPose p;
+    p.t = i;
+    p.T.translation() = Eigen::Vector3d(0.1 * i, 0, 0);
+    truth.push_back(p);
+  }
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+  G.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  Trajectory moved = truth;
+  for (auto& p : moved) p.T = G * p.T;
+  const TrajectoryMetrics m = evaluateTrajectory(moved, truth);
+  const Eigen::Vector3d off_line(0.5, 1.0, 0.2);
+  EXPECT_LT((m.T_truth_estimate_full * (G * off_line) - off_line).norm(), 1e-9);
+}
+
+TEST(Metrics, KnownOffsetGivesKnownAte) {
+  const Trajectory truth = wavyTrajectory(40);
+  Trajectory noisy = truth;
+  // Alternating +-1 mm across the track: the best alignment cannot remove it.
+  for (std::size_t i = 0; i < noisy.size(); ++i) noisy[i].T.translation().y() += (i % 2 ? 1e-3 : -1e-3);
+  EXPECT_NEAR(evaluateTrajectory(noisy, truth).ate_rmse_m, 1e-3, 1e-5);
+}
+
+TEST(Metrics, MatchDefectsOneToOneWithinTolerance) {
+  const std::vector<DefectPoint> truth = {{"raised_spike", {0, 0, 0}}, {"raised_spike", {1, 0, 0}}};
+  const std::vector<DefectPoint> detected = {
+      {"raised_spike", {0.01, 0, 0}}, {"raised_spike", {0.02, 0, 0}}, {"raised_spike", {3, 0, 0}}};
+  const DefectMatch m = matchDefects(detected, truth, 0.05);
+  EXPECT_EQ(m.true_positives, 1);
+  EXPECT_EQ(m.false_positives, 2);
+  EXPECT_EQ(m.false_negatives, 1);
+  EXPECT_DOUBLE_EQ(m.precision, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(m.recall, 0.5);
+  EXPECT_EQ(m.detection_to_truth[0], 0);  // the closer one wins
+  EXPECT_EQ(m.detection_to_truth[1], -1);
+}
+
+}  // namespace
+}  // namespace scanbench

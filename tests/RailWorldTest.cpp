@@ -1,0 +1,119 @@
+// The rail world by its published dimensions, and defect injection.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "scenes/RailProfile.hpp"
+#include "scenes/RailWorld.hpp"
+#include "scenes/MeshShapes.hpp"
+
+namespace scanbench {
+namespace {
+
+struct Extent {
+  double width, height;
+};
+Extent extentOf(const RailProfile& p) {
+  double y0 = 1e9, y1 = -1e9, z0 = 1e9, z1 = -1e9;
+  for (const auto& v : p.vertices) {
+    y0 = std::min(y0, v.x()), y1 = std::max(y1, v.x());
+    z0 = std::min(z0, v.y()), z1 = std::max(z1, v.y());
+  }
+  return {y1 - y0, z1 - z0};
+}
+
+double widthAt(const RailProfile& p, double z) {
+  // Width of the section at height z (largest |y| of edges crossing z, times two).
+  double w = 0;
+  const auto& v = p.vertices;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const auto& a = v[i];
+    const auto& b = v[(i + 1) % v.size()];
+    if ((a.y() - z) * (b.y() - z) > 0 || a.y() == b.y()) continue;
+    const double s = (z - a.y()) / (b.y() - a.y());
+    w = std::max(w, 2 * std::abs(a.x() + s * (b.x() - a.x())));
+  }
+  return w;
+}
+
+TEST(RailProfile, PublishedDimensions) {
+  const RailProfile p = makeRailProfile("115RE");
+  const Extent e = extentOf(p);
+  EXPECT_NEAR(e.height, 0.16828, 1e-6);
+  EXPECT_NEAR(e.width, 0.13970, 1e-6);               // base
+  EXPECT_NEAR(widthAt(p, 0.16828 - 0.02), 0.06906, 0.003);  // head, below the corner radius
+  EXPECT_NEAR(widthAt(p, 0.08), 0.01588, 1e-6);      // web
+  const RailProfile q = makeRailProfile("136RE");
+  EXPECT_NEAR(extentOf(q).height, 0.18574, 1e-6);
+  EXPECT_NEAR(extentOf(q).width, 0.15240, 1e-6);
+  EXPECT_THROW(makeRailProfile("90AS"), std::invalid_argument);
+}
+
+TEST(MeshShapes, TriangulatesTheRailSection) {
+  const RailProfile p = makeRailProfile("115RE");
+  const auto tris = triangulatePolygon(p.vertices);
+  ASSERT_EQ(tris.size(), p.vertices.size() - 2);
+  double area = 0, polygon_area = 0;
+  for (const auto& t : tris) {
+    const Eigen::Vector2d a = p.vertices[t[0]], b = p.vertices[t[1]], c = p.vertices[t[2]];
+    const double cross = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+    EXPECT_GT(cross, 0);  // every ear keeps the polygon's orientation
+    area += cross / 2;
+  }
+  for (std::size_t i = 0; i < p.vertices.size(); ++i) {
+    const auto& a = p.vertices[i];
+    const auto& b = p.vertices[(i + 1) % p.vertices.size()];
+    polygon_area += (a.x() * b.y() - b.x() * a.y()) / 2;
+  }
+  EXPECT_NEAR(area, polygon_area, 1e-12);
+  // 115RE is 115 lb/yd: 57.0 kg/m of steel (7850 kg/m^3) -> 72.6 cm^2.
+  EXPECT_NEAR(polygon_area, 72.6e-4, 72.6e-4 * 0.08);
+}
+
+TEST(RailWorld, GeometryAndRaisedSpikeTruth) {
+  RailWorldOptions o;
+  o.length_m = 6.0;
+  o.seed = 3;
+  const World plain = buildRailWorld(o);
+  EXPECT_NEAR(plain.rail.rail_center_y_m[0] - plain.rail.rail_center_y_m[1], 1.435 + 0.06906, 1e-9);
+  ASSERT_GE(plain.rail.tie_x_m.size(), 11u);
+  for (std::size_t i = 1; i < plain.rail.tie_x_m.size(); ++i)
+    EXPECT_NEAR(plain.rail.tie_x_m[i] - plain.rail.tie_x_m[i - 1], 19.5 * 0.0254, 0.021);
+  EXPECT_TRUE(plain.defects.empty());
+  EXPECT_EQ(plain.mesh.materials.size(), plain.mesh.triangles.size());
+
+  o.raised_spikes = {{3, 1, 0, 25.0}};
+  const World raised = buildRailWorld(o);
+  ASSERT_EQ(raised.defects.size(), 1u);
+  const TrueDefect& d = raised.defects[0];
+  EXPECT_EQ(d.type, "raised_spike");
+  EXPECT_NEAR(d.position.x(), raised.rail.tie_x_m[3] - 0.045, 1e-9);
+  // Right rail (y < 0), gauge side (towards the track centre), just off the rail base.
+  EXPECT_GT(d.position.y(), raised.rail.rail_center_y_m[1] + 0.06);
+  EXPECT_LT(d.position.y(), raised.rail.rail_center_y_m[1] + 0.10);
+  // Same seed, same world except the raised spike: equal triangle counts, moved vertices.
+  EXPECT_EQ(raised.mesh.triangles.size(), plain.mesh.triangles.size());
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < plain.mesh.vertices.size(); ++i)
+    moved += (raised.mesh.vertices[i] - plain.mesh.vertices[i]).norm() > 1e-6;
+  EXPECT_EQ(moved, 16u);  // shank and head boxes, 8 vertices each
+
+  o.raised_spikes = {{999, 0, 0, 10.0}};
+  EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
+}
+
+TEST(RailWorld, RandomRaisedSpikesAreDistinctAndSeeded) {
+  const auto a = randomRaisedSpikes(30, 5, 10, 30, 20);
+  const auto b = randomRaisedSpikes(30, 5, 10, 30, 20);
+  ASSERT_EQ(a.size(), 30u);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].tie, b[i].tie);
+    EXPECT_GE(a[i].height_mm, 10);
+    EXPECT_LE(a[i].height_mm, 30);
+    for (std::size_t j = 0; j < i; ++j)
+      EXPECT_FALSE(a[i].tie == a[j].tie && a[i].rail == a[j].rail && a[i].spike == a[j].spike);
+  }
+}
+
+}  // namespace
+}  // namespace scanbench
