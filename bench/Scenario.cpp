@@ -207,6 +207,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sim.fps = r.number("cameras.fps", 2.0, 0.0, 30.0, true);
   sim.rig.distance_m = r.number("cameras.distance_m", 0.6, 0.5, 1.5);
   sim.rig.angle_deg = r.number("cameras.angle_deg", 30.0, 0.0, 60.0);
+  sim.rig.layout = r.choice("cameras.layout", "per_rail", {"per_rail", "both_sides"}) == "per_rail"
+                       ? RailRigLayout::kPerRail
+                       : RailRigLayout::kBothSides;
   KinectV2Options& k = sim.sensor;
   k.noise = r.get<bool>("sensor.noise", true);
   k.noise_a0_mm = r.number("sensor.noise_a0_mm", 1.5, -10.0, 10.0);

@@ -25,7 +25,7 @@ struct IcpOptions {
   std::vector<int> sample_stride_px = {8, 4, 2};
   std::vector<double> max_correspondence_m = {0.04, 0.015, 0.008};
   int max_iterations_per_level = 15;
-  double convergence_step = 2e-6;   ///< |rotation (rad)| + |translation (m)| of an update
+  double convergence_step = 3e-5;   ///< |rotation (rad)| + |translation (m)| of an update
   double huber_m = 0.003;           ///< Huber kernel scale on point-to-plane residuals
   double min_normal_dot = 0.7;      ///< reject pairs whose normals disagree more than this
   // Failure detection (the result's `ok`):

@@ -18,10 +18,13 @@ std::vector<CameraCalibration> railRigCameras(const RailGeometry& track,
   std::vector<CameraCalibration> cameras;
   const double a = options.angle_deg * M_PI / 180;
   for (int r = 0; r < 2; ++r) {
-    const double y = track.rail_center_y_m[r];
+    const bool per_rail = options.layout == RailRigLayout::kPerRail;
+    const double y = track.rail_center_y_m[per_rail ? r : 0];
+    // Unit vector across the track from the rail towards the side the camera stands on.
     const double towards_centre = y > 0 ? -1.0 : 1.0;
+    const double side = per_rail || r == 1 ? towards_centre : -towards_centre;
     const Eigen::Vector3d target(0, y, 0);  // railhead top, cart frame
-    const Eigen::Vector3d up(0, towards_centre * std::sin(a), std::cos(a));
+    const Eigen::Vector3d up(0, side * std::sin(a), std::cos(a));
     const Eigen::Vector3d z = -up;
     const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
     const Eigen::Vector3d yv = z.cross(x);
