@@ -13,7 +13,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
   if (!odometry.IsValid(error) || !localisation.IsValid(error) || !change.IsValid(error))
     return false;
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
-      !(initial_search_step_m > 0)) {
+      !(initial_search_step_m > 0) || min_overlap_ratio < 0) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0 required";
     return false;
   }
@@ -98,6 +98,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         const RegistrationResult r = searchAlongTrack(
             Eigen::Isometry3d::Identity(), options,
             [&](const Eigen::Isometry3d& Ti) { return registerToMap(view, *prior, Ti, options.localisation); });
+        if (r.inlier_ratio < options.min_overlap_ratio)
+          throw InputError("frame 0 (t=" + std::to_string(fr.t) +
+                           "): no overlap with the prior map (inlier ratio " +
+                           std::to_string(r.inlier_ratio) + ")");
         record(r);
         if (r.ok) T = r.T_map_cart;
         else fr.failure = "not localised in the prior map: " + r.failure;
@@ -108,6 +112,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         return registerToFrame(view, *previous, T_prev, Ti, options.odometry);
       };
       RegistrationResult r = velocity ? frame_reg(T_init) : searchAlongTrack(T_init, options, frame_reg);
+      if (r.inlier_ratio < options.min_overlap_ratio)
+        throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
+                         "): no overlap with frame " + std::to_string(i - 1) + " (inlier ratio " +
+                         std::to_string(r.inlier_ratio) + ")");
       if (prior && r.ok) {
         // Localise in the prior map from the odometry estimate.
         const RegistrationResult rm = registerToMap(view, *prior, r.T_map_cart, options.localisation);

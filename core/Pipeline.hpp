@@ -31,6 +31,9 @@ struct PipelineOptions {
   /// prior map: offsets of the cart's x axis tried, in metres, best residual kept.
   double initial_search_m = 0.12;
   double initial_search_step_m = 0.02;
+  /// A pair whose inlier ratio stays below this shares no surface: bad input, not a failure to
+  /// fall back from (InputError naming the frames).
+  double min_overlap_ratio = 0.01;
   ChangeDetectorOptions change;
   bool IsValid(std::string* error) const;
 };
@@ -59,6 +62,9 @@ struct RunResult {
 using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;
 
 /// Processes a run. With `prior`, the run is localised in the prior map and compared with it.
+/// Throws InputError for an empty frame or a frame that shares nothing with its predecessor
+/// (or, the first one, with the prior map); other registration failures fall back to the motion
+/// prior and are flagged in the result.
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PointMap* prior = nullptr, const ProgressCallback& progress = {});
 

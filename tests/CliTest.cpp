@@ -6,10 +6,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
 #include "TestWorlds.hpp"
+#include "core/TumDataset.hpp"
+#include "scenes/MeshShapes.hpp"
 
 namespace scanbench {
 namespace {
@@ -35,16 +38,22 @@ std::string writeScenario(const std::string& dir, const std::string& name, const
   return path;
 }
 
-int lineCount(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
+/// The lines that are not progress reports ("simulate survey 3/40", "process inspection 7/9").
+std::vector<std::string> messageLines(const std::string& s) {
+  std::vector<std::string> lines;
+  std::stringstream ss(s);
+  std::string line;
+  while (std::getline(ss, line))
+    if (line.rfind("simulate ", 0) != 0 && line.rfind("process ", 0) != 0) lines.push_back(line);
+  return lines;
 }
 
 void expectCleanFailure(const Outcome& o, const std::string& out, const std::vector<std::string>& mentions) {
   EXPECT_EQ(o.code, 2) << o.output;
-  EXPECT_EQ(lineCount(o.output), 1) << o.output;
-  for (const auto& m : mentions) EXPECT_NE(o.output.find(m), std::string::npos) << o.output;
+  const auto lines = messageLines(o.output);
+  ASSERT_EQ(lines.size(), 1u) << o.output;
+  EXPECT_EQ(lines[0].rfind("scanbench: error: ", 0), 0u) << o.output;
+  for (const auto& m : mentions) EXPECT_NE(lines[0].find(m), std::string::npos) << o.output;
   EXPECT_FALSE(std::filesystem::exists(out));
   EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
 }
@@ -79,6 +88,42 @@ TEST(Cli, MissingInputsExit2) {
   const std::string dir = testing::tempDir("cli_missing");
   expectCleanFailure(runCli("run " + dir + "/nope.yaml --out " + dir + "/out"), dir + "/out", {"nope.yaml"});
   expectCleanFailure(runCli("process " + dir + "/nodata --out " + dir + "/out"), dir + "/out", {"nodata"});
+}
+
+/// A two-frame dataset: a rail frame, then `second` (a frame of another world or an empty one).
+std::string twoFrameDataset(const std::string& dir, bool second_empty) {
+  const World rail = buildRailWorld(testing::tinyTrack(2.0));
+  const RigCalibration rig = testing::railRig(rail);
+  const KinectV2Model sensor{KinectV2Options{}};
+  const RayCaster rail_caster(rail.mesh);
+  // A wall 2 m ahead of the cameras: in range everywhere, nothing like the track.
+  World wall;
+  wall.materials = {Material{}};
+  Eigen::Isometry3d T_wall = testing::cartAt(rail, 1.0) * rig.cameras[0].T_cart_cam;
+  T_wall.translate(Eigen::Vector3d(0, 0, 2.0));
+  addBox(wall.mesh, T_wall, {3.0, 3.0, 0.01}, 0);
+  const RayCaster wall_caster(wall.mesh);
+  TumDatasetWriter writer(dir, rig);
+  writer.write(testing::renderRig(rail, rail_caster, sensor, rig, testing::cartAt(rail, 1.0), 0));
+  RigFrame second = testing::renderRig(wall, wall_caster, sensor, rig, testing::cartAt(rail, 1.0), 1);
+  if (second_empty) second.frames[1].depth_m.setTo(0);
+  writer.write(second);
+  writer.finish();
+  return dir;
+}
+
+TEST(Cli, FramesWithoutOverlapExit2NamingTheFrames) {
+  const std::string dir = testing::tempDir("cli_overlap");
+  const std::string ds = twoFrameDataset(dir + "/ds", false);
+  expectCleanFailure(runCli("process " + ds + " --out " + dir + "/out"), dir + "/out",
+                     {ds, "frame 1", "no overlap with frame 0"});
+}
+
+TEST(Cli, EmptyFrameExits2NamingTheFrame) {
+  const std::string dir = testing::tempDir("cli_empty");
+  const std::string ds = twoFrameDataset(dir + "/ds", true);
+  expectCleanFailure(runCli("process " + ds + " --out " + dir + "/out"), dir + "/out",
+                     {ds, "frame 1", "cam1", "empty depth image"});
 }
 
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
