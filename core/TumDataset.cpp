@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <tbb/parallel_for.h>
 
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
@@ -149,21 +150,41 @@ TumDatasetWriter::TumDatasetWriter(std::string directory, RigCalibration calibra
 TumDatasetWriter::~TumDatasetWriter() = default;
 
 void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isometry3d>* T_world_cam) {
-  const std::vector<int> png_params = {cv::IMWRITE_PNG_COMPRESSION, 1};
-  for (const Frame& f : rig.frames) {
+  // Encode every image of the rig frame in parallel (PNG encoding dominates writing), then
+  // write them in camera order.
+  struct Encoded {
+    std::string dir, stamp;
+    std::vector<uchar> depth_png, rgb_png;
+  };
+  std::vector<Encoded> encoded(rig.frames.size());
+  tbb::parallel_for(std::size_t{0}, rig.frames.size() * 2, [&](std::size_t job) {
+    const Frame& f = rig.frames[job / 2];
+    const std::vector<int> png_params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+    Encoded& e = encoded[job / 2];
+    if (job % 2 == 0) {
+      cv::Mat depth16;
+      f.depth_m.convertTo(depth16, CV_16U, calibration_.depth_scale);  // saturates, rounds
+      // Depth beyond the 16-bit range would wrap; those pixels are marked invalid instead.
+      depth16.setTo(0, f.depth_m > 65535.0 / calibration_.depth_scale);
+      cv::imencode(".png", depth16, e.depth_png, png_params);
+    } else {
+      cv::imencode(".png", f.bgr, e.rgb_png, png_params);
+    }
+  });
+  for (std::size_t k = 0; k < rig.frames.size(); ++k) {
+    const Frame& f = rig.frames[k];
     auto& s = *streams_.at(f.camera);
     const std::string dir = directory_ + "/" + calibration_.cameras[f.camera].name;
     const std::string stamp = formatTimestamp(f.t);
-    cv::Mat depth16;
-    f.depth_m.convertTo(depth16, CV_16U, calibration_.depth_scale);  // saturates, rounds
-    // Depth beyond the 16-bit range would wrap; those pixels are marked invalid instead.
-    depth16.setTo(0, f.depth_m > 65535.0 / calibration_.depth_scale);
     const std::string depth_rel = "depth/" + stamp + ".png";
     const std::string rgb_rel = "rgb/" + stamp + ".png";
-    if (!cv::imwrite(dir + "/" + depth_rel, depth16, png_params) ||
-        !cv::imwrite(dir + "/" + rgb_rel, f.bgr, png_params))
-      throw std::runtime_error(dir + ": cannot write frame " + stamp);
-    bytes_ += fs::file_size(dir + "/" + depth_rel) + fs::file_size(dir + "/" + rgb_rel);
+    for (const auto& [rel, bytes] : {std::pair{depth_rel, &encoded[k].depth_png},
+                                     std::pair{rgb_rel, &encoded[k].rgb_png}}) {
+      std::ofstream out(dir + "/" + rel, std::ios::binary | std::ios::trunc);
+      out.write(reinterpret_cast<const char*>(bytes->data()), std::streamsize(bytes->size()));
+      if (!out) throw std::runtime_error(dir + "/" + rel + ": cannot write frame");
+      bytes_ += bytes->size();
+    }
     s.depth_txt.stream() << stamp << " " << depth_rel << "\n";
     s.rgb_txt.stream() << stamp << " " << rgb_rel << "\n";
     if (T_world_cam) s.truth.push_back({f.t, T_world_cam->at(f.camera)});

@@ -58,6 +58,7 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
   tbb::parallel_for(0, tiles_y, [&](int ty) {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // camera rays of a 4x4 tile
     alignas(64) RTCRayHit16 packet;
     alignas(64) int valid[16];
     int pixel[16];
