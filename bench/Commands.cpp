@@ -166,6 +166,14 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
   json report;
   report["trajectory"] = trajectoryJson(m, process.value("failed_frames", 0));
   report["trajectory"]["camera"] = cam0;
+  {
+    // The map frame in the world (the alignment detections are taken to the world with).
+    json rows = json::array();
+    for (int r = 0; r < 4; ++r)
+      rows.push_back({m.T_truth_estimate_full(r, 0), m.T_truth_estimate_full(r, 1),
+                      m.T_truth_estimate_full(r, 2), m.T_truth_estimate_full(r, 3)});
+    report["trajectory"]["T_world_map"] = rows;
+  }
 
   // Defects: detections are in the map frame; the trajectory alignment takes them to the world.
   std::vector<DefectPoint> truth_defects, detected;
