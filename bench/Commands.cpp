@@ -1,5 +1,6 @@
 #include "bench/Commands.hpp"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -9,13 +10,16 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "bench/OutputDir.hpp"
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
 #include "core/Metrics.hpp"
+#include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
+#include "sim/TopView.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -311,6 +315,37 @@ int commandScore(const ScoreArgs& args) {
   }
   writeJson(path, report);
   printTable(report);
+  return 0;
+}
+
+int commandScene(const SceneArgs& args) {
+  const Scenario sc = loadScenario(args.scenario, args.sets);
+  if (args.run != "survey" && args.run != "inspection")
+    throw InputError("--run '" + args.run + "': expected survey or inspection");
+  const auto t0 = std::chrono::steady_clock::now();
+  const World world = buildRailWorld(args.run == "survey" ? sc.world : sc.inspectionWorld());
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<std::array<std::uint8_t, 3>> colors;
+  for (const auto& m : world.materials)
+    colors.push_back({std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[0], 1 / 2.2))),
+                      std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[1], 1 / 2.2))),
+                      std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[2], 1 / 2.2)))});
+  writeMeshPly(args.export_ply, world.mesh, colors);
+  std::string png = args.top_view_png;
+  if (png.empty()) png = fs::path(args.export_ply).replace_extension(".png").string();
+  const RayCaster caster(world.mesh);
+  const double length = world.rail.length_m;
+  const double mpp = std::max(0.002, (length + 1.0) / 4000.0);
+  const cv::Mat view = renderTopView(world, caster, -0.5, length + 0.5, -2.0, 2.0, mpp);
+  const std::string tmp = png + ".partial.png";
+  if (!cv::imwrite(tmp, view)) throw std::runtime_error(png + ": cannot write");
+  fs::rename(tmp, png);
+  struct rusage usage;
+  getrusage(RUSAGE_SELF, &usage);
+  std::printf("%s: %zu triangles, %zu vertices, %zu defects; built in %.2f s; peak memory %.0f MB\n"
+              "%s: top view at %.1f mm/pixel\n",
+              args.export_ply.c_str(), world.mesh.triangles.size(), world.mesh.vertices.size(),
+              world.defects.size(), build_s, usage.ru_maxrss / 1024.0, png.c_str(), mpp * 1e3);
   return 0;
 }
 

@@ -28,7 +28,16 @@ struct ScoreArgs {
   double tolerance_m = 0.05;
 };
 
+struct SceneArgs {
+  std::string scenario;
+  std::string export_ply;
+  std::string top_view_png;        ///< default: the PLY's name with .png
+  std::vector<std::string> sets;
+  std::string run = "inspection";  ///< survey (no defects) | inspection
+};
+
 int commandRun(const RunArgs& args);
+int commandScene(const SceneArgs& args);
 int commandSimulate(const SimulateArgs& args);
 int commandProcess(const ProcessArgs& args);
 int commandScore(const ScoreArgs& args);

@@ -2,8 +2,12 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <functional>
+#include <random>
 #include <set>
+#include <tuple>
 #include <sstream>
 
 #include "core/Error.hpp"
@@ -151,6 +155,8 @@ void applySet(YAML::Node& root, const std::string& assignment, const std::string
 RailWorldOptions Scenario::inspectionWorld() const {
   RailWorldOptions w = world;
   w.raised_spikes = raised_spikes;
+  w.missing_spikes = missing_spikes;
+  w.railhead_objects = railhead_objects;
   return w;
 }
 
@@ -190,14 +196,15 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
 
   // World.
   r.choice("world.type", "rail", {"rail"});
-  RailWorldOptions& w = sc.world;
+  RailWorldOptions& w = sc.world;  // defaults are RailWorldOptions' own
   w.seed = sc.seed;
-  w.length_m = r.number("world.length_m", 10.0, 2.0, 2000.0);
-  w.section = r.choice("world.rail_section", "115RE", {"115RE", "136RE"});
-  w.gauge_m = r.number("world.gauge_mm", 1435.0, 1000.0, 1700.0) * 1e-3;
-  w.tie_spacing_m = r.number("world.tie_spacing_in", 19.5, 18.0, 30.0) * 0.0254;
-  w.first_joint_x_m = r.number("world.first_joint_x_m", 4.0, 0.0, 2000.0);
-  w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", 450.0, 0.0, 3000.0);
+  w.length_m = r.number("world.length_m", w.length_m, 2.0, 2000.0);
+  w.section = r.choice("world.rail_section", w.section, {"115RE", "136RE"});
+  w.gauge_m = r.number("world.gauge_mm", w.gauge_m * 1e3, 1000.0, 1700.0) * 1e-3;
+  w.tie_spacing_m = r.number("world.tie_spacing_in", w.tie_spacing_m / 0.0254, 18.0, 30.0) * 0.0254;
+  w.first_joint_x_m = r.number("world.first_joint_x_m", w.first_joint_x_m, 0.0, 2000.0);
+  w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
+  w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", w.ballast_stones_per_m2, 0.0, 5000.0);
 
   // Vehicle, cameras, sensor.
   SimulationOptions& sim = sc.simulation;
@@ -220,42 +227,76 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.max_range_m = r.number("sensor.max_range_m", 4.5, 0.2, 10.0);
   if (k.max_range_m <= k.min_range_m) r.fail("sensor.max_range_m", "must exceed sensor.min_range_m");
 
-  // Defects: an explicit list and/or random ones.
+  // Defects: explicit lists and/or random ones.
   const int tie_count = static_cast<int>(railTiePositions(w).size());
-  const YAML::Node list = r.find("defects.raised_spikes");
-  if (list && !list.IsNull()) {
-    if (!list.IsSequence()) r.fail("defects.raised_spikes", "expected a list");
+  auto parse_list = [&](const std::string& list_key, const std::vector<std::string>& fields,
+                        const std::function<void(Reader&, const std::string&)>& parse_item) {
+    const YAML::Node list = r.find(list_key);
+    if (!list || list.IsNull()) return;
+    if (!list.IsSequence()) r.fail(list_key, "expected a list");
+    std::string known;
+    for (const auto& f : fields) known += (known.empty() ? "" : ", ") + f;
     for (std::size_t i = 0; i < list.size(); ++i) {
-      const std::string key = "defects.raised_spikes[" + std::to_string(i) + "]";
+      const std::string key = list_key + "[" + std::to_string(i) + "]";
       const YAML::Node e = list[i];
-      if (!e.IsMap()) r.fail(key, "expected a map {tie, rail, spike, height_mm}");
-      RaisedSpikeSpec s;
+      if (!e.IsMap()) r.fail(key, "expected a map {" + known + "}");
       for (const auto& kv : e) {
         const std::string f = kv.first.as<std::string>();
-        if (f != "tie" && f != "rail" && f != "spike" && f != "height_mm")
-          r.fail(key + "." + f, "unknown key (known here: tie, rail, spike, height_mm)");
+        if (std::find(fields.begin(), fields.end(), f) == fields.end())
+          r.fail(key + "." + f, "unknown key (known here: " + known + ")");
       }
       Reader item(path, e);
-      s.tie = item.get<int>("tie", -1);
-      if (s.tie < 0 || s.tie >= tie_count)
-        r.fail(key + ".tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
-                                 " (this track has " + std::to_string(tie_count) + " ties)");
-      const std::string rail = item.get<std::string>("rail", "left");
-      if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-      s.rail = rail == "left" ? 0 : 1;
-      const std::string spike = item.get<std::string>("spike", "0");
-      if (spike == "0" || spike == "gauge") s.spike = 0;
-      else if (spike == "1" || spike == "field") s.spike = 1;
-      else r.fail(key + ".spike", "expected 0 (gauge side) or 1 (field side)");
-      s.height_mm = item.get<double>("height_mm", 15.0);
-      if (!(s.height_mm > 0 && s.height_mm <= 100))
-        r.fail(key + ".height_mm", "expected a height in (0, 100] mm");
-      for (const auto& o : sc.raised_spikes)
-        if (o.tie == s.tie && o.rail == s.rail && o.spike == s.spike)
-          r.fail(key, "the same spike is listed twice");
-      sc.raised_spikes.push_back(s);
+      parse_item(item, key);
     }
-  }
+  };
+  auto parse_spike = [&](Reader& item, const std::string& key) {
+    SpikeRef s;
+    s.tie = item.get<int>("tie", -1);
+    if (s.tie < 0 || s.tie >= tie_count)
+      r.fail(key + ".tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
+                               " (this track has " + std::to_string(tie_count) + " ties)");
+    const std::string rail = item.get<std::string>("rail", "left");
+    if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+    s.rail = rail == "left" ? 0 : 1;
+    const std::string spike = item.get<std::string>("spike", "0");
+    if (spike == "0" || spike == "gauge") s.spike = 0;
+    else if (spike == "1" || spike == "field") s.spike = 1;
+    else r.fail(key + ".spike", "expected 0 (gauge side) or 1 (field side)");
+    return s;
+  };
+  std::set<std::tuple<int, int, int>> spikes_used;
+  auto claim = [&](const SpikeRef& s, const std::string& key) {
+    if (!spikes_used.insert({s.tie, s.rail, s.spike}).second)
+      r.fail(key, "the same spike is listed twice");
+  };
+  parse_list("defects.raised_spikes", {"tie", "rail", "spike", "height_mm"},
+             [&](Reader& item, const std::string& key) {
+               const SpikeRef ref = parse_spike(item, key);
+               claim(ref, key);
+               RaisedSpikeSpec s{ref.tie, ref.rail, ref.spike, item.get<double>("height_mm", 15.0)};
+               if (!(s.height_mm > 0 && s.height_mm <= 100))
+                 r.fail(key + ".height_mm", "expected a height in (0, 100] mm");
+               sc.raised_spikes.push_back(s);
+             });
+  parse_list("defects.missing_spikes", {"tie", "rail", "spike"},
+             [&](Reader& item, const std::string& key) {
+               const SpikeRef ref = parse_spike(item, key);
+               claim(ref, key);
+               sc.missing_spikes.push_back(ref);
+             });
+  parse_list("defects.railhead_objects", {"x_m", "rail", "size_mm"},
+             [&](Reader& item, const std::string& key) {
+               RailheadObjectSpec o;
+               o.x_m = item.get<double>("x_m", -1.0);
+               if (!(o.x_m >= 0 && o.x_m <= w.length_m))
+                 r.fail(key + ".x_m", "expected a position on the track, 0.." + std::to_string(w.length_m));
+               const std::string rail = item.get<std::string>("rail", "left");
+               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+               o.rail = rail == "left" ? 0 : 1;
+               o.size_mm = item.get<double>("size_mm", 40.0);
+               if (!(o.size_mm >= 5 && o.size_mm <= 200)) r.fail(key + ".size_mm", "expected 5..200 mm");
+               sc.railhead_objects.push_back(o);
+             });
   RandomDefectOptions rnd;
   rnd.count = r.integer("defects.random.count", 0, 0, 10000);
   rnd.seed = r.get<std::uint64_t>("defects.random.seed", sc.seed + 1000);
@@ -265,8 +306,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     rnd.types.clear();
     for (const auto& t : types) {
       const std::string name = t.as<std::string>();
-      if (name != "raised_spike")
-        r.fail("defects.random.types", "'" + name + "' is not available yet (available: raised_spike)");
+      if (name != "raised_spike" && name != "missing_spike")
+        r.fail("defects.random.types",
+               "'" + name + "' is not available yet (available: raised_spike, missing_spike)");
       rnd.types.push_back(name);
     }
   }
@@ -280,17 +322,19 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       r.fail("defects.random.height_mm", "expected 0 < min <= max <= 100");
   }
   if (rnd.count > 0) {
-    // Random spikes are drawn distinct from each other and from the explicit ones.
-    const std::size_t explicit_count = sc.raised_spikes.size();
-    for (const auto& s : randomRaisedSpikes(rnd.count + static_cast<int>(explicit_count), rnd.seed,
-                                            rnd.height_min_mm, rnd.height_max_mm, tie_count)) {
-      if (sc.raised_spikes.size() == explicit_count + static_cast<std::size_t>(rnd.count)) break;
-      bool duplicate = false;
-      for (std::size_t i = 0; i < explicit_count; ++i) {
-        const auto& o = sc.raised_spikes[i];
-        duplicate |= o.tie == s.tie && o.rail == s.rail && o.spike == s.spike;
-      }
-      if (!duplicate) sc.raised_spikes.push_back(s);
+    // Random defects: spikes drawn distinct from each other and from the listed ones; the
+    // types take turns in the order given.
+    std::vector<SpikeRef> taken;
+    for (const auto& [tie, rail, spike] : spikes_used) taken.push_back({tie, rail, spike});
+    std::mt19937_64 heights(rnd.seed ^ 0x68656967687473ULL);  // "heights"
+    std::uniform_real_distribution<double> height(rnd.height_min_mm, rnd.height_max_mm);
+    const auto picks = randomSpikes(rnd.count, rnd.seed, tie_count, taken);
+    for (std::size_t i = 0; i < picks.size(); ++i) {
+      const std::string& type = rnd.types[i % rnd.types.size()];
+      if (type == "raised_spike")
+        sc.raised_spikes.push_back({picks[i].tie, picks[i].rail, picks[i].spike, height(heights)});
+      else
+        sc.missing_spikes.push_back(picks[i]);
     }
   }
 

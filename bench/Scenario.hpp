@@ -26,6 +26,8 @@ struct Scenario {
   std::uint64_t seed = 1;
   RailWorldOptions world;                ///< without defects (the survey's world)
   std::vector<RaisedSpikeSpec> raised_spikes;  ///< explicit and random, resolved
+  std::vector<SpikeRef> missing_spikes;        ///< explicit and random, resolved
+  std::vector<RailheadObjectSpec> railhead_objects;
   SimulationOptions simulation;          ///< survey run; the inspection run differs by the below
   double inspection_start_offset_m = 0.03;
   PipelineOptions pipeline;

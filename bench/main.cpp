@@ -31,6 +31,15 @@ int main(int argc, char** argv) {
   c_proc->add_option("--out", proc.out, "output directory")->required();
   c_proc->add_option("--prior-map", proc.prior_map, "prior map (PLY with normals) to localise in and compare with");
 
+  SceneArgs scene;
+  auto* c_scene = app.add_subcommand("scene", "build a scenario's world and export it (PLY + top view PNG)");
+  c_scene->add_option("scenario", scene.scenario, "scenario YAML")->required();
+  c_scene->add_option("--export", scene.export_ply, "world mesh as binary PLY")->required();
+  c_scene->add_option("--top-view", scene.top_view_png, "top view PNG (default: beside the PLY)");
+  c_scene->add_option("--set", scene.sets, "override a scenario key: key=value");
+  c_scene->add_option("--run", scene.run, "survey (no defects) or inspection (default)")
+      ->check(CLI::IsMember({"survey", "inspection"}));
+
   ScoreArgs score;
   auto* c_score = app.add_subcommand("score", "score a process output against a dataset's truth");
   c_score->add_option("dir", score.dir, "output directory of process or run")->required();
@@ -48,6 +57,7 @@ int main(int argc, char** argv) {
     if (*c_sim) return commandSimulate(sim);
     if (*c_proc) return commandProcess(proc);
     if (*c_score) return commandScore(score);
+    if (*c_scene) return commandScene(scene);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

@@ -3,6 +3,7 @@ add_library(scanbench_core
   Calibration.cpp
   CameraModel.cpp
   ChangeDetector.cpp
+  MeshIo.cpp
   Metrics.cpp
   OrganizedCloud.cpp
   Pipeline.cpp

@@ -36,6 +36,8 @@ RailProfile build(const std::string& name, const Dimensions& d) {
   const double z_head_side_bottom = d.height - d.head_depth;
   const double z_under_root = z_head_side_bottom - (hh - hw - fillet) / 4.0;
   add(hw, z_under_root - 1.2 * fillet);
+  p.fishing_bottom_m = z_flange_root + 1.2 * fillet;
+  p.fishing_top_m = z_under_root - 1.2 * fillet;
   add(hw + 0.3 * fillet, z_under_root - 0.6 * fillet);
   add(hw + fillet, z_under_root);
   add(hh, z_head_side_bottom);

@@ -16,6 +16,8 @@ struct RailProfile {
   double base_width_m = 0.0;
   double web_thickness_m = 0.0;
   double base_edge_thickness_m = 0.0;   ///< thickness of the base flange at its edge
+  double fishing_bottom_m = 0.0;        ///< top of the base where it meets the web (z)
+  double fishing_top_m = 0.0;           ///< underside of the head where it meets the web (z)
   std::vector<Eigen::Vector2d> vertices;
   std::vector<bool> is_head;
 };

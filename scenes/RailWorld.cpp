@@ -43,6 +43,8 @@ std::vector<Material> railMaterials() {
       {"ballast_stone_dark", {0.30f, 0.29f, 0.28f}, 0.35f, 0.25f},
       {"ballast_stone_warm", {0.50f, 0.42f, 0.36f}, 0.45f, 0.25f},
       {"ballast_stone_light", {0.62f, 0.61f, 0.58f}, 0.55f, 0.25f},
+      {"joint_bar", {0.30f, 0.20f, 0.14f}, 0.30f, 0.30f},
+      {"foreign_object", {0.55f, 0.50f, 0.42f}, 0.50f, 0.25f},
   };
 }
 
@@ -60,6 +62,20 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   if (!(stone_min_m > 0 && stone_max_m >= stone_min_m)) return fail("stone sizes: 0 < min <= max");
   if (ballast_stones_per_m2 < 0) return fail("ballast_stones_per_m2 must be >= 0");
   const int ties = static_cast<int>(railTiePositions(*this).size());
+  auto check_spike = [&](const SpikeRef& s, const char* what) {
+    if (s.tie < 0 || s.tie >= ties)
+      return fail(std::string(what) + " tie " + std::to_string(s.tie) + " outside 0.." + std::to_string(ties - 1));
+    if (s.rail < 0 || s.rail > 1 || s.spike < 0 || s.spike > 1)
+      return fail(std::string(what) + ": rail must be 0/1 and spike 0/1");
+    return true;
+  };
+  for (const auto& s : missing_spikes)
+    if (!check_spike(s, "missing spike")) return false;
+  for (const auto& o : railhead_objects) {
+    if (!(o.x_m >= 0 && o.x_m <= length_m)) return fail("railhead object x_m outside the track");
+    if (o.rail < 0 || o.rail > 1) return fail("railhead object rail must be left or right");
+    if (!(o.size_mm >= 5 && o.size_mm <= 200)) return fail("railhead object size_mm must be in [5, 200]");
+  }
   for (const auto& s : raised_spikes) {
     if (s.tie < 0 || s.tie >= ties)
       return fail("raised spike tie " + std::to_string(s.tie) + " outside 0.." + std::to_string(ties - 1));
@@ -78,21 +94,39 @@ std::vector<double> railTiePositions(const RailWorldOptions& o) {
   return x;
 }
 
-std::vector<RaisedSpikeSpec> randomRaisedSpikes(int count, std::uint64_t seed, double min_mm,
-                                                double max_mm, int tie_count) {
+std::vector<SpikeRef> randomSpikes(int count, std::uint64_t seed, int tie_count,
+                                   const std::vector<SpikeRef>& exclude) {
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<int> tie(0, tie_count - 1), bit(0, 1);
-  std::uniform_real_distribution<double> height(min_mm, max_mm);
   std::set<std::tuple<int, int, int>> used;
-  std::vector<RaisedSpikeSpec> out;
-  const int possible = tie_count * 4;
+  for (const auto& e : exclude) used.insert({e.tie, e.rail, e.spike});
+  std::vector<SpikeRef> out;
+  const int possible = tie_count * 4 - static_cast<int>(used.size());
   while (static_cast<int>(out.size()) < std::min(count, possible)) {
-    RaisedSpikeSpec s{tie(rng), bit(rng), bit(rng), 0.0};
-    s.height_mm = height(rng);
+    SpikeRef s{tie(rng), bit(rng), bit(rng)};
     if (used.insert({s.tie, s.rail, s.spike}).second) out.push_back(s);
   }
   return out;
 }
+
+namespace {
+
+/// A hexagonal prism (bolt head or nut) across `width_m` flats, `height_m` long along the
+/// world's y axis, centred at `centre`.
+void addHexAlongY(TriangleMesh& mesh, const Eigen::Vector3d& centre, double width_m,
+                  double height_m, std::uint16_t material) {
+  std::vector<Eigen::Vector2d> hex;
+  const double r = width_m / std::sqrt(3.0);
+  for (int k = 0; k < 6; ++k) hex.emplace_back(r * std::cos(k * M_PI / 3), r * std::sin(k * M_PI / 3));
+  TriangleMesh prism;
+  addExtrusion(prism, hex, -height_m / 2, height_m / 2, 0, 0, std::vector<std::uint16_t>(6, material), material);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(centre);
+  T.rotate(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));  // extrusion x -> world y
+  mesh.append(prism, T);
+}
+
+}  // namespace
 
 World buildRailWorld(const RailWorldOptions& o) {
   std::string error;
@@ -130,6 +164,27 @@ World buildRailWorld(const RailWorldOptions& o) {
       addExtrusion(mesh, profile.vertices, cuts[k], cuts[k + 1], g.rail_center_y_m[r],
                    kPlateThickness, edge_material, kRailWeb);
 
+  // Joint bars (24 in, 4 bolts) on both sides of the web at every joint; bolt heads on the
+  // field side, nuts on the gauge side.
+  if (o.joint_bars) {
+    constexpr double kBarLength = 24 * kIn, kBarThickness = 0.025;
+    const double z0 = kPlateThickness + profile.fishing_bottom_m + 0.004;
+    const double z1 = kPlateThickness + profile.fishing_top_m - 0.004;
+    for (double j : g.joint_x_m)
+      for (int r = 0; r < 2; ++r)
+        for (double side : {-1.0, 1.0}) {
+          const double y = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness / 2);
+          Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+          T.translate(Eigen::Vector3d(j, y, (z0 + z1) / 2));
+          addBox(mesh, T, {kBarLength / 2, kBarThickness / 2, (z1 - z0) / 2}, kJointBar);
+          const bool field = side * g.rail_center_y_m[r] > 0;
+          const double outer = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness + 0.008);
+          for (double bx : {-7.5 * kIn, -2.5 * kIn, 2.5 * kIn, 7.5 * kIn})
+            addHexAlongY(mesh, {j + bx, outer, (z0 + z1) / 2}, field ? 1.5 * kIn : 1.25 * kIn,
+                         field ? 0.016 : 0.022, kJointBar);
+        }
+  }
+
   // Ties, plates and spikes.
   std::mt19937_64 rng(o.seed ^ 0x7370696b65730000ULL);  // "spikes"
   std::uniform_real_distribution<double> skew(-o.tie_skew_deg, o.tie_skew_deg);
@@ -145,6 +200,8 @@ World buildRailWorld(const RailWorldOptions& o) {
       T_plate.translate(Eigen::Vector3d(x, yr, kPlateThickness / 2));
       addBox(mesh, T_plate, {kPlateWidth / 2, kPlateLength / 2, kPlateThickness / 2}, kTiePlate);
       for (int s = 0; s < 2; ++s) {
+        bool missing = false;
+        for (const auto& m : o.missing_spikes) missing |= m.tie == int(t) && m.rail == r && m.spike == s;
         // Gauge side points to the track centre; the head's lip overhangs the rail base.
         const double side = (s == 0 ? -1.0 : 1.0) * (yr > 0 ? 1.0 : -1.0);
         const double shank_y = yr + side * (profile.base_width_m / 2 + kShank / 2 + 0.001);
@@ -153,12 +210,24 @@ World buildRailWorld(const RailWorldOptions& o) {
         for (const auto& spec : o.raised_spikes)
           if (spec.tie == int(t) && spec.rail == r && spec.spike == s) raise = spec.height_mm * 1e-3;
         const double head_bottom = kPlateThickness + profile.base_edge_thickness_m + raise;
+        const double head_y_nominal = shank_y - side * (kHeadLength - kShank) / 2;
+        if (missing) {
+          TrueDefect d;
+          d.id = static_cast<int>(world.defects.size());
+          d.type = "missing_spike";
+          d.position = {sx, head_y_nominal, head_bottom + kHeadHeight};
+          d.tie = static_cast<int>(t);
+          d.rail = r;
+          d.spike = s;
+          world.defects.push_back(d);
+          continue;
+        }
         const double shank_top = head_bottom + 0.002;
         const double shank_bottom = kPlateThickness - kShankDepth + raise;
         Eigen::Isometry3d T_shank = Eigen::Isometry3d::Identity();
         T_shank.translate(Eigen::Vector3d(sx, shank_y, (shank_top + shank_bottom) / 2));
         addBox(mesh, T_shank, {kShank / 2, kShank / 2, (shank_top - shank_bottom) / 2}, kSpike);
-        const double head_y = shank_y - side * (kHeadLength - kShank) / 2;
+        const double head_y = head_y_nominal;
         Eigen::Isometry3d T_head = Eigen::Isometry3d::Identity();
         T_head.translate(Eigen::Vector3d(sx, head_y, head_bottom + kHeadHeight / 2));
         addBox(mesh, T_head, {kHeadWidth / 2, kHeadLength / 2, kHeadHeight / 2}, kSpike);
@@ -174,6 +243,24 @@ World buildRailWorld(const RailWorldOptions& o) {
           world.defects.push_back(d);
         }
       }
+    }
+  }
+
+  // Foreign objects: stones lying on a railhead.
+  {
+    std::mt19937_64 object_rng(o.seed ^ 0x6f626a6563747300ULL);  // "objects"
+    for (const auto& obj : o.railhead_objects) {
+      const double size = obj.size_mm * 1e-3;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translate(Eigen::Vector3d(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size));
+      addStone(mesh, T, size, object_rng, kForeignObject);
+      TrueDefect d;
+      d.id = static_cast<int>(world.defects.size());
+      d.type = "foreign_object";
+      d.position = {obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size};
+      d.height_mm = (d.position.z() - g.rail_top_z_m) * 1e3 + obj.size_mm * 0.4;
+      d.rail = obj.rail;
+      world.defects.push_back(d);
     }
   }
 

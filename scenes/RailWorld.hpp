@@ -18,6 +18,20 @@ struct RaisedSpikeSpec {
   double height_mm = 10.0;
 };
 
+/// One cut spike: tie index, rail (0 left, 1 right), spike (0 gauge side, 1 field side).
+struct SpikeRef {
+  int tie = 0;
+  int rail = 0;
+  int spike = 0;
+};
+
+/// A foreign object (a ballast stone) lying on a railhead at x.
+struct RailheadObjectSpec {
+  double x_m = 0.0;
+  int rail = 0;
+  double size_mm = 40.0;
+};
+
 struct RailWorldOptions {
   std::uint64_t seed = 1;
   double length_m = 10.0;
@@ -29,27 +43,30 @@ struct RailWorldOptions {
   double rail_length_m = 11.887;        ///< 39 ft between joints
   double first_joint_x_m = 4.0;
   double joint_gap_m = 0.006;
-  double ballast_stones_per_m2 = 450.0;
+  double ballast_stones_per_m2 = 1500.0;  ///< covers the cribs (seen in `scanbench scene`)
   double stone_min_m = 0.019;           ///< gradation 3/4 in ...
   double stone_max_m = 0.0635;          ///< ... 2.5 in
+  bool joint_bars = true;               ///< 24 in bars with 4 bolts at every joint
   std::vector<RaisedSpikeSpec> raised_spikes;
+  std::vector<SpikeRef> missing_spikes;
+  std::vector<RailheadObjectSpec> railhead_objects;
   bool IsValid(std::string* error) const;
 };
 
 /// Tie centres along x (deterministic from the seed).
 std::vector<double> railTiePositions(const RailWorldOptions& options);
 
-/// `count` distinct raised spikes at random ties/rails/sides with heights uniform in
-/// [min_mm, max_mm], from `seed`.
-std::vector<RaisedSpikeSpec> randomRaisedSpikes(int count, std::uint64_t seed, double min_mm,
-                                                double max_mm, int tie_count);
+/// `count` distinct spikes (none of `exclude`) from `seed`.
+std::vector<SpikeRef> randomSpikes(int count, std::uint64_t seed, int tie_count,
+                                   const std::vector<SpikeRef>& exclude = {});
 
 /// Builds the world; throws std::invalid_argument on invalid options.
 World buildRailWorld(const RailWorldOptions& options);
 
 /// Material ids of the rail world.
 enum RailMaterial : std::uint16_t {
-  kRailHead = 0, kRailWeb, kTie, kTiePlate, kSpike, kBallastBed, kStone0, kStone1, kStone2, kStone3
+  kRailHead = 0, kRailWeb, kTie, kTiePlate, kSpike, kBallastBed, kStone0, kStone1, kStone2, kStone3,
+  kJointBar, kForeignObject
 };
 
 }  // namespace scanbench

@@ -18,6 +18,8 @@ defects:
     - {tie: 4, rail: left, spike: 0, height_mm: 20}
     - {tie: 7, rail: right, spike: 1, height_mm: 12}
     - {tie: 11, rail: left, spike: 1, height_mm: 15}
+  railhead_objects:
+    - {x_m: 5.0, rail: left, size_mm: 40}     # a ballast stone on the railhead
   random:
     count: 2
     seed: 3

@@ -4,6 +4,7 @@ add_library(scanbench_sim
   RailRig.cpp
   RayCaster.cpp
   RunSimulator.cpp
+  TopView.cpp
 )
 target_link_libraries(scanbench_sim
   PUBLIC scanbench_scenes scanbench_core

@@ -100,8 +100,8 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
 
 namespace scanbench {
 
-float RayCaster::castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
-                         float max_range) const {
+RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                             float max_range) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
@@ -120,7 +120,12 @@ float RayCaster::castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& d
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene_, &context, &rh);
-  return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? 0.0f : rh.ray.tfar;
+  RayHit hit;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return hit;
+  hit.range = rh.ray.tfar;
+  hit.normal = Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
+  hit.triangle = rh.hit.primID;
+  return hit;
 }
 
 }  // namespace scanbench

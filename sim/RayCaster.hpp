@@ -32,7 +32,12 @@ class RayCaster {
                  int width, int height, float max_range, std::vector<RayHit>& hits) const;
   /// Range of the first hit along one unit ray, 0 if none within max_range.
   float castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
-                float max_range) const;
+                float max_range) const {
+    return castRayHit(origin, direction, max_range).range;
+  }
+  /// The first hit along one unit ray (range 0 if none within max_range).
+  RayHit castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
+                    float max_range) const;
 
  private:
   RTCDeviceTy* device_ = nullptr;

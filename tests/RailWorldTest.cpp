@@ -102,17 +102,65 @@ TEST(RailWorld, GeometryAndRaisedSpikeTruth) {
   EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
 }
 
-TEST(RailWorld, RandomRaisedSpikesAreDistinctAndSeeded) {
-  const auto a = randomRaisedSpikes(30, 5, 10, 30, 20);
-  const auto b = randomRaisedSpikes(30, 5, 10, 30, 20);
+TEST(RailWorld, RandomSpikesAreDistinctSeededAndAvoidExcluded) {
+  const std::vector<SpikeRef> exclude = {{3, 0, 0}, {4, 1, 1}};
+  const auto a = randomSpikes(30, 5, 20, exclude);
+  const auto b = randomSpikes(30, 5, 20, exclude);
   ASSERT_EQ(a.size(), 30u);
   for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].tie, b[i].tie);
-    EXPECT_GE(a[i].height_mm, 10);
-    EXPECT_LE(a[i].height_mm, 30);
+    EXPECT_EQ(a[i].spike, b[i].spike);
+    for (const auto& e : exclude)
+      EXPECT_FALSE(a[i].tie == e.tie && a[i].rail == e.rail && a[i].spike == e.spike);
     for (std::size_t j = 0; j < i; ++j)
       EXPECT_FALSE(a[i].tie == a[j].tie && a[i].rail == a[j].rail && a[i].spike == a[j].spike);
   }
+  EXPECT_EQ(randomSpikes(100, 5, 2).size(), 8u);  // only 2 ties x 2 rails x 2 spikes exist
+}
+
+TEST(RailWorld, MissingSpikeAndRailheadObjectTruth) {
+  RailWorldOptions o;
+  o.length_m = 4.0;
+  o.seed = 8;
+  o.ballast_stones_per_m2 = 0;
+  const World plain = buildRailWorld(o);
+  o.missing_spikes = {{2, 0, 1}};
+  o.railhead_objects = {{2.5, 1, 40.0}};
+  const World w = buildRailWorld(o);
+  ASSERT_EQ(w.defects.size(), 2u);
+  EXPECT_EQ(w.defects[0].type, "missing_spike");
+  EXPECT_EQ(w.defects[1].type, "foreign_object");
+  // The missing spike's shank and head (2 boxes of 12 triangles) are gone; the object is a
+  // 20-face stone.
+  EXPECT_EQ(w.mesh.triangles.size(), plain.mesh.triangles.size() - 24 + 20);
+  EXPECT_NEAR(w.defects[0].position.x(), w.rail.tie_x_m[2] + 0.045, 1e-9);
+  EXPECT_GT(w.defects[0].position.y(), w.rail.rail_center_y_m[0]);  // field side of the left rail
+  EXPECT_NEAR(w.defects[1].position.y(), w.rail.rail_center_y_m[1], 1e-9);
+  EXPECT_GT(w.defects[1].position.z(), w.rail.rail_top_z_m);
+}
+
+TEST(RailWorld, JointBarsSitInTheFishingSpace) {
+  RailWorldOptions o;
+  o.length_m = 6.0;
+  o.ballast_stones_per_m2 = 0;
+  o.first_joint_x_m = 3.0;
+  o.joint_bars = false;
+  const World bare = buildRailWorld(o);
+  o.joint_bars = true;
+  const World barred = buildRailWorld(o);
+  // 2 rails x 2 bars (12 triangles) and 8 hex bolt ends (6 sides x 2 + 2 caps x 4 = 20).
+  EXPECT_EQ(barred.mesh.triangles.size() - bare.mesh.triangles.size(), 4u * (12 + 4 * 20));
+  const RailProfile p = makeRailProfile("115RE");
+  float zmin = 1e9f, zmax = -1e9f;
+  for (std::size_t t = 0; t < barred.mesh.triangles.size(); ++t) {
+    if (barred.mesh.materials[t] != kJointBar) continue;
+    for (int k = 0; k < 3; ++k) {
+      zmin = std::min(zmin, barred.mesh.vertices[barred.mesh.triangles[t][k]].z());
+      zmax = std::max(zmax, barred.mesh.vertices[barred.mesh.triangles[t][k]].z());
+    }
+  }
+  EXPECT_GT(zmin, 0.75 * 0.0254 + p.fishing_bottom_m - 1e-6);
+  EXPECT_LT(zmax, 0.75 * 0.0254 + p.fishing_top_m + 1e-6);
 }
 
 }  // namespace
