@@ -157,6 +157,7 @@ RailWorldOptions Scenario::inspectionWorld() const {
   w.raised_spikes = raised_spikes;
   w.missing_spikes = missing_spikes;
   w.railhead_objects = railhead_objects;
+  w.vegetation = vegetation;
   return w;
 }
 
@@ -204,6 +205,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   w.tie_spacing_m = r.number("world.tie_spacing_in", w.tie_spacing_m / 0.0254, 18.0, 30.0) * 0.0254;
   w.first_joint_x_m = r.number("world.first_joint_x_m", w.first_joint_x_m, 0.0, 2000.0);
   w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
+  w.grass_tufts_per_m2 = r.number("world.grass_tufts_per_m2", w.grass_tufts_per_m2, 0.0, 200.0);
   w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", w.ballast_stones_per_m2, 0.0, 5000.0);
 
   // Vehicle, cameras, sensor.
@@ -264,6 +266,18 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     else r.fail(key + ".spike", "expected 0 (gauge side) or 1 (field side)");
     return s;
   };
+  parse_list("defects.vegetation", {"x_m", "y_m", "height_mm"},
+             [&](Reader& item, const std::string& key) {
+               VegetationSpec v;
+               v.x_m = item.get<double>("x_m", -1.0);
+               if (!(v.x_m >= 0 && v.x_m <= w.length_m))
+                 r.fail(key + ".x_m", "expected a position on the track, 0.." + std::to_string(w.length_m));
+               v.y_m = item.get<double>("y_m", 0.0);
+               if (!(std::abs(v.y_m) <= 2.0)) r.fail(key + ".y_m", "expected -2..2 m across the track");
+               v.height_mm = item.get<double>("height_mm", 100.0);
+               if (!(v.height_mm >= 10 && v.height_mm <= 1000)) r.fail(key + ".height_mm", "expected 10..1000 mm");
+               sc.vegetation.push_back(v);
+             });
   std::set<std::tuple<int, int, int>> spikes_used;
   auto claim = [&](const SpikeRef& s, const std::string& key) {
     if (!spikes_used.insert({s.tie, s.rail, s.spike}).second)

@@ -28,6 +28,7 @@ struct Scenario {
   std::vector<RaisedSpikeSpec> raised_spikes;  ///< explicit and random, resolved
   std::vector<SpikeRef> missing_spikes;        ///< explicit and random, resolved
   std::vector<RailheadObjectSpec> railhead_objects;
+  std::vector<VegetationSpec> vegetation;
   SimulationOptions simulation;          ///< survey run; the inspection run differs by the below
   double inspection_start_offset_m = 0.03;
   PipelineOptions pipeline;

@@ -45,6 +45,8 @@ std::vector<Material> railMaterials() {
       {"ballast_stone_light", {0.62f, 0.61f, 0.58f}, 0.55f, 0.25f},
       {"joint_bar", {0.30f, 0.20f, 0.14f}, 0.30f, 0.30f},
       {"foreign_object", {0.55f, 0.50f, 0.42f}, 0.50f, 0.25f},
+      // Leaves reflect strongly in the near infrared (the red edge), weakly in visible red.
+      {"vegetation", {0.16f, 0.38f, 0.10f}, 0.60f, 0.30f},
   };
 }
 
@@ -71,6 +73,12 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   };
   for (const auto& s : missing_spikes)
     if (!check_spike(s, "missing spike")) return false;
+  if (grass_tufts_per_m2 < 0 || grass_tufts_per_m2 > 200) return fail("grass_tufts_per_m2 must be in [0, 200]");
+  for (const auto& v : vegetation) {
+    if (!(v.x_m >= 0 && v.x_m <= length_m && std::abs(v.y_m) <= 2.0))
+      return fail("vegetation must stand on the track (0 <= x <= length, |y| <= 2 m)");
+    if (!(v.height_mm >= 10 && v.height_mm <= 1000)) return fail("vegetation height_mm must be in [10, 1000]");
+  }
   for (const auto& o : railhead_objects) {
     if (!(o.x_m >= 0 && o.x_m <= length_m)) return fail("railhead object x_m outside the track");
     if (o.rail < 0 || o.rail > 1) return fail("railhead object rail must be left or right");
@@ -124,6 +132,23 @@ void addHexAlongY(TriangleMesh& mesh, const Eigen::Vector3d& centre, double widt
   T.translate(centre);
   T.rotate(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));  // extrusion x -> world y
   mesh.append(prism, T);
+}
+
+/// A tuft of `blades` grass blades (thin triangles) rooted around `root`, up to `height_m` tall;
+/// returns the highest blade tip.
+Eigen::Vector3d addTuft(TriangleMesh& mesh, const Eigen::Vector3d& root, double height_m,
+                        int blades, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0), h(0.5, 1.0), a(-M_PI, M_PI);
+  Eigen::Vector3d top = root;
+  for (int b = 0; b < blades; ++b) {
+    const Eigen::Vector3d base = root + Eigen::Vector3d(0.02 * u(rng), 0.02 * u(rng), 0.0);
+    const double angle = a(rng), len = height_m * h(rng), width = 0.004;
+    const Eigen::Vector3d side(std::cos(angle) * width, std::sin(angle) * width, 0.0);
+    const Eigen::Vector3d tip = base + Eigen::Vector3d(0.3 * len * u(rng), 0.3 * len * u(rng), len);
+    mesh.addTriangle(mesh.addVertex(base - side), mesh.addVertex(base + side), mesh.addVertex(tip), kVegetation);
+    if (tip.z() > top.z()) top = tip;
+  }
+  return top;
 }
 
 }  // namespace
@@ -253,14 +278,43 @@ World buildRailWorld(const RailWorldOptions& o) {
       const double size = obj.size_mm * 1e-3;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translate(Eigen::Vector3d(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size));
+      const std::size_t first_vertex = mesh.vertices.size();
       addStone(mesh, T, size, object_rng, kForeignObject);
+      // Its truth is its highest vertex: a point on its surface that a camera can see.
+      Eigen::Vector3f top = mesh.vertices[first_vertex];
+      for (std::size_t i = first_vertex; i < mesh.vertices.size(); ++i)
+        if (mesh.vertices[i].z() > top.z()) top = mesh.vertices[i];
       TrueDefect d;
       d.id = static_cast<int>(world.defects.size());
       d.type = "foreign_object";
-      d.position = {obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size};
-      d.height_mm = (d.position.z() - g.rail_top_z_m) * 1e3 + obj.size_mm * 0.4;
+      d.position = top.cast<double>();
+      d.height_mm = (d.position.z() - g.rail_top_z_m) * 1e3;
       d.rail = obj.rail;
       world.defects.push_back(d);
+    }
+  }
+
+  // Vegetation: weeds as defects, grass tufts as background.
+  {
+    std::mt19937_64 grass(o.seed ^ 0x6772617373000000ULL);  // "grass"
+    for (const auto& v : o.vegetation) {
+      const Eigen::Vector3d root(v.x_m, v.y_m, std::abs(v.y_m) < kTieLength / 2 ? 0.0 : bedHeight(v.y_m));
+      TrueDefect d;
+      d.id = static_cast<int>(world.defects.size());
+      d.type = "vegetation";
+      d.position = addTuft(mesh, root, v.height_mm * 1e-3, 40, grass);
+      d.height_mm = (d.position.z() - root.z()) * 1e3;
+      world.defects.push_back(d);
+    }
+    std::uniform_real_distribution<double> gx(-0.3, o.length_m + 0.3), gy(-2.0, 2.0), gh(0.03, 0.12);
+    const long tufts = std::lround((o.length_m + 0.6) * 4.0 * o.grass_tufts_per_m2);
+    for (long k = 0; k < tufts; ++k) {
+      const double x = gx(grass), y = gy(grass), height = gh(grass);
+      // Grass grows in the cribs and on the shoulders, not through the ties.
+      bool on_tie = false;
+      if (std::abs(y) < kTieLength / 2)
+        for (double tx : g.tie_x_m) on_tie |= std::abs(tx - x) < kTieWidth / 2;
+      if (!on_tie) addTuft(mesh, {x, y, bedHeight(y) + 0.02}, height, 8, grass);
     }
   }
 

@@ -32,6 +32,13 @@ struct RailheadObjectSpec {
   double size_mm = 40.0;
 };
 
+/// A weed growing at (x, y): a dense tuft of blades up to `height_mm`.
+struct VegetationSpec {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double height_mm = 100.0;
+};
+
 struct RailWorldOptions {
   std::uint64_t seed = 1;
   double length_m = 10.0;
@@ -47,9 +54,11 @@ struct RailWorldOptions {
   double stone_min_m = 0.019;           ///< gradation 3/4 in ...
   double stone_max_m = 0.0635;          ///< ... 2.5 in
   bool joint_bars = true;               ///< 24 in bars with 4 bolts at every joint
+  double grass_tufts_per_m2 = 0.0;      ///< background vegetation in cribs and shoulders
   std::vector<RaisedSpikeSpec> raised_spikes;
   std::vector<SpikeRef> missing_spikes;
   std::vector<RailheadObjectSpec> railhead_objects;
+  std::vector<VegetationSpec> vegetation;   ///< vegetation growth (defects)
   bool IsValid(std::string* error) const;
 };
 
@@ -66,7 +75,7 @@ World buildRailWorld(const RailWorldOptions& options);
 /// Material ids of the rail world.
 enum RailMaterial : std::uint16_t {
   kRailHead = 0, kRailWeb, kTie, kTiePlate, kSpike, kBallastBed, kStone0, kStone1, kStone2, kStone3,
-  kJointBar, kForeignObject
+  kJointBar, kForeignObject, kVegetation
 };
 
 }  // namespace scanbench

@@ -50,10 +50,10 @@ void writeTruth(const World& world, const std::vector<int>& observed_frames,
     nlohmann::json j = {{"id", d.id}, {"type", d.type},
                         {"x", d.position.x()}, {"y", d.position.y()}, {"z", d.position.z()},
                         {"observed_frames", observed_frames[&d - world.defects.data()]}};
-    if (d.type == "raised_spike") {
-      j["height_mm"] = d.height_mm;
+    if (d.height_mm != 0) j["height_mm"] = d.height_mm;
+    if (d.rail >= 0) j["rail"] = d.rail == 0 ? "left" : "right";
+    if (d.tie >= 0) {
       j["tie"] = d.tie;
-      j["rail"] = d.rail == 0 ? "left" : "right";
       j["spike"] = d.spike;
     }
     defects.push_back(j);

@@ -135,8 +135,27 @@ TEST(RailWorld, MissingSpikeAndRailheadObjectTruth) {
   EXPECT_EQ(w.mesh.triangles.size(), plain.mesh.triangles.size() - 24 + 20);
   EXPECT_NEAR(w.defects[0].position.x(), w.rail.tie_x_m[2] + 0.045, 1e-9);
   EXPECT_GT(w.defects[0].position.y(), w.rail.rail_center_y_m[0]);  // field side of the left rail
-  EXPECT_NEAR(w.defects[1].position.y(), w.rail.rail_center_y_m[1], 1e-9);
-  EXPECT_GT(w.defects[1].position.z(), w.rail.rail_top_z_m);
+  EXPECT_NEAR(w.defects[1].position.x(), 2.5, 0.03);
+  EXPECT_NEAR(w.defects[1].position.y(), w.rail.rail_center_y_m[1], 0.03);
+  EXPECT_GT(w.defects[1].height_mm, 5.0);   // its top stands above the railhead ...
+  EXPECT_LT(w.defects[1].height_mm, 40.0);  // ... by less than its size
+}
+
+TEST(RailWorld, VegetationTruthIsTheTuftTop) {
+  RailWorldOptions o;
+  o.length_m = 3.0;
+  o.ballast_stones_per_m2 = 0;
+  o.vegetation = {{1.7, -1.0, 150.0}};
+  const World w = buildRailWorld(o);
+  ASSERT_EQ(w.defects.size(), 1u);
+  const TrueDefect& d = w.defects[0];
+  EXPECT_EQ(d.type, "vegetation");
+  EXPECT_NEAR(d.position.x(), 1.7, 0.07);
+  EXPECT_NEAR(d.position.y(), -1.0, 0.07);
+  EXPECT_GT(d.height_mm, 75.0);   // blades are 0.5-1.0 of the height ...
+  EXPECT_LE(d.height_mm, 150.0);  // ... and never taller
+  o.vegetation = {{1.7, -3.0, 150.0}};
+  EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
 }
 
 TEST(RailWorld, JointBarsSitInTheFishingSpace) {
