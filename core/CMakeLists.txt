@@ -10,6 +10,7 @@ add_library(scanbench_core
   PointMap.cpp
   Pose.cpp
   Registration.cpp
+  Roughness.cpp
   TumDataset.cpp
 )
 target_include_directories(scanbench_core PUBLIC ${PROJECT_SOURCE_DIR})
