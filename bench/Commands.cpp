@@ -19,6 +19,7 @@
 #include "core/Metrics.hpp"
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
+#include "scenes/WorldTruth.hpp"
 #include "sim/TopView.hpp"
 
 namespace fs = std::filesystem;
@@ -273,8 +274,16 @@ void printTable(const json& report) {
 
 }  // namespace
 
+/// The road rig (trailer, downward cameras) is not simulated yet: say so as bad input.
+void requireRail(const Scenario& sc) {
+  if (sc.world_type != "rail")
+    throw InputError(sc.path + ": key 'world.type': road runs cannot be simulated yet (no road "
+                     "rig); 'scanbench scene' builds and exports road worlds");
+}
+
 int commandSimulate(const SimulateArgs& args) {
   const Scenario sc = loadScenario(args.scenario, args.sets);
+  requireRail(sc);
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
   StagedDirectory out(args.out, kDatasetMarker);
@@ -323,7 +332,8 @@ int commandScene(const SceneArgs& args) {
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
   const auto t0 = std::chrono::steady_clock::now();
-  const World world = buildRailWorld(args.run == "survey" ? sc.world : sc.inspectionWorld());
+  const World world = sc.world_type == "road" ? buildRoadWorld(sc.road)
+                      : buildRailWorld(args.run == "survey" ? sc.world : sc.inspectionWorld());
   const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<std::array<std::uint8_t, 3>> colors;
   for (const auto& m : world.materials)
@@ -334,23 +344,30 @@ int commandScene(const SceneArgs& args) {
   std::string png = args.top_view_png;
   if (png.empty()) png = fs::path(args.export_ply).replace_extension(".png").string();
   const RayCaster caster(world.mesh);
-  const double length = world.rail.length_m;
+  const bool road = world.type == "road";
+  const double length = road ? world.road.length_m : world.rail.length_m;
+  const double half_width = road ? world.road.width_m / 2 : 2.0;
   const double mpp = std::max(0.002, (length + 1.0) / 4000.0);
-  const cv::Mat view = renderTopView(world, caster, -0.5, length + 0.5, -2.0, 2.0, mpp);
+  const cv::Mat view = renderTopView(world, caster, -0.5, length + 0.5, -half_width, half_width, mpp);
   const std::string tmp = png + ".partial.png";
   if (!cv::imwrite(tmp, view)) throw std::runtime_error(png + ": cannot write");
   fs::rename(tmp, png);
+  if (!args.truth_dir.empty()) writeWorldTruth(world, args.truth_dir);
   struct rusage usage;
   getrusage(RUSAGE_SELF, &usage);
   std::printf("%s: %zu triangles, %zu vertices, %zu defects; built in %.2f s; peak memory %.0f MB\n"
               "%s: top view at %.1f mm/pixel\n",
               args.export_ply.c_str(), world.mesh.triangles.size(), world.mesh.vertices.size(),
               world.defects.size(), build_s, usage.ru_maxrss / 1024.0, png.c_str(), mpp * 1e3);
+  if (road)
+    std::printf("true IRI: left wheel path %.3f m/km, right %.3f m/km (ISO 8608 class %s)\n",
+                world.road.iri_left_m_per_km, world.road.iri_right_m_per_km, world.road.iso_class.c_str());
   return 0;
 }
 
 int commandRun(const RunArgs& args) {
   const Scenario sc = loadScenario(args.scenario, args.sets);
+  requireRail(sc);
   StagedDirectory out(args.out, kRunMarker);
   const std::string d = out.path();
   const SimulationStats s1 = simulateOne(sc.world, sc.surveySimulation(), d + "/survey", "survey");

@@ -32,6 +32,7 @@ struct SceneArgs {
   std::string scenario;
   std::string export_ply;
   std::string top_view_png;        ///< default: the PLY's name with .png
+  std::string truth_dir;           ///< if set: defects.json, world.json (road_profile.csv)
   std::vector<std::string> sets;
   std::string run = "inspection";  ///< survey (no defects) | inspection
 };

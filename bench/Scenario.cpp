@@ -196,7 +196,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.seed = r.get<std::uint64_t>("seed", 1);
 
   // World.
-  r.choice("world.type", "rail", {"rail"});
+  sc.world_type = r.choice("world.type", "rail", {"rail", "road"});
   RailWorldOptions& w = sc.world;  // defaults are RailWorldOptions' own
   w.seed = sc.seed;
   w.length_m = r.number("world.length_m", w.length_m, 2.0, 2000.0);
@@ -207,6 +207,15 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
   w.grass_tufts_per_m2 = r.number("world.grass_tufts_per_m2", w.grass_tufts_per_m2, 0.0, 200.0);
   w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", w.ballast_stones_per_m2, 0.0, 5000.0);
+
+  RoadWorldOptions& road = sc.road;  // read for either type, used for roads
+  road.seed = sc.seed;
+  road.length_m = w.length_m;
+  road.width_m = r.number("world.lane_width_m", road.width_m, 1.0, 10.0);
+  road.iso_class = r.choice("world.iso_class", road.iso_class, {"A", "B", "C", "D", "E", "F", "G", "H"});
+  road.macrotexture_mm = r.number("world.macrotexture_mm", road.macrotexture_mm, 0.0, 10.0);
+  road.wheel_track_m = r.number("world.wheel_track_m", road.wheel_track_m, 0.5, road.width_m - 0.1);
+  road.markings = r.get<bool>("world.lane_markings", road.markings);
 
   // Vehicle, cameras, sensor.
   SimulationOptions& sim = sc.simulation;
@@ -277,6 +286,21 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                v.height_mm = item.get<double>("height_mm", 100.0);
                if (!(v.height_mm >= 10 && v.height_mm <= 1000)) r.fail(key + ".height_mm", "expected 10..1000 mm");
                sc.vegetation.push_back(v);
+             });
+  parse_list("defects.potholes", {"x_m", "y_m", "diameter_m", "depth_mm"},
+             [&](Reader& item, const std::string& key) {
+               PotholeSpec p;
+               p.x_m = item.get<double>("x_m", -1.0);
+               if (!(p.x_m >= 0 && p.x_m <= w.length_m))
+                 r.fail(key + ".x_m", "expected a position on the road, 0.." + std::to_string(w.length_m));
+               p.y_m = item.get<double>("y_m", 0.0);
+               if (!(std::abs(p.y_m) <= road.width_m / 2))
+                 r.fail(key + ".y_m", "expected a position across the lane, |y| <= " + std::to_string(road.width_m / 2));
+               p.diameter_m = item.get<double>("diameter_m", 0.4);
+               if (!(p.diameter_m >= 0.15 && p.diameter_m <= 1.0)) r.fail(key + ".diameter_m", "expected 0.15..1 m");
+               p.depth_mm = item.get<double>("depth_mm", 50.0);
+               if (!(p.depth_mm >= 25 && p.depth_mm <= 100)) r.fail(key + ".depth_mm", "expected 25..100 mm");
+               road.potholes.push_back(p);
              });
   std::set<std::tuple<int, int, int>> spikes_used;
   auto claim = [&](const SpikeRef& s, const std::string& key) {

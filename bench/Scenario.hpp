@@ -8,6 +8,7 @@
 
 #include "core/Pipeline.hpp"
 #include "scenes/RailWorld.hpp"
+#include "scenes/RoadWorld.hpp"
 #include "sim/RunSimulator.hpp"
 
 namespace scanbench {
@@ -24,7 +25,9 @@ struct Scenario {
   std::string path;
   std::string name;                      ///< file stem
   std::uint64_t seed = 1;
+  std::string world_type = "rail";       ///< rail | road
   RailWorldOptions world;                ///< without defects (the survey's world)
+  RoadWorldOptions road;                 ///< world.type road: with its potholes
   std::vector<RaisedSpikeSpec> raised_spikes;  ///< explicit and random, resolved
   std::vector<SpikeRef> missing_spikes;        ///< explicit and random, resolved
   std::vector<RailheadObjectSpec> railhead_objects;

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   c_scene->add_option("--export", scene.export_ply, "world mesh as binary PLY")->required();
   c_scene->add_option("--top-view", scene.top_view_png, "top view PNG (default: beside the PLY)");
   c_scene->add_option("--set", scene.sets, "override a scenario key: key=value");
+  c_scene->add_option("--truth", scene.truth_dir, "write the truth files into this directory");
   c_scene->add_option("--run", scene.run, "survey (no defects) or inspection (default)")
       ->check(CLI::IsMember({"survey", "inspection"}));
 

@@ -2,6 +2,8 @@ add_library(scanbench_scenes
   MeshShapes.cpp
   RailProfile.cpp
   RailWorld.cpp
+  RoadWorld.cpp
+  WorldTruth.cpp
 )
-target_link_libraries(scanbench_scenes PUBLIC scanbench_core)
+target_link_libraries(scanbench_scenes PUBLIC scanbench_core PRIVATE nlohmann_json::nlohmann_json)
 scanbench_target_options(scanbench_scenes)

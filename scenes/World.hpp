@@ -22,7 +22,8 @@ struct TrueDefect {
   int id = 0;
   std::string type;                        ///< e.g. raised_spike
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< world; for a spike: top of its head
-  double height_mm = 0.0;                  ///< raise height (raised_spike)
+  double height_mm = 0.0;                  ///< raise height, object height; pothole depth (< 0)
+  double size_m = 0.0;                     ///< diameter (pothole)
   int tie = -1;                            ///< tie index (fastening defects)
   int rail = -1;                           ///< 0 left (+y), 1 right (-y)
   int spike = -1;                          ///< 0 gauge side, 1 field side
@@ -41,12 +42,25 @@ struct RailGeometry {
   std::vector<double> tie_x_m;               ///< tie centres
 };
 
+/// Road truth: the elevation along the two wheel paths and their roughness.
+struct RoadGeometry {
+  double length_m = 0.0;
+  double width_m = 0.0;
+  double wheel_path_y_m[2] = {0.9, -0.9};   ///< left, right
+  double profile_dx_m = 0.0;
+  std::vector<double> z_left_m, z_right_m;   ///< true elevation along each wheel path
+  double iri_left_m_per_km = 0.0, iri_right_m_per_km = 0.0;
+  std::vector<double> segment_iri_left, segment_iri_right;  ///< per 10 m segment
+  std::string iso_class;
+};
+
 struct World {
   std::string type;                          ///< rail | road
   TriangleMesh mesh;
   std::vector<Material> materials;
   std::vector<TrueDefect> defects;
-  RailGeometry rail;
+  RailGeometry rail;                         ///< rail worlds
+  RoadGeometry road;                         ///< road worlds
 };
 
 }  // namespace scanbench

@@ -7,6 +7,7 @@
 
 #include "core/AtomicFile.hpp"
 #include "core/TumDataset.hpp"
+#include "scenes/WorldTruth.hpp"
 #include "sim/RayCaster.hpp"
 
 namespace scanbench {
@@ -40,41 +41,6 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
   const float hit = caster.castRay(T_world_cam.translation().cast<float>(),
                                    (ray / distance).cast<float>(), float(distance + 0.01));
   return hit > 0 && hit > distance - 0.003;  // the first surface hit is the point itself
-}
-
-void writeTruth(const World& world, const std::vector<int>& observed_frames,
-                const std::string& dir) {
-  std::filesystem::create_directories(dir);
-  nlohmann::json defects = nlohmann::json::array();
-  for (const auto& d : world.defects) {
-    nlohmann::json j = {{"id", d.id}, {"type", d.type},
-                        {"x", d.position.x()}, {"y", d.position.y()}, {"z", d.position.z()},
-                        {"observed_frames", observed_frames[&d - world.defects.data()]}};
-    if (d.height_mm != 0) j["height_mm"] = d.height_mm;
-    if (d.rail >= 0) j["rail"] = d.rail == 0 ? "left" : "right";
-    if (d.tie >= 0) {
-      j["tie"] = d.tie;
-      j["spike"] = d.spike;
-    }
-    defects.push_back(j);
-  }
-  {
-    AtomicOfstream f(dir + "/defects.json");
-    f.stream() << nlohmann::json{{"frame", "world"}, {"units", "m"}, {"defects", defects}}.dump(2) << "\n";
-    f.commit();
-  }
-  const RailGeometry& g = world.rail;
-  nlohmann::json w = {{"type", world.type},
-                      {"length_m", g.length_m},
-                      {"gauge_m", g.gauge_m},
-                      {"rail_top_z_m", g.rail_top_z_m},
-                      {"rail_center_y_m", {g.rail_center_y_m[0], g.rail_center_y_m[1]}},
-                      {"joint_x_m", g.joint_x_m},
-                      {"tie_x_m", g.tie_x_m},
-                      {"triangles", world.mesh.triangles.size()}};
-  AtomicOfstream f(dir + "/world.json");
-  f.stream() << w.dump(2) << "\n";
-  f.commit();
 }
 
 }  // namespace
@@ -143,7 +109,7 @@ SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
   std::filesystem::create_directories(dataset_dir + "/cart");
   writeTumTrajectory(dataset_dir + "/cart/groundtruth.txt", cart_truth,
                      "true cart pose in world (simulation), " + std::to_string(o.truth_rate_hz) + " Hz");
-  writeTruth(world, observed_frames, dataset_dir + "/truth");
+  writeWorldTruth(world, dataset_dir + "/truth", &observed_frames);
   write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
   stats.write_s = write_s;
   stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;

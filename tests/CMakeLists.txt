@@ -10,6 +10,7 @@ add_executable(scanbench_tests
   RailCartTest.cpp
   RailWorldTest.cpp
   RegistrationTest.cpp
+  RoadWorldTest.cpp
   RoughnessTest.cpp
 )
 target_link_libraries(scanbench_tests PRIVATE scanbench_cli GTest::gtest_main TBB::tbb)

@@ -126,6 +126,31 @@ TEST(Cli, EmptyFrameExits2NamingTheFrame) {
                      {ds, "frame 1", "cam1", "empty depth image"});
 }
 
+TEST(Cli, SceneExportsRoadWorldWithTruth) {
+  const std::string dir = testing::tempDir("cli_road");
+  const std::string path = writeScenario(dir, "road.yaml", R"(seed: 3
+world: {type: road, length_m: 12, iso_class: C}
+defects:
+  potholes:
+    - {x_m: 6, y_m: -0.9, diameter_m: 0.3, depth_mm: 40}
+)");
+  const Outcome o = runCli("scene " + path + " --export " + dir + "/road.ply --truth " + dir + "/truth");
+  ASSERT_EQ(o.code, 0) << o.output;
+  for (const char* f : {"road.ply", "road.png", "truth/defects.json", "truth/world.json", "truth/road_profile.csv"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
+  std::ifstream csv(dir + "/truth/road_profile.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "x_m,z_left_m,z_right_m");
+  const auto world = nlohmann::json::parse(std::ifstream(dir + "/truth/world.json"));
+  EXPECT_GT(world["iri_m_per_km"]["left"].get<double>(), 0.0);
+  const auto defects = nlohmann::json::parse(std::ifstream(dir + "/truth/defects.json"));
+  ASSERT_EQ(defects["defects"].size(), 1u);
+  EXPECT_EQ(defects["defects"][0]["type"], "pothole");
+  // The road rig is not simulated yet: a run is refused as bad input.
+  expectCleanFailure(runCli("run " + path + " --out " + dir + "/run"), dir + "/run", {path, "world.type"});
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4

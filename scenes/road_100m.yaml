@@ -1,0 +1,19 @@
+# The thesis's road run (ch. 6): 100 m of coarse concrete, 0.4 m/s, 5 FPS (25 cm between
+# frames), two cameras looking straight down. The road rig is not simulated yet: this preset
+# builds with `scanbench scene scenes/road_100m.yaml --export road.ply --truth truth/`.
+seed: 61
+world:
+  type: road
+  length_m: 100
+  iso_class: B
+  lane_width_m: 3.5
+  macrotexture_mm: 0.8
+vehicle:
+  speed_mps: 0.4
+cameras:
+  fps: 5
+defects:
+  potholes:
+    - {x_m: 23.0, y_m: 0.9, diameter_m: 0.45, depth_mm: 50}
+    - {x_m: 61.5, y_m: -0.4, diameter_m: 0.8, depth_mm: 80}
+    - {x_m: 88.0, y_m: -0.9, diameter_m: 0.25, depth_mm: 30}
