@@ -158,6 +158,7 @@ RailWorldOptions Scenario::inspectionWorld() const {
   w.missing_spikes = missing_spikes;
   w.railhead_objects = railhead_objects;
   w.vegetation = vegetation;
+  w.missing_bolts = missing_bolts;
   return w;
 }
 
@@ -301,6 +302,21 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                p.depth_mm = item.get<double>("depth_mm", 50.0);
                if (!(p.depth_mm >= 25 && p.depth_mm <= 100)) r.fail(key + ".depth_mm", "expected 25..100 mm");
                road.potholes.push_back(p);
+             });
+  const int joint_count = static_cast<int>(railJointPositions(w).size());
+  parse_list("defects.missing_bolts", {"joint", "rail", "bolt"},
+             [&](Reader& item, const std::string& key) {
+               BoltRef b;
+               b.joint = item.get<int>("joint", -1);
+               if (b.joint < 0 || b.joint >= joint_count)
+                 r.fail(key + ".joint", "expected a joint index 0.." + std::to_string(joint_count - 1) +
+                                            " (this track has " + std::to_string(joint_count) + " joints)");
+               const std::string rail = item.get<std::string>("rail", "left");
+               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+               b.rail = rail == "left" ? 0 : 1;
+               b.bolt = item.get<int>("bolt", 0);
+               if (b.bolt < 0 || b.bolt > 3) r.fail(key + ".bolt", "expected 0..3 (along the track)");
+               sc.missing_bolts.push_back(b);
              });
   std::set<std::tuple<int, int, int>> spikes_used;
   auto claim = [&](const SpikeRef& s, const std::string& key) {

@@ -32,6 +32,7 @@ struct Scenario {
   std::vector<SpikeRef> missing_spikes;        ///< explicit and random, resolved
   std::vector<RailheadObjectSpec> railhead_objects;
   std::vector<VegetationSpec> vegetation;
+  std::vector<BoltRef> missing_bolts;
   SimulationOptions simulation;          ///< survey run; the inspection run differs by the below
   double inspection_start_offset_m = 0.03;
   PipelineOptions pipeline;

@@ -74,6 +74,14 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   for (const auto& s : missing_spikes)
     if (!check_spike(s, "missing spike")) return false;
   if (grass_tufts_per_m2 < 0 || grass_tufts_per_m2 > 200) return fail("grass_tufts_per_m2 must be in [0, 200]");
+  const int joints = static_cast<int>(railJointPositions(*this).size());
+  for (const auto& b : missing_bolts) {
+    if (!joint_bars) return fail("missing bolts need joint bars");
+    if (b.joint < 0 || b.joint >= joints)
+      return fail("missing bolt joint " + std::to_string(b.joint) + " outside 0.." + std::to_string(joints - 1) +
+                  " (this track has " + std::to_string(joints) + " joints)");
+    if (b.rail < 0 || b.rail > 1 || b.bolt < 0 || b.bolt > 3) return fail("missing bolt: rail 0/1, bolt 0..3");
+  }
   for (const auto& v : vegetation) {
     if (!(v.x_m >= 0 && v.x_m <= length_m && std::abs(v.y_m) <= 2.0))
       return fail("vegetation must stand on the track (0 <= x <= length, |y| <= 2 m)");
@@ -92,6 +100,12 @@ bool RailWorldOptions::IsValid(std::string* error) const {
     if (!(s.height_mm > 0 && s.height_mm <= 100)) return fail("raised spike height_mm must be in (0, 100]");
   }
   return true;
+}
+
+std::vector<double> railJointPositions(const RailWorldOptions& o) {
+  std::vector<double> x;
+  for (double j = o.first_joint_x_m; j < o.length_m; j += o.rail_length_m) x.push_back(j);
+  return x;
 }
 
 std::vector<double> railTiePositions(const RailWorldOptions& o) {
@@ -171,7 +185,7 @@ World buildRailWorld(const RailWorldOptions& o) {
   g.rail_center_y_m[0] = (o.gauge_m + profile.head_width_m) / 2;
   g.rail_center_y_m[1] = -g.rail_center_y_m[0];
   g.joint_gap_m = o.joint_gap_m;
-  for (double j = o.first_joint_x_m; j < o.length_m; j += o.rail_length_m) g.joint_x_m.push_back(j);
+  g.joint_x_m = railJointPositions(o);
   g.tie_x_m = railTiePositions(o);
 
   TriangleMesh& mesh = world.mesh;
@@ -195,18 +209,32 @@ World buildRailWorld(const RailWorldOptions& o) {
     constexpr double kBarLength = 24 * kIn, kBarThickness = 0.025;
     const double z0 = kPlateThickness + profile.fishing_bottom_m + 0.004;
     const double z1 = kPlateThickness + profile.fishing_top_m - 0.004;
-    for (double j : g.joint_x_m)
+    const double bolt_x[4] = {-7.5 * kIn, -2.5 * kIn, 2.5 * kIn, 7.5 * kIn};
+    for (std::size_t ji = 0; ji < g.joint_x_m.size(); ++ji)
       for (int r = 0; r < 2; ++r)
         for (double side : {-1.0, 1.0}) {
+          const double j = g.joint_x_m[ji];
           const double y = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness / 2);
           Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
           T.translate(Eigen::Vector3d(j, y, (z0 + z1) / 2));
           addBox(mesh, T, {kBarLength / 2, kBarThickness / 2, (z1 - z0) / 2}, kJointBar);
           const bool field = side * g.rail_center_y_m[r] > 0;
           const double outer = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness + 0.008);
-          for (double bx : {-7.5 * kIn, -2.5 * kIn, 2.5 * kIn, 7.5 * kIn})
-            addHexAlongY(mesh, {j + bx, outer, (z0 + z1) / 2}, field ? 1.5 * kIn : 1.25 * kIn,
-                         field ? 0.016 : 0.022, kJointBar);
+          for (int b = 0; b < 4; ++b) {
+            bool missing = false;
+            for (const auto& m : o.missing_bolts) missing |= m.joint == int(ji) && m.rail == r && m.bolt == b;
+            const Eigen::Vector3d at(j + bolt_x[b], outer, (z0 + z1) / 2);
+            if (!missing) {
+              addHexAlongY(mesh, at, field ? 1.5 * kIn : 1.25 * kIn, field ? 0.016 : 0.022, kJointBar);
+            } else if (field) {  // one truth entry per bolt, at its head's place
+              TrueDefect d;
+              d.id = static_cast<int>(world.defects.size());
+              d.type = "missing_bolt";
+              d.position = at;
+              d.rail = r;
+              world.defects.push_back(d);
+            }
+          }
         }
   }
 

@@ -32,6 +32,13 @@ struct RailheadObjectSpec {
   double size_mm = 40.0;
 };
 
+/// A joint bolt: joint index (along x), rail (0 left, 1 right), bolt (0..3 along x).
+struct BoltRef {
+  int joint = 0;
+  int rail = 0;
+  int bolt = 0;
+};
+
 /// A weed growing at (x, y): a dense tuft of blades up to `height_mm`.
 struct VegetationSpec {
   double x_m = 0.0;
@@ -59,8 +66,12 @@ struct RailWorldOptions {
   std::vector<SpikeRef> missing_spikes;
   std::vector<RailheadObjectSpec> railhead_objects;
   std::vector<VegetationSpec> vegetation;   ///< vegetation growth (defects)
+  std::vector<BoltRef> missing_bolts;       ///< joint bolts gone (head and nut)
   bool IsValid(std::string* error) const;
 };
+
+/// Rail-joint positions along x.
+std::vector<double> railJointPositions(const RailWorldOptions& options);
 
 /// Tie centres along x (deterministic from the seed).
 std::vector<double> railTiePositions(const RailWorldOptions& options);

@@ -180,6 +180,17 @@ TEST(RailWorld, JointBarsSitInTheFishingSpace) {
   }
   EXPECT_GT(zmin, 0.75 * 0.0254 + p.fishing_bottom_m - 1e-6);
   EXPECT_LT(zmax, 0.75 * 0.0254 + p.fishing_top_m + 1e-6);
+
+  // A missing bolt takes its head and its nut (20 triangles each) and is in the truth.
+  o.missing_bolts = {{0, 1, 2}};
+  const World missing = buildRailWorld(o);
+  EXPECT_EQ(barred.mesh.triangles.size() - missing.mesh.triangles.size(), 40u);
+  ASSERT_EQ(missing.defects.size(), 1u);
+  EXPECT_EQ(missing.defects[0].type, "missing_bolt");
+  EXPECT_NEAR(missing.defects[0].position.x(), 3.0 + 2.5 * 0.0254, 1e-9);
+  EXPECT_LT(missing.defects[0].position.y(), missing.rail.rail_center_y_m[1]);  // right rail, field side
+  o.missing_bolts = {{1, 0, 0}};  // there is one joint only
+  EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
 }
 
 }  // namespace
