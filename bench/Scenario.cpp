@@ -159,6 +159,7 @@ RailWorldOptions Scenario::inspectionWorld() const {
   w.railhead_objects = railhead_objects;
   w.vegetation = vegetation;
   w.missing_bolts = missing_bolts;
+  w.gauge_widening = gauge_widening;
   return w;
 }
 
@@ -302,6 +303,20 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                p.depth_mm = item.get<double>("depth_mm", 50.0);
                if (!(p.depth_mm >= 25 && p.depth_mm <= 100)) r.fail(key + ".depth_mm", "expected 25..100 mm");
                road.potholes.push_back(p);
+             });
+  parse_list("defects.gauge_widening", {"x_m", "length_m", "widening_mm", "rail"},
+             [&](Reader& item, const std::string& key) {
+               GaugeWideningSpec gw;
+               gw.x_m = item.get<double>("x_m", -1.0);
+               gw.length_m = item.get<double>("length_m", 2.0);
+               if (!(gw.x_m >= 0 && gw.length_m >= 0.5 && gw.x_m + gw.length_m <= w.length_m))
+                 r.fail(key, "expected x_m >= 0, length_m >= 0.5 and x_m + length_m <= " + std::to_string(w.length_m));
+               gw.widening_mm = item.get<double>("widening_mm", 10.0);
+               if (!(gw.widening_mm >= 2 && gw.widening_mm <= 50)) r.fail(key + ".widening_mm", "expected 2..50 mm");
+               const std::string rail = item.get<std::string>("rail", "right");
+               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+               gw.rail = rail == "left" ? 0 : 1;
+               sc.gauge_widening.push_back(gw);
              });
   const int joint_count = static_cast<int>(railJointPositions(w).size());
   parse_list("defects.missing_bolts", {"joint", "rail", "bolt"},

@@ -33,6 +33,7 @@ struct Scenario {
   std::vector<RailheadObjectSpec> railhead_objects;
   std::vector<VegetationSpec> vegetation;
   std::vector<BoltRef> missing_bolts;
+  std::vector<GaugeWideningSpec> gauge_widening;
   SimulationOptions simulation;          ///< survey run; the inspection run differs by the below
   double inspection_start_offset_m = 0.03;
   PipelineOptions pipeline;

@@ -74,6 +74,12 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   for (const auto& s : missing_spikes)
     if (!check_spike(s, "missing spike")) return false;
   if (grass_tufts_per_m2 < 0 || grass_tufts_per_m2 > 200) return fail("grass_tufts_per_m2 must be in [0, 200]");
+  for (const auto& gw : gauge_widening) {
+    if (!(gw.x_m >= 0 && gw.length_m >= 0.5 && gw.x_m + gw.length_m <= length_m))
+      return fail("gauge widening must lie on the track and be at least 0.5 m long");
+    if (!(gw.widening_mm >= 2 && gw.widening_mm <= 50)) return fail("gauge widening_mm must be in [2, 50]");
+    if (gw.rail < 0 || gw.rail > 1) return fail("gauge widening rail must be left or right");
+  }
   const int joints = static_cast<int>(railJointPositions(*this).size());
   for (const auto& b : missing_bolts) {
     if (!joint_bars) return fail("missing bolts need joint bars");
@@ -198,10 +204,38 @@ World buildRailWorld(const RailWorldOptions& o) {
     cuts.push_back(j + o.joint_gap_m / 2);
   }
   cuts.push_back(o.length_m + 0.5);
-  for (int r = 0; r < 2; ++r)
-    for (std::size_t k = 0; k + 1 < cuts.size(); k += 2)
-      addExtrusion(mesh, profile.vertices, cuts[k], cuts[k + 1], g.rail_center_y_m[r],
-                   kPlateThickness, edge_material, kRailWeb);
+  for (int r = 0; r < 2; ++r) {
+    // Pieces between joint gaps, split again where a widening starts or ends.
+    const double outwards = g.rail_center_y_m[r] > 0 ? 1.0 : -1.0;
+    for (std::size_t k = 0; k + 1 < cuts.size(); k += 2) {
+      std::vector<double> splits = {cuts[k], cuts[k + 1]};
+      for (const auto& gw : o.gauge_widening)
+        if (gw.rail == r)
+          for (double x : {gw.x_m, gw.x_m + gw.length_m})
+            if (x > cuts[k] && x < cuts[k + 1]) splits.push_back(x);
+      std::sort(splits.begin(), splits.end());
+      for (std::size_t s = 0; s + 1 < splits.size(); ++s) {
+        const double mid = (splits[s] + splits[s + 1]) / 2;
+        double shift = 0;
+        for (const auto& gw : o.gauge_widening)
+          if (gw.rail == r && mid > gw.x_m && mid < gw.x_m + gw.length_m) shift = gw.widening_mm * 1e-3;
+        addExtrusion(mesh, profile.vertices, splits[s], splits[s + 1],
+                     g.rail_center_y_m[r] + outwards * shift, kPlateThickness, edge_material, kRailWeb);
+      }
+    }
+  }
+  for (const auto& gw : o.gauge_widening) {
+    TrueDefect d;
+    d.id = static_cast<int>(world.defects.size());
+    d.type = "gauge_widening";
+    const double outwards = g.rail_center_y_m[gw.rail] > 0 ? 1.0 : -1.0;
+    d.position = {gw.x_m + gw.length_m / 2, g.rail_center_y_m[gw.rail] + outwards * gw.widening_mm * 1e-3,
+                  g.rail_top_z_m};
+    d.height_mm = gw.widening_mm;
+    d.size_m = gw.length_m;
+    d.rail = gw.rail;
+    world.defects.push_back(d);
+  }
 
   // Joint bars (24 in, 4 bolts) on both sides of the web at every joint; bolt heads on the
   // field side, nuts on the gauge side.

@@ -39,6 +39,15 @@ struct BoltRef {
   int bolt = 0;
 };
 
+/// Gauge widening: `rail` moved outwards by `widening_mm` over [x_m, x_m + length_m] (an
+/// abrupt step at both ends, as where the fastenings have let go).
+struct GaugeWideningSpec {
+  double x_m = 0.0;
+  double length_m = 2.0;
+  double widening_mm = 10.0;
+  int rail = 1;
+};
+
 /// A weed growing at (x, y): a dense tuft of blades up to `height_mm`.
 struct VegetationSpec {
   double x_m = 0.0;
@@ -67,6 +76,7 @@ struct RailWorldOptions {
   std::vector<RailheadObjectSpec> railhead_objects;
   std::vector<VegetationSpec> vegetation;   ///< vegetation growth (defects)
   std::vector<BoltRef> missing_bolts;       ///< joint bolts gone (head and nut)
+  std::vector<GaugeWideningSpec> gauge_widening;
   bool IsValid(std::string* error) const;
 };
 

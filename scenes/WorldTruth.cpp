@@ -30,6 +30,9 @@ void writeWorldTruth(const World& world, const std::string& dir,
     if (d.type == "pothole") {
       j["depth_mm"] = -d.height_mm;
       j["diameter_m"] = d.size_m;
+    } else if (d.type == "gauge_widening") {
+      j["widening_mm"] = d.height_mm;
+      j["length_m"] = d.size_m;
     } else if (d.height_mm != 0) {
       j["height_mm"] = d.height_mm;
     }

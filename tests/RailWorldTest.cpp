@@ -141,6 +141,36 @@ TEST(RailWorld, MissingSpikeAndRailheadObjectTruth) {
   EXPECT_LT(w.defects[1].height_mm, 40.0);  // ... by less than its size
 }
 
+TEST(RailWorld, GaugeWideningMovesTheRailOutwards) {
+  RailWorldOptions o;
+  o.length_m = 6.0;
+  o.ballast_stones_per_m2 = 0;
+  o.first_joint_x_m = 100;
+  o.gauge_widening = {{2.0, 1.5, 12.0, 1}};
+  const World w = buildRailWorld(o);
+  ASSERT_EQ(w.defects.size(), 1u);
+  EXPECT_EQ(w.defects[0].type, "gauge_widening");
+  // The right rail's inner (gauge) face at x = 2.75 m is 12 mm further out than at x = 1 m.
+  // Largest y of the right railhead's triangles that span x.
+  auto inner_face = [&](double x) {
+    float y_max = -1e9f;
+    for (std::size_t t = 0; t < w.mesh.triangles.size(); ++t) {
+      if (w.mesh.materials[t] != kRailHead) continue;
+      float x0 = 1e9f, x1 = -1e9f, y = -1e9f;
+      for (int k = 0; k < 3; ++k) {
+        const auto& v = w.mesh.vertices[w.mesh.triangles[t][k]];
+        x0 = std::min(x0, v.x()), x1 = std::max(x1, v.x()), y = std::max(y, v.y());
+      }
+      if (y < 0 && x0 < x && x < x1) y_max = std::max(y_max, y);
+    }
+    return y_max;
+  };
+  EXPECT_NEAR(inner_face(0.75) - inner_face(2.75), 0.012, 1e-5);
+  EXPECT_NEAR(w.defects[0].position.y(), w.rail.rail_center_y_m[1] - 0.012, 1e-9);
+  o.gauge_widening = {{5.0, 1.5, 12.0, 1}};  // past the end of the track
+  EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
+}
+
 TEST(RailWorld, VegetationTruthIsTheTuftTop) {
   RailWorldOptions o;
   o.length_m = 3.0;
