@@ -262,15 +262,18 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       parse_item(item, key);
     }
   };
+  auto parse_rail = [&](Reader& item, const std::string& key, const std::string& fallback) {
+    const std::string rail = item.get<std::string>("rail", fallback);
+    if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
+    return rail == "left" ? 0 : 1;
+  };
   auto parse_spike = [&](Reader& item, const std::string& key) {
     SpikeRef s;
     s.tie = item.get<int>("tie", -1);
     if (s.tie < 0 || s.tie >= tie_count)
       r.fail(key + ".tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
                                " (this track has " + std::to_string(tie_count) + " ties)");
-    const std::string rail = item.get<std::string>("rail", "left");
-    if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-    s.rail = rail == "left" ? 0 : 1;
+    s.rail = parse_rail(item, key, "left");
     const std::string spike = item.get<std::string>("spike", "0");
     if (spike == "0" || spike == "gauge") s.spike = 0;
     else if (spike == "1" || spike == "field") s.spike = 1;
@@ -313,9 +316,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                  r.fail(key, "expected x_m >= 0, length_m >= 0.5 and x_m + length_m <= " + std::to_string(w.length_m));
                gw.widening_mm = item.get<double>("widening_mm", 10.0);
                if (!(gw.widening_mm >= 2 && gw.widening_mm <= 50)) r.fail(key + ".widening_mm", "expected 2..50 mm");
-               const std::string rail = item.get<std::string>("rail", "right");
-               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-               gw.rail = rail == "left" ? 0 : 1;
+               gw.rail = parse_rail(item, key, "right");
                sc.gauge_widening.push_back(gw);
              });
   const int joint_count = static_cast<int>(railJointPositions(w).size());
@@ -326,9 +327,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                if (b.joint < 0 || b.joint >= joint_count)
                  r.fail(key + ".joint", "expected a joint index 0.." + std::to_string(joint_count - 1) +
                                             " (this track has " + std::to_string(joint_count) + " joints)");
-               const std::string rail = item.get<std::string>("rail", "left");
-               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-               b.rail = rail == "left" ? 0 : 1;
+               b.rail = parse_rail(item, key, "left");
                b.bolt = item.get<int>("bolt", 0);
                if (b.bolt < 0 || b.bolt > 3) r.fail(key + ".bolt", "expected 0..3 (along the track)");
                sc.missing_bolts.push_back(b);
@@ -359,9 +358,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                o.x_m = item.get<double>("x_m", -1.0);
                if (!(o.x_m >= 0 && o.x_m <= w.length_m))
                  r.fail(key + ".x_m", "expected a position on the track, 0.." + std::to_string(w.length_m));
-               const std::string rail = item.get<std::string>("rail", "left");
-               if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-               o.rail = rail == "left" ? 0 : 1;
+               o.rail = parse_rail(item, key, "left");
                o.size_mm = item.get<double>("size_mm", 40.0);
                if (!(o.size_mm >= 5 && o.size_mm <= 200)) r.fail(key + ".size_mm", "expected 5..200 mm");
                sc.railhead_objects.push_back(o);
