@@ -372,9 +372,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     rnd.types.clear();
     for (const auto& t : types) {
       const std::string name = t.as<std::string>();
-      if (name != "raised_spike" && name != "missing_spike")
-        r.fail("defects.random.types",
-               "'" + name + "' is not available yet (available: raised_spike, missing_spike)");
+      if (name != "raised_spike" && name != "missing_spike" && name != "foreign_object" &&
+          name != "vegetation")
+        r.fail("defects.random.types", "'" + name + "' is not available yet (available: "
+                                       "raised_spike, missing_spike, foreign_object, vegetation)");
       rnd.types.push_back(name);
     }
   }
@@ -388,19 +389,37 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       r.fail("defects.random.height_mm", "expected 0 < min <= max <= 100");
   }
   if (rnd.count > 0) {
-    // Random defects: spikes drawn distinct from each other and from the listed ones; the
-    // types take turns in the order given.
+    // Random defects: the types take turns in the order given. Spikes are drawn distinct from
+    // each other and from the listed ones; objects lie on a random railhead, weeds stand
+    // anywhere on the ballast.
     std::vector<SpikeRef> taken;
     for (const auto& [tie, rail, spike] : spikes_used) taken.push_back({tie, rail, spike});
-    std::mt19937_64 heights(rnd.seed ^ 0x68656967687473ULL);  // "heights"
-    std::uniform_real_distribution<double> height(rnd.height_min_mm, rnd.height_max_mm);
-    const auto picks = randomSpikes(rnd.count, rnd.seed, tie_count, taken);
-    for (std::size_t i = 0; i < picks.size(); ++i) {
+    int spike_defects = 0;
+    for (int i = 0; i < rnd.count; ++i) {
       const std::string& type = rnd.types[i % rnd.types.size()];
-      if (type == "raised_spike")
-        sc.raised_spikes.push_back({picks[i].tie, picks[i].rail, picks[i].spike, height(heights)});
-      else
-        sc.missing_spikes.push_back(picks[i]);
+      spike_defects += type == "raised_spike" || type == "missing_spike";
+    }
+    std::mt19937_64 heights(rnd.seed ^ 0x68656967687473ULL);  // "heights"
+    std::mt19937_64 places(rnd.seed ^ 0x706c61636573ULL);     // "places"
+    std::uniform_real_distribution<double> height(rnd.height_min_mm, rnd.height_max_mm),
+        along(0.5, w.length_m - 0.5), across(-1.9, 1.9), size(20.0, 60.0), weed(50.0, 200.0);
+    std::uniform_int_distribution<int> side(0, 1);
+    const auto picks = randomSpikes(spike_defects, rnd.seed, tie_count, taken);
+    std::size_t next_pick = 0;
+    for (int i = 0; i < rnd.count; ++i) {
+      const std::string& type = rnd.types[i % rnd.types.size()];
+      if (type == "raised_spike" || type == "missing_spike") {
+        if (next_pick == picks.size()) continue;  // every spike of the track is taken
+        const SpikeRef& p = picks[next_pick++];
+        if (type == "raised_spike") sc.raised_spikes.push_back({p.tie, p.rail, p.spike, height(heights)});
+        else sc.missing_spikes.push_back(p);
+      } else if (type == "foreign_object") {
+        const double x = along(places);
+        sc.railhead_objects.push_back({x, side(places), size(places)});
+      } else {
+        const double x = along(places), y = across(places);
+        sc.vegetation.push_back({x, y, weed(places)});
+      }
     }
   }
 

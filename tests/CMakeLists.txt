@@ -12,6 +12,7 @@ add_executable(scanbench_tests
   RegistrationTest.cpp
   RoadWorldTest.cpp
   RoughnessTest.cpp
+  ScenarioTest.cpp
 )
 target_link_libraries(scanbench_tests PRIVATE scanbench_cli GTest::gtest_main TBB::tbb)
 target_compile_definitions(scanbench_tests PRIVATE
