@@ -208,6 +208,15 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   w.first_joint_x_m = r.number("world.first_joint_x_m", w.first_joint_x_m, 0.0, 2000.0);
   w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
   w.grass_tufts_per_m2 = r.number("world.grass_tufts_per_m2", w.grass_tufts_per_m2, 0.0, 200.0);
+  const YAML::Node gradation = r.find("world.ballast_gradation_in");
+  if (gradation && !gradation.IsNull()) {
+    if (!gradation.IsSequence() || gradation.size() != 2)
+      r.fail("world.ballast_gradation_in", "expected [smallest, largest] stone size in inches");
+    w.stone_min_m = gradation[0].as<double>() * 0.0254;
+    w.stone_max_m = gradation[1].as<double>() * 0.0254;
+    if (!(w.stone_min_m >= 0.005 && w.stone_max_m >= w.stone_min_m && w.stone_max_m <= 0.15))
+      r.fail("world.ballast_gradation_in", "expected 0.2 <= smallest <= largest <= 6 inches");
+  }
   w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", w.ballast_stones_per_m2, 0.0, 5000.0);
 
   RoadWorldOptions& road = sc.road;  // read for either type, used for roads

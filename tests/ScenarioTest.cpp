@@ -25,6 +25,10 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(sc.simulation.fps, 5.0);
   EXPECT_EQ(sc.world.section, "136RE");
   EXPECT_DOUBLE_EQ(sc.world.ballast_stones_per_m2, RailWorldOptions{}.ballast_stones_per_m2);
+  const Scenario g = loadScenario(path, {"world.ballast_gradation_in=[1, 3]"});
+  EXPECT_DOUBLE_EQ(g.world.stone_min_m, 0.0254);
+  EXPECT_DOUBLE_EQ(g.world.stone_max_m, 3 * 0.0254);
+  EXPECT_THROW(loadScenario(path, {"world.ballast_gradation_in=[3, 1]"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
