@@ -126,7 +126,14 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
       dets.push_back({{"type", d.type}, {"x", d.position.x()}, {"y", d.position.y()},
                       {"z", d.position.z()}, {"height_mm", d.height_m * 1e3},
                       {"extent_m", {d.extent.x(), d.extent.y(), d.extent.z()}}, {"points", d.points}});
-    writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}});
+    const ChangeDetectorStats& cs = r.change_stats;
+    writeJson(out + "/detections.json",
+              {{"frame", "map"},
+               {"detections", dets},
+               {"stats", {{"median_observations", cs.median_observations},
+                          {"min_observations_used", cs.min_observations_used},
+                          {"new_voxel_points", cs.new_voxel_points},
+                          {"changed_points", cs.changed_points}}}});
   }
   writeJson(out + "/" + kProcessMarker,
             {{"dataset", dataset},

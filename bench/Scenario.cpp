@@ -441,8 +441,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   p.change.octree_resolution_m = r.number("inspection.octree_resolution_mm", 10.0, 2.0, 100.0) * 1e-3;
   p.change.min_distance_m = r.number("inspection.min_change_mm", 6.0, 1.0, 100.0) * 1e-3;
   p.change.min_cluster_points = r.integer("inspection.min_cluster_points", 8, 1, 100000);
-  p.change.min_observations =
-      static_cast<std::uint32_t>(r.integer("inspection.min_observations", 6, 1, 100000));
+  p.change.min_observation_fraction =
+      r.number("inspection.min_observation_fraction", p.change.min_observation_fraction, 0.0, 1.0);
+  p.change.min_observations = static_cast<std::uint32_t>(
+      r.integer("inspection.min_observations", static_cast<int>(p.change.min_observations), 1, 100000));
   sc.match_tolerance_m = r.number("scoring.match_tolerance_m", 0.05, 0.001, 1.0);
 
   r.rejectUnknown();

@@ -14,7 +14,7 @@ namespace scanbench {
 bool ChangeDetectorOptions::IsValid(std::string* error) const {
   if (!(octree_resolution_m > 0 && min_distance_m > 0 && max_distance_m > min_distance_m &&
         cluster_link_m > 0 && min_cluster_points >= 1 && coverage_cell_m > 0 &&
-        coverage_margin_cells >= 0)) {
+        coverage_margin_cells >= 0 && min_observation_fraction >= 0 && min_observation_fraction <= 1)) {
     if (error) *error = "resolutions and distances must be positive, max_distance > min_distance";
     return false;
   }
@@ -48,7 +48,22 @@ struct DisjointSets {
 }  // namespace
 
 std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const PointMap& prior,
-                                     const ChangeDetectorOptions& options) {
+                                     const ChangeDetectorOptions& options,
+                                     ChangeDetectorStats* stats) {
+  ChangeDetectorStats local;
+  ChangeDetectorStats& st = stats ? *stats : local;
+  {
+    std::vector<std::uint32_t> counts;
+    counts.reserve(new_run.size());
+    for (const auto& m : new_run) counts.push_back(m.observations);
+    if (!counts.empty()) {
+      std::nth_element(counts.begin(), counts.begin() + counts.size() / 2, counts.end());
+      st.median_observations = counts[counts.size() / 2];
+    }
+    st.min_observations_used = std::max(
+        options.min_observations,
+        static_cast<std::uint32_t>(std::lround(options.min_observation_fraction * st.median_observations)));
+  }
   // 1. Octree change detection as in the thesis: voxels of the new run absent from the map.
   pcl::octree::OctreePointCloudChangeDetector<pcl::PointXYZ> octree(options.octree_resolution_m);
   octree.setInputCloud(toPcl(prior.points()));
@@ -86,7 +101,7 @@ std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const
   std::vector<Changed> changed;
   for (int i : new_voxel_points) {
     const MapPoint& m = new_run[i];
-    if (m.observations < options.min_observations) continue;
+    if (m.observations < st.min_observations_used) continue;
     const Eigen::Vector3d p = m.position.cast<double>();
     std::size_t k;
     double d2;
@@ -98,6 +113,8 @@ std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const
     if (d < options.min_distance_m || !inside_coverage(p)) continue;
     changed.push_back({p, d});
   }
+  st.new_voxel_points = new_voxel_points.size();
+  st.changed_points = changed.size();
 
   // 3. Cluster by single linkage: points within the link distance join, found through a hash
   //    grid of that cell size (27 neighbouring cells).

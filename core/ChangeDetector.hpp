@@ -15,7 +15,11 @@ struct ChangeDetectorOptions {
   double max_distance_m = 0.15;       ///< beyond this the map simply did not see the place
   double coverage_cell_m = 0.02;      ///< changes count only where the map covers the ground
   int coverage_margin_cells = 2;      ///< ... in every cell within this many cells (x, y)
-  std::uint32_t min_observations = 6; ///< points averaged into a new-run voxel: seen this often
+  /// A new-run voxel counts only if it averaged at least this fraction of the run's median
+  /// points per voxel (a surface seen in few frames, such as a crevice wall at a grazing angle,
+  /// is not a change); the median scales with frame spacing, so the threshold does too ...
+  double min_observation_fraction = 0.25;
+  std::uint32_t min_observations = 2;  ///< ... and never below this many points
   double cluster_link_m = 0.012;      ///< points closer than this join one cluster
   int min_cluster_points = 8;
   bool IsValid(std::string* error) const;
@@ -30,8 +34,16 @@ struct Detection {
   int points = 0;
 };
 
+struct ChangeDetectorStats {
+  std::uint32_t median_observations = 0;
+  std::uint32_t min_observations_used = 0;
+  std::size_t new_voxel_points = 0;   ///< octree: in cells the map lacks
+  std::size_t changed_points = 0;     ///< after verification against the map surface
+};
+
 /// Compares the voxelised new run with the prior map.
 std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const PointMap& prior,
-                                     const ChangeDetectorOptions& options);
+                                     const ChangeDetectorOptions& options,
+                                     ChangeDetectorStats* stats = nullptr);
 
 }  // namespace scanbench

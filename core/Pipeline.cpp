@@ -147,7 +147,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   }
   result.registration_ms_per_frame = registration_ms / std::max<std::size_t>(1, source.size());
   result.map = map.points();
-  if (prior) result.detections = detectChanges(result.map, *prior, options.change);
+  if (prior) result.detections = detectChanges(result.map, *prior, options.change, &result.change_stats);
   return result;
 }
 

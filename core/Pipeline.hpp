@@ -55,6 +55,7 @@ struct RunResult {
   std::vector<FrameRegistration> frames;
   std::vector<MapPoint> map;                 ///< the run's voxel map
   std::vector<Detection> detections;         ///< changes against the prior (if any)
+  ChangeDetectorStats change_stats;
   int failed_frames = 0;
   double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping)
 };
