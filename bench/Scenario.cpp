@@ -28,7 +28,9 @@ std::vector<std::string> splitKey(const std::string& key) {
 /// every key left over can be reported as unknown.
 class Reader {
  public:
-  Reader(std::string file, YAML::Node root) : file_(std::move(file)), root_(std::move(root)) {}
+  /// `prefix` names where `root` sits in the file (e.g. "defects.potholes[2]."), for messages.
+  Reader(std::string file, YAML::Node root, std::string prefix = "")
+      : file_(std::move(file)), root_(std::move(root)), prefix_(std::move(prefix)) {}
 
   YAML::Node find(const std::string& key) {
     known_.insert(key);
@@ -82,8 +84,19 @@ class Reader {
     fail(key, "'" + v + "' is not one of: " + list);
   }
 
+  /// A number that must be given, in [lo, hi].
+  double required(const std::string& key, double lo, double hi) {
+    const YAML::Node n = find(key);
+    if (!n || n.IsNull()) {
+      std::ostringstream e;
+      e << "missing, expected a number in [" << lo << ", " << hi << "]";
+      fail(key, e.str());
+    }
+    return number(key, 0.0, lo, hi);
+  }
+
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw InputError(file_ + ": key '" + key + "': " + what);
+    throw InputError(file_ + ": key '" + prefix_ + key + "': " + what);
   }
 
   /// Throws for the first key of the tree that no accessor asked for.
@@ -119,12 +132,13 @@ class Reader {
       const std::string kp = dot == std::string::npos ? "" : k.substr(0, dot);
       if (kp == parent) siblings += (siblings.empty() ? "" : ", ") + k.substr(dot == std::string::npos ? 0 : dot + 1);
     }
-    throw InputError(file_ + ": unknown key '" + prefix + "'" +
+    throw InputError(file_ + ": unknown key '" + prefix_ + prefix + "'" +
                      (siblings.empty() ? "" : " (known here: " + siblings + ")"));
   }
 
   std::string file_;
   YAML::Node root_;
+  std::string prefix_;
   std::set<std::string> known_;
 };
 
@@ -262,70 +276,49 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       const std::string key = list_key + "[" + std::to_string(i) + "]";
       const YAML::Node e = list[i];
       if (!e.IsMap()) r.fail(key, "expected a map {" + known + "}");
-      for (const auto& kv : e) {
-        const std::string f = kv.first.as<std::string>();
-        if (std::find(fields.begin(), fields.end(), f) == fields.end())
-          r.fail(key + "." + f, "unknown key (known here: " + known + ")");
-      }
-      Reader item(path, e);
+      Reader item(path, e, key + ".");
       parse_item(item, key);
+      item.rejectUnknown();
     }
   };
-  auto parse_rail = [&](Reader& item, const std::string& key, const std::string& fallback) {
-    const std::string rail = item.get<std::string>("rail", fallback);
-    if (rail != "left" && rail != "right") r.fail(key + ".rail", "expected left or right");
-    return rail == "left" ? 0 : 1;
+  auto parse_rail = [](Reader& item, const std::string& fallback) {
+    return item.choice("rail", fallback, {"left", "right"}) == "left" ? 0 : 1;
   };
-  auto parse_spike = [&](Reader& item, const std::string& key) {
+  auto parse_spike = [&](Reader& item) {
     SpikeRef s;
     s.tie = item.get<int>("tie", -1);
     if (s.tie < 0 || s.tie >= tie_count)
-      r.fail(key + ".tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
-                               " (this track has " + std::to_string(tie_count) + " ties)");
-    s.rail = parse_rail(item, key, "left");
-    const std::string spike = item.get<std::string>("spike", "0");
-    if (spike == "0" || spike == "gauge") s.spike = 0;
-    else if (spike == "1" || spike == "field") s.spike = 1;
-    else r.fail(key + ".spike", "expected 0 (gauge side) or 1 (field side)");
+      item.fail("tie", "expected a tie index 0.." + std::to_string(tie_count - 1) +
+                           " (this track has " + std::to_string(tie_count) + " ties)");
+    s.rail = parse_rail(item, "left");
+    const std::string spike = item.choice("spike", "0", {"0", "gauge", "1", "field"});
+    s.spike = spike == "0" || spike == "gauge" ? 0 : 1;
     return s;
   };
   parse_list("defects.vegetation", {"x_m", "y_m", "height_mm"},
              [&](Reader& item, const std::string& key) {
                VegetationSpec v;
-               v.x_m = item.get<double>("x_m", -1.0);
-               if (!(v.x_m >= 0 && v.x_m <= w.length_m))
-                 r.fail(key + ".x_m", "expected a position on the track, 0.." + std::to_string(w.length_m));
-               v.y_m = item.get<double>("y_m", 0.0);
-               if (!(std::abs(v.y_m) <= 2.0)) r.fail(key + ".y_m", "expected -2..2 m across the track");
-               v.height_mm = item.get<double>("height_mm", 100.0);
-               if (!(v.height_mm >= 10 && v.height_mm <= 1000)) r.fail(key + ".height_mm", "expected 10..1000 mm");
+               v.x_m = item.required("x_m", 0.0, w.length_m);
+               v.y_m = item.number("y_m", 0.0, -2.0, 2.0);
+               v.height_mm = item.number("height_mm", 100.0, 10.0, 1000.0);
                sc.vegetation.push_back(v);
              });
   parse_list("defects.potholes", {"x_m", "y_m", "diameter_m", "depth_mm"},
              [&](Reader& item, const std::string& key) {
                PotholeSpec p;
-               p.x_m = item.get<double>("x_m", -1.0);
-               if (!(p.x_m >= 0 && p.x_m <= w.length_m))
-                 r.fail(key + ".x_m", "expected a position on the road, 0.." + std::to_string(w.length_m));
-               p.y_m = item.get<double>("y_m", 0.0);
-               if (!(std::abs(p.y_m) <= road.width_m / 2))
-                 r.fail(key + ".y_m", "expected a position across the lane, |y| <= " + std::to_string(road.width_m / 2));
-               p.diameter_m = item.get<double>("diameter_m", 0.4);
-               if (!(p.diameter_m >= 0.15 && p.diameter_m <= 1.0)) r.fail(key + ".diameter_m", "expected 0.15..1 m");
-               p.depth_mm = item.get<double>("depth_mm", 50.0);
-               if (!(p.depth_mm >= 25 && p.depth_mm <= 100)) r.fail(key + ".depth_mm", "expected 25..100 mm");
+               p.x_m = item.required("x_m", 0.0, w.length_m);
+               p.y_m = item.number("y_m", 0.0, -road.width_m / 2, road.width_m / 2);
+               p.diameter_m = item.number("diameter_m", 0.4, 0.15, 1.0);
+               p.depth_mm = item.number("depth_mm", 50.0, 25.0, 100.0);
                road.potholes.push_back(p);
              });
   parse_list("defects.gauge_widening", {"x_m", "length_m", "widening_mm", "rail"},
              [&](Reader& item, const std::string& key) {
                GaugeWideningSpec gw;
-               gw.x_m = item.get<double>("x_m", -1.0);
-               gw.length_m = item.get<double>("length_m", 2.0);
-               if (!(gw.x_m >= 0 && gw.length_m >= 0.5 && gw.x_m + gw.length_m <= w.length_m))
-                 r.fail(key, "expected x_m >= 0, length_m >= 0.5 and x_m + length_m <= " + std::to_string(w.length_m));
-               gw.widening_mm = item.get<double>("widening_mm", 10.0);
-               if (!(gw.widening_mm >= 2 && gw.widening_mm <= 50)) r.fail(key + ".widening_mm", "expected 2..50 mm");
-               gw.rail = parse_rail(item, key, "right");
+               gw.x_m = item.required("x_m", 0.0, w.length_m);
+               gw.length_m = item.number("length_m", 2.0, 0.5, w.length_m - gw.x_m);
+               gw.widening_mm = item.number("widening_mm", 10.0, 2.0, 50.0);
+               gw.rail = parse_rail(item, "right");
                sc.gauge_widening.push_back(gw);
              });
   const int joint_count = static_cast<int>(railJointPositions(w).size());
@@ -334,11 +327,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                BoltRef b;
                b.joint = item.get<int>("joint", -1);
                if (b.joint < 0 || b.joint >= joint_count)
-                 r.fail(key + ".joint", "expected a joint index 0.." + std::to_string(joint_count - 1) +
-                                            " (this track has " + std::to_string(joint_count) + " joints)");
-               b.rail = parse_rail(item, key, "left");
-               b.bolt = item.get<int>("bolt", 0);
-               if (b.bolt < 0 || b.bolt > 3) r.fail(key + ".bolt", "expected 0..3 (along the track)");
+                 item.fail("joint", "expected a joint index 0.." + std::to_string(joint_count - 1) +
+                                        " (this track has " + std::to_string(joint_count) + " joints)");
+               b.rail = parse_rail(item, "left");
+               b.bolt = item.integer("bolt", 0, 0, 3);
                sc.missing_bolts.push_back(b);
              });
   std::set<std::tuple<int, int, int>> spikes_used;
@@ -348,28 +340,23 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   };
   parse_list("defects.raised_spikes", {"tie", "rail", "spike", "height_mm"},
              [&](Reader& item, const std::string& key) {
-               const SpikeRef ref = parse_spike(item, key);
+               const SpikeRef ref = parse_spike(item);
                claim(ref, key);
-               RaisedSpikeSpec s{ref.tie, ref.rail, ref.spike, item.get<double>("height_mm", 15.0)};
-               if (!(s.height_mm > 0 && s.height_mm <= 100))
-                 r.fail(key + ".height_mm", "expected a height in (0, 100] mm");
-               sc.raised_spikes.push_back(s);
+               sc.raised_spikes.push_back(
+                   {ref.tie, ref.rail, ref.spike, item.number("height_mm", 15.0, 0.0, 100.0, true)});
              });
   parse_list("defects.missing_spikes", {"tie", "rail", "spike"},
              [&](Reader& item, const std::string& key) {
-               const SpikeRef ref = parse_spike(item, key);
+               const SpikeRef ref = parse_spike(item);
                claim(ref, key);
                sc.missing_spikes.push_back(ref);
              });
   parse_list("defects.railhead_objects", {"x_m", "rail", "size_mm"},
              [&](Reader& item, const std::string& key) {
                RailheadObjectSpec o;
-               o.x_m = item.get<double>("x_m", -1.0);
-               if (!(o.x_m >= 0 && o.x_m <= w.length_m))
-                 r.fail(key + ".x_m", "expected a position on the track, 0.." + std::to_string(w.length_m));
-               o.rail = parse_rail(item, key, "left");
-               o.size_mm = item.get<double>("size_mm", 40.0);
-               if (!(o.size_mm >= 5 && o.size_mm <= 200)) r.fail(key + ".size_mm", "expected 5..200 mm");
+               o.x_m = item.required("x_m", 0.0, w.length_m);
+               o.rail = parse_rail(item, "left");
+               o.size_mm = item.number("size_mm", 40.0, 5.0, 200.0);
                sc.railhead_objects.push_back(o);
              });
   RandomDefectOptions rnd;
