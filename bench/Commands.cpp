@@ -344,9 +344,7 @@ int commandScene(const SceneArgs& args) {
   const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<std::array<std::uint8_t, 3>> colors;
   for (const auto& m : world.materials)
-    colors.push_back({std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[0], 1 / 2.2))),
-                      std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[1], 1 / 2.2))),
-                      std::uint8_t(std::lround(255 * std::pow(m.albedo_rgb[2], 1 / 2.2)))});
+    colors.push_back({gammaEncode8(m.albedo_rgb[0]), gammaEncode8(m.albedo_rgb[1]), gammaEncode8(m.albedo_rgb[2])});
   writeMeshPly(args.export_ply, world.mesh, colors);
   std::string png = args.top_view_png;
   if (png.empty()) png = fs::path(args.export_ply).replace_extension(".png").string();

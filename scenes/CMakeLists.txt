@@ -3,6 +3,7 @@ add_library(scanbench_scenes
   RailProfile.cpp
   RailWorld.cpp
   RoadWorld.cpp
+  World.cpp
   WorldTruth.cpp
 )
 target_link_libraries(scanbench_scenes PUBLIC scanbench_core PRIVATE nlohmann_json::nlohmann_json)

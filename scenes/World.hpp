@@ -2,6 +2,7 @@
 /// A synthetic world: geometry with materials, and the ground truth that scores are measured
 /// against.
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,10 @@ struct Material {
   float nir_reflectivity = 0.5f;                  ///< at 860 nm (Kinect v2 illumination)
   float texture_contrast = 0.2f;                  ///< relative mm-scale albedo variation
 };
+
+/// 8-bit gamma-2.2 encoding of a linear intensity (clamped to [0, 1]), by table: the one
+/// conversion the sensor's color, the top view and the exported mesh colors share.
+std::uint8_t gammaEncode8(double linear);
 
 /// One injected defect as written to truth/defects.json.
 struct TrueDefect {

@@ -2,7 +2,6 @@
 
 #include <tbb/parallel_for.h>
 
-#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -43,18 +42,6 @@ double valueNoise(const Eigen::Vector3d& p, double cell, std::uint64_t seed) {
          (dz ? w.z() : 1 - w.z());
   }
   return v;
-}
-
-/// 8-bit gamma-2.2 encoding of a linear intensity, by table (pow per pixel and channel was a
-/// third of the render time).
-unsigned char encodeGamma(double linear) {
-  static const std::array<unsigned char, 4097> table = [] {
-    std::array<unsigned char, 4097> t{};
-    for (int i = 0; i <= 4096; ++i)
-      t[i] = static_cast<unsigned char>(std::lround(255.0 * std::pow(i / 4096.0, 1 / 2.2)));
-    return t;
-  }();
-  return table[static_cast<int>(std::lround(std::clamp(linear, 0.0, 1.0) * 4096.0))];
 }
 
 }  // namespace
@@ -126,7 +113,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
           1.0 + m.texture_contrast * (0.6 * valueNoise(p_world, 0.004, 17 + 7919ULL * material_id) +
                                       0.4 * valueNoise(p_world, 0.015, 101));
       const double shade = (0.3 + 0.7 * cos_inc) * texture;
-      for (int c = 0; c < 3; ++c) bgr[u][c] = encodeGamma(m.albedo_rgb[2 - c] * shade);
+      for (int c = 0; c < 3; ++c) bgr[u][c] = gammaEncode8(m.albedo_rgb[2 - c] * shade);
       if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
       double z_meas = z;
       if (options_.noise) {

@@ -27,7 +27,7 @@ cv::Mat renderTopView(const World& world, const RayCaster& caster, double x0, do
       if (n.z() < 0) n = -n;
       const float shade = 0.35f + 0.65f * std::max(0.0f, n.dot(light));
       for (int k = 0; k < 3; ++k)
-        row[c][k] = static_cast<unsigned char>(std::clamp(255.0f * std::pow(m.albedo_rgb[2 - k] * shade, 1 / 2.2f), 0.0f, 255.0f));
+        row[c][k] = gammaEncode8(m.albedo_rgb[2 - k] * shade);
     }
   });
   return image;
