@@ -295,6 +295,23 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     s.spike = spike == "0" || spike == "gauge" ? 0 : 1;
     return s;
   };
+  // Alignment: grade and curves (stations along the centreline).
+  w.alignment.grade_percent = r.number("world.grade_percent", 0.0, -6.0, 6.0);
+  parse_list("world.curves", {"start_m", "spiral_m", "length_m", "radius_m", "superelevation_mm"},
+             [&](Reader& item, const std::string& key) {
+               CurveSpec c;
+               c.start_m = item.required("start_m", 0.0, w.length_m);
+               c.spiral_m = item.number("spiral_m", 0.0, 0.0, w.length_m);
+               c.length_m = item.required("length_m", 0.0, w.length_m);
+               c.radius_m = item.required("radius_m", -1e5, 1e5);
+               if (std::abs(c.radius_m) < 10.0)
+                 item.fail("radius_m", "expected |radius| >= 10 m (positive curves to the left)");
+               c.superelevation_mm = item.number("superelevation_mm", 0.0, 0.0, 200.0);
+               w.alignment.curves.push_back(c);
+               std::string error;
+               if (!w.alignment.IsValid(w.length_m, &error))
+                 r.fail(key, error.substr(error.find(':') + 2));
+             });
   parse_list("defects.vegetation", {"x_m", "y_m", "height_mm"},
              [&](Reader& item, const std::string& key) {
                VegetationSpec v;

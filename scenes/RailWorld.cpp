@@ -7,6 +7,9 @@
 #include <stdexcept>
 #include <tuple>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "scenes/MeshShapes.hpp"
 #include "scenes/RailProfile.hpp"
 
@@ -63,6 +66,8 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   if (!(tie_spacing_m >= 0.4 && tie_spacing_m <= 0.8)) return fail("tie_spacing_m must be in [0.4, 0.8]");
   if (!(stone_min_m > 0 && stone_max_m >= stone_min_m)) return fail("stone sizes: 0 < min <= max");
   if (ballast_stones_per_m2 < 0) return fail("ballast_stones_per_m2 must be >= 0");
+  std::string alignment_error;
+  if (!alignment.IsValid(length_m, &alignment_error)) return fail("alignment: " + alignment_error);
   const int ties = static_cast<int>(railTiePositions(*this).size());
   auto check_spike = [&](const SpikeRef& s, const char* what) {
     if (s.tie < 0 || s.tie >= ties)
@@ -193,6 +198,10 @@ World buildRailWorld(const RailWorldOptions& o) {
   g.joint_gap_m = o.joint_gap_m;
   g.joint_x_m = railJointPositions(o);
   g.tie_x_m = railTiePositions(o);
+  g.alignment = TrackAlignment(o.alignment, o.length_m);
+  // On a curve, long parts are cut into pieces short enough to follow it (sagitta of a 25 cm
+  // chord at 50 m radius: 0.16 mm) before every vertex is mapped from track to world.
+  const double max_piece_m = g.alignment.identity() ? 1e9 : 0.25;
 
   TriangleMesh& mesh = world.mesh;
   // Rails, in pieces between joint gaps, extending half a metre past both ends of the track.
@@ -219,8 +228,11 @@ World buildRailWorld(const RailWorldOptions& o) {
         double shift = 0;
         for (const auto& gw : o.gauge_widening)
           if (gw.rail == r && mid > gw.x_m && mid < gw.x_m + gw.length_m) shift = gw.widening_mm * 1e-3;
-        addExtrusion(mesh, profile.vertices, splits[s], splits[s + 1],
-                     g.rail_center_y_m[r] + outwards * shift, kPlateThickness, edge_material, kRailWeb);
+        const int pieces = std::max(1, static_cast<int>(std::ceil((splits[s + 1] - splits[s]) / max_piece_m)));
+        for (int p = 0; p < pieces; ++p)
+          addExtrusion(mesh, profile.vertices, splits[s] + (splits[s + 1] - splits[s]) * p / pieces,
+                       splits[s] + (splits[s + 1] - splits[s]) * (p + 1) / pieces,
+                       g.rail_center_y_m[r] + outwards * shift, kPlateThickness, edge_material, kRailWeb);
       }
     }
   }
@@ -383,13 +395,16 @@ World buildRailWorld(const RailWorldOptions& o) {
   // Ballast: a bed with sloped shoulders, and individual stones on it.
   {
     const double x0 = -0.6, x1 = o.length_m + 0.6;
+    const int strips = std::max(1, static_cast<int>(std::ceil((x1 - x0) / (2 * max_piece_m))));
     const double ys[] = {-kShoulderToeY, -kShoulderY, kShoulderY, kShoulderToeY};
     std::size_t a[4], b[4];
-    for (int i = 0; i < 4; ++i) {
-      a[i] = mesh.addVertex({x0, ys[i], bedHeight(ys[i])});
-      b[i] = mesh.addVertex({x1, ys[i], bedHeight(ys[i])});
+    for (int i = 0; i < 4; ++i) a[i] = mesh.addVertex({x0, ys[i], bedHeight(ys[i])});
+    for (int k = 1; k <= strips; ++k) {
+      const double x = x0 + (x1 - x0) * k / strips;
+      for (int i = 0; i < 4; ++i) b[i] = mesh.addVertex({x, ys[i], bedHeight(ys[i])});
+      for (int i = 0; i < 3; ++i) mesh.addQuad(a[i], a[i + 1], b[i + 1], b[i], kBallastBed);
+      std::copy(b, b + 4, a);
     }
-    for (int i = 0; i < 3; ++i) mesh.addQuad(a[i], a[i + 1], b[i + 1], b[i], kBallastBed);
   }
   std::mt19937_64 stones(o.seed ^ 0x62616c6c61737400ULL);  // "ballast"
   std::uniform_real_distribution<double> ux(-0.4, o.length_m + 0.4), uy(-1.9, 1.9),
@@ -413,6 +428,16 @@ World buildRailWorld(const RailWorldOptions& o) {
     T.translate(Eigen::Vector3d(x, y, bedHeight(y) + lift * size));
     T.rotate(Eigen::AngleAxisd(angle, axis));
     addStone(mesh, T, size, stones, kind);
+  }
+
+  // Track coordinates to the world: each vertex by the alignment's frame at its own station.
+  if (!g.alignment.identity()) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertices.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        for (std::size_t i = range.begin(); i != range.end(); ++i)
+                          mesh.vertices[i] = g.alignment.toWorld(mesh.vertices[i].cast<double>()).cast<float>();
+                      });
+    for (auto& d : world.defects) d.position = g.alignment.toWorld(d.position);
   }
   return world;
 }

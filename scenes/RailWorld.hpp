@@ -77,6 +77,7 @@ struct RailWorldOptions {
   std::vector<VegetationSpec> vegetation;   ///< vegetation growth (defects)
   std::vector<BoltRef> missing_bolts;       ///< joint bolts gone (head and nut)
   std::vector<GaugeWideningSpec> gauge_widening;
+  TrackAlignmentOptions alignment;          ///< curves and grade; default straight and level
   bool IsValid(std::string* error) const;
 };
 

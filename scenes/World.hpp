@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/TriangleMesh.hpp"
+#include "scenes/TrackAlignment.hpp"
 
 namespace scanbench {
 
@@ -34,17 +35,19 @@ struct TrueDefect {
   int spike = -1;                          ///< 0 gauge side, 1 field side
 };
 
-/// Rail track geometry the vehicle needs (straight track along +x).
+/// Rail track geometry the vehicle needs. Lateral and vertical figures and stations are in track
+/// coordinates (x = station along the centreline); `alignment` maps them to the world.
 struct RailGeometry {
+  TrackAlignment alignment;
   double length_m = 0.0;
   double gauge_m = 1.435;
   double head_width_m = 0.0;
   double rail_height_m = 0.0;
   double rail_top_z_m = 0.0;                 ///< top of the railhead crown
   double rail_center_y_m[2] = {0.0, 0.0};    ///< left (+y), right (-y)
-  std::vector<double> joint_x_m;             ///< centres of the rail-joint gaps
+  std::vector<double> joint_x_m;             ///< stations of the rail-joint gaps
   double joint_gap_m = 0.0;
-  std::vector<double> tie_x_m;               ///< tie centres
+  std::vector<double> tie_x_m;               ///< stations of the tie centres
 };
 
 /// Road truth: the elevation along the two wheel paths and their roughness.

@@ -2,6 +2,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -41,6 +42,7 @@ bool RailCartOptions::IsValid(std::string* error) const {
   if (!(wheelbase_m > 0.1)) return fail("wheelbase_m must be > 0.1");
   if (!(body_mass_kg > 0)) return fail("body_mass_kg must be > 0");
   if (!(flange_height_m > 0 && flange_clearance_m >= 0)) return fail("flange height > 0, clearance >= 0");
+  if (!(flange_friction >= 0 && flange_friction <= 1)) return fail("flange_friction must be in [0, 1]");
   if (!(timestep_s > 0 && timestep_s <= 0.01)) return fail("timestep_s must be in (0, 0.01]");
   if (ramp_s < 0) return fail("ramp_s must be >= 0");
   return true;
@@ -51,17 +53,53 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
   x.precision(9);
   const double R = o.wheel_radius_m;
   const double head_half = g.head_width_m / 2, rail_box_half_h = 0.02;
+  // MuJoCo takes the larger of two geoms' friction: treads (default 0.8) grip the railhead
+  // with 0.8, flanges (flange_friction) rub its gauge face with flange_friction.
   x << "<mujoco model=\"rail_cart\">\n"
     << "  <option timestep=\"" << o.timestep_s << "\" integrator=\"implicit\" gravity=\"0 0 -9.81\"/>\n"
     << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
     << "  <worldbody>\n";
   // Railheads as continuous boxes. Box ends at joint gaps made the convex collider push the
   // wheels backwards and derail them (seen with 6 mm gaps), so joints are not modelled here yet.
-  for (int r = 0; r < 2; ++r)
-    x << "    <geom name=\"rail" << r << "\" type=\"box\" pos=\"" << g.length_m / 2 << " "
-      << g.rail_center_y_m[r] << " " << g.rail_top_z_m - rail_box_half_h << "\" size=\""
-      << g.length_m / 2 + 2.0 << " " << head_half << " " << rail_box_half_h << "\"/>\n";
-  x << "    <body name=\"cart\" pos=\"" << o.start_x_m << " 0 " << g.rail_top_z_m << "\">\n"
+  // On a curve or grade each rail is a chain of chords, overlapping by a centimetre so that
+  // no box end faces a wheel; chords are short enough that their sagitta stays under 0.1 mm.
+  const TrackAlignment& A = g.alignment;
+  for (int r = 0; r < 2; ++r) {
+    if (A.identity()) {
+      x << "    <geom name=\"rail" << r << "\" type=\"box\" pos=\"" << g.length_m / 2 << " "
+        << g.rail_center_y_m[r] << " " << g.rail_top_z_m - rail_box_half_h << "\" size=\""
+        << g.length_m / 2 + 2.0 << " " << head_half << " " << rail_box_half_h << "\" friction=\""
+        << o.flange_friction << " 0.005 0.0001\"/>\n";
+      continue;
+    }
+    double min_radius = 1e9;
+    for (const auto& c : A.options().curves) min_radius = std::min(min_radius, std::abs(c.radius_m));
+    const double chord = std::clamp(std::sqrt(8 * 1e-4 * min_radius), 0.2, 2.0);
+    const double s0 = -2.0, s1 = g.length_m + 2.0;
+    const int n = static_cast<int>(std::ceil((s1 - s0) / chord));
+    for (int k = 0; k < n; ++k) {
+      const double a = s0 + (s1 - s0) * k / n, b = s0 + (s1 - s0) * (k + 1) / n;
+      const Eigen::Vector3d pa = A.toWorld({a, g.rail_center_y_m[r], g.rail_top_z_m});
+      const Eigen::Vector3d pb = A.toWorld({b, g.rail_center_y_m[r], g.rail_top_z_m});
+      const Eigen::Isometry3d T_mid = A.T_world_track((a + b) / 2);
+      const Eigen::Vector3d ex = (pb - pa).normalized();
+      const Eigen::Vector3d ez = (T_mid.linear().col(2) - T_mid.linear().col(2).dot(ex) * ex).normalized();
+      Eigen::Matrix3d R;
+      R << ex, ez.cross(ex), ez;
+      const Eigen::Quaterniond q(R);
+      const Eigen::Vector3d c = (pa + pb) / 2 - rail_box_half_h * ez;
+      x << "    <geom name=\"rail" << r << "_" << k << "\" type=\"box\" pos=\"" << c.x() << " "
+        << c.y() << " " << c.z() << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " "
+        << q.z() << "\" size=\"" << (pb - pa).norm() / 2 + 0.005 << " " << head_half << " "
+        << rail_box_half_h << "\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/>\n";
+    }
+  }
+  const Eigen::Isometry3d T_start = A.T_world_track(o.start_x_m);
+  const Eigen::Vector3d start = T_start * Eigen::Vector3d(0, 0, g.rail_top_z_m);
+  const Eigen::Quaterniond q_start(T_start.linear());
+  x << "    <body name=\"cart\" pos=\"" << start.x() << " " << start.y() << " " << start.z()
+    << "\" quat=\"" << q_start.w() << " " << q_start.x() << " " << q_start.y() << " " << q_start.z()
+    << "\">\n"
     << "      <freejoint name=\"cart_free\"/>\n"
     << "      <geom name=\"enclosure\" type=\"box\" pos=\"0 0 " << R + 0.35 << "\" size=\"0.45 "
     << g.rail_center_y_m[0] + 0.1 << " 0.3\" mass=\"" << o.body_mass_kg
@@ -79,7 +117,7 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
         << "        <joint name=\"axle_" << names[a][r] << "\" type=\"hinge\" axis=\"0 1 0\" damping=\"0.01\"/>\n"
         << "        <geom type=\"cylinder\" size=\"" << R << " 0.03\" zaxis=\"0 1 0\" mass=\"1.5\"/>\n"
         << "        <geom type=\"cylinder\" size=\"" << R + o.flange_height_m
-        << " 0.005\" pos=\"0 " << flange_y << " 0\" zaxis=\"0 1 0\" mass=\"0.3\"/>\n"
+        << " 0.005\" pos=\"0 " << flange_y << " 0\" zaxis=\"0 1 0\" mass=\"0.3\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/>\n"
         << "      </body>\n";
     }
   }

@@ -21,6 +21,9 @@ struct RailCartOptions {
   double body_mass_kg = 25.0;
   double flange_height_m = 0.04;   ///< flange radius above the tread (NOTES: 4 cm stays on)
   double flange_clearance_m = 0.005;
+  /// Flange on gauge face, steel on steel (greased flanges 0.1-0.25). At the treads' 0.8 a
+  /// flange in contact on a curve brakes the cart by several per cent.
+  double flange_friction = 0.2;
   double servo_gain = 20.0;        ///< velocity servo kv (N m s / rad)
   double timestep_s = 0.001;
   bool IsValid(std::string* error) const;

@@ -78,7 +78,7 @@ SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
     }
     cart.advanceTo(t_frame);
     const Eigen::Isometry3d T_world_cart = cart.T_world_cart();
-    if (T_world_cart.translation().x() > end_x) break;
+    if (world.rail.alignment.station(T_world_cart.translation()) > end_x) break;
     RigFrame rig;
     rig.index = k;
     std::vector<Eigen::Isometry3d> T_world_cam;

@@ -13,6 +13,7 @@ add_executable(scanbench_tests
   RoadWorldTest.cpp
   RoughnessTest.cpp
   ScenarioTest.cpp
+  TrackAlignmentTest.cpp
 )
 target_link_libraries(scanbench_tests PRIVATE scanbench_cli GTest::gtest_main TBB::tbb)
 target_compile_definitions(scanbench_tests PRIVATE

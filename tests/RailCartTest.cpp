@@ -30,6 +30,36 @@ TEST(RailCart, TracksSpeedAndStaysOnTheRails) {
   }
 }
 
+TEST(RailCart, FollowsACurveWithCantOnAGrade) {
+  RailWorldOptions o = testing::tinyTrack(60.0);
+  o.ballast_stones_per_m2 = 0;
+  o.alignment.curves = {{5.0, 10.0, 25.0, 100.0, 60.0}};
+  o.alignment.grade_percent = 2.0;
+  const World world = buildRailWorld(o);
+  const TrackAlignment& A = world.rail.alignment;
+  RailCartOptions co;
+  co.speed_mps = 0.5;
+  RailCart cart(world.rail, co);
+  double max_offset = 0.0, max_height_error = 0.0;
+  cart.advanceTo(3.0);
+  double s_before = A.station(cart.T_world_cart().translation());
+  for (double t = 5.0; t <= 3.0 + 50.0 / co.speed_mps; t += 2.0) {
+    cart.advanceTo(t);
+    const Eigen::Isometry3d T = cart.T_world_cart();
+    // The cart frame in track coordinates at its station: centred, on the railheads.
+    const double s = A.station(T.translation());
+    const Eigen::Vector3d local = A.T_world_track(s).inverse() * T.translation();
+    max_offset = std::max(max_offset, std::abs(local.y()));
+    max_height_error = std::max(max_height_error, std::abs(local.z() - world.rail.rail_top_z_m));
+    // Speed along the track over each 2 s, through tangent, spiral and body alike.
+    EXPECT_NEAR((s - s_before) / 2.0, co.speed_mps, 0.02 * co.speed_mps) << "station " << s;
+    s_before = s;
+  }
+  EXPECT_LT(max_offset, co.flange_clearance_m);
+  EXPECT_LT(max_height_error, 0.002);
+  EXPECT_GT(A.station(cart.T_world_cart().translation()), 50.0);  // through the whole curve
+}
+
 TEST(RailCart, BadParametersAreErrors) {
   const World world = buildRailWorld(testing::tinyTrack(3.0));
   RailCartOptions co;

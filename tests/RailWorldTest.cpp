@@ -102,6 +102,52 @@ TEST(RailWorld, GeometryAndRaisedSpikeTruth) {
   EXPECT_THROW(buildRailWorld(o), std::invalid_argument);
 }
 
+TEST(RailWorld, CurvedTrackKeepsItsCrossSection) {
+  RailWorldOptions o;
+  o.length_m = 30.0;
+  o.seed = 4;
+  o.ballast_stones_per_m2 = 0;
+  o.raised_spikes = {{20, 0, 1, 15.0}, {40, 1, 0, 20.0}};
+  o.railhead_objects = {{12.0, 0, 40.0}};
+  const World straight = buildRailWorld(o);
+  o.alignment.curves = {{3.0, 8.0, 10.0, 50.0, 80.0}};
+  o.alignment.grade_percent = 1.5;
+  const World curved = buildRailWorld(o);
+  const TrackAlignment& A = curved.rail.alignment;
+  ASSERT_FALSE(A.identity());
+  // Truth moves with the geometry: each defect is the straight track's, mapped by the alignment.
+  ASSERT_EQ(curved.defects.size(), straight.defects.size());
+  for (std::size_t i = 0; i < curved.defects.size(); ++i)
+    EXPECT_LT((curved.defects[i].position - A.toWorld(straight.defects[i].position)).norm(), 1e-4);
+  // Every rail vertex of the head, taken back into track coordinates at its own station, lies
+  // outside the gauge (measured at the head's widest point) and under the crown: gauge and
+  // rail height hold along the curve.
+  const RailGeometry& g = curved.rail;
+  double inner[2] = {1e9, 1e9}, top[2] = {-1e9, -1e9};
+  for (std::size_t t = 0; t < curved.mesh.triangles.size(); ++t) {
+    if (curved.mesh.materials[t] != kRailHead && curved.mesh.materials[t] != kRailWeb) continue;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d v = curved.mesh.vertices[curved.mesh.triangles[t][k]].cast<double>();
+      const double s = A.station(v);
+      if (s < 0.5 || s > o.length_m - 0.5) continue;
+      const Eigen::Vector3d local = A.T_world_track(s).inverse() * v;
+      if (local.z() < g.rail_top_z_m - 0.05) continue;  // the head only
+      const int r = local.y() > 0 ? 0 : 1;
+      inner[r] = std::min(inner[r], std::abs(local.y()));
+      top[r] = std::max(top[r], local.z());
+    }
+  }
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_NEAR(2 * inner[r], o.gauge_m, 2e-4) << "rail " << r;
+    EXPECT_NEAR(top[r], g.rail_top_z_m, 2e-4) << "rail " << r;
+  }
+  // The curve turns the track by (spiral + body) / R and the outer (right) rail is higher.
+  EXPECT_NEAR(A.heading(o.length_m), 18.0 / 50.0, 1e-9);
+  const double s_body = 3.0 + 8.0 + 5.0;
+  EXPECT_GT(A.toWorld({s_body, g.rail_center_y_m[1], g.rail_top_z_m}).z(),
+            A.toWorld({s_body, g.rail_center_y_m[0], g.rail_top_z_m}).z() + 0.07);
+}
+
 TEST(RailWorld, RandomSpikesAreDistinctSeededAndAvoidExcluded) {
   const std::vector<SpikeRef> exclude = {{3, 0, 0}, {4, 1, 1}};
   const auto a = randomSpikes(30, 5, 20, exclude);
