@@ -221,6 +221,12 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   w.tie_spacing_m = r.number("world.tie_spacing_in", w.tie_spacing_m / 0.0254, 18.0, 30.0) * 0.0254;
   w.first_joint_x_m = r.number("world.first_joint_x_m", w.first_joint_x_m, 0.0, 2000.0);
   w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
+  w.joint_bar_in = r.integer("world.joint_bar_in", w.joint_bar_in, 24, 36);
+  if (w.joint_bar_in != 24 && w.joint_bar_in != 36)
+    r.fail("world.joint_bar_in", "expected 24 (4 bolts) or 36 (6 bolts)");
+  w.rail_cant_n = r.number("world.rail_cant_n", w.rail_cant_n, 0.0, 100.0);
+  if (w.rail_cant_n > 0 && w.rail_cant_n < 10)
+    r.fail("world.rail_cant_n", "expected 0 (upright) or N in [10, 100] for a 1:N cant");
   w.grass_tufts_per_m2 = r.number("world.grass_tufts_per_m2", w.grass_tufts_per_m2, 0.0, 200.0);
   const YAML::Node gradation = r.find("world.ballast_gradation_in");
   if (gradation && !gradation.IsNull()) {
@@ -347,7 +353,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                  item.fail("joint", "expected a joint index 0.." + std::to_string(joint_count - 1) +
                                         " (this track has " + std::to_string(joint_count) + " joints)");
                b.rail = parse_rail(item, "left");
-               b.bolt = item.integer("bolt", 0, 0, 3);
+               b.bolt = item.integer("bolt", 0, 0, w.joint_bar_in == 36 ? 5 : 3);
                sc.missing_bolts.push_back(b);
              });
   std::set<std::tuple<int, int, int>> spikes_used;

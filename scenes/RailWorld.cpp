@@ -21,7 +21,7 @@ constexpr double kIn = 0.0254;
 // Timber tie 7 x 9 in x 8 ft 6 in; tie plate ~14 x 7.75 x 0.75 in; cut spike 5/8 in shank.
 constexpr double kTieHeight = 7 * kIn, kTieWidth = 9 * kIn, kTieLength = 102 * kIn;
 constexpr double kPlateLength = 14 * kIn, kPlateWidth = 7.75 * kIn, kPlateThickness = 0.75 * kIn;
-constexpr double kShank = 0.625 * kIn, kShankDepth = 5.5 * kIn;
+constexpr double kShank = 0.625 * kIn, kShankDepth = 5.5 * kIn, kSpikeHole = 0.6875 * kIn;
 constexpr double kHeadLength = 1.375 * kIn, kHeadWidth = 1.0 * kIn, kHeadHeight = 0.625 * kIn;
 constexpr double kSpikeStagger = 0.045;   // gauge and field spikes offset along the tie
 constexpr double kBedZ = -0.045;          // ballast bed surface in the cribs (tie top = 0)
@@ -66,6 +66,9 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   if (!(tie_spacing_m >= 0.4 && tie_spacing_m <= 0.8)) return fail("tie_spacing_m must be in [0.4, 0.8]");
   if (!(stone_min_m > 0 && stone_max_m >= stone_min_m)) return fail("stone sizes: 0 < min <= max");
   if (ballast_stones_per_m2 < 0) return fail("ballast_stones_per_m2 must be >= 0");
+  if (joint_bar_in != 24 && joint_bar_in != 36) return fail("joint_bar_in must be 24 or 36");
+  if (!(rail_cant_n == 0 || (rail_cant_n >= 10 && rail_cant_n <= 100)))
+    return fail("rail_cant_n must be 0 (upright) or in [10, 100] (1:N)");
   std::string alignment_error;
   if (!alignment.IsValid(length_m, &alignment_error)) return fail("alignment: " + alignment_error);
   const int ties = static_cast<int>(railTiePositions(*this).size());
@@ -91,7 +94,9 @@ bool RailWorldOptions::IsValid(std::string* error) const {
     if (b.joint < 0 || b.joint >= joints)
       return fail("missing bolt joint " + std::to_string(b.joint) + " outside 0.." + std::to_string(joints - 1) +
                   " (this track has " + std::to_string(joints) + " joints)");
-    if (b.rail < 0 || b.rail > 1 || b.bolt < 0 || b.bolt > 3) return fail("missing bolt: rail 0/1, bolt 0..3");
+    const int bolts = joint_bar_in == 36 ? 6 : 4;
+    if (b.rail < 0 || b.rail > 1 || b.bolt < 0 || b.bolt >= bolts)
+      return fail("missing bolt: rail 0/1, bolt 0.." + std::to_string(bolts - 1));
   }
   for (const auto& v : vegetation) {
     if (!(v.x_m >= 0 && v.x_m <= length_m && std::abs(v.y_m) <= 2.0))
@@ -144,19 +149,94 @@ std::vector<SpikeRef> randomSpikes(int count, std::uint64_t seed, int tie_count,
 
 namespace {
 
-/// A hexagonal prism (bolt head or nut) across `width_m` flats, `height_m` long along the
-/// world's y axis, centred at `centre`.
-void addHexAlongY(TriangleMesh& mesh, const Eigen::Vector3d& centre, double width_m,
-                  double height_m, std::uint16_t material) {
+/// A hexagonal prism (bolt head or nut) across `width_m` flats, `height_m` long along the y
+/// axis of `T` (its centre).
+void addHexAlongY(TriangleMesh& mesh, const Eigen::Isometry3d& T, double width_m, double height_m,
+                  std::uint16_t material) {
   std::vector<Eigen::Vector2d> hex;
   const double r = width_m / std::sqrt(3.0);
   for (int k = 0; k < 6; ++k) hex.emplace_back(r * std::cos(k * M_PI / 3), r * std::sin(k * M_PI / 3));
   TriangleMesh prism;
   addExtrusion(prism, hex, -height_m / 2, height_m / 2, 0, 0, std::vector<std::uint16_t>(6, material), material);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translate(centre);
-  T.rotate(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));  // extrusion x -> world y
-  mesh.append(prism, T);
+  // The extrusion runs along x: turn it onto y.
+  mesh.append(prism, T * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+}
+
+/// Where a rail stands: its section (y across from the web, z up from the base) turned about
+/// the base centre by `angle` (the tie plate's cant, head towards the gauge) and placed with its
+/// base centre at (base_y, z0) in track coordinates.
+struct RailSeat {
+  double base_y = 0.0, z0 = kPlateThickness, angle = 0.0;
+  Eigen::Vector2d toTrack(double yp, double zp) const {
+    const double c = std::cos(angle), s = std::sin(angle);
+    return {base_y + yp * c - zp * s, z0 + yp * s + zp * c};
+  }
+  /// Frame at station x of the section point (yp, zp), turned with the rail.
+  Eigen::Isometry3d frame(double x, double yp, double zp) const {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const Eigen::Vector2d q = toTrack(yp, zp);
+    T.translate(Eigen::Vector3d(x, q.x(), q.y()));
+    T.rotate(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()));
+    return T;
+  }
+  /// Height of the plate's seat (the canted plane the base stands on) at track y.
+  double plateTop(double y) const { return z0 + (y - base_y) * std::tan(angle); }
+};
+
+/// A tie plate centred under `seat` at station x: its top follows the seat's cant, square spike
+/// holes of `hole_half_m` at `holes` (x, y) go through it to the tie.
+void addTiePlate(TriangleMesh& mesh, const RailSeat& seat, double x,
+                 const std::vector<Eigen::Vector2d>& holes, double hole_half_m) {
+  std::vector<double> xs = {x - kPlateWidth / 2, x + kPlateWidth / 2};
+  std::vector<double> ys = {seat.base_y - kPlateLength / 2, seat.base_y + kPlateLength / 2};
+  for (const auto& h : holes) {
+    xs.push_back(h.x() - hole_half_m), xs.push_back(h.x() + hole_half_m);
+    ys.push_back(h.y() - hole_half_m), ys.push_back(h.y() + hole_half_m);
+  }
+  for (auto* v : {&xs, &ys}) {
+    std::sort(v->begin(), v->end());
+    v->erase(std::unique(v->begin(), v->end()), v->end());
+  }
+  const std::size_t nx = xs.size(), ny = ys.size();
+  auto inHole = [&](double px, double py) {
+    for (const auto& h : holes)
+      if (std::abs(px - h.x()) < hole_half_m && std::abs(py - h.y()) < hole_half_m) return true;
+    return false;
+  };
+  std::vector<std::size_t> top(nx * ny), bottom(nx * ny);
+  for (std::size_t i = 0; i < nx; ++i)
+    for (std::size_t j = 0; j < ny; ++j) {
+      top[i * ny + j] = mesh.addVertex({xs[i], ys[j], seat.plateTop(ys[j])});
+      bottom[i * ny + j] = mesh.addVertex({xs[i], ys[j], 0.0});
+    }
+  auto T = [&](std::size_t i, std::size_t j) { return top[i * ny + j]; };
+  auto B = [&](std::size_t i, std::size_t j) { return bottom[i * ny + j]; };
+  for (std::size_t i = 0; i + 1 < nx; ++i)
+    for (std::size_t j = 0; j + 1 < ny; ++j) {
+      const bool hole = inHole((xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2);
+      if (!hole) {
+        mesh.addQuad(T(i, j), T(i + 1, j), T(i + 1, j + 1), T(i, j + 1), kTiePlate);
+        continue;
+      }
+      // Walls of the hole, facing into it, down to the tie.
+      if (!inHole(xs[i] - 1e-6, (ys[j] + ys[j + 1]) / 2))
+        mesh.addQuad(B(i, j), B(i, j + 1), T(i, j + 1), T(i, j), kTiePlate);
+      if (!inHole(xs[i + 1] + 1e-6, (ys[j] + ys[j + 1]) / 2))
+        mesh.addQuad(B(i + 1, j), T(i + 1, j), T(i + 1, j + 1), B(i + 1, j + 1), kTiePlate);
+      if (!inHole((xs[i] + xs[i + 1]) / 2, ys[j] - 1e-6))
+        mesh.addQuad(B(i, j), T(i, j), T(i + 1, j), B(i + 1, j), kTiePlate);
+      if (!inHole((xs[i] + xs[i + 1]) / 2, ys[j + 1] + 1e-6))
+        mesh.addQuad(B(i, j + 1), B(i + 1, j + 1), T(i + 1, j + 1), T(i, j + 1), kTiePlate);
+    }
+  // Outer walls, outward.
+  for (std::size_t j = 0; j + 1 < ny; ++j) {
+    mesh.addQuad(B(0, j), T(0, j), T(0, j + 1), B(0, j + 1), kTiePlate);
+    mesh.addQuad(B(nx - 1, j), B(nx - 1, j + 1), T(nx - 1, j + 1), T(nx - 1, j), kTiePlate);
+  }
+  for (std::size_t i = 0; i + 1 < nx; ++i) {
+    mesh.addQuad(B(i, 0), B(i + 1, 0), T(i + 1, 0), T(i, 0), kTiePlate);
+    mesh.addQuad(B(i, ny - 1), T(i, ny - 1), T(i + 1, ny - 1), B(i + 1, ny - 1), kTiePlate);
+  }
 }
 
 /// A tuft of `blades` grass blades (thin triangles) rooted around `root`, up to `height_m` tall;
@@ -191,10 +271,27 @@ World buildRailWorld(const RailWorldOptions& o) {
   g.gauge_m = o.gauge_m;
   g.head_width_m = profile.head_width_m;
   g.rail_height_m = profile.height_m;
-  g.rail_top_z_m = kPlateThickness + profile.height_m;
-  // Gauge is measured between the inner faces of the heads.
-  g.rail_center_y_m[0] = (o.gauge_m + profile.head_width_m) / 2;
-  g.rail_center_y_m[1] = -g.rail_center_y_m[0];
+  // Each rail stands on its plates canted 1:N towards the gauge. Gauge is measured between
+  // the heads' inner faces at their widest; the crown's top is where the wheels run.
+  const double cant = o.rail_cant_n > 0 ? std::atan(1.0 / o.rail_cant_n) : 0.0;
+  RailSeat seats[2];
+  std::vector<Eigen::Vector2d> sections[2];
+  for (int r = 0; r < 2; ++r) {
+    const double f = r == 0 ? 1.0 : -1.0;  // outwards (field side) along y
+    RailSeat& seat = seats[r];
+    seat.angle = f * cant;
+    double inner = 1e9, outer = -1e9, top = -1e9;
+    for (const auto& v : profile.vertices) {
+      const Eigen::Vector2d q = seat.toTrack(v.x(), v.y());  // base_y = 0 for now
+      sections[r].push_back(q - Eigen::Vector2d(0.0, seat.z0));
+      if (v.y() < profile.fishing_top_m) continue;  // the head only
+      inner = std::min(inner, f * q.x()), outer = std::max(outer, f * q.x());
+      top = std::max(top, q.y());
+    }
+    seat.base_y = f * (o.gauge_m / 2 - inner);
+    g.rail_center_y_m[r] = seat.base_y + f * (inner + outer) / 2;
+    g.rail_top_z_m = top;
+  }
   g.joint_gap_m = o.joint_gap_m;
   g.joint_x_m = railJointPositions(o);
   g.tie_x_m = railTiePositions(o);
@@ -230,9 +327,9 @@ World buildRailWorld(const RailWorldOptions& o) {
           if (gw.rail == r && mid > gw.x_m && mid < gw.x_m + gw.length_m) shift = gw.widening_mm * 1e-3;
         const int pieces = std::max(1, static_cast<int>(std::ceil((splits[s + 1] - splits[s]) / max_piece_m)));
         for (int p = 0; p < pieces; ++p)
-          addExtrusion(mesh, profile.vertices, splits[s] + (splits[s + 1] - splits[s]) * p / pieces,
+          addExtrusion(mesh, sections[r], splits[s] + (splits[s + 1] - splits[s]) * p / pieces,
                        splits[s] + (splits[s + 1] - splits[s]) * (p + 1) / pieces,
-                       g.rail_center_y_m[r] + outwards * shift, kPlateThickness, edge_material, kRailWeb);
+                       seats[r].base_y + outwards * shift, seats[r].z0, edge_material, kRailWeb);
       }
     }
   }
@@ -249,34 +346,34 @@ World buildRailWorld(const RailWorldOptions& o) {
     world.defects.push_back(d);
   }
 
-  // Joint bars (24 in, 4 bolts) on both sides of the web at every joint; bolt heads on the
-  // field side, nuts on the gauge side.
+  // Joint bars (24 in with 4 bolts or 36 in with 6) on both sides of the web at every joint,
+  // turned with the rail; bolt heads on the field side, nuts on the gauge side.
   if (o.joint_bars) {
-    constexpr double kBarLength = 24 * kIn, kBarThickness = 0.025;
-    const double z0 = kPlateThickness + profile.fishing_bottom_m + 0.004;
-    const double z1 = kPlateThickness + profile.fishing_top_m - 0.004;
-    const double bolt_x[4] = {-7.5 * kIn, -2.5 * kIn, 2.5 * kIn, 7.5 * kIn};
+    const bool long_bar = o.joint_bar_in == 36;
+    const double bar_length = (long_bar ? 36 : 24) * kIn, bar_thickness = 0.025;
+    const double z0 = profile.fishing_bottom_m + 0.004, z1 = profile.fishing_top_m - 0.004;
+    const std::vector<double> bolt_x = long_bar ? std::vector<double>{-13.5, -7.5, -2.5, 2.5, 7.5, 13.5}
+                                                : std::vector<double>{-7.5, -2.5, 2.5, 7.5};
     for (std::size_t ji = 0; ji < g.joint_x_m.size(); ++ji)
       for (int r = 0; r < 2; ++r)
         for (double side : {-1.0, 1.0}) {
           const double j = g.joint_x_m[ji];
-          const double y = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness / 2);
-          Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-          T.translate(Eigen::Vector3d(j, y, (z0 + z1) / 2));
-          addBox(mesh, T, {kBarLength / 2, kBarThickness / 2, (z1 - z0) / 2}, kJointBar);
+          const RailSeat& seat = seats[r];
+          addBox(mesh, seat.frame(j, side * (profile.web_thickness_m / 2 + bar_thickness / 2), (z0 + z1) / 2),
+                 {bar_length / 2, bar_thickness / 2, (z1 - z0) / 2}, kJointBar);
           const bool field = side * g.rail_center_y_m[r] > 0;
-          const double outer = g.rail_center_y_m[r] + side * (profile.web_thickness_m / 2 + kBarThickness + 0.008);
-          for (int b = 0; b < 4; ++b) {
+          const double outer = side * (profile.web_thickness_m / 2 + bar_thickness + 0.008);
+          for (int b = 0; b < static_cast<int>(bolt_x.size()); ++b) {
             bool missing = false;
             for (const auto& m : o.missing_bolts) missing |= m.joint == int(ji) && m.rail == r && m.bolt == b;
-            const Eigen::Vector3d at(j + bolt_x[b], outer, (z0 + z1) / 2);
+            const Eigen::Isometry3d at = seat.frame(j + bolt_x[b] * kIn, outer, (z0 + z1) / 2);
             if (!missing) {
               addHexAlongY(mesh, at, field ? 1.5 * kIn : 1.25 * kIn, field ? 0.016 : 0.022, kJointBar);
             } else if (field) {  // one truth entry per bolt, at its head's place
               TrueDefect d;
               d.id = static_cast<int>(world.defects.size());
               d.type = "missing_bolt";
-              d.position = at;
+              d.position = at.translation();
               d.rail = r;
               world.defects.push_back(d);
             }
@@ -294,27 +391,39 @@ World buildRailWorld(const RailWorldOptions& o) {
     T_tie.rotate(Eigen::AngleAxisd(skew(rng) * M_PI / 180, Eigen::Vector3d::UnitZ()));
     addBox(mesh, T_tie, {kTieWidth / 2, kTieLength / 2, kTieHeight / 2}, kTie);
     for (int r = 0; r < 2; ++r) {
-      const double yr = g.rail_center_y_m[r];
-      Eigen::Isometry3d T_plate = Eigen::Isometry3d::Identity();
-      T_plate.translate(Eigen::Vector3d(x, yr, kPlateThickness / 2));
-      addBox(mesh, T_plate, {kPlateWidth / 2, kPlateLength / 2, kPlateThickness / 2}, kTiePlate);
+      const RailSeat& seat = seats[r];
+      const double f = r == 0 ? 1.0 : -1.0;
+      // Spikes stand just off the base's edges: gauge (s = 0) before the tie centre, field after
+      // it; each side's other hole stays empty, as on a real plate.
+      double shank_y[2], head_bottom_nominal[2];
+      for (int s = 0; s < 2; ++s) {
+        const double side = s == 0 ? -f : f;  // along y
+        double reach = 0.0;
+        for (double zp : {0.0, profile.base_edge_thickness_m})
+          reach = std::max(reach, side * (seat.toTrack(side * profile.base_width_m / 2, zp).x() - seat.base_y));
+        shank_y[s] = seat.base_y + side * (reach + kShank / 2 + 0.001);
+        head_bottom_nominal[s] = seat.toTrack(side * profile.base_width_m / 2, profile.base_edge_thickness_m).y();
+      }
+      std::vector<Eigen::Vector2d> holes;
+      for (int s = 0; s < 2; ++s)
+        for (double dx : {-kSpikeStagger, kSpikeStagger}) holes.emplace_back(x + dx, shank_y[s]);
+      addTiePlate(mesh, seat, x, holes, kSpikeHole / 2);
       for (int s = 0; s < 2; ++s) {
         bool missing = false;
         for (const auto& m : o.missing_spikes) missing |= m.tie == int(t) && m.rail == r && m.spike == s;
-        // Gauge side points to the track centre; the head's lip overhangs the rail base.
-        const double side = (s == 0 ? -1.0 : 1.0) * (yr > 0 ? 1.0 : -1.0);
-        const double shank_y = yr + side * (profile.base_width_m / 2 + kShank / 2 + 0.001);
+        const double side = s == 0 ? -f : f;
         const double sx = x + (s == 0 ? -kSpikeStagger : kSpikeStagger);
         double raise = 0.0;
         for (const auto& spec : o.raised_spikes)
           if (spec.tie == int(t) && spec.rail == r && spec.spike == s) raise = spec.height_mm * 1e-3;
-        const double head_bottom = kPlateThickness + profile.base_edge_thickness_m + raise;
-        const double head_y_nominal = shank_y - side * (kHeadLength - kShank) / 2;
+        // The head's lip overhangs the rail base; it rests on the base flange's edge.
+        const double head_bottom = head_bottom_nominal[s] + raise;
+        const double head_y = shank_y[s] - side * (kHeadLength - kShank) / 2;
         if (missing) {
           TrueDefect d;
           d.id = static_cast<int>(world.defects.size());
           d.type = "missing_spike";
-          d.position = {sx, head_y_nominal, head_bottom + kHeadHeight};
+          d.position = {sx, head_y, head_bottom + kHeadHeight};
           d.tie = static_cast<int>(t);
           d.rail = r;
           d.spike = s;
@@ -322,11 +431,10 @@ World buildRailWorld(const RailWorldOptions& o) {
           continue;
         }
         const double shank_top = head_bottom + 0.002;
-        const double shank_bottom = kPlateThickness - kShankDepth + raise;
+        const double shank_bottom = seat.z0 - kShankDepth + raise;
         Eigen::Isometry3d T_shank = Eigen::Isometry3d::Identity();
-        T_shank.translate(Eigen::Vector3d(sx, shank_y, (shank_top + shank_bottom) / 2));
+        T_shank.translate(Eigen::Vector3d(sx, shank_y[s], (shank_top + shank_bottom) / 2));
         addBox(mesh, T_shank, {kShank / 2, kShank / 2, (shank_top - shank_bottom) / 2}, kSpike);
-        const double head_y = head_y_nominal;
         Eigen::Isometry3d T_head = Eigen::Isometry3d::Identity();
         T_head.translate(Eigen::Vector3d(sx, head_y, head_bottom + kHeadHeight / 2));
         addBox(mesh, T_head, {kHeadWidth / 2, kHeadLength / 2, kHeadHeight / 2}, kSpike);

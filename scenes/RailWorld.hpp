@@ -32,7 +32,8 @@ struct RailheadObjectSpec {
   double size_mm = 40.0;
 };
 
-/// A joint bolt: joint index (along x), rail (0 left, 1 right), bolt (0..3 along x).
+/// A joint bolt: joint index (along x), rail (0 left, 1 right), bolt (0..3, or 0..5 on 36 in
+/// bars, along x).
 struct BoltRef {
   int joint = 0;
   int rail = 0;
@@ -69,7 +70,9 @@ struct RailWorldOptions {
   double ballast_stones_per_m2 = 1500.0;  ///< covers the cribs (seen in `scanbench scene`)
   double stone_min_m = 0.019;           ///< gradation 3/4 in ...
   double stone_max_m = 0.0635;          ///< ... 2.5 in
-  bool joint_bars = true;               ///< 24 in bars with 4 bolts at every joint
+  bool joint_bars = true;               ///< joint bars with bolts at every joint
+  int joint_bar_in = 24;                ///< 24 (4 bolts) or 36 (6 bolts)
+  double rail_cant_n = 40.0;            ///< rails canted 1:N towards the gauge on their plates; 0 upright
   double grass_tufts_per_m2 = 0.0;      ///< background vegetation in cribs and shoulders
   std::vector<RaisedSpikeSpec> raised_spikes;
   std::vector<SpikeRef> missing_spikes;

@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <Eigen/Eigenvalues>
+#include <set>
 
 #include "scenes/RailProfile.hpp"
 #include "scenes/RailWorld.hpp"
 #include "scenes/MeshShapes.hpp"
+#include "sim/RayCaster.hpp"
 
 namespace scanbench {
 namespace {
@@ -74,6 +77,7 @@ TEST(RailWorld, GeometryAndRaisedSpikeTruth) {
   RailWorldOptions o;
   o.length_m = 6.0;
   o.seed = 3;
+  o.rail_cant_n = 0;  // upright rails: head centres a gauge plus a head width apart
   const World plain = buildRailWorld(o);
   EXPECT_NEAR(plain.rail.rail_center_y_m[0] - plain.rail.rail_center_y_m[1], 1.435 + 0.06906, 1e-9);
   ASSERT_GE(plain.rail.tie_x_m.size(), 11u);
@@ -146,6 +150,64 @@ TEST(RailWorld, CurvedTrackKeepsItsCrossSection) {
   const double s_body = 3.0 + 8.0 + 5.0;
   EXPECT_GT(A.toWorld({s_body, g.rail_center_y_m[1], g.rail_top_z_m}).z(),
             A.toWorld({s_body, g.rail_center_y_m[0], g.rail_top_z_m}).z() + 0.07);
+}
+
+TEST(RailWorld, RailsLeanOnCantedPlatesWithSpikeHoles) {
+  RailWorldOptions o;
+  o.length_m = 3.0;
+  o.seed = 2;
+  o.ballast_stones_per_m2 = 0;
+  o.first_joint_x_m = 100;
+  // Rails lean 1:40 towards the gauge. The section is symmetric about its web's axis, so that
+  // axis is a principal axis of the section's vertices (taken at the rail's start, x = -0.5).
+  for (double n : {40.0, 0.0}) {
+    o.rail_cant_n = n;
+    const World w = buildRailWorld(o);
+    std::set<int> section;
+    for (std::size_t t = 0; t < w.mesh.triangles.size(); ++t)
+      if (w.mesh.materials[t] == kRailHead || w.mesh.materials[t] == kRailWeb)
+        for (int k = 0; k < 3; ++k) {
+          const int i = w.mesh.triangles[t][k];
+          const Eigen::Vector3f& v = w.mesh.vertices[i];
+          if (std::abs(v.x() + 0.5f) < 1e-4f && v.y() > 0) section.insert(i);  // left rail
+        }
+    ASSERT_GT(section.size(), 20u);
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (int i : section) mean += w.mesh.vertices[i].tail<2>().cast<double>();
+    mean /= double(section.size());
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+    for (int i : section) {
+      const Eigen::Vector2d d = w.mesh.vertices[i].tail<2>().cast<double>() - mean;
+      C += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(C);
+    Eigen::Vector2d axis = eig.eigenvectors().col(1);  // the section is taller than wide
+    if (axis.y() < 0) axis = -axis;
+    // Up the axis the head leans towards the gauge (-y for the left rail) by 1/n.
+    EXPECT_NEAR(-axis.x() / axis.y(), n > 0 ? 1.0 / n : 0.0, 1e-4) << "1:" << n;
+  }
+  // Each plate has two spike holes a side; a missing spike leaves its hole open down to the tie.
+  o.rail_cant_n = 40;
+  const World plain = buildRailWorld(o);
+  o.missing_spikes = {{2, 0, 0}};
+  const World missing = buildRailWorld(o);
+  const RayCaster plain_caster(plain.mesh), missing_caster(missing.mesh);
+  const Eigen::Vector3d p = missing.defects.at(0).position;  // where the head's top was
+  int open_plain = 0, open_missing = 0;
+  for (double dy = -0.03; dy <= 0.03; dy += 0.001) {
+    const Eigen::Vector3f from(float(p.x()), float(p.y() + dy), 1.0f), down(0, 0, -1);
+    open_plain += 1.0f - plain_caster.castRay(from, down, 2.0f) < 0.001f;
+    open_missing += 1.0f - missing_caster.castRay(from, down, 2.0f) < 0.001f;
+  }
+  EXPECT_LE(open_plain, 1);      // the head covers its hole but for the shank's 1 mm clearance
+  EXPECT_GE(open_missing, 12);   // an 11/16 in hole, seen from above through to the tie top
+  // The plate's empty gauge-side hole, the tie centre's other side, is open in both.
+  const double x_empty = plain.rail.tie_x_m[2] + 0.045;
+  int open_empty = 0;
+  for (double dy = -0.03; dy <= 0.03; dy += 0.001)
+    open_empty += 1.0f - plain_caster.castRay(Eigen::Vector3f(float(x_empty), float(p.y() + dy), 1.0f),
+                                              Eigen::Vector3f(0, 0, -1), 2.0f) < 0.001f;
+  EXPECT_GE(open_empty, 12);
 }
 
 TEST(RailWorld, RandomSpikesAreDistinctSeededAndAvoidExcluded) {
