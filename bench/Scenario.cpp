@@ -247,6 +247,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   road.macrotexture_mm = r.number("world.macrotexture_mm", road.macrotexture_mm, 0.0, 10.0);
   road.wheel_track_m = r.number("world.wheel_track_m", road.wheel_track_m, 0.5, road.width_m - 0.1);
   road.markings = r.get<bool>("world.lane_markings", road.markings);
+  road.transverse_spread_deg = r.number("world.transverse_spread_deg", road.transverse_spread_deg, 0.0, 80.0);
 
   // Vehicle, cameras, sensor.
   SimulationOptions& sim = sc.simulation;
@@ -334,6 +335,45 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                p.diameter_m = item.number("diameter_m", 0.4, 0.15, 1.0);
                p.depth_mm = item.number("depth_mm", 50.0, 25.0, 100.0);
                road.potholes.push_back(p);
+             });
+  parse_list("defects.cracks", {"type", "x_m", "y_m", "length_m", "width_mm", "depth_mm"},
+             [&](Reader& item, const std::string& key) {
+               CrackSpec c;
+               c.type = item.choice("type", c.type, {"longitudinal", "transverse", "alligator"});
+               c.x_m = item.required("x_m", 0.0, w.length_m);
+               c.y_m = item.number("y_m", 0.0, -road.width_m / 2, road.width_m / 2);
+               c.length_m = item.number("length_m", c.length_m, 0.1, 50.0);
+               c.width_mm = item.number("width_mm", c.width_mm, 1.0, 20.0);
+               c.depth_mm = item.number("depth_mm", c.depth_mm, 1.0, 100.0);
+               road.cracks.push_back(c);
+             });
+  parse_list("defects.gravel", {"x_m", "y_m", "radius_m", "stones_per_m2", "size_mm"},
+             [&](Reader& item, const std::string& key) {
+               GravelSpec gr;
+               gr.x_m = item.required("x_m", 0.0, w.length_m);
+               gr.y_m = item.number("y_m", 0.0, -road.width_m / 2, road.width_m / 2);
+               gr.radius_m = item.number("radius_m", gr.radius_m, 0.05, 2.0);
+               gr.stones_per_m2 = item.number("stones_per_m2", gr.stones_per_m2, 1.0, 20000.0);
+               const YAML::Node size = item.find("size_mm");
+               if (size && !size.IsNull()) {
+                 if (!size.IsSequence() || size.size() != 2)
+                   item.fail("size_mm", "expected [smallest, largest] stone in mm");
+                 gr.size_min_mm = size[0].as<double>();
+                 gr.size_max_mm = size[1].as<double>();
+                 if (!(gr.size_min_mm >= 2 && gr.size_max_mm >= gr.size_min_mm && gr.size_max_mm <= 60))
+                   item.fail("size_mm", "expected 2 <= smallest <= largest <= 60");
+               }
+               road.gravel.push_back(gr);
+             });
+  parse_list("defects.patches", {"x_m", "y_m", "length_m", "width_m", "height_mm"},
+             [&](Reader& item, const std::string& key) {
+               PatchSpec pa;
+               pa.x_m = item.required("x_m", 0.0, w.length_m);
+               pa.y_m = item.number("y_m", 0.0, -road.width_m / 2, road.width_m / 2);
+               pa.length_m = item.number("length_m", pa.length_m, 0.1, 20.0);
+               pa.width_m = item.number("width_m", pa.width_m, 0.1, road.width_m);
+               pa.height_mm = item.number("height_mm", pa.height_mm, -30.0, 30.0);
+               road.patches.push_back(pa);
              });
   parse_list("defects.gauge_widening", {"x_m", "length_m", "widening_mm", "rail"},
              [&](Reader& item, const std::string& key) {

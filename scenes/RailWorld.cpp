@@ -36,17 +36,18 @@ double bedHeight(double y) {
 
 std::vector<Material> railMaterials() {
   return {
-      {"rail_head", {0.62f, 0.62f, 0.64f}, 0.55f, 0.10f},
+      // The running surface is polished by the wheels: a strong mirror-like component.
+      {"rail_head", {0.62f, 0.62f, 0.64f}, 0.55f, 0.10f, 0.40f},
       {"rail_web", {0.36f, 0.22f, 0.13f}, 0.30f, 0.35f},
       {"tie", {0.28f, 0.21f, 0.15f}, 0.25f, 0.45f},
-      {"tie_plate", {0.24f, 0.20f, 0.18f}, 0.28f, 0.30f},
+      {"tie_plate", {0.24f, 0.20f, 0.18f}, 0.28f, 0.30f, 0.02f},
       {"spike", {0.33f, 0.21f, 0.14f}, 0.28f, 0.30f},
       {"ballast_bed", {0.34f, 0.32f, 0.30f}, 0.35f, 0.50f},
       {"ballast_stone_gray", {0.48f, 0.47f, 0.45f}, 0.45f, 0.25f},
       {"ballast_stone_dark", {0.30f, 0.29f, 0.28f}, 0.35f, 0.25f},
       {"ballast_stone_warm", {0.50f, 0.42f, 0.36f}, 0.45f, 0.25f},
       {"ballast_stone_light", {0.62f, 0.61f, 0.58f}, 0.55f, 0.25f},
-      {"joint_bar", {0.30f, 0.20f, 0.14f}, 0.30f, 0.30f},
+      {"joint_bar", {0.30f, 0.20f, 0.14f}, 0.30f, 0.30f, 0.02f},
       {"foreign_object", {0.55f, 0.50f, 0.42f}, 0.50f, 0.25f},
       // Leaves reflect strongly in the near infrared (the red edge), weakly in visible red.
       {"vegetation", {0.16f, 0.38f, 0.10f}, 0.60f, 0.30f},

@@ -17,6 +17,7 @@ struct Material {
   Eigen::Vector3f albedo_rgb{0.5f, 0.5f, 0.5f};  ///< linear reflectance in the color camera
   float nir_reflectivity = 0.5f;                  ///< at 860 nm (Kinect v2 illumination)
   float texture_contrast = 0.2f;                  ///< relative mm-scale albedo variation
+  float specular = 0.0f;                          ///< mirror-like share of reflectance (polished steel)
 };
 
 /// 8-bit gamma-2.2 encoding of a linear intensity (clamped to [0, 1]), by table: the one
@@ -27,9 +28,11 @@ std::uint8_t gammaEncode8(double linear);
 struct TrueDefect {
   int id = 0;
   std::string type;                        ///< e.g. raised_spike
+  std::string kind;                        ///< sub-type where a type has several (crack)
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< world; for a spike: top of its head
   double height_mm = 0.0;                  ///< raise height, object height; pothole depth (< 0)
-  double size_m = 0.0;                     ///< diameter (pothole)
+  double size_m = 0.0;                     ///< diameter (pothole), length (crack, patch)
+  double width_mm = 0.0;                   ///< crack width
   int tie = -1;                            ///< tie index (fastening defects)
   int rail = -1;                           ///< 0 left (+y), 1 right (-y)
   int spike = -1;                          ///< 0 gauge side, 1 field side

@@ -30,6 +30,17 @@ void writeWorldTruth(const World& world, const std::string& dir,
     if (d.type == "pothole") {
       j["depth_mm"] = -d.height_mm;
       j["diameter_m"] = d.size_m;
+    } else if (d.type == "crack") {
+      j["crack_type"] = d.kind;
+      j["depth_mm"] = -d.height_mm;
+      j["width_mm"] = d.width_mm;
+      j["length_m"] = d.size_m;
+    } else if (d.type == "loose_gravel") {
+      j["largest_stone_mm"] = d.height_mm;
+      j["diameter_m"] = d.size_m;
+    } else if (d.type == "patch") {
+      j["height_mm"] = d.height_mm;
+      j["length_m"] = d.size_m;
     } else if (d.type == "gauge_widening") {
       j["widening_mm"] = d.height_mm;
       j["length_m"] = d.size_m;
@@ -46,7 +57,14 @@ void writeWorldTruth(const World& world, const std::string& dir,
   writeText(dir + "/defects.json",
             nlohmann::json{{"frame", "world"}, {"units", "m"}, {"defects", defects}}.dump(2) + "\n");
 
-  nlohmann::json w = {{"type", world.type}, {"triangles", world.mesh.triangles.size()}};
+  nlohmann::json materials = nlohmann::json::array();
+  for (const auto& m : world.materials)
+    materials.push_back({{"name", m.name},
+                         {"albedo_rgb", {m.albedo_rgb.x(), m.albedo_rgb.y(), m.albedo_rgb.z()}},
+                         {"nir_reflectivity", m.nir_reflectivity},
+                         {"specular", m.specular},
+                         {"texture_contrast", m.texture_contrast}});
+  nlohmann::json w = {{"type", world.type}, {"triangles", world.mesh.triangles.size()}, {"materials", materials}};
   if (world.type == "rail") {
     const RailGeometry& g = world.rail;
     w.update({{"length_m", g.length_m},

@@ -6,6 +6,7 @@
 
 #include "core/Roughness.hpp"
 #include "scenes/RoadWorld.hpp"
+#include "sim/RayCaster.hpp"
 
 namespace scanbench {
 namespace {
@@ -69,6 +70,90 @@ TEST(RoadWorld, PotholeIsWhereTheTruthSays) {
   EXPECT_NEAR(w.road.iri_right_m_per_km, flat.road.iri_right_m_per_km, 1e-12);
   o.potholes = {{3.0, 0.9, 0.5, 160.0}};
   EXPECT_THROW(buildRoadWorld(o), std::invalid_argument);
+}
+
+double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  const Eigen::VectorXd da = a.array() - a.mean(), db = b.array() - b.mean();
+  return da.dot(db) / std::sqrt(da.squaredNorm() * db.squaredNorm());
+}
+
+TEST(RoadWorld, SurfaceKeepsTheClassOnEveryLineAndLosesCoherenceAcross) {
+  const double dx = 0.02;
+  const int nx = 5001;  // 100 m
+  for (std::uint64_t seed : {4, 5}) {
+    // Straight across (no spread), every line is the one profile.
+    const RoadSurface flat = iso8608Surface("B", 0.01, 10.0, 0.0, seed);
+    const Eigen::MatrixXd z0 = flat.evaluate(0.0, dx, nx, {0.0, 1.3});
+    const auto profile = iso8608Profile("B", 100.0, dx, 0.01, 10.0, seed);
+    for (int i = 0; i < nx; i += 97) {
+      EXPECT_NEAR(z0(i, 0), profile[i], 1e-12);
+      EXPECT_NEAR(z0(i, 1), profile[i], 1e-12);
+    }
+    // Turned crests: each line along the road keeps the class's PSD ...
+    const RoadSurface s = iso8608Surface("B", 0.01, 10.0, 45.0, seed);
+    const Eigen::MatrixXd z = s.evaluate(0.0, dx, nx, {0.9, -0.9});
+    for (int w = 0; w < 2; ++w) {
+      const std::vector<double> line(z.col(w).data(), z.col(w).data() + nx);
+      for (double n : {0.05, 0.5, 2.0})
+        EXPECT_NEAR(psdAt(line, dx, n) / (iso8608Gd0("B") * std::pow(n / 0.1, -2.0)), 1.0, 0.05) << "n " << n;
+    }
+    // ... and the two wheel paths 1.8 m apart agree at wavelengths of 20 m and more, not at 1 m
+    // and less.
+    const Eigen::MatrixXd lo = iso8608Surface("B", 0.01, 0.05, 45.0, seed).evaluate(0.0, dx, nx, {0.9, -0.9});
+    const Eigen::MatrixXd hi = iso8608Surface("B", 1.0, 10.0, 45.0, seed).evaluate(0.0, dx, nx, {0.9, -0.9});
+    EXPECT_GT(correlation(lo.col(0), lo.col(1)), 0.9) << "seed " << seed;
+    EXPECT_LT(std::abs(correlation(hi.col(0), hi.col(1))), 0.15) << "seed " << seed;
+  }
+}
+
+TEST(RoadWorld, DistressesAreWhereTheTruthSays) {
+  RoadWorldOptions o;
+  o.length_m = 7;
+  o.macrotexture_mm = 0;
+  o.markings = false;
+  o.cracks = {{"longitudinal", 1.0, 0.0, 1.5, 10.0, 20.0}, {"transverse", 4.0, 0.0, 2.0, 4.0, 10.0},
+              {"alligator", 5.5, 0.9, 0.8, 3.0, 8.0}};
+  o.gravel = {{3.5, -0.9, 0.2, 6000.0, 5.0, 20.0}};
+  o.patches = {{2.8, 0.9, 1.0, 0.8, 5.0}};
+  const World w = buildRoadWorld(o);
+  ASSERT_EQ(w.defects.size(), 5u);
+  const RayCaster caster(w.mesh);
+  auto hit = [&](double x, double y) {
+    return caster.castRayHit(Eigen::Vector3f(float(x), float(y), 1.0f), Eigen::Vector3f(0, 0, -1), 2.0f);
+  };
+  for (int c = 0; c < 2; ++c) {
+    const TrueDefect& d = w.defects[c];
+    EXPECT_EQ(d.type, "crack");
+    // At the truth the ray goes down into the groove, onto crack material; 3 cm aside, the
+    // surface is whole.
+    const RayHit in = hit(d.position.x(), d.position.y());
+    EXPECT_NEAR(1.0 - in.range, d.position.z(), 0.004) << d.kind;
+    EXPECT_EQ(w.mesh.materials[in.triangle], 3) << d.kind;  // crack
+    const double ax = c == 0 ? 0.0 : 0.03, ay = c == 0 ? 0.03 : 0.0;
+    const RayHit out = hit(d.position.x() + ax, d.position.y() + ay);
+    EXPECT_NEAR(1.0 - out.range, d.position.z() - d.height_mm * 1e-3, 0.001) << d.kind;
+  }
+  EXPECT_EQ(w.defects[2].kind, "alligator");
+  // The alligator area holds crack material in many places, on a 15 cm block pattern.
+  int cracked = 0;
+  for (double x = 5.2; x <= 5.8; x += 0.005) cracked += w.mesh.materials[hit(x, 0.9).triangle] == 3;
+  EXPECT_GE(cracked, 3);
+  // Gravel: stones stand on the surface over its disc.
+  const TrueDefect& gravel = w.defects[3];
+  EXPECT_EQ(gravel.type, "loose_gravel");
+  int on_stone = 0, rays = 0;
+  for (double dx = -0.15; dx <= 0.15; dx += 0.01)
+    for (double dy = -0.15; dy <= 0.15; dy += 0.01, ++rays)
+      on_stone += w.mesh.materials[hit(gravel.position.x() + dx, gravel.position.y() + dy).triangle] == 5;
+  EXPECT_GT(on_stone, rays / 4);  // Poisson cover 1 - exp(-density x mean shadow of a stone)
+  // The patch stands 5 mm proud; the left wheel path's truth profile rides over it.
+  const TrueDefect& patch = w.defects[4];
+  EXPECT_NEAR(1.0 - hit(patch.position.x(), patch.position.y()).range, patch.position.z(), 5e-4);
+  RoadWorldOptions plain = o;
+  plain.patches.clear();
+  const World p = buildRoadWorld(plain);
+  const std::size_t i = static_cast<std::size_t>(std::lround(2.8 / o.grid_dx_m));
+  EXPECT_NEAR(w.road.z_left_m[i] - p.road.z_left_m[i], 0.005, 1e-9);
 }
 
 }  // namespace
