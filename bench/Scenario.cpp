@@ -171,6 +171,7 @@ RailWorldOptions Scenario::inspectionWorld() const {
   w.raised_spikes = raised_spikes;
   w.missing_spikes = missing_spikes;
   w.railhead_objects = railhead_objects;
+  w.gauge_objects = gauge_objects;
   w.vegetation = vegetation;
   w.missing_bolts = missing_bolts;
   w.gauge_widening = gauge_widening;
@@ -422,6 +423,14 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                o.size_mm = item.number("size_mm", 40.0, 5.0, 200.0);
                sc.railhead_objects.push_back(o);
              });
+  parse_list("defects.gauge_objects", {"x_m", "y_m", "size_mm"},
+             [&](Reader& item, const std::string& key) {
+               GaugeObjectSpec o;
+               o.x_m = item.required("x_m", 0.0, w.length_m);
+               o.y_m = item.number("y_m", 0.0, -(w.gauge_m / 2 - 0.05), w.gauge_m / 2 - 0.05);
+               o.size_mm = item.number("size_mm", o.size_mm, 10.0, 300.0);
+               sc.gauge_objects.push_back(o);
+             });
   RandomDefectOptions rnd;
   rnd.count = r.integer("defects.random.count", 0, 0, 10000);
   rnd.seed = r.get<std::uint64_t>("defects.random.seed", sc.seed + 1000);
@@ -431,10 +440,15 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     rnd.types.clear();
     for (const auto& t : types) {
       const std::string name = t.as<std::string>();
-      if (name != "raised_spike" && name != "missing_spike" && name != "foreign_object" &&
-          name != "vegetation")
-        r.fail("defects.random.types", "'" + name + "' is not available yet (available: "
-                                       "raised_spike, missing_spike, foreign_object, vegetation)");
+      static const std::set<std::string> available = {"raised_spike", "missing_spike", "foreign_object",
+                                                       "gauge_object", "vegetation", "missing_bolt",
+                                                       "gauge_widening"};
+      if (!available.count(name))
+        r.fail("defects.random.types", "'" + name + "' is not a defect type (available: raised_spike, "
+                                       "missing_spike, foreign_object, gauge_object, vegetation, "
+                                       "missing_bolt, gauge_widening)");
+      if (name == "missing_bolt" && (!w.joint_bars || joint_count == 0))
+        r.fail("defects.random.types", "missing_bolt needs joint bars, and this track has no joint");
       rnd.types.push_back(name);
     }
   }
@@ -475,6 +489,35 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       } else if (type == "foreign_object") {
         const double x = along(places);
         sc.railhead_objects.push_back({x, side(places), size(places)});
+      } else if (type == "gauge_object") {
+        std::uniform_real_distribution<double> y(-(w.gauge_m / 2 - 0.1), w.gauge_m / 2 - 0.1), s(30.0, 100.0);
+        const double x = along(places), yy = y(places);
+        sc.gauge_objects.push_back({x, yy, s(places)});
+      } else if (type == "missing_bolt") {
+        const int bolts = w.joint_bar_in == 36 ? 6 : 4;
+        std::uniform_int_distribution<int> joint(0, joint_count - 1), bolt(0, bolts - 1);
+        for (int attempt = 0; attempt < 100; ++attempt) {
+          const BoltRef b{joint(places), side(places), bolt(places)};
+          bool taken = false;
+          for (const auto& m : sc.missing_bolts) taken |= m.joint == b.joint && m.rail == b.rail && m.bolt == b.bolt;
+          if (taken) continue;
+          sc.missing_bolts.push_back(b);
+          break;
+        }
+      } else if (type == "gauge_widening") {
+        // 1-3 m of one rail 5-25 mm out, apart from the other widenings of that rail.
+        std::uniform_real_distribution<double> length(1.0, 3.0), mm(5.0, 25.0);
+        for (int attempt = 0; attempt < 100; ++attempt) {
+          const double len = std::min(length(places), w.length_m - 1.0);
+          std::uniform_real_distribution<double> start(0.5, std::max(0.5, w.length_m - 0.5 - len));
+          const GaugeWideningSpec gw{start(places), len, mm(places), side(places)};
+          bool overlaps = false;
+          for (const auto& o : sc.gauge_widening)
+            overlaps |= o.rail == gw.rail && gw.x_m < o.x_m + o.length_m + 0.5 && o.x_m < gw.x_m + gw.length_m + 0.5;
+          if (overlaps) continue;
+          sc.gauge_widening.push_back(gw);
+          break;
+        }
       } else {
         const double x = along(places), y = across(places);
         sc.vegetation.push_back({x, y, weed(places)});

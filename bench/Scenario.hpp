@@ -31,6 +31,7 @@ struct Scenario {
   std::vector<RaisedSpikeSpec> raised_spikes;  ///< explicit and random, resolved
   std::vector<SpikeRef> missing_spikes;        ///< explicit and random, resolved
   std::vector<RailheadObjectSpec> railhead_objects;
+  std::vector<GaugeObjectSpec> gauge_objects;
   std::vector<VegetationSpec> vegetation;
   std::vector<BoltRef> missing_bolts;
   std::vector<GaugeWideningSpec> gauge_widening;

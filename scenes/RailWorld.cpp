@@ -104,6 +104,11 @@ bool RailWorldOptions::IsValid(std::string* error) const {
       return fail("vegetation must stand on the track (0 <= x <= length, |y| <= 2 m)");
     if (!(v.height_mm >= 10 && v.height_mm <= 1000)) return fail("vegetation height_mm must be in [10, 1000]");
   }
+  for (const auto& go : gauge_objects) {
+    if (!(go.x_m >= 0 && go.x_m <= length_m)) return fail("gauge object x_m outside the track");
+    if (!(std::abs(go.y_m) <= gauge_m / 2 - 0.05)) return fail("gauge object must lie between the rails");
+    if (!(go.size_mm >= 10 && go.size_mm <= 300)) return fail("gauge object size_mm must be in [10, 300]");
+  }
   for (const auto& o : railhead_objects) {
     if (!(o.x_m >= 0 && o.x_m <= length_m)) return fail("railhead object x_m outside the track");
     if (o.rail < 0 || o.rail > 1) return fail("railhead object rail must be left or right");
@@ -473,6 +478,28 @@ World buildRailWorld(const RailWorldOptions& o) {
       d.position = top.cast<double>();
       d.height_mm = (d.position.z() - g.rail_top_z_m) * 1e3;
       d.rail = obj.rail;
+      d.kind = "railhead";
+      world.defects.push_back(d);
+    }
+    // In the gauge: on a tie's top, or on the crib's ballast among its stones.
+    for (const auto& obj : o.gauge_objects) {
+      const double size = obj.size_mm * 1e-3;
+      bool on_tie = false;
+      for (double tx : g.tie_x_m) on_tie |= std::abs(tx - obj.x_m) < kTieWidth / 2;
+      const double ground = on_tie ? 0.0 : kBedZ;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translate(Eigen::Vector3d(obj.x_m, obj.y_m, ground + 0.3 * size));
+      const std::size_t first_vertex = mesh.vertices.size();
+      addStone(mesh, T, size, object_rng, kForeignObject);
+      Eigen::Vector3f top = mesh.vertices[first_vertex];
+      for (std::size_t i = first_vertex; i < mesh.vertices.size(); ++i)
+        if (mesh.vertices[i].z() > top.z()) top = mesh.vertices[i];
+      TrueDefect d;
+      d.id = static_cast<int>(world.defects.size());
+      d.type = "foreign_object";
+      d.position = top.cast<double>();
+      d.height_mm = (d.position.z() - ground) * 1e3;
+      d.kind = "gauge";
       world.defects.push_back(d);
     }
   }

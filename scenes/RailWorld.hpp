@@ -32,6 +32,13 @@ struct RailheadObjectSpec {
   double size_mm = 40.0;
 };
 
+/// A foreign object (a stone, a lost part) lying in the gauge at (x, y): on a tie or in a crib.
+struct GaugeObjectSpec {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double size_mm = 60.0;
+};
+
 /// A joint bolt: joint index (along x), rail (0 left, 1 right), bolt (0..3, or 0..5 on 36 in
 /// bars, along x).
 struct BoltRef {
@@ -77,6 +84,7 @@ struct RailWorldOptions {
   std::vector<RaisedSpikeSpec> raised_spikes;
   std::vector<SpikeRef> missing_spikes;
   std::vector<RailheadObjectSpec> railhead_objects;
+  std::vector<GaugeObjectSpec> gauge_objects;
   std::vector<VegetationSpec> vegetation;   ///< vegetation growth (defects)
   std::vector<BoltRef> missing_bolts;       ///< joint bolts gone (head and nut)
   std::vector<GaugeWideningSpec> gauge_widening;

@@ -47,6 +47,7 @@ void writeWorldTruth(const World& world, const std::string& dir,
     } else if (d.height_mm != 0) {
       j["height_mm"] = d.height_mm;
     }
+    if (d.type == "foreign_object" && !d.kind.empty()) j["location"] = d.kind;
     if (d.rail >= 0) j["rail"] = d.rail == 0 ? "left" : "right";
     if (d.tie >= 0) {
       j["tie"] = d.tie;

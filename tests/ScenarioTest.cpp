@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
 
 #include "TestWorlds.hpp"
 #include "bench/Scenario.hpp"
@@ -53,6 +54,36 @@ defects:
     EXPECT_FALSE(m.tie == 1 && m.rail == 0 && m.spike == 0);
   // The world builds with all of them and lists every one in its truth.
   EXPECT_EQ(buildRailWorld(a.inspectionWorld()).defects.size(), 9u);
+}
+
+TEST(Scenario, EveryRailDefectTypeCanBeRandom) {
+  const std::string path = scenarioFile("random_all", R"(seed: 9
+world: {length_m: 30, joint_bar_in: 36}
+defects:
+  random: {count: 14, types: [missing_bolt, gauge_widening, gauge_object, raised_spike, missing_spike, foreign_object, vegetation]}
+)");
+  const Scenario sc = loadScenario(path);
+  EXPECT_EQ(sc.missing_bolts.size(), 2u);
+  EXPECT_EQ(sc.gauge_widening.size(), 2u);
+  EXPECT_EQ(sc.gauge_objects.size(), 2u);
+  for (const auto& b : sc.missing_bolts) EXPECT_LT(b.bolt, 6);  // 36 in bars have 6
+  const auto& w = sc.gauge_widening;
+  EXPECT_FALSE(w[0].rail == w[1].rail && w[0].x_m < w[1].x_m + w[1].length_m && w[1].x_m < w[0].x_m + w[0].length_m);
+  const World world = buildRailWorld(sc.inspectionWorld());
+  std::map<std::string, int> types;
+  for (const auto& d : world.defects) {
+    ++types[d.type];
+    if (d.type == "foreign_object" && d.kind == "gauge") {
+      // Between the rails, on a tie or among the crib's stones.
+      EXPECT_LT(std::abs(d.position.y()), world.rail.gauge_m / 2);
+      EXPECT_GT(d.height_mm, 10.0);
+    }
+  }
+  EXPECT_EQ(types["missing_bolt"], 2);
+  EXPECT_EQ(types["gauge_widening"], 2);
+  EXPECT_EQ(types["foreign_object"], 4);  // two on railheads, two in the gauge
+  // A track without joints cannot lose a bolt.
+  EXPECT_THROW(loadScenario(path, {"world.first_joint_x_m=100"}), InputError);
 }
 
 }  // namespace
