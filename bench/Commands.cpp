@@ -1,5 +1,6 @@
 #include "bench/Commands.hpp"
 
+
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -8,7 +9,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
+#include <limits>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -20,6 +24,7 @@
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
+#include "sim/RailWorldWindow.hpp"
 #include "sim/TopView.hpp"
 
 namespace fs = std::filesystem;
@@ -75,9 +80,8 @@ json readJson(const std::string& path) {
 
 SimulationStats simulateOne(const RailWorldOptions& world_options, const SimulationOptions& sim,
                             const std::string& dir, const std::string& label) {
-  const World world = buildRailWorld(world_options);
   Progress progress("simulate " + label);
-  return simulateRailRun(world, sim, dir, [&](int k, int n) { progress(k, std::max(k, n)); });
+  return simulateRailRun(world_options, sim, dir, [&](int k, int n) { progress(k, std::max(k, n)); });
 }
 
 struct ProcessOutput {
@@ -338,35 +342,84 @@ int commandScene(const SceneArgs& args) {
   const Scenario sc = loadScenario(args.scenario, args.sets);
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
-  const auto t0 = std::chrono::steady_clock::now();
-  const World world = sc.world_type == "road" ? buildRoadWorld(sc.road)
-                      : buildRailWorld(args.run == "survey" ? sc.world : sc.inspectionWorld());
-  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::vector<std::array<std::uint8_t, 3>> colors;
-  for (const auto& m : world.materials)
-    colors.push_back({gammaEncode8(m.albedo_rgb[0]), gammaEncode8(m.albedo_rgb[1]), gammaEncode8(m.albedo_rgb[2])});
-  writeMeshPly(args.export_ply, world.mesh, colors);
+  const bool road = sc.world_type == "road";
   std::string png = args.top_view_png;
   if (png.empty()) png = fs::path(args.export_ply).replace_extension(".png").string();
-  const RayCaster caster(world.mesh);
-  const bool road = world.type == "road";
-  const double length = road ? world.road.length_m : world.rail.length_m;
-  const double half_width = road ? world.road.width_m / 2 : 2.0;
-  const double mpp = std::max(0.002, (length + 1.0) / 4000.0);
-  const cv::Mat view = renderTopView(world, caster, -0.5, length + 0.5, -half_width, half_width, mpp);
+  // Materials are the same in every tile: take them from the first built.
+  std::unique_ptr<MeshPlyStream> ply;
+  std::unique_ptr<TopViewCanvas> canvas;
+  double build_s = 0, mpp = 0;
+  World info;
+  auto add = [&](const World& part) {
+    if (!ply) {
+      std::vector<std::array<std::uint8_t, 3>> colors;
+      for (const auto& m : part.materials)
+        colors.push_back({gammaEncode8(m.albedo_rgb[0]), gammaEncode8(m.albedo_rgb[1]), gammaEncode8(m.albedo_rgb[2])});
+      ply = std::make_unique<MeshPlyStream>(args.export_ply, colors);
+      info = part;
+      info.mesh = TriangleMesh{};
+    }
+    ply->append(part.mesh);
+    if (part.mesh.vertices.empty()) return;
+    Eigen::Vector3f lo = part.mesh.vertices[0], hi = lo;
+    for (const auto& v : part.mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+    const RayCaster caster(part.mesh);
+    canvas->draw(part, caster, lo.x(), hi.x(), lo.y(), hi.y());
+  };
+  auto timed = [&](const std::function<World()>& build) {
+    const auto t0 = std::chrono::steady_clock::now();
+    World w = build();
+    build_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return w;
+  };
+  if (road) {
+    const double length = sc.road.length_m, half_width = sc.road.width_m / 2;
+    mpp = std::max(0.002, (length + 1.0) / 4000.0);
+    canvas = std::make_unique<TopViewCanvas>(-0.5, length + 0.5, -half_width, half_width, mpp);
+    const World world = timed([&] { return buildRoadWorld(sc.road); });
+    add(world);
+    info = world;  // keeps its profiles; the mesh is already written
+    info.mesh = TriangleMesh{};
+  } else {
+    // Rail: tile by tile (RailWorldWindow's tiles), so that any length fits in memory.
+    const RailWorldOptions wo = args.run == "survey" ? sc.world : sc.inspectionWorld();
+    const TrackAlignment alignment(wo.alignment, wo.length_m);
+    Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+    for (double s = -0.6; s <= wo.length_m + 0.6 + 1e-9; s += 0.25)
+      for (double y : {-2.3, 2.3}) {
+        const Eigen::Vector2d p = alignment.toWorld({s, y, 0.0}).head<2>();
+        lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+      }
+    mpp = std::max(0.002, std::max(hi.x() - lo.x(), hi.y() - lo.y()) / 4000.0);
+    canvas = std::make_unique<TopViewCanvas>(lo.x(), hi.x(), lo.y(), hi.y(), mpp);
+    const RailWorldWindowOptions window;
+    const double inf = std::numeric_limits<double>::infinity();
+    if (wo.length_m + 1.2 <= window.tile_m) {
+      add(timed([&] { return buildRailWorldTile(wo, -inf, inf); }));
+    } else {
+      const long first = static_cast<long>(std::floor(-0.6 / window.tile_m));
+      const long last = static_cast<long>(std::floor((wo.length_m + 0.6) / window.tile_m));
+      for (long k = first; k <= last; ++k) {
+        add(timed([&] { return buildRailWorldTile(wo, k * window.tile_m, (k + 1) * window.tile_m); }));
+        std::fprintf(stderr, "\rscene: %ld/%ld tiles", k - first + 1, last - first + 1);
+      }
+      std::fprintf(stderr, "\n");
+    }
+  }
+  ply->commit();
   const std::string tmp = png + ".partial.png";
-  if (!cv::imwrite(tmp, view)) throw std::runtime_error(png + ": cannot write");
+  if (!cv::imwrite(tmp, canvas->image())) throw std::runtime_error(png + ": cannot write");
   fs::rename(tmp, png);
-  if (!args.truth_dir.empty()) writeWorldTruth(world, args.truth_dir);
+  if (!args.truth_dir.empty()) writeWorldTruth(info, args.truth_dir);
   struct rusage usage;
   getrusage(RUSAGE_SELF, &usage);
   std::printf("%s: %zu triangles, %zu vertices, %zu defects; built in %.2f s; peak memory %.0f MB\n"
               "%s: top view at %.1f mm/pixel\n",
-              args.export_ply.c_str(), world.mesh.triangles.size(), world.mesh.vertices.size(),
-              world.defects.size(), build_s, usage.ru_maxrss / 1024.0, png.c_str(), mpp * 1e3);
+              args.export_ply.c_str(), ply->triangles(), ply->vertices(), info.defects.size(), build_s,
+              usage.ru_maxrss / 1024.0, png.c_str(), mpp * 1e3);
   if (road)
     std::printf("true IRI: left wheel path %.3f m/km, right %.3f m/km (ISO 8608 class %s)\n",
-                world.road.iri_left_m_per_km, world.road.iri_right_m_per_km, world.road.iso_class.c_str());
+                info.road.iri_left_m_per_km, info.road.iri_right_m_per_km, info.road.iso_class.c_str());
   return 0;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -245,6 +246,14 @@ void addTiePlate(TriangleMesh& mesh, const RailSeat& seat, double x,
   }
 }
 
+/// The generator of 1 m strip k (starting at x = k) for one kind of part.
+std::mt19937_64 stripGenerator(std::uint64_t seed, std::uint64_t salt, long k) {
+  std::uint64_t z = seed ^ salt ^ (std::uint64_t(k) * 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return std::mt19937_64(z ^ (z >> 31));
+}
+
 /// A tuft of `blades` grass blades (thin triangles) rooted around `root`, up to `height_m` tall;
 /// returns the highest blade tip.
 Eigen::Vector3d addTuft(TriangleMesh& mesh, const Eigen::Vector3d& root, double height_m,
@@ -265,6 +274,18 @@ Eigen::Vector3d addTuft(TriangleMesh& mesh, const Eigen::Vector3d& root, double 
 }  // namespace
 
 World buildRailWorld(const RailWorldOptions& o) {
+  return buildRailWorldTile(o, -std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity());
+}
+
+World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
+  // A part belongs to the tile of its station (a tie's centre, a stone's centre, a joint);
+  // rails and the bed are cut at the tile's ends. Every random draw is made whichever tile is
+  // built, or comes from a generator of its own 1 m strip, so tiles put together are the world.
+  auto in = [&](double x) { return x >= x0 && x < x1; };
+  for (double bound : {x0, x1})
+    if (std::isfinite(bound) && bound != std::round(bound))
+      throw std::invalid_argument("tile bounds must be whole metres (" + std::to_string(bound) + ")");
+  TriangleMesh scratch;  // parts of other tiles, built for their truth and dropped
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument(error);
   World world;
@@ -331,11 +352,15 @@ World buildRailWorld(const RailWorldOptions& o) {
         double shift = 0;
         for (const auto& gw : o.gauge_widening)
           if (gw.rail == r && mid > gw.x_m && mid < gw.x_m + gw.length_m) shift = gw.widening_mm * 1e-3;
-        const int pieces = std::max(1, static_cast<int>(std::ceil((splits[s + 1] - splits[s]) / max_piece_m)));
-        for (int p = 0; p < pieces; ++p)
-          addExtrusion(mesh, sections[r], splits[s] + (splits[s + 1] - splits[s]) * p / pieces,
-                       splits[s] + (splits[s + 1] - splits[s]) * (p + 1) / pieces,
-                       seats[r].base_y + outwards * shift, seats[r].z0, edge_material, kRailWeb);
+        const double a = std::max(splits[s], x0), b = std::min(splits[s + 1], x1);
+        if (!(b > a)) continue;
+        // Pieces end on a grid of stations common to every tile.
+        std::vector<double> ends = {a};
+        for (double x = (std::floor(a / max_piece_m) + 1) * max_piece_m; x < b; x += max_piece_m) ends.push_back(x);
+        ends.push_back(b);
+        for (std::size_t p = 0; p + 1 < ends.size(); ++p)
+          addExtrusion(mesh, sections[r], ends[p], ends[p + 1], seats[r].base_y + outwards * shift, seats[r].z0,
+                       edge_material, kRailWeb);
       }
     }
   }
@@ -364,8 +389,9 @@ World buildRailWorld(const RailWorldOptions& o) {
       for (int r = 0; r < 2; ++r)
         for (double side : {-1.0, 1.0}) {
           const double j = g.joint_x_m[ji];
+          TriangleMesh& part = in(j) ? mesh : scratch;
           const RailSeat& seat = seats[r];
-          addBox(mesh, seat.frame(j, side * (profile.web_thickness_m / 2 + bar_thickness / 2), (z0 + z1) / 2),
+          addBox(part, seat.frame(j, side * (profile.web_thickness_m / 2 + bar_thickness / 2), (z0 + z1) / 2),
                  {bar_length / 2, bar_thickness / 2, (z1 - z0) / 2}, kJointBar);
           const bool field = side * g.rail_center_y_m[r] > 0;
           const double outer = side * (profile.web_thickness_m / 2 + bar_thickness + 0.008);
@@ -374,7 +400,7 @@ World buildRailWorld(const RailWorldOptions& o) {
             for (const auto& m : o.missing_bolts) missing |= m.joint == int(ji) && m.rail == r && m.bolt == b;
             const Eigen::Isometry3d at = seat.frame(j + bolt_x[b] * kIn, outer, (z0 + z1) / 2);
             if (!missing) {
-              addHexAlongY(mesh, at, field ? 1.5 * kIn : 1.25 * kIn, field ? 0.016 : 0.022, kJointBar);
+              addHexAlongY(part, at, field ? 1.5 * kIn : 1.25 * kIn, field ? 0.016 : 0.022, kJointBar);
             } else if (field) {  // one truth entry per bolt, at its head's place
               TrueDefect d;
               d.id = static_cast<int>(world.defects.size());
@@ -392,10 +418,12 @@ World buildRailWorld(const RailWorldOptions& o) {
   std::uniform_real_distribution<double> skew(-o.tie_skew_deg, o.tie_skew_deg);
   for (std::size_t t = 0; t < g.tie_x_m.size(); ++t) {
     const double x = g.tie_x_m[t];
+    scratch = TriangleMesh{};
+    TriangleMesh& part = in(x) ? mesh : scratch;
     Eigen::Isometry3d T_tie = Eigen::Isometry3d::Identity();
     T_tie.translate(Eigen::Vector3d(x, 0, -kTieHeight / 2));
     T_tie.rotate(Eigen::AngleAxisd(skew(rng) * M_PI / 180, Eigen::Vector3d::UnitZ()));
-    addBox(mesh, T_tie, {kTieWidth / 2, kTieLength / 2, kTieHeight / 2}, kTie);
+    addBox(part, T_tie, {kTieWidth / 2, kTieLength / 2, kTieHeight / 2}, kTie);
     for (int r = 0; r < 2; ++r) {
       const RailSeat& seat = seats[r];
       const double f = r == 0 ? 1.0 : -1.0;
@@ -413,7 +441,7 @@ World buildRailWorld(const RailWorldOptions& o) {
       std::vector<Eigen::Vector2d> holes;
       for (int s = 0; s < 2; ++s)
         for (double dx : {-kSpikeStagger, kSpikeStagger}) holes.emplace_back(x + dx, shank_y[s]);
-      addTiePlate(mesh, seat, x, holes, kSpikeHole / 2);
+      addTiePlate(part, seat, x, holes, kSpikeHole / 2);
       for (int s = 0; s < 2; ++s) {
         bool missing = false;
         for (const auto& m : o.missing_spikes) missing |= m.tie == int(t) && m.rail == r && m.spike == s;
@@ -440,10 +468,10 @@ World buildRailWorld(const RailWorldOptions& o) {
         const double shank_bottom = seat.z0 - kShankDepth + raise;
         Eigen::Isometry3d T_shank = Eigen::Isometry3d::Identity();
         T_shank.translate(Eigen::Vector3d(sx, shank_y[s], (shank_top + shank_bottom) / 2));
-        addBox(mesh, T_shank, {kShank / 2, kShank / 2, (shank_top - shank_bottom) / 2}, kSpike);
+        addBox(part, T_shank, {kShank / 2, kShank / 2, (shank_top - shank_bottom) / 2}, kSpike);
         Eigen::Isometry3d T_head = Eigen::Isometry3d::Identity();
         T_head.translate(Eigen::Vector3d(sx, head_y, head_bottom + kHeadHeight / 2));
-        addBox(mesh, T_head, {kHeadWidth / 2, kHeadLength / 2, kHeadHeight / 2}, kSpike);
+        addBox(part, T_head, {kHeadWidth / 2, kHeadLength / 2, kHeadHeight / 2}, kSpike);
         if (raise > 0) {
           TrueDefect d;
           d.id = static_cast<int>(world.defects.size());
@@ -466,12 +494,13 @@ World buildRailWorld(const RailWorldOptions& o) {
       const double size = obj.size_mm * 1e-3;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translate(Eigen::Vector3d(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size));
-      const std::size_t first_vertex = mesh.vertices.size();
-      addStone(mesh, T, size, object_rng, kForeignObject);
+      TriangleMesh& part = in(obj.x_m) ? mesh : scratch;
+      const std::size_t first_vertex = part.vertices.size();
+      addStone(part, T, size, object_rng, kForeignObject);
       // Its truth is its highest vertex: a point on its surface that a camera can see.
-      Eigen::Vector3f top = mesh.vertices[first_vertex];
-      for (std::size_t i = first_vertex; i < mesh.vertices.size(); ++i)
-        if (mesh.vertices[i].z() > top.z()) top = mesh.vertices[i];
+      Eigen::Vector3f top = part.vertices[first_vertex];
+      for (std::size_t i = first_vertex; i < part.vertices.size(); ++i)
+        if (part.vertices[i].z() > top.z()) top = part.vertices[i];
       TrueDefect d;
       d.id = static_cast<int>(world.defects.size());
       d.type = "foreign_object";
@@ -489,11 +518,12 @@ World buildRailWorld(const RailWorldOptions& o) {
       const double ground = on_tie ? 0.0 : kBedZ;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translate(Eigen::Vector3d(obj.x_m, obj.y_m, ground + 0.3 * size));
-      const std::size_t first_vertex = mesh.vertices.size();
-      addStone(mesh, T, size, object_rng, kForeignObject);
-      Eigen::Vector3f top = mesh.vertices[first_vertex];
-      for (std::size_t i = first_vertex; i < mesh.vertices.size(); ++i)
-        if (mesh.vertices[i].z() > top.z()) top = mesh.vertices[i];
+      TriangleMesh& part = in(obj.x_m) ? mesh : scratch;
+      const std::size_t first_vertex = part.vertices.size();
+      addStone(part, T, size, object_rng, kForeignObject);
+      Eigen::Vector3f top = part.vertices[first_vertex];
+      for (std::size_t i = first_vertex; i < part.vertices.size(); ++i)
+        if (part.vertices[i].z() > top.z()) top = part.vertices[i];
       TrueDefect d;
       d.id = static_cast<int>(world.defects.size());
       d.type = "foreign_object";
@@ -512,58 +542,76 @@ World buildRailWorld(const RailWorldOptions& o) {
       TrueDefect d;
       d.id = static_cast<int>(world.defects.size());
       d.type = "vegetation";
-      d.position = addTuft(mesh, root, v.height_mm * 1e-3, 40, grass);
+      d.position = addTuft(in(v.x_m) ? mesh : scratch, root, v.height_mm * 1e-3, 40, grass);
       d.height_mm = (d.position.z() - root.z()) * 1e3;
       world.defects.push_back(d);
     }
-    std::uniform_real_distribution<double> gx(-0.3, o.length_m + 0.3), gy(-2.0, 2.0), gh(0.03, 0.12);
-    const long tufts = std::lround((o.length_m + 0.6) * 4.0 * o.grass_tufts_per_m2);
-    for (long k = 0; k < tufts; ++k) {
-      const double x = gx(grass), y = gy(grass), height = gh(grass);
-      // Grass grows in the cribs and on the shoulders, not through the ties.
-      bool on_tie = false;
-      if (std::abs(y) < kTieLength / 2)
-        for (double tx : g.tie_x_m) on_tie |= std::abs(tx - x) < kTieWidth / 2;
-      if (!on_tie) addTuft(mesh, {x, y, bedHeight(y) + 0.02}, height, 8, grass);
+    for (long k = static_cast<long>(std::floor(std::max(x0, -0.3))); k < std::min(x1, o.length_m + 0.3); ++k) {
+      const double a = std::max(double(k), -0.3), b = std::min(k + 1.0, o.length_m + 0.3);
+      if (!(b > a)) continue;
+      std::mt19937_64 strip = stripGenerator(o.seed, 0x6772617373000000ULL, k);  // "grass"
+      std::uniform_real_distribution<double> gx(a, b), gy(-2.0, 2.0), gh(0.03, 0.12);
+      const long tufts = std::lround((b - a) * 4.0 * o.grass_tufts_per_m2);
+      for (long n = 0; n < tufts; ++n) {
+        const double x = gx(strip), y = gy(strip), height = gh(strip);
+        // Grass grows in the cribs and on the shoulders, not through the ties.
+        bool on_tie = false;
+        if (std::abs(y) < kTieLength / 2)
+          for (double tx : g.tie_x_m) on_tie |= std::abs(tx - x) < kTieWidth / 2;
+        TriangleMesh& part = in(x) ? mesh : scratch;
+        if (!on_tie) addTuft(part, {x, y, bedHeight(y) + 0.02}, height, 8, strip);
+      }
+      scratch = TriangleMesh{};
     }
   }
 
   // Ballast: a bed with sloped shoulders, and individual stones on it.
   {
-    const double x0 = -0.6, x1 = o.length_m + 0.6;
-    const int strips = std::max(1, static_cast<int>(std::ceil((x1 - x0) / (2 * max_piece_m))));
+    const double bed0 = std::max(x0, -0.6), bed1 = std::min(x1, o.length_m + 0.6);
+    std::vector<double> ends = {bed0};
+    for (double x = (std::floor(bed0 / (2 * max_piece_m)) + 1) * 2 * max_piece_m; x < bed1; x += 2 * max_piece_m)
+      ends.push_back(x);
+    ends.push_back(bed1);
     const double ys[] = {-kShoulderToeY, -kShoulderY, kShoulderY, kShoulderToeY};
     std::size_t a[4], b[4];
-    for (int i = 0; i < 4; ++i) a[i] = mesh.addVertex({x0, ys[i], bedHeight(ys[i])});
-    for (int k = 1; k <= strips; ++k) {
-      const double x = x0 + (x1 - x0) * k / strips;
+    if (bed1 > bed0)
+      for (int i = 0; i < 4; ++i) a[i] = mesh.addVertex({bed0, ys[i], bedHeight(ys[i])});
+    for (std::size_t k = 1; k < ends.size() && bed1 > bed0; ++k) {
+      const double x = ends[k];
       for (int i = 0; i < 4; ++i) b[i] = mesh.addVertex({x, ys[i], bedHeight(ys[i])});
       for (int i = 0; i < 3; ++i) mesh.addQuad(a[i], a[i + 1], b[i + 1], b[i], kBallastBed);
       std::copy(b, b + 4, a);
     }
   }
-  std::mt19937_64 stones(o.seed ^ 0x62616c6c61737400ULL);  // "ballast"
-  std::uniform_real_distribution<double> ux(-0.4, o.length_m + 0.4), uy(-1.9, 1.9),
-      usize(o.stone_min_m, o.stone_max_m), ulift(0.05, 0.45), uangle(-M_PI, M_PI);
-  std::uniform_int_distribution<int> ukind(0, 3);
-  const double area = (o.length_m + 0.8) * 3.8;
-  const long candidates = std::lround(area * o.ballast_stones_per_m2);
-  for (long k = 0; k < candidates; ++k) {
-    const double x = ux(stones), y = uy(stones), size = usize(stones), lift = ulift(stones);
-    const Eigen::Vector3d axis = Eigen::Vector3d(uangle(stones), uangle(stones), uangle(stones)).normalized();
-    const double angle = uangle(stones);
-    const auto kind = static_cast<std::uint16_t>(kStone0 + ukind(stones));
-    bool under_tie = false;
-    if (std::abs(y) < kTieLength / 2 + 0.3 * size) {
-      const auto it = std::lower_bound(g.tie_x_m.begin(), g.tie_x_m.end(), x);
-      for (auto c : {it, it == g.tie_x_m.begin() ? it : it - 1})
-        if (c != g.tie_x_m.end() && std::abs(*c - x) < kTieWidth / 2 + 0.25 * size) under_tie = true;
+  // Stones, strip by strip (1 m along the track, each its own generator).
+  for (long k = static_cast<long>(std::floor(std::max(x0, -0.4))); k < std::min(x1, o.length_m + 0.4); ++k) {
+    const double a = std::max(double(k), -0.4), b = std::min(k + 1.0, o.length_m + 0.4);
+    if (!(b > a)) continue;
+    std::mt19937_64 stones = stripGenerator(o.seed, 0x62616c6c61737400ULL, k);  // "ballast"
+    std::uniform_real_distribution<double> ux(a, b), uy(-1.9, 1.9), usize(o.stone_min_m, o.stone_max_m),
+        ulift(0.05, 0.45), uangle(-M_PI, M_PI);
+    std::uniform_int_distribution<int> ukind(0, 3);
+    const long candidates = std::lround((b - a) * 3.8 * o.ballast_stones_per_m2);
+    for (long n = 0; n < candidates; ++n) {
+      const double x = ux(stones), y = uy(stones), size = usize(stones), lift = ulift(stones);
+      const Eigen::Vector3d axis = Eigen::Vector3d(uangle(stones), uangle(stones), uangle(stones)).normalized();
+      const double angle = uangle(stones);
+      const auto kind = static_cast<std::uint16_t>(kStone0 + ukind(stones));
+      bool under_tie = false;
+      if (std::abs(y) < kTieLength / 2 + 0.3 * size) {
+        const auto it = std::lower_bound(g.tie_x_m.begin(), g.tie_x_m.end(), x);
+        for (auto c : {it, it == g.tie_x_m.begin() ? it : it - 1})
+          if (c != g.tie_x_m.end() && std::abs(*c - x) < kTieWidth / 2 + 0.25 * size) under_tie = true;
+      }
+      if (under_tie) continue;  // the same in every tile: tie positions are global
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translate(Eigen::Vector3d(x, y, bedHeight(y) + lift * size));
+      T.rotate(Eigen::AngleAxisd(angle, axis));
+      // The stone's shape draws from the generator too: make it even when another tile has it.
+      TriangleMesh& part = in(x) ? mesh : scratch;
+      addStone(part, T, size, stones, kind);
+      if (&part == &scratch) scratch = TriangleMesh{};
     }
-    if (under_tie) continue;
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.translate(Eigen::Vector3d(x, y, bedHeight(y) + lift * size));
-    T.rotate(Eigen::AngleAxisd(angle, axis));
-    addStone(mesh, T, size, stones, kind);
   }
 
   // Track coordinates to the world: each vertex by the alignment's frame at its own station.

@@ -105,6 +105,11 @@ std::vector<SpikeRef> randomSpikes(int count, std::uint64_t seed, int tie_count,
 /// Builds the world; throws std::invalid_argument on invalid options.
 World buildRailWorld(const RailWorldOptions& options);
 
+/// The part of the world whose stations lie in [x0, x1): rails and bed cut at the ends, every
+/// other part by its own station. Tiles side by side make up buildRailWorld's world exactly;
+/// geometry and truth (all defects) are those of the whole world.
+World buildRailWorldTile(const RailWorldOptions& options, double x0, double x1);
+
 /// Material ids of the rail world.
 enum RailMaterial : std::uint16_t {
   kRailHead = 0, kRailWeb, kTie, kTiePlate, kSpike, kBallastBed, kStone0, kStone1, kStone2, kStone3,

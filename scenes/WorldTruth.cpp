@@ -65,7 +65,8 @@ void writeWorldTruth(const World& world, const std::string& dir,
                          {"nir_reflectivity", m.nir_reflectivity},
                          {"specular", m.specular},
                          {"texture_contrast", m.texture_contrast}});
-  nlohmann::json w = {{"type", world.type}, {"triangles", world.mesh.triangles.size()}, {"materials", materials}};
+  nlohmann::json w = {{"type", world.type}, {"materials", materials}};
+  if (!world.mesh.triangles.empty()) w["triangles"] = world.mesh.triangles.size();
   if (world.type == "rail") {
     const RailGeometry& g = world.rail;
     w.update({{"length_m", g.length_m},

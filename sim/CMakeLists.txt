@@ -2,6 +2,7 @@ add_library(scanbench_sim
   KinectV2Model.cpp
   RailCart.cpp
   RailRig.cpp
+  RailWorldWindow.cpp
   RayCaster.cpp
   RunSimulator.cpp
   TopView.cpp

@@ -106,7 +106,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       const double z = h.range * d_cam.z();
       const double cos_inc = std::abs(double(h.normal.dot(dirs[i])));
       const Eigen::Vector3d p_world = origin.cast<double>() + double(h.range) * dirs[i].cast<double>();
-      const std::uint16_t material_id = world.mesh.materials[h.triangle];
+      const std::uint16_t material_id = h.material;
       const Material& m = world.materials[material_id];
       // Color: albedo with mm-scale texture, lit by the enclosure's LEDs beside the camera.
       const double texture =

@@ -19,27 +19,37 @@ void onEmbreeError(void* user, RTCError code, const char* message) {
 
 }  // namespace
 
-RayCaster::RayCaster(const TriangleMesh& mesh) {
+RayCaster::RayCaster(const TriangleMesh& mesh) : RayCaster(std::vector<const TriangleMesh*>{&mesh}) {}
+
+RayCaster::RayCaster(const std::vector<const TriangleMesh*>& meshes) {
   device_ = rtcNewDevice(nullptr);
   if (!device_) throw std::runtime_error("Embree: cannot create device");
   rtcSetDeviceErrorFunction(device_, onEmbreeError, &error_);
   scene_ = rtcNewScene(device_);
   rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
-  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                        RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                        mesh.vertices.size()));
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
-    std::memcpy(v + 3 * i, mesh.vertices[i].data(), 3 * sizeof(float));
-  auto* t = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
-                                                           RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                                           mesh.triangles.size()));
-  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-    for (int k = 0; k < 3; ++k) t[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(scene_, geom);
-  rtcReleaseGeometry(geom);
+  for (const TriangleMesh* mesh : meshes) {
+    if (mesh->triangles.empty()) {  // nothing to attach; the ids of the others stay their index
+      materials_.push_back(&mesh->materials);
+      continue;
+    }
+    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                          mesh->vertices.size()));
+    for (std::size_t i = 0; i < mesh->vertices.size(); ++i)
+      std::memcpy(v + 3 * i, mesh->vertices[i].data(), 3 * sizeof(float));
+    auto* t = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
+                                                             RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                             mesh->triangles.size()));
+    for (std::size_t i = 0; i < mesh->triangles.size(); ++i)
+      for (int k = 0; k < 3; ++k) t[3 * i + k] = static_cast<unsigned>(mesh->triangles[i][k]);
+    rtcCommitGeometry(geom);
+    // Geometry ids are given in order, so a hit's geomID is the mesh's index.
+    rtcAttachGeometryByID(scene_, geom, static_cast<unsigned>(materials_.size()));
+    rtcReleaseGeometry(geom);
+    materials_.push_back(&mesh->materials);
+  }
   rtcCommitScene(scene_);
   if (rtcGetDeviceError(device_) != RTC_ERROR_NONE || !error_.empty())
     throw std::runtime_error(error_.empty() ? "Embree: scene build failed" : error_);
@@ -91,6 +101,8 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
         h.range = packet.ray.tfar[k];
         h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
         h.triangle = packet.hit.primID[k];
+        h.mesh = packet.hit.geomID[k];
+        h.material = (*materials_[h.mesh])[h.triangle];
       }
     }
   });
@@ -125,6 +137,8 @@ RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3
   hit.range = rh.ray.tfar;
   hit.normal = Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
   hit.triangle = rh.hit.primID;
+  hit.mesh = rh.hit.geomID;
+  hit.material = (*materials_[hit.mesh])[hit.triangle];
   return hit;
 }
 

@@ -1,6 +1,8 @@
 #pragma once
-/// Embree 3 ray caster over a world mesh, casting pinhole images as 16-ray packets.
+/// Embree 3 ray caster over world meshes (one, or the tiles of a long world), casting pinhole
+/// images as 16-ray packets.
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -14,7 +16,9 @@ namespace scanbench {
 struct RayHit {
   float range = 0.0f;                 ///< distance along the unit ray; 0 = no hit
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();  ///< unit geometric normal (world)
-  unsigned triangle = 0;
+  unsigned triangle = 0;               ///< within its mesh
+  unsigned mesh = 0;                   ///< which of the caster's meshes
+  std::uint16_t material = 0;          ///< the triangle's material id
 };
 
 class RayCaster {
@@ -22,6 +26,8 @@ class RayCaster {
   /// Builds the Embree scene (robust flag: no cracks at shared rail-head edges). Throws
   /// std::runtime_error with Embree's own message on a device error.
   explicit RayCaster(const TriangleMesh& mesh);
+  /// Over several meshes (kept alive by the caller); hits name their mesh.
+  explicit RayCaster(const std::vector<const TriangleMesh*>& meshes);
   ~RayCaster();
   RayCaster(const RayCaster&) = delete;
   RayCaster& operator=(const RayCaster&) = delete;
@@ -43,6 +49,7 @@ class RayCaster {
   RTCDeviceTy* device_ = nullptr;
   RTCSceneTy* scene_ = nullptr;
   std::string error_;  ///< last message of Embree's error callback
+  std::vector<const std::vector<std::uint16_t>*> materials_;  ///< per mesh, per triangle
 };
 
 }  // namespace scanbench

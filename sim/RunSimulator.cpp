@@ -45,14 +45,16 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
 
 }  // namespace
 
-SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
-                                const std::string& dataset_dir, const SimProgress& progress) {
+SimulationStats simulateRailRun(const RailWorldOptions& world_options, const SimulationOptions& o,
+                                const std::string& dataset_dir, const SimProgress& progress,
+                                const RailWorldWindowOptions& window_options) {
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument(error);
   using Clock = std::chrono::steady_clock;
   SimulationStats stats;
   const auto t_start = Clock::now();
-  RayCaster caster(world.mesh);
+  RailWorldWindow window(world_options, window_options);
+  const World& world = window.world();
   RailCart cart(world.rail, o.cart);
   KinectV2Model sensor(o.sensor);
   RigCalibration calibration;
@@ -78,7 +80,10 @@ SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
     }
     cart.advanceTo(t_frame);
     const Eigen::Isometry3d T_world_cart = cart.T_world_cart();
-    if (world.rail.alignment.station(T_world_cart.translation()) > end_x) break;
+    const double station = world.rail.alignment.station(T_world_cart.translation());
+    if (station > end_x) break;
+    window.moveTo(station);
+    const RayCaster& caster = window.caster();
     RigFrame rig;
     rig.index = k;
     std::vector<Eigen::Isometry3d> T_world_cam;
@@ -114,6 +119,7 @@ SimulationStats simulateRailRun(const World& world, const SimulationOptions& o,
   stats.write_s = write_s;
   stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;
   stats.bytes_written = writer.bytesWritten();
+  stats.world_triangles = window.trianglesBuilt();
   return stats;
 }
 

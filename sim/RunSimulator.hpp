@@ -6,6 +6,7 @@
 #include <string>
 
 #include "scenes/World.hpp"
+#include "sim/RailWorldWindow.hpp"
 #include "sim/KinectV2Model.hpp"
 #include "sim/RailCart.hpp"
 #include "sim/RailRig.hpp"
@@ -30,12 +31,15 @@ struct SimulationStats {
   double simulate_s = 0.0;         ///< wall time of physics and rendering
   double write_s = 0.0;            ///< wall time of encoding and writing
   std::size_t bytes_written = 0;
+  std::size_t world_triangles = 0; ///< built over the run, all tiles
 };
 
 using SimProgress = std::function<void(int frame, int expected_frames)>;
 
-/// Records a run into `dataset_dir` (created). Throws on I/O or simulation failure.
-SimulationStats simulateRailRun(const World& world, const SimulationOptions& options,
-                                const std::string& dataset_dir, const SimProgress& progress = {});
+/// Records a run over the world of `world_options` into `dataset_dir` (created), building the
+/// world tile by tile around the cart (RailWorldWindow). Throws on I/O or simulation failure.
+SimulationStats simulateRailRun(const RailWorldOptions& world_options, const SimulationOptions& options,
+                                const std::string& dataset_dir, const SimProgress& progress = {},
+                                const RailWorldWindowOptions& window = {});
 
 }  // namespace scanbench

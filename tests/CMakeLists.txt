@@ -9,6 +9,7 @@ add_executable(scanbench_tests
   MetricsTest.cpp
   RailCartTest.cpp
   RailWorldTest.cpp
+  RailWorldWindowTest.cpp
   RegistrationTest.cpp
   RoadWorldTest.cpp
   RoughnessTest.cpp

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <Eigen/Eigenvalues>
+#include <limits>
 #include <set>
 
 #include "scenes/RailProfile.hpp"
@@ -208,6 +209,49 @@ TEST(RailWorld, RailsLeanOnCantedPlatesWithSpikeHoles) {
     open_empty += 1.0f - plain_caster.castRay(Eigen::Vector3f(float(x_empty), float(p.y() + dy), 1.0f),
                                               Eigen::Vector3f(0, 0, -1), 2.0f) < 0.001f;
   EXPECT_GE(open_empty, 12);
+}
+
+TEST(RailWorld, TilesMakeUpTheWorld) {
+  RailWorldOptions o;
+  o.length_m = 7.0;
+  o.seed = 12;
+  o.first_joint_x_m = 3.1;
+  o.grass_tufts_per_m2 = 20;
+  o.raised_spikes = {{4, 0, 0, 15.0}};
+  o.railhead_objects = {{5.05, 1, 40.0}};
+  o.vegetation = {{2.3, 0.4, 120.0}};
+  o.alignment.curves = {{1.0, 2.0, 2.0, 60.0, 40.0}};
+  const World whole = buildRailWorld(o);
+  // Cut on whole metres, through stones, a tie, the joint bar and the curve.
+  std::vector<World> tiles;
+  const double inf = std::numeric_limits<double>::infinity();
+  const double cuts[] = {-inf, 2.0, 3.0, 5.0, inf};
+  for (int k = 0; k < 4; ++k) tiles.push_back(buildRailWorldTile(o, cuts[k], cuts[k + 1]));
+  std::vector<const TriangleMesh*> meshes;
+  std::size_t triangles = 0;
+  for (const auto& t : tiles) {
+    meshes.push_back(&t.mesh);
+    triangles += t.mesh.triangles.size();
+    ASSERT_EQ(t.defects.size(), whole.defects.size());  // every tile knows all the truth
+    for (std::size_t i = 0; i < t.defects.size(); ++i) EXPECT_EQ(t.defects[i].position, whole.defects[i].position);
+  }
+  // Only the rails' and bed's cuts add triangles (end caps and strip ends).
+  EXPECT_GE(triangles, whole.mesh.triangles.size());
+  EXPECT_LT(triangles, whole.mesh.triangles.size() + 1000);
+  // Seen from above and at a slant, the tiles together are the world.
+  const RayCaster one(whole.mesh), many(meshes);
+  int differ = 0, hits = 0;
+  for (double x = -0.3; x < 7.3; x += 0.011)
+    for (double y = -2.0; y <= 2.0; y += 0.05)
+      for (const Eigen::Vector3f& d : {Eigen::Vector3f(0, 0, -1), Eigen::Vector3f(0.5f, 0.3f, -0.8f).normalized()}) {
+        const Eigen::Vector3f from = whole.rail.alignment.toWorld({x, y, 1.0}).cast<float>();
+        const RayHit a = one.castRayHit(from, d, 3.0f), b = many.castRayHit(from, d, 3.0f);
+        hits += a.range > 0;
+        differ += std::abs(a.range - b.range) > 1e-5f || a.material != b.material;
+      }
+  EXPECT_GT(hits, 100000);
+  EXPECT_EQ(differ, 0);
+  EXPECT_THROW(buildRailWorldTile(o, 2.5, 4.0), std::invalid_argument);
 }
 
 TEST(RailWorld, RandomSpikesAreDistinctSeededAndAvoidExcluded) {

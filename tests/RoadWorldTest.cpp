@@ -128,7 +128,7 @@ TEST(RoadWorld, DistressesAreWhereTheTruthSays) {
     // surface is whole.
     const RayHit in = hit(d.position.x(), d.position.y());
     EXPECT_NEAR(1.0 - in.range, d.position.z(), 0.004) << d.kind;
-    EXPECT_EQ(w.mesh.materials[in.triangle], 3) << d.kind;  // crack
+    EXPECT_EQ(in.material, 3) << d.kind;  // crack
     const double ax = c == 0 ? 0.0 : 0.03, ay = c == 0 ? 0.03 : 0.0;
     const RayHit out = hit(d.position.x() + ax, d.position.y() + ay);
     EXPECT_NEAR(1.0 - out.range, d.position.z() - d.height_mm * 1e-3, 0.001) << d.kind;
@@ -136,7 +136,7 @@ TEST(RoadWorld, DistressesAreWhereTheTruthSays) {
   EXPECT_EQ(w.defects[2].kind, "alligator");
   // The alligator area holds crack material in many places, on a 15 cm block pattern.
   int cracked = 0;
-  for (double x = 5.2; x <= 5.8; x += 0.005) cracked += w.mesh.materials[hit(x, 0.9).triangle] == 3;
+  for (double x = 5.2; x <= 5.8; x += 0.005) cracked += hit(x, 0.9).material == 3;
   EXPECT_GE(cracked, 3);
   // Gravel: stones stand on the surface over its disc.
   const TrueDefect& gravel = w.defects[3];
@@ -144,7 +144,7 @@ TEST(RoadWorld, DistressesAreWhereTheTruthSays) {
   int on_stone = 0, rays = 0;
   for (double dx = -0.15; dx <= 0.15; dx += 0.01)
     for (double dy = -0.15; dy <= 0.15; dy += 0.01, ++rays)
-      on_stone += w.mesh.materials[hit(gravel.position.x() + dx, gravel.position.y() + dy).triangle] == 5;
+      on_stone += hit(gravel.position.x() + dx, gravel.position.y() + dy).material == 5;
   EXPECT_GT(on_stone, rays / 4);  // Poisson cover 1 - exp(-density x mean shadow of a stone)
   // The patch stands 5 mm proud; the left wheel path's truth profile rides over it.
   const TrueDefect& patch = w.defects[4];
