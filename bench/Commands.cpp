@@ -376,10 +376,22 @@ int commandScene(const SceneArgs& args) {
     const double length = sc.road.length_m, half_width = sc.road.width_m / 2;
     mpp = std::max(0.002, (length + 1.0) / 4000.0);
     canvas = std::make_unique<TopViewCanvas>(-0.5, length + 0.5, -half_width, half_width, mpp);
-    const World world = timed([&] { return buildRoadWorld(sc.road); });
-    add(world);
-    info = world;  // keeps its profiles; the mesh is already written
-    info.mesh = TriangleMesh{};
+    // Tile by tile too; the first tile carries the truth profiles of the whole road.
+    const double tile = RailWorldWindowOptions{}.tile_m;
+    const long tiles = std::max(1L, static_cast<long>(std::ceil(length / tile)));
+    for (long k = 0; k < tiles; ++k) {
+      const double inf = std::numeric_limits<double>::infinity();
+      const World part = timed([&] {
+        return buildRoadWorldTile(sc.road, k == 0 ? -inf : k * tile, k + 1 == tiles ? inf : (k + 1) * tile, k == 0);
+      });
+      add(part);
+      if (k == 0) {
+        info = part;
+        info.mesh = TriangleMesh{};
+      }
+      if (tiles > 1) std::fprintf(stderr, "\rscene: %ld/%ld tiles", k + 1, tiles);
+    }
+    if (tiles > 1) std::fprintf(stderr, "\n");
   } else {
     // Rail: tile by tile (RailWorldWindow's tiles), so that any length fits in memory.
     const RailWorldOptions wo = args.run == "survey" ? sc.world : sc.inspectionWorld();

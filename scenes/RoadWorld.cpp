@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -214,6 +215,12 @@ std::vector<Segment> crackSegments(const CrackSpec& c, std::mt19937_64& rng) {
 }  // namespace
 
 World buildRoadWorld(const RoadWorldOptions& o) {
+  const double inf = std::numeric_limits<double>::infinity();
+  World world = buildRoadWorldTile(o, -inf, inf, true);
+  return world;
+}
+
+World buildRoadWorldTile(const RoadWorldOptions& o, double x0, double x1, bool profiles) {
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument(error);
   World world;
@@ -251,19 +258,24 @@ World buildRoadWorld(const RoadWorldOptions& o) {
            (0.6 * latticeNoise(x, y, 0.006, o.seed) + 0.4 * latticeNoise(x, y, 0.02, o.seed + 1));
   };
 
+  // Grid rows of the whole road, and those of this tile: [x0, x1] (neighbours share a row).
   const int nx = static_cast<int>(std::floor(o.length_m / o.grid_dx_m)) + 1;
+  const int row0 = std::isfinite(x0) ? std::clamp(static_cast<int>(std::ceil(x0 / o.grid_dx_m - 1e-9)), 0, nx - 1) : 0;
+  const int row1 = std::isfinite(x1) ? std::clamp(static_cast<int>(std::floor(x1 / o.grid_dx_m + 1e-9)), 0, nx - 1) : nx - 1;
+  const int rows = row1 - row0 + 1;
+  auto in = [&](double x) { return x >= x0 && x < x1; };
   const int ny = static_cast<int>(std::round(o.width_m / o.grid_dy_m)) + 1;
   std::vector<double> ys(ny);
   for (int j = 0; j < ny; ++j) ys[j] = -o.width_m / 2 + j * o.grid_dy_m;
   TriangleMesh& mesh = world.mesh;
-  mesh.vertices.resize(std::size_t(nx) * ny);
+  mesh.vertices.resize(std::size_t(rows) * ny);
   // The surface in blocks of rows, in parallel (each block's values do not depend on the split).
   constexpr int kBlock = 512;
-  tbb::parallel_for(0, (nx + kBlock - 1) / kBlock, [&](int b) {
-    const int i0 = b * kBlock, rows = std::min(kBlock, nx - i0);
-    const Eigen::MatrixXd z = surface.evaluate(i0 * o.grid_dx_m, o.grid_dx_m, rows, ys);
-    for (int r = 0; r < rows; ++r) {
-      const double x = (i0 + r) * o.grid_dx_m;
+  tbb::parallel_for(0, (rows + kBlock - 1) / kBlock, [&](int b) {
+    const int i0 = b * kBlock, count = std::min(kBlock, rows - i0);
+    const Eigen::MatrixXd z = surface.evaluate((row0 + i0) * o.grid_dx_m, o.grid_dx_m, count, ys);
+    for (int r = 0; r < count; ++r) {
+      const double x = (row0 + i0 + r) * o.grid_dx_m;
       for (int j = 0; j < ny; ++j) {
         const PatchSpec* patch = patch_at(x, ys[j]);
         const double h = z(r, j) + texture_at(x, ys[j]) - potholes_at(x, ys[j]) + (patch ? patch->height_mm * 1e-3 : 0.0);
@@ -283,11 +295,11 @@ World buildRoadWorld(const RoadWorldOptions& o) {
       const double reach = o.cracks[c].width_mm * 1e-3 / 2 + std::hypot(o.grid_dx_m, o.grid_dy_m);
       for (const auto& seg : crack_lines.back()) {
         const Eigen::Vector2d lo = seg.a.cwiseMin(seg.b).array() - reach, hi = seg.a.cwiseMax(seg.b).array() + reach;
-        for (int i = std::max(0, int(std::floor(lo.x() / o.grid_dx_m))); i <= std::min(nx - 2, int(hi.x() / o.grid_dx_m)); ++i)
+        for (int i = std::max(row0, int(std::floor(lo.x() / o.grid_dx_m))); i <= std::min(row1 - 1, int(hi.x() / o.grid_dx_m)); ++i)
           for (int j = std::max(0, int(std::floor((lo.y() + o.width_m / 2) / o.grid_dy_m)));
                j <= std::min(ny - 2, int((hi.y() + o.width_m / 2) / o.grid_dy_m)); ++j) {
             const Eigen::Vector2d centre((i + 0.5) * o.grid_dx_m, ys[j] + o.grid_dy_m / 2);
-            if (distanceToSegment(centre, seg) < reach) near.emplace_back(std::size_t(i) * ny + j, int(c));
+            if (distanceToSegment(centre, seg) < reach) near.emplace_back(std::size_t(i - row0) * ny + j, int(c));
           }
       }
     }
@@ -309,9 +321,9 @@ World buildRoadWorld(const RoadWorldOptions& o) {
     return m;
   };
   std::size_t next_near = 0;
-  for (int i = 0; i + 1 < nx; ++i)
+  for (int i = row0; i < row1; ++i)
     for (int j = 0; j + 1 < ny; ++j) {
-      const std::size_t a = std::size_t(i) * ny + j;
+      const std::size_t a = std::size_t(i - row0) * ny + j;
       const double x = (i + 0.5) * o.grid_dx_m, y = ys[j] + o.grid_dy_m / 2;
       const std::uint16_t m = cell_material(x, y);
       std::vector<int> cracks_here;
@@ -348,7 +360,7 @@ World buildRoadWorld(const RoadWorldOptions& o) {
 
   // Loose gravel: stones lying on the surface (its height from the grid, bilinear).
   auto height_at = [&](double x, double y) {
-    const double u = std::clamp(x / o.grid_dx_m, 0.0, nx - 1.001), v = std::clamp((y + o.width_m / 2) / o.grid_dy_m, 0.0, ny - 1.001);
+    const double u = std::clamp(x / o.grid_dx_m - row0, 0.0, rows - 1.001), v = std::clamp((y + o.width_m / 2) / o.grid_dy_m, 0.0, ny - 1.001);
     const int i = int(u), j = int(v);
     const double fu = u - i, fv = v - j;
     auto z = [&](int a, int b) { return double(mesh.vertices[std::size_t(a) * ny + b].z()); };
@@ -367,17 +379,26 @@ World buildRoadWorld(const RoadWorldOptions& o) {
         const double x = gr.x_m + dx * gr.radius_m, y = gr.y_m + dy * gr.radius_m, sz = size(rng);
         const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
         Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-        T.translate(Eigen::Vector3d(x, y, height_at(x, y) + 0.25 * sz));
+        // A stone of another tile still draws its shape, so every tile's stones are the same.
+        const bool here = in(x) && x <= row1 * o.grid_dx_m;
+        T.translate(Eigen::Vector3d(x, y, here ? height_at(x, y) + 0.25 * sz : 0.0));
         T.rotate(Eigen::AngleAxisd(angle(rng), axis));
-        addStone(mesh, T, sz, rng, kGravel);
+        TriangleMesh scratch;
+        addStone(here ? mesh : scratch, T, sz, rng, kGravel);
       }
     }
   }
 
   // Truth: wheel-path profiles (the surface with potholes and patches, without macrotexture),
   // their IRI, the distresses.
-  {
-    const Eigen::MatrixXd z = surface.evaluate(0.0, o.grid_dx_m, nx, {g.wheel_path_y_m[0], g.wheel_path_y_m[1]});
+  if (profiles) {
+    // In blocks of rows: the full-length matrices of a kilometre would take gigabytes.
+    Eigen::MatrixXd z(nx, 2);
+    for (int i0 = 0; i0 < nx; i0 += 4096) {
+      const int count = std::min(4096, nx - i0);
+      z.middleRows(i0, count) =
+          surface.evaluate(i0 * o.grid_dx_m, o.grid_dx_m, count, {g.wheel_path_y_m[0], g.wheel_path_y_m[1]});
+    }
     for (int i = 0; i < nx; ++i) {
       const double x = i * o.grid_dx_m;
       double zz[2];
@@ -389,10 +410,12 @@ World buildRoadWorld(const RoadWorldOptions& o) {
       g.z_right_m.push_back(zz[1]);
     }
   }
-  g.iri_left_m_per_km = internationalRoughnessIndex(g.z_left_m, o.grid_dx_m);
-  g.iri_right_m_per_km = internationalRoughnessIndex(g.z_right_m, o.grid_dx_m);
+  if (profiles) {
+    g.iri_left_m_per_km = internationalRoughnessIndex(g.z_left_m, o.grid_dx_m);
+    g.iri_right_m_per_km = internationalRoughnessIndex(g.z_right_m, o.grid_dx_m);
+  }
   const std::size_t per_segment = static_cast<std::size_t>(std::lround(10.0 / o.grid_dx_m));
-  for (std::size_t s = 0; s + per_segment < std::size_t(nx); s += per_segment) {
+  for (std::size_t s = 0; profiles && s + per_segment < std::size_t(nx); s += per_segment) {
     const std::vector<double> l(g.z_left_m.begin() + s, g.z_left_m.begin() + s + per_segment + 1);
     const std::vector<double> r(g.z_right_m.begin() + s, g.z_right_m.begin() + s + per_segment + 1);
     g.segment_iri_left.push_back(internationalRoughnessIndex(l, o.grid_dx_m));

@@ -93,4 +93,9 @@ RoadSurface iso8608Surface(const std::string& iso_class, double min_frequency, d
 /// Builds the world; throws std::invalid_argument on invalid options.
 World buildRoadWorld(const RoadWorldOptions& options);
 
+/// The grid rows with x in [x0, x1] (a tile's last row is its neighbour's first) and the parts
+/// centred in [x0, x1); every defect's truth; the wheel-path profiles and IRI only with
+/// `profiles` (they span the whole road).
+World buildRoadWorldTile(const RoadWorldOptions& options, double x0, double x1, bool profiles);
+
 }  // namespace scanbench

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <complex>
+#include <limits>
 
 #include "core/Roughness.hpp"
 #include "scenes/RoadWorld.hpp"
@@ -154,6 +155,31 @@ TEST(RoadWorld, DistressesAreWhereTheTruthSays) {
   const World p = buildRoadWorld(plain);
   const std::size_t i = static_cast<std::size_t>(std::lround(2.8 / o.grid_dx_m));
   EXPECT_NEAR(w.road.z_left_m[i] - p.road.z_left_m[i], 0.005, 1e-9);
+}
+
+TEST(RoadWorld, TilesMakeUpTheRoad) {
+  RoadWorldOptions o;
+  o.length_m = 9;
+  o.cracks = {{"transverse", 4.0, 0.0, 2.0, 6.0, 10.0}, {"longitudinal", 2.5, -0.5, 3.0, 4.0, 10.0}};
+  o.gravel = {{6.0, 0.9, 0.3, 2000.0, 5.0, 20.0}};
+  o.potholes = {{3.0, 0.9, 0.5, 40.0}};
+  const World whole = buildRoadWorld(o);
+  const double inf = std::numeric_limits<double>::infinity();
+  const World a = buildRoadWorldTile(o, -inf, 4.0, false), b = buildRoadWorldTile(o, 4.0, 6.0, false),
+              c = buildRoadWorldTile(o, 6.0, inf, false);
+  EXPECT_TRUE(a.road.z_left_m.empty());  // profiles only when asked
+  EXPECT_EQ(a.defects.size(), whole.defects.size());
+  const RayCaster one(whole.mesh), many({&a.mesh, &b.mesh, &c.mesh});
+  int differ = 0, hits = 0;
+  for (double x = 0.0; x < 9.0; x += 0.007)
+    for (double y = -1.7; y <= 1.7; y += 0.09) {
+      const Eigen::Vector3f from(float(x), float(y), 1.0f), d = Eigen::Vector3f(0.2f, 0.1f, -1.0f).normalized();
+      const RayHit p = one.castRayHit(from, d, 3.0f), q = many.castRayHit(from, d, 3.0f);
+      hits += p.range > 0;
+      differ += std::abs(p.range - q.range) > 1e-5f || p.material != q.material;
+    }
+  EXPECT_GT(hits, 40000);
+  EXPECT_EQ(differ, 0);
 }
 
 }  // namespace
