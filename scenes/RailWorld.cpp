@@ -487,38 +487,16 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
     }
   }
 
-  // Foreign objects: stones lying on a railhead.
+  // Foreign objects: stones lying on a railhead, or in the gauge on a tie's top or on the
+  // crib's ballast among its stones. The truth of each is its highest vertex: a point on its
+  // surface that a camera can see.
   {
     std::mt19937_64 object_rng(o.seed ^ 0x6f626a6563747300ULL);  // "objects"
-    for (const auto& obj : o.railhead_objects) {
-      const double size = obj.size_mm * 1e-3;
+    auto place = [&](double x, double y, double ground, double size_mm, int rail, const char* where) {
+      const double size = size_mm * 1e-3;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.translate(Eigen::Vector3d(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + 0.3 * size));
-      TriangleMesh& part = in(obj.x_m) ? mesh : scratch;
-      const std::size_t first_vertex = part.vertices.size();
-      addStone(part, T, size, object_rng, kForeignObject);
-      // Its truth is its highest vertex: a point on its surface that a camera can see.
-      Eigen::Vector3f top = part.vertices[first_vertex];
-      for (std::size_t i = first_vertex; i < part.vertices.size(); ++i)
-        if (part.vertices[i].z() > top.z()) top = part.vertices[i];
-      TrueDefect d;
-      d.id = static_cast<int>(world.defects.size());
-      d.type = "foreign_object";
-      d.position = top.cast<double>();
-      d.height_mm = (d.position.z() - g.rail_top_z_m) * 1e3;
-      d.rail = obj.rail;
-      d.kind = "railhead";
-      world.defects.push_back(d);
-    }
-    // In the gauge: on a tie's top, or on the crib's ballast among its stones.
-    for (const auto& obj : o.gauge_objects) {
-      const double size = obj.size_mm * 1e-3;
-      bool on_tie = false;
-      for (double tx : g.tie_x_m) on_tie |= std::abs(tx - obj.x_m) < kTieWidth / 2;
-      const double ground = on_tie ? 0.0 : kBedZ;
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.translate(Eigen::Vector3d(obj.x_m, obj.y_m, ground + 0.3 * size));
-      TriangleMesh& part = in(obj.x_m) ? mesh : scratch;
+      T.translate(Eigen::Vector3d(x, y, ground + 0.3 * size));
+      TriangleMesh& part = in(x) ? mesh : scratch;
       const std::size_t first_vertex = part.vertices.size();
       addStone(part, T, size, object_rng, kForeignObject);
       Eigen::Vector3f top = part.vertices[first_vertex];
@@ -529,8 +507,16 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
       d.type = "foreign_object";
       d.position = top.cast<double>();
       d.height_mm = (d.position.z() - ground) * 1e3;
-      d.kind = "gauge";
+      d.rail = rail;
+      d.kind = where;
       world.defects.push_back(d);
+    };
+    for (const auto& obj : o.railhead_objects)
+      place(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m, obj.size_mm, obj.rail, "railhead");
+    for (const auto& obj : o.gauge_objects) {
+      bool on_tie = false;
+      for (double tx : g.tie_x_m) on_tie |= std::abs(tx - obj.x_m) < kTieWidth / 2;
+      place(obj.x_m, obj.y_m, on_tie ? 0.0 : kBedZ, obj.size_mm, -1, "gauge");
     }
   }
 
