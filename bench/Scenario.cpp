@@ -84,6 +84,24 @@ class Reader {
     fail(key, "'" + v + "' is not one of: " + list);
   }
 
+  /// A [smallest, largest] pair within [lo, hi] (`what` names the unit in messages).
+  std::pair<double, double> interval(const std::string& key, std::pair<double, double> fallback, double lo,
+                                     double hi, const std::string& what) {
+    const YAML::Node n = find(key);
+    if (!n || n.IsNull()) return fallback;
+    std::ostringstream expected;
+    expected << "expected [smallest, largest] " << what << " with " << lo << " <= smallest <= largest <= " << hi;
+    if (!n.IsSequence() || n.size() != 2) fail(key, expected.str());
+    std::pair<double, double> v;
+    try {
+      v = {n[0].as<double>(), n[1].as<double>()};
+    } catch (const YAML::Exception&) {
+      fail(key, expected.str());
+    }
+    if (!(v.first >= lo && v.second >= v.first && v.second <= hi)) fail(key, expected.str());
+    return v;
+  }
+
   /// A number that must be given, in [lo, hi].
   double required(const std::string& key, double lo, double hi) {
     const YAML::Node n = find(key);
@@ -229,15 +247,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   if (w.rail_cant_n > 0 && w.rail_cant_n < 10)
     r.fail("world.rail_cant_n", "expected 0 (upright) or N in [10, 100] for a 1:N cant");
   w.grass_tufts_per_m2 = r.number("world.grass_tufts_per_m2", w.grass_tufts_per_m2, 0.0, 200.0);
-  const YAML::Node gradation = r.find("world.ballast_gradation_in");
-  if (gradation && !gradation.IsNull()) {
-    if (!gradation.IsSequence() || gradation.size() != 2)
-      r.fail("world.ballast_gradation_in", "expected [smallest, largest] stone size in inches");
-    w.stone_min_m = gradation[0].as<double>() * 0.0254;
-    w.stone_max_m = gradation[1].as<double>() * 0.0254;
-    if (!(w.stone_min_m >= 0.005 && w.stone_max_m >= w.stone_min_m && w.stone_max_m <= 0.15))
-      r.fail("world.ballast_gradation_in", "expected 0.2 <= smallest <= largest <= 6 inches");
-  }
+  const auto gradation = r.interval("world.ballast_gradation_in", {w.stone_min_m / 0.0254, w.stone_max_m / 0.0254},
+                                    0.2, 6.0, "stone size in inches");
+  w.stone_min_m = gradation.first * 0.0254;
+  w.stone_max_m = gradation.second * 0.0254;
   w.ballast_stones_per_m2 = r.number("world.ballast_stones_per_m2", w.ballast_stones_per_m2, 0.0, 5000.0);
 
   RoadWorldOptions& road = sc.road;  // read for either type, used for roads
@@ -355,15 +368,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                gr.y_m = item.number("y_m", 0.0, -road.width_m / 2, road.width_m / 2);
                gr.radius_m = item.number("radius_m", gr.radius_m, 0.05, 2.0);
                gr.stones_per_m2 = item.number("stones_per_m2", gr.stones_per_m2, 1.0, 20000.0);
-               const YAML::Node size = item.find("size_mm");
-               if (size && !size.IsNull()) {
-                 if (!size.IsSequence() || size.size() != 2)
-                   item.fail("size_mm", "expected [smallest, largest] stone in mm");
-                 gr.size_min_mm = size[0].as<double>();
-                 gr.size_max_mm = size[1].as<double>();
-                 if (!(gr.size_min_mm >= 2 && gr.size_max_mm >= gr.size_min_mm && gr.size_max_mm <= 60))
-                   item.fail("size_mm", "expected 2 <= smallest <= largest <= 60");
-               }
+               std::tie(gr.size_min_mm, gr.size_max_mm) =
+                   item.interval("size_mm", {gr.size_min_mm, gr.size_max_mm}, 2.0, 60.0, "stone size in mm");
                road.gravel.push_back(gr);
              });
   parse_list("defects.patches", {"x_m", "y_m", "length_m", "width_m", "height_mm"},
@@ -452,15 +458,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       rnd.types.push_back(name);
     }
   }
-  const YAML::Node heights = r.find("defects.random.height_mm");
-  if (heights && !heights.IsNull()) {
-    if (!heights.IsSequence() || heights.size() != 2)
-      r.fail("defects.random.height_mm", "expected [min, max] in mm");
-    rnd.height_min_mm = heights[0].as<double>();
-    rnd.height_max_mm = heights[1].as<double>();
-    if (!(rnd.height_min_mm > 0 && rnd.height_max_mm >= rnd.height_min_mm && rnd.height_max_mm <= 100))
-      r.fail("defects.random.height_mm", "expected 0 < min <= max <= 100");
-  }
+  std::tie(rnd.height_min_mm, rnd.height_max_mm) =
+      r.interval("defects.random.height_mm", {rnd.height_min_mm, rnd.height_max_mm}, 0.1, 100.0, "raise in mm");
+  std::tie(rnd.size_min_mm, rnd.size_max_mm) =
+      r.interval("defects.random.size_mm", {rnd.size_min_mm, rnd.size_max_mm}, 10.0, 200.0, "object size in mm");
   if (rnd.count > 0) {
     // Random defects: the types take turns in the order given. Spikes are drawn distinct from
     // each other and from the listed ones; objects lie on a random railhead, weeds stand
@@ -475,7 +476,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     std::mt19937_64 heights(rnd.seed ^ 0x68656967687473ULL);  // "heights"
     std::mt19937_64 places(rnd.seed ^ 0x706c61636573ULL);     // "places"
     std::uniform_real_distribution<double> height(rnd.height_min_mm, rnd.height_max_mm),
-        along(0.5, w.length_m - 0.5), across(-1.9, 1.9), size(20.0, 60.0), weed(50.0, 200.0);
+        along(0.5, w.length_m - 0.5), across(-1.9, 1.9), size(rnd.size_min_mm, rnd.size_max_mm), weed(50.0, 200.0);
     std::uniform_int_distribution<int> side(0, 1);
     const auto picks = randomSpikes(spike_defects, rnd.seed, tie_count, taken);
     std::size_t next_pick = 0;
@@ -490,9 +491,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
         const double x = along(places);
         sc.railhead_objects.push_back({x, side(places), size(places)});
       } else if (type == "gauge_object") {
-        std::uniform_real_distribution<double> y(-(w.gauge_m / 2 - 0.1), w.gauge_m / 2 - 0.1), s(30.0, 100.0);
+        std::uniform_real_distribution<double> y(-(w.gauge_m / 2 - 0.1), w.gauge_m / 2 - 0.1);
         const double x = along(places), yy = y(places);
-        sc.gauge_objects.push_back({x, yy, s(places)});
+        sc.gauge_objects.push_back({x, yy, size(places)});
       } else if (type == "missing_bolt") {
         const int bolts = w.joint_bar_in == 36 ? 6 : 4;
         std::uniform_int_distribution<int> joint(0, joint_count - 1), bolt(0, bolts - 1);

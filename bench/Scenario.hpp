@@ -19,6 +19,8 @@ struct RandomDefectOptions {
   std::vector<std::string> types = {"raised_spike"};
   double height_min_mm = 10.0;
   double height_max_mm = 30.0;
+  double size_min_mm = 20.0;   ///< foreign objects, on a railhead or in the gauge
+  double size_max_mm = 60.0;
 };
 
 struct Scenario {

@@ -82,6 +82,12 @@ defects:
   EXPECT_EQ(types["missing_bolt"], 2);
   EXPECT_EQ(types["gauge_widening"], 2);
   EXPECT_EQ(types["foreign_object"], 4);  // two on railheads, two in the gauge
+  // Objects' sizes come from the size range.
+  const Scenario big = loadScenario(path, {"defects.random.size_mm=[70, 90]"});
+  for (const auto& g : big.gauge_objects) EXPECT_TRUE(g.size_mm >= 70 && g.size_mm <= 90) << g.size_mm;
+  for (const auto& g : big.railhead_objects) EXPECT_TRUE(g.size_mm >= 70 && g.size_mm <= 90) << g.size_mm;
+  EXPECT_THROW(loadScenario(path, {"defects.random.size_mm=[90, 70]"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"defects.random.size_mm=big"}), InputError);
   // A track without joints cannot lose a bolt.
   EXPECT_THROW(loadScenario(path, {"world.first_joint_x_m=100"}), InputError);
 }
