@@ -280,6 +280,16 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.noise_a1_mm = r.number("sensor.noise_a1_mm", -0.5, -10.0, 10.0);
   k.noise_a2_mm = r.number("sensor.noise_a2_mm", 0.3, -10.0, 10.0);
   k.noise_a3_mm = r.number("sensor.noise_a3_mm", 0.1, -10.0, 10.0);
+  k.model = r.choice("sensor.model", k.model, {"tof", "gaussian"});
+  k.edge_subrays = r.get<bool>("sensor.edge_subrays", k.edge_subrays);
+  k.edge_filter = r.get<bool>("sensor.edge_filter", k.edge_filter);
+  k.reference_nir = r.number("sensor.reference_nir", k.reference_nir, 0.0, 1.0, true);
+  k.min_amplitude = r.number("sensor.min_amplitude", k.min_amplitude, 0.0, 10.0);
+  k.saturation_amplitude = r.number("sensor.saturation_amplitude", k.saturation_amplitude, 0.0, 1000.0, true);
+  if (k.saturation_amplitude <= k.min_amplitude)
+    r.fail("sensor.saturation_amplitude", "must exceed sensor.min_amplitude");
+  k.specular_gain = r.number("sensor.specular_gain", k.specular_gain, 0.0, 1000.0);
+  k.max_unwrap_residual_m = r.number("sensor.max_unwrap_residual_m", k.max_unwrap_residual_m, 0.0, 1.0, true);
   k.min_range_m = r.number("sensor.min_range_m", 0.5, 0.1, 10.0);
   k.max_range_m = r.number("sensor.max_range_m", 4.5, 0.2, 10.0);
   if (k.max_range_m <= k.min_range_m) r.fail("sensor.max_range_m", "must exceed sensor.min_range_m");

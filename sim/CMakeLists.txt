@@ -5,6 +5,7 @@ add_library(scanbench_sim
   RailWorldWindow.cpp
   RayCaster.cpp
   RunSimulator.cpp
+  TimeOfFlight.cpp
   TopView.cpp
 )
 target_link_libraries(scanbench_sim

@@ -1,8 +1,11 @@
 #include "sim/KinectV2Model.hpp"
 
+#include "sim/TimeOfFlight.hpp"
+
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <complex>
 #include <stdexcept>
 
 namespace scanbench {
@@ -56,6 +59,16 @@ bool KinectV2Options::IsValid(std::string* error) const {
     if (error) *error = "max_incidence_deg must be in (0, 90)";
     return false;
   }
+  if (model != "tof" && model != "gaussian") {
+    if (error) *error = "model must be tof or gaussian";
+    return false;
+  }
+  if (!(reference_nir > 0 && min_amplitude >= 0 && saturation_amplitude > min_amplitude &&
+        specular_gain >= 0 && specular_exponent >= 1 && max_unwrap_residual_m > 0)) {
+    if (error) *error = "ToF parameters: reference_nir > 0, 0 <= min_amplitude < saturation_amplitude, "
+                        "specular_gain >= 0, specular_exponent >= 1, max_unwrap_residual_m > 0";
+    return false;
+  }
   return true;
 }
 
@@ -71,9 +84,14 @@ KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(optio
   if (!options_.IsValid(&error)) throw std::invalid_argument("sensor: " + error);
   const auto& K = options_.intrinsics;
   rays_cam_.resize(static_cast<std::size_t>(K.width) * K.height);
+  subrays_cam_.resize(rays_cam_.size() * 4);
   for (int v = 0; v < K.height; ++v)
-    for (int u = 0; u < K.width; ++u)
+    for (int u = 0; u < K.width; ++u) {
       rays_cam_[v * K.width + u] = K.unproject(u, v, 1.0).normalized().cast<float>();
+      for (int k = 0; k < 4; ++k)
+        subrays_cam_[(v * K.width + u) * 4 + k] =
+            K.unproject(u + ((k & 1) ? 0.25 : -0.25), v + ((k & 2) ? 0.25 : -0.25), 1.0).normalized().cast<float>();
+    }
 }
 
 Frame KinectV2Model::render(const RayCaster& caster, const World& world,
@@ -115,6 +133,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       const double shade = (0.3 + 0.7 * cos_inc) * texture;
       for (int c = 0; c < 3; ++c) bgr[u][c] = gammaEncode8(m.albedo_rgb[2 - c] * shade);
       if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
+      if (options_.model == "tof") continue;  // decoded below from the pixel's phasors
       double z_meas = z;
       if (options_.noise) {
         const double theta = std::acos(std::min(1.0, cos_inc));
@@ -123,7 +142,127 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
+  if (options_.model == "tof") renderTofDepth(caster, world, T_world_cam, hits, frame_seed, frame.depth_m);
   return frame;
+}
+
+namespace {
+
+/// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
+/// (the emitter sits beside the lens), falling with the square of the range.
+double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
+  const double specular = m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent);
+  return (m.nir_reflectivity * cos_inc + specular) / (range_m * range_m);
+}
+
+}  // namespace
+
+void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
+                                   const Eigen::Isometry3d& T_world_cam, const std::vector<RayHit>& hits,
+                                   std::uint64_t frame_seed, cv::Mat& depth_m) const {
+  const auto& K = options_.intrinsics;
+  const int W = K.width, H = K.height;
+  const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
+  const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
+  // Pixels at a depth edge get sub-rays over their footprint.
+  std::vector<int> edge_pixels;
+  if (options_.edge_subrays) {
+    for (int v = 0; v < H; ++v)
+      for (int u = 0; u < W; ++u) {
+        const float r = hits[v * W + u].range;
+        bool edge = false;
+        for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+          const int uu = u + du, vv = v + dv;
+          if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+          const float q = hits[vv * W + uu].range;
+          edge |= (r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r);
+        }
+        if (edge) edge_pixels.push_back(v * W + u);
+      }
+  }
+  std::vector<Eigen::Vector3f> sub_dirs(edge_pixels.size() * 4);
+  for (std::size_t e = 0; e < edge_pixels.size(); ++e)
+    for (int k = 0; k < 4; ++k) sub_dirs[e * 4 + k] = R * subrays_cam_[edge_pixels[e] * 4 + k];
+  std::vector<RayHit> sub_hits;
+  caster.castRays(origin, sub_dirs, float(options_.max_range_m * 1.5), sub_hits);
+  std::vector<int> edge_index(static_cast<std::size_t>(W) * H, -1);
+  for (std::size_t e = 0; e < edge_pixels.size(); ++e) edge_index[edge_pixels[e]] = static_cast<int>(e);
+
+  double f2 = 0;
+  for (double f : kKinectFrequencies) f2 += f * f;
+  const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
+  cv::Mat decoded(H, W, CV_32FC1, cv::Scalar(0));
+  tbb::parallel_for(0, H, [&](int v) {
+    float* out = decoded.ptr<float>(v);
+    for (int u = 0; u < W; ++u) {
+      const int i = v * W + u;
+      const RayHit& centre = hits[i];
+      if (centre.range <= 0) continue;
+      const Eigen::Vector3f dir = R * rays_cam_[i];
+      const double cos_centre = std::abs(double(centre.normal.dot(dir)));
+      // The pixel's returns, summed as phasors.
+      std::array<std::complex<double>, 3> S{};
+      double amplitude_sum = 0;
+      auto add = [&](const RayHit& h, const Eigen::Vector3f& d, double share) {
+        if (h.range <= 0) return;
+        const double cos_inc = std::abs(double(h.normal.dot(d)));
+        const double a = share * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
+        const auto p = tofPhasors(h.range, a);
+        for (int k = 0; k < 3; ++k) S[k] += p[k];
+        amplitude_sum += a;
+      };
+      const int e = edge_index[i];
+      if (e < 0) add(centre, dir, 1.0);
+      else
+        for (int k = 0; k < 4; ++k) add(sub_hits[e * 4 + k], sub_dirs[e * 4 + k], 0.25);
+      const double amplitude = std::abs(S[0]);
+      if (amplitude < options_.min_amplitude || amplitude_sum > options_.saturation_amplitude) continue;
+      if (cos_centre < cos_max) continue;
+      // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
+      // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
+      std::array<double, 3> phase;
+      const double z_centre = centre.range * rays_cam_[i].z();
+      const double sigma_ref = kinectAxialSigma(options_, z_centre, std::acos(std::min(1.0, cos_centre)));
+      const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
+      for (int k = 0; k < 3; ++k) {
+        phase[k] = std::arg(S[k]);
+        if (options_.noise && std::abs(S[k]) > 0) {
+          const double sigma_phase = sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / std::abs(S[k]);
+          phase[k] += sigma_phase * gaussian(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+        }
+      }
+      const TofDecoded d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
+      if (!d.valid) continue;
+      const double z = d.range_m * rays_cam_[i].z();
+      if (z < options_.min_range_m || z > options_.max_range_m) continue;
+      out[u] = static_cast<float>(z);
+    }
+  });
+  // The driver's edge filter: a pixel whose depth lies between its neighbours' (some nearer,
+  // some farther, by more than 1 % or 5 mm) is a mixed return and is dropped.
+  if (options_.edge_filter) {
+    depth_m = cv::Mat(H, W, CV_32FC1, cv::Scalar(0));
+    tbb::parallel_for(0, H, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const float z = decoded.at<float>(v, u);
+        if (z <= 0) continue;
+        const float tau = std::max(0.005f, 0.01f * z);
+        bool nearer = false, farther = false;
+        for (int dv = -1; dv <= 1; ++dv)
+          for (int du = -1; du <= 1; ++du) {
+            const int uu = u + du, vv = v + dv;
+            if ((du == 0 && dv == 0) || uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+            const float q = decoded.at<float>(vv, uu);
+            if (q <= 0) continue;
+            nearer |= q < z - tau;
+            farther |= q > z + tau;
+          }
+        if (!(nearer && farther)) depth_m.at<float>(v, u) = z;
+      }
+    });
+  } else {
+    depth_m = decoded;
+  }
 }
 
 }  // namespace scanbench

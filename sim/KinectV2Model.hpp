@@ -25,6 +25,23 @@ struct KinectV2Options {
   double noise_a3_mm = 0.1;
   bool noise = true;
   double max_incidence_deg = 82.0;     ///< grazing returns beyond this are too weak: invalid
+  /// `tof`: each pixel's returns summed as phasors at 16/80/120 MHz and unwrapped (flying
+  /// pixels at depth edges, weak returns invalid); noise as phase noise, scaled by the return's
+  /// amplitude against a reference target. `gaussian`: the hit's depth plus Fankhauser noise.
+  std::string model = "tof";
+  /// Pixels at a depth edge (a 4-neighbour more than 1 cm or 2 % away) are sampled by 2 x 2
+  /// sub-rays over their footprint; elsewhere one ray stands for the pixel.
+  bool edge_subrays = true;
+  double reference_nir = 0.5;          ///< reflectivity at which noise is Fankhauser's exactly
+  /// Return amplitude (NIR reflectivity x cos(incidence) / range^2 [1/m^2]) below which the
+  /// device reports no depth (dark or far surfaces), and above which it saturates.
+  double min_amplitude = 0.02;
+  double saturation_amplitude = 8.0;
+  double specular_gain = 10.0;         ///< mirror lobe: specular x gain x cos(incidence)^exponent
+  double specular_exponent = 50.0;
+  double max_unwrap_residual_m = 0.05; ///< the three frequencies must agree this well
+  /// The driver's edge filter: drops pixels lying between their neighbours' depths (flying).
+  bool edge_filter = true;
   bool IsValid(std::string* error) const;
 };
 
@@ -41,8 +58,13 @@ class KinectV2Model {
   const KinectV2Options& options() const { return options_; }
 
  private:
+  /// The ToF depth image from the primary hits (and sub-rays at edges).
+  void renderTofDepth(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_cam,
+                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, cv::Mat& depth_m) const;
+
   KinectV2Options options_;
   std::vector<Eigen::Vector3f> rays_cam_;  ///< unit pixel rays in the camera frame
+  std::vector<Eigen::Vector3f> subrays_cam_;  ///< 4 per pixel, at (+-1/4, +-1/4) of a pixel
 };
 
 }  // namespace scanbench

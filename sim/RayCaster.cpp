@@ -108,6 +108,49 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
   });
 }
 
+void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
+                         float max_range, std::vector<RayHit>& hits) const {
+  hits.assign(directions.size(), RayHit{});
+  const int packets = static_cast<int>((directions.size() + 15) / 16);
+  tbb::parallel_for(0, packets, [&](int p) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    for (int k = 0; k < 16; ++k) {
+      const std::size_t i = std::size_t(p) * 16 + k;
+      const bool inside = i < directions.size();
+      valid[k] = inside ? -1 : 0;
+      const Eigen::Vector3f& d = directions[inside ? i : 0];
+      packet.ray.org_x[k] = origin.x();
+      packet.ray.org_y[k] = origin.y();
+      packet.ray.org_z[k] = origin.z();
+      packet.ray.dir_x[k] = d.x();
+      packet.ray.dir_y[k] = d.y();
+      packet.ray.dir_z[k] = d.z();
+      packet.ray.tnear[k] = 0.0f;
+      packet.ray.tfar[k] = max_range;
+      packet.ray.time[k] = 0.0f;
+      packet.ray.mask[k] = 0xFFFFFFFFu;
+      packet.ray.id[k] = k;
+      packet.ray.flags[k] = 0;
+      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, scene_, &context, &packet);
+    for (int k = 0; k < 16; ++k) {
+      const std::size_t i = std::size_t(p) * 16 + k;
+      if (i >= directions.size() || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+      RayHit& h = hits[i];
+      h.range = packet.ray.tfar[k];
+      h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
+      h.triangle = packet.hit.primID[k];
+      h.mesh = packet.hit.geomID[k];
+      h.material = (*materials_[h.mesh])[h.triangle];
+    }
+  });
+}
+
 }  // namespace scanbench
 
 namespace scanbench {

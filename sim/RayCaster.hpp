@@ -36,6 +36,9 @@ class RayCaster {
   /// directions `directions` (row-major), with 4x4 pixel tiles as packets of 16, in parallel.
   void castImage(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
                  int width, int height, float max_range, std::vector<RayHit>& hits) const;
+  /// Casts rays of any directions from one origin, 16 at a time, in parallel.
+  void castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
+                float max_range, std::vector<RayHit>& hits) const;
   /// Range of the first hit along one unit ray, 0 if none within max_range.
   float castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                 float max_range) const {

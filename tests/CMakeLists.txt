@@ -14,6 +14,7 @@ add_executable(scanbench_tests
   RoadWorldTest.cpp
   RoughnessTest.cpp
   ScenarioTest.cpp
+  TimeOfFlightTest.cpp
   TrackAlignmentTest.cpp
 )
 target_link_libraries(scanbench_tests PRIVATE scanbench_cli GTest::gtest_main TBB::tbb)

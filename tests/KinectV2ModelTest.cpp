@@ -97,8 +97,86 @@ TEST(KinectV2Model, SameSeedSameFrameOnAnyThreadCount) {
   EXPECT_EQ(cv::norm(one.bgr, two.bgr, cv::NORM_INF), 0.0);
   const Frame other = sensor.render(caster, w, T, 0, 0, 43, 3);
   EXPECT_GT(cv::norm(one.depth_m, other.depth_m, cv::NORM_INF), 0.0);  // the seed matters
-  // The rig sees the rail: most pixels valid at ~0.6 m.
-  EXPECT_GT(cv::countNonZero(one.depth_m), 512 * 424 * 9 / 10);
+  // The rig sees the rail: with one ray per pixel and no ToF, most pixels are valid at ~0.6 m.
+  KinectV2Options plain;
+  plain.model = "gaussian";
+  const Frame g = KinectV2Model(plain).render(caster, w, T, 0, 0, 42, 3);
+  EXPECT_GT(cv::countNonZero(g.depth_m), 512 * 424 * 9 / 10);
+  // The ToF model drops pixels where returns mix: at depth edges (of stones, ties, the rail).
+  int dropped = 0, at_edges = 0;
+  for (int v = 1; v + 1 < 424; ++v)
+    for (int u = 1; u + 1 < 512; ++u) {
+      const float z = g.depth_m.at<float>(v, u);
+      if (z <= 0 || one.depth_m.at<float>(v, u) > 0) continue;
+      ++dropped;
+      bool edge = false;
+      for (int dv = -1; dv <= 1; ++dv)
+        for (int du = -1; du <= 1; ++du) {
+          const float q = g.depth_m.at<float>(v + dv, u + du);
+          edge |= q <= 0 || std::abs(q - z) > 0.01f;
+        }
+      at_edges += edge;
+    }
+  EXPECT_GT(dropped, 1000);
+  EXPECT_GT(at_edges, dropped * 9 / 10) << at_edges << " of " << dropped;
+}
+
+/// Counts a frame's valid pixels in the central `size` x `size` (about 0.16 deg a pixel).
+int validCentre(const Frame& f, int size = 100) {
+  return cv::countNonZero(f.depth_m(cv::Rect(256 - size / 2, 212 - size / 2, size, size)));
+}
+
+TEST(KinectV2Model, FlyingPixelsAtAStepEdgeAndTheEdgeFilter) {
+  // A near plate at 0.8 m over the left half of the view, the far plate at 1.0 m behind it.
+  World w = plateWorld(1.0, 0.0);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(-1.0, 0, 0.8));
+  addBox(w.mesh, T, {1.0, 2.0, 0.001}, 0);
+  const RayCaster caster(w.mesh);
+  auto between = [&](bool edge_filter) {
+    KinectV2Options o;
+    o.noise = false;
+    o.edge_filter = edge_filter;
+    const Frame f = KinectV2Model(o).render(caster, w, Eigen::Isometry3d::Identity(), 0, 0, 1, 1);
+    int n = 0;
+    for (int v = 0; v < 424; ++v)
+      for (int u = 0; u < 512; ++u) {
+        const float z = f.depth_m.at<float>(v, u);
+        n += z > 0.805f && z < 0.995f;
+      }
+    return n;
+  };
+  // The pixels on the edge mix both returns and decode in between, one a row; the filter
+  // drops them.
+  EXPECT_GE(between(false), 300);
+  EXPECT_EQ(between(true), 0);
+}
+
+TEST(KinectV2Model, WeakReturnsAreInvalidAndSpecularHighlightsSaturate) {
+  World w = plateWorld(1.5, 0.0);
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const KinectV2Options o;
+  {
+    const RayCaster caster(w.mesh);
+    EXPECT_EQ(validCentre(KinectV2Model(o).render(caster, w, I, 0, 0, 1, 1)), 100 * 100);
+    w.materials[0].nir_reflectivity = 0.02f;  // a black target
+    EXPECT_EQ(validCentre(KinectV2Model(o).render(caster, w, I, 0, 0, 1, 1)), 0);
+  }
+  // Grazing: a plate seen at 85 deg (+-1 deg over the central 10 x 10) returns nothing.
+  const World grazing = plateWorld(1.0, 85 * M_PI / 180);
+  const RayCaster grazing_caster(grazing.mesh);
+  EXPECT_EQ(validCentre(KinectV2Model(o).render(grazing_caster, grazing, I, 0, 0, 1, 1), 10), 0);
+  // Polished steel facing the camera saturates where the mirror lobe points back at it (the
+  // central 20 x 20, within 2 deg); turned 30 deg away, the lobe misses the camera.
+  for (double theta : {0.0, 30 * M_PI / 180}) {
+    World steel = plateWorld(0.6, theta);
+    steel.materials[0].specular = 0.4f;
+    steel.materials[0].nir_reflectivity = 0.55f;
+    const RayCaster caster(steel.mesh);
+    const Frame f = KinectV2Model(o).render(caster, steel, I, 0, 0, 1, 1);
+    if (theta == 0.0) EXPECT_EQ(validCentre(f, 20), 0);
+    else EXPECT_EQ(validCentre(f), 100 * 100);
+  }
 }
 
 }  // namespace

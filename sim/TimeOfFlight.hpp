@@ -1,0 +1,33 @@
+#pragma once
+/// Continuous-wave time of flight as the Kinect v2 measures it: the returns a pixel sees add up
+/// as phasors at each of its three modulation frequencies (16, 80, 120 MHz), and the depth is
+/// decoded from the three wrapped phases by phase unwrapping (the principle libfreenect2
+/// documents for the device: wrap counts chosen so the three agree, then their weighted mean).
+#include <array>
+#include <complex>
+
+namespace scanbench {
+
+constexpr double kSpeedOfLight = 299792458.0;
+/// Modulation frequencies (Hz), in the order the device captures them.
+constexpr std::array<double, 3> kKinectFrequencies = {80e6, 16e6, 120e6};
+
+/// One frequency's half wavelength: the range over which its phase wraps (m).
+inline double wrapRange(double frequency_hz) { return kSpeedOfLight / (2 * frequency_hz); }
+
+/// The phasor of one return of amplitude `amplitude` at range `range_m`, at each frequency.
+std::array<std::complex<double>, 3> tofPhasors(double range_m, double amplitude);
+
+struct TofDecoded {
+  double range_m = 0.0;      ///< along the ray; 0 when the unwrapping has no confident answer
+  double residual_m = 0.0;   ///< weighted rms disagreement of the three unwrapped ranges
+  bool valid = false;
+};
+
+/// Decodes wrapped phases (rad, any branch) into a range over the unambiguous interval of the
+/// three frequencies (c / (2 x 8 MHz) = 18.7 m). Each frequency's range is weighted by f^2 (its
+/// precision for equal phase noise). `max_residual_m` rejects answers whose unwrapped ranges
+/// disagree by more (phase noise or mixed returns too large for a confident wrap count).
+TofDecoded decodeTofPhases(const std::array<double, 3>& phases_rad, double max_residual_m);
+
+}  // namespace scanbench

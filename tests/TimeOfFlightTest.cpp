@@ -1,0 +1,70 @@
+// Continuous-wave ToF decoding: every range round-trips; mixed returns land in between.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/TimeOfFlight.hpp"
+
+namespace scanbench {
+namespace {
+
+std::array<double, 3> phasesOf(const std::array<std::complex<double>, 3>& p) {
+  return {std::arg(p[0]), std::arg(p[1]), std::arg(p[2])};
+}
+
+TEST(TimeOfFlight, UnwrappingRoundTripsEveryRangeWithoutNoise) {
+  // Every millimetre of the working range and beyond, up to the 18.7 m the three frequencies
+  // resolve together.
+  int failures = 0;
+  for (double r = 0.3; r < 18.0; r += 0.001) {
+    const TofDecoded d = decodeTofPhases(phasesOf(tofPhasors(r, 1.0)), 1e-4);
+    failures += !d.valid || std::abs(d.range_m - r) > 1e-9;
+  }
+  EXPECT_EQ(failures, 0);
+}
+
+TEST(TimeOfFlight, MixedReturnsGiveAFlyingPixelBetweenThem) {
+  // Half a pixel on a surface at 0.80 m, half on one at 0.95 m: the sum of their phasors
+  // decodes to a range between the two (a flying pixel), not to either surface.
+  auto a = tofPhasors(0.80, 1.0), b = tofPhasors(0.95, 1.0);
+  std::array<std::complex<double>, 3> sum;
+  for (int k = 0; k < 3; ++k) sum[k] = a[k] + b[k];
+  const TofDecoded d = decodeTofPhases(phasesOf(sum), 0.05);
+  ASSERT_TRUE(d.valid);
+  EXPECT_GT(d.range_m, 0.81);
+  EXPECT_LT(d.range_m, 0.94);
+  // Far apart returns disagree between frequencies: no confident wrap count at all.
+  auto c = tofPhasors(0.8, 1.0), e = tofPhasors(2.1, 1.0);
+  for (int k = 0; k < 3; ++k) sum[k] = c[k] + e[k];
+  EXPECT_GT(decodeTofPhases(phasesOf(sum), 0.0).residual_m, 0.01);
+}
+
+TEST(TimeOfFlight, PhaseNoiseTurnsIntoRangeNoiseOfTheFinestFrequencies) {
+  // Equal phase noise on the three phases: the decoded range scatters as the f^2-weighted mean
+  // predicts, sigma = sigma_phi c / (4 pi sqrt(sum f^2)).
+  const double sigma_phi = 0.01, r = 1.2;
+  double sum = 0, sum2 = 0;
+  const int n = 20000;
+  std::uint64_t state = 12345;
+  auto gauss = [&] {
+    auto u = [&] {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      return ((state >> 11) + 0.5) / 9007199254740992.0;
+    };
+    return std::sqrt(-2 * std::log(u())) * std::cos(2 * M_PI * u());
+  };
+  for (int i = 0; i < n; ++i) {
+    std::array<double, 3> ph = phasesOf(tofPhasors(r, 1.0));
+    for (double& p : ph) p += sigma_phi * gauss();
+    const double d = decodeTofPhases(ph, 1.0).range_m;
+    sum += d, sum2 += d * d;
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  double f2 = 0;
+  for (double f : kKinectFrequencies) f2 += f * f;
+  EXPECT_NEAR(mean, r, 1e-4);
+  EXPECT_NEAR(sd, sigma_phi * kSpeedOfLight / (4 * M_PI * std::sqrt(f2)), 0.03 * sd);
+}
+
+}  // namespace
+}  // namespace scanbench
