@@ -19,3 +19,7 @@ target_include_directories(registration_benchmark SYSTEM PRIVATE ${PCL_INCLUDE_D
 target_compile_definitions(registration_benchmark PRIVATE ${PCL_DEFINITIONS} PCL_NO_PRECOMPILE)
 scanbench_target_options(registration_benchmark)
 target_compile_options(registration_benchmark PRIVATE -Wno-array-bounds)
+
+add_executable(sensor_benchmark sensor_benchmark.cpp)
+target_link_libraries(sensor_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb)
+scanbench_target_options(sensor_benchmark)

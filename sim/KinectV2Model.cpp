@@ -73,9 +73,10 @@ bool KinectV2Options::IsValid(std::string* error) const {
 }
 
 double kinectAxialSigma(const KinectV2Options& o, double z, double theta) {
-  const double g = theta * theta / std::pow(M_PI / 2 - theta, 2);
+  const double rest = M_PI / 2 - theta;
+  const double g = theta * theta / (rest * rest);
   const double mm = o.noise_a0_mm + o.noise_a1_mm * z + o.noise_a2_mm * z * z +
-                    o.noise_a3_mm * std::pow(z, 1.5) * g;
+                    o.noise_a3_mm * z * std::sqrt(z) * g;
   return std::max(0.0, mm) * 1e-3;
 }
 
@@ -99,10 +100,14 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
                             std::uint64_t noise_seed, std::uint64_t frame_key) const {
   const auto& K = options_.intrinsics;
   const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
-  std::vector<Eigen::Vector3f> dirs(rays_cam_.size());
+  // Per-thread scratch kept across frames: fresh buffers of this size cost page faults.
+  thread_local std::vector<Eigen::Vector3f> dirs_tls;
+  std::vector<Eigen::Vector3f>& dirs = dirs_tls;  // lambdas run on other threads: bind the caller's
+  dirs.resize(rays_cam_.size());
   for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = R * rays_cam_[i];
   const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
-  std::vector<RayHit> hits;
+  thread_local std::vector<RayHit> hits_tls;
+  std::vector<RayHit>& hits = hits_tls;
   // Rays reach a little past the far limit so that the range check below decides.
   caster.castImage(origin, dirs, K.width, K.height, float(options_.max_range_m * 1.5), hits);
 
@@ -151,7 +156,7 @@ namespace {
 /// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
 /// (the emitter sits beside the lens), falling with the square of the range.
 double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
-  const double specular = m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent);
+  const double specular = m.specular > 0 ? m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent) : 0.0;
   return (m.nir_reflectivity * cos_inc + specular) / (range_m * range_m);
 }
 
@@ -165,33 +170,47 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
   const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
   // Pixels at a depth edge get sub-rays over their footprint.
-  std::vector<int> edge_pixels;
+  thread_local std::vector<int> edge_pixels_tls;
+  std::vector<int>& edge_pixels = edge_pixels_tls;
+  edge_pixels.clear();
   if (options_.edge_subrays) {
-    for (int v = 0; v < H; ++v)
+    thread_local std::vector<std::uint8_t> edge_tls;
+    std::vector<std::uint8_t>& edge = edge_tls;
+    edge.assign(static_cast<std::size_t>(W) * H, 0);
+    tbb::parallel_for(0, H, [&](int v) {
       for (int u = 0; u < W; ++u) {
         const float r = hits[v * W + u].range;
-        bool edge = false;
         for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
           const int uu = u + du, vv = v + dv;
           if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
           const float q = hits[vv * W + uu].range;
-          edge |= (r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r);
+          if ((r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r)) edge[v * W + u] = 1;
         }
-        if (edge) edge_pixels.push_back(v * W + u);
       }
+    });
+    for (int i = 0; i < W * H; ++i)
+      if (edge[i]) edge_pixels.push_back(i);
   }
-  std::vector<Eigen::Vector3f> sub_dirs(edge_pixels.size() * 4);
+  thread_local std::vector<Eigen::Vector3f> sub_dirs_tls;
+  std::vector<Eigen::Vector3f>& sub_dirs = sub_dirs_tls;
+  sub_dirs.resize(edge_pixels.size() * 4);
   for (std::size_t e = 0; e < edge_pixels.size(); ++e)
     for (int k = 0; k < 4; ++k) sub_dirs[e * 4 + k] = R * subrays_cam_[edge_pixels[e] * 4 + k];
-  std::vector<RayHit> sub_hits;
+  thread_local std::vector<RayHit> sub_hits_tls;
+  std::vector<RayHit>& sub_hits = sub_hits_tls;
   caster.castRays(origin, sub_dirs, float(options_.max_range_m * 1.5), sub_hits);
-  std::vector<int> edge_index(static_cast<std::size_t>(W) * H, -1);
+  thread_local std::vector<int> edge_index_tls;
+  std::vector<int>& edge_index = edge_index_tls;
+  edge_index.assign(static_cast<std::size_t>(W) * H, -1);
   for (std::size_t e = 0; e < edge_pixels.size(); ++e) edge_index[edge_pixels[e]] = static_cast<int>(e);
 
   double f2 = 0;
   for (double f : kKinectFrequencies) f2 += f * f;
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
-  cv::Mat decoded(H, W, CV_32FC1, cv::Scalar(0));
+  thread_local cv::Mat decoded_tls;
+  cv::Mat& decoded = decoded_tls;
+  decoded.create(H, W, CV_32FC1);
+  decoded.setTo(0);
   tbb::parallel_for(0, H, [&](int v) {
     float* out = decoded.ptr<float>(v);
     for (int u = 0; u < W; ++u) {
@@ -200,37 +219,53 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       if (centre.range <= 0) continue;
       const Eigen::Vector3f dir = R * rays_cam_[i];
       const double cos_centre = std::abs(double(centre.normal.dot(dir)));
-      // The pixel's returns, summed as phasors.
+      // The pixel's returns, summed as phasors. One return (most pixels) needs no sum: its
+      // phases are its range's, its amplitude its own.
       std::array<std::complex<double>, 3> S{};
       double amplitude_sum = 0;
-      auto add = [&](const RayHit& h, const Eigen::Vector3f& d, double share) {
-        if (h.range <= 0) return;
-        const double cos_inc = std::abs(double(h.normal.dot(d)));
-        const double a = share * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
-        const auto p = tofPhasors(h.range, a);
-        for (int k = 0; k < 3; ++k) S[k] += p[k];
-        amplitude_sum += a;
-      };
+      std::array<double, 3> phase, magnitude;
       const int e = edge_index[i];
-      if (e < 0) add(centre, dir, 1.0);
-      else
-        for (int k = 0; k < 4; ++k) add(sub_hits[e * 4 + k], sub_dirs[e * 4 + k], 0.25);
-      const double amplitude = std::abs(S[0]);
+      if (e < 0) {
+        const double a = returnAmplitude(options_, world.materials[centre.material], centre.range, cos_centre);
+        for (int k = 0; k < 3; ++k) {
+          phase[k] = 2 * M_PI * centre.range / wrapRange(kKinectFrequencies[k]);
+          magnitude[k] = a;
+        }
+        amplitude_sum = a;
+      } else {
+        for (int k = 0; k < 4; ++k) {
+          const RayHit& h = sub_hits[e * 4 + k];
+          if (h.range <= 0) continue;
+          const double cos_inc = std::abs(double(h.normal.dot(sub_dirs[e * 4 + k])));
+          const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
+          const auto p = tofPhasors(h.range, a);
+          for (int q = 0; q < 3; ++q) S[q] += p[q];
+          amplitude_sum += a;
+        }
+        for (int k = 0; k < 3; ++k) phase[k] = std::arg(S[k]), magnitude[k] = std::abs(S[k]);
+      }
+      const double amplitude = magnitude[0];
       if (amplitude < options_.min_amplitude || amplitude_sum > options_.saturation_amplitude) continue;
       if (cos_centre < cos_max) continue;
       // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
       // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
-      std::array<double, 3> phase;
       const double z_centre = centre.range * rays_cam_[i].z();
       const double sigma_ref = kinectAxialSigma(options_, z_centre, std::acos(std::min(1.0, cos_centre)));
       const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
-      for (int k = 0; k < 3; ++k) {
-        phase[k] = std::arg(S[k]);
-        if (options_.noise && std::abs(S[k]) > 0) {
-          const double sigma_phase = sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / std::abs(S[k]);
-          phase[k] += sigma_phase * gaussian(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+      // Three normals from two Box-Muller pairs keyed by the pixel.
+      double normal[4];
+      if (options_.noise) {
+        for (int pair = 0; pair < 2; ++pair) {
+          const std::uint64_t key = frame_seed ^ (std::uint64_t(i) * 2 + pair) * 0x9E3779B97F4A7C15ULL;
+          const double u1 = uniform01(splitmix64(key)), u2 = uniform01(splitmix64(key ^ 0x5bd1e995ULL));
+          const double radius = std::sqrt(-2.0 * std::log(u1));
+          normal[2 * pair] = radius * std::cos(2.0 * M_PI * u2);
+          normal[2 * pair + 1] = radius * std::sin(2.0 * M_PI * u2);
         }
       }
+      for (int k = 0; k < 3; ++k)
+        if (options_.noise && magnitude[k] > 0)
+          phase[k] += sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] * normal[k];
       const TofDecoded d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
       if (!d.valid) continue;
       const double z = d.range_m * rays_cam_[i].z();
@@ -238,8 +273,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       out[u] = static_cast<float>(z);
     }
   });
-  // The driver's edge filter: a pixel whose depth lies between its neighbours' (some nearer,
-  // some farther, by more than 1 % or 5 mm) is a mixed return and is dropped.
+  // The driver's edge filter: at a jump in depth (the 3 x 3 neighbourhood spans more than
+  // edge_jump_m), a pixel lying between its neighbours (some nearer, some farther by more than
+  // 1 % or 5 mm) is a mixed return and is dropped. Steep but continuous surfaces stay.
   if (options_.edge_filter) {
     depth_m = cv::Mat(H, W, CV_32FC1, cv::Scalar(0));
     tbb::parallel_for(0, H, [&](int v) {
@@ -248,6 +284,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         if (z <= 0) continue;
         const float tau = std::max(0.005f, 0.01f * z);
         bool nearer = false, farther = false;
+        float lo = z, hi = z;
         for (int dv = -1; dv <= 1; ++dv)
           for (int du = -1; du <= 1; ++du) {
             const int uu = u + du, vv = v + dv;
@@ -256,12 +293,14 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
             if (q <= 0) continue;
             nearer |= q < z - tau;
             farther |= q > z + tau;
+            lo = std::min(lo, q), hi = std::max(hi, q);
           }
-        if (!(nearer && farther)) depth_m.at<float>(v, u) = z;
+        const bool jump = hi - lo > float(options_.edge_jump_m);
+        if (!(jump && nearer && farther)) depth_m.at<float>(v, u) = z;
       }
     });
   } else {
-    depth_m = decoded;
+    decoded.copyTo(depth_m);  // the scratch stays with the thread
   }
 }
 

@@ -40,8 +40,10 @@ struct KinectV2Options {
   double specular_gain = 10.0;         ///< mirror lobe: specular x gain x cos(incidence)^exponent
   double specular_exponent = 50.0;
   double max_unwrap_residual_m = 0.05; ///< the three frequencies must agree this well
-  /// The driver's edge filter: drops pixels lying between their neighbours' depths (flying).
+  /// The driver's edge filter: at a jump in depth of more than `edge_jump_m` across a pixel's
+  /// 3 x 3 neighbourhood, drops the pixels lying between their neighbours' depths (flying).
   bool edge_filter = true;
+  double edge_jump_m = 0.03;
   bool IsValid(std::string* error) const;
 };
 

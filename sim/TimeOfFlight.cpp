@@ -17,26 +17,24 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   double weight_sum = 0;
   for (int k = 0; k < 3; ++k) {
     range[k] = wrapRange(kKinectFrequencies[k]);
-    double f = std::fmod(phases[k], 2 * M_PI);
-    if (f < 0) f += 2 * M_PI;
+    double f = phases[k] - 2 * M_PI * std::floor(phases[k] / (2 * M_PI));
     wrapped[k] = f / (2 * M_PI) * range[k];
     weight[k] = kKinectFrequencies[k] * kKinectFrequencies[k];
     weight_sum += weight[k];
   }
-  // The finest-but-one frequency (80 MHz) sets the candidates; the others follow each candidate
-  // to their nearest wrap. 8 MHz is the frequencies' common divisor: 18.7 m unambiguous.
-  const double unambiguous = kSpeedOfLight / (2 * 8e6);
+  // Coarse to fine: each wrap of the 16 MHz phase (9.4 m; two span the 18.7 m that 8 MHz, the
+  // frequencies' common divisor, leaves unambiguous) places the 80 MHz wrap, which places the
+  // 120 MHz one. The candidate whose three ranges agree best wins.
   TofDecoded best;
   double best_cost = std::numeric_limits<double>::max();
-  const int candidates = static_cast<int>(std::round(unambiguous / range[0]));
-  for (int n = 0; n < candidates; ++n) {
-    const double d0 = wrapped[0] + n * range[0];
+  const int coarse_wraps = static_cast<int>(std::round(kSpeedOfLight / (2 * 8e6) / range[1]));
+  for (int n = 0; n < coarse_wraps; ++n) {
     std::array<double, 3> d;
+    d[1] = wrapped[1] + n * range[1];
+    d[0] = wrapped[0] + std::round((d[1] - wrapped[0]) / range[0]) * range[0];
+    d[2] = wrapped[2] + std::round((d[0] - wrapped[2]) / range[2]) * range[2];
     double mean = 0;
-    for (int k = 0; k < 3; ++k) {
-      d[k] = k == 0 ? d0 : wrapped[k] + std::round((d0 - wrapped[k]) / range[k]) * range[k];
-      mean += weight[k] * d[k];
-    }
+    for (int k = 0; k < 3; ++k) mean += weight[k] * d[k];
     mean /= weight_sum;
     double cost = 0;
     for (int k = 0; k < 3; ++k) cost += weight[k] * (d[k] - mean) * (d[k] - mean);
