@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "bench/Commands.hpp"
+#include "bench/Experiments.hpp"
 #include "core/Error.hpp"
 
 int main(int argc, char** argv) {
@@ -47,6 +48,17 @@ int main(int argc, char** argv) {
   c_score->add_option("--truth", score.truth, "dataset with ground truth")->required();
   c_score->add_option("--tolerance", score.tolerance_m, "defect match distance (m)");
 
+  auto* c_exp = app.add_subcommand("experiment", "validation studies of the simulator");
+  c_exp->require_subcommand(1);
+  DepthPrecisionArgs precision;
+  auto* c_precision = c_exp->add_subcommand(
+      "depth-precision", "the thesis's flat-plate study: std of the centre pixel at 0.6-1.0 m (CSV + PNG)");
+  c_precision->add_option("--out", precision.out, "output directory")->required();
+  c_precision->add_option("--frames", precision.frames, "frames per distance (450)");
+  c_precision->add_option("--distances", precision.distances_m, "plate distances in m (0.6 0.7 0.8 0.9 1.0)");
+  c_precision->add_option("--model", precision.model, "sensor model")->check(CLI::IsMember({"tof", "gaussian"}));
+  c_precision->add_flag("--keep-frames", precision.keep_frames, "also write each distance's frames (TUM layout)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -59,6 +71,7 @@ int main(int argc, char** argv) {
     if (*c_proc) return commandProcess(proc);
     if (*c_score) return commandScore(score);
     if (*c_scene) return commandScene(scene);
+    if (*c_precision) return commandDepthPrecision(precision);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

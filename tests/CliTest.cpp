@@ -209,5 +209,35 @@ defects:
   }
 }
 
+TEST(Cli, DepthPrecisionExperimentWritesItsTableAndPlot) {
+  const std::string dir = testing::tempDir("cli_precision");
+  const Outcome ok = runCli("experiment depth-precision --out " + dir + "/out --frames 60 --distances 0.6 1.0 --keep-frames");
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  std::ifstream csv(dir + "/out/depth_precision.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "distance_m,std_mm,mean_error_mm,frames");
+  std::vector<std::vector<double>> rows;
+  while (std::getline(csv, row)) {
+    std::vector<double> v;
+    std::stringstream ss(row);
+    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+    rows.push_back(v);
+  }
+  ASSERT_EQ(rows.size(), 2u);
+  // At 0.6 m the reference plate's std lies in the thesis's band, 1.23 +- 0.3 mm; every frame
+  // of a square plate is valid.
+  EXPECT_DOUBLE_EQ(rows[0][0], 0.6);
+  EXPECT_GT(rows[0][1], 0.93);
+  EXPECT_LT(rows[0][1], 1.53);
+  EXPECT_EQ(rows[0][3], 60);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/depth_precision.png"));
+  // The kept frames are a dataset anyone can read.
+  const TumDatasetReader frames(dir + "/out/d0.60");
+  EXPECT_EQ(frames.size(), 60u);
+  expectCleanFailure(runCli("experiment depth-precision --out " + dir + "/bad --distances 0.3"), dir + "/bad",
+                     {"--distances", "0.5..4.5"});
+}
+
 }  // namespace
 }  // namespace scanbench

@@ -1,0 +1,148 @@
+#include "bench/Experiments.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "bench/OutputDir.hpp"
+#include "core/AtomicFile.hpp"
+#include "core/Error.hpp"
+#include "core/TumDataset.hpp"
+#include "scenes/MeshShapes.hpp"
+#include "sim/KinectV2Model.hpp"
+
+namespace scanbench {
+
+namespace {
+
+struct PrecisionRow {
+  double distance_m, std_mm, mean_error_mm;
+  int frames;
+};
+
+/// The thesis's unit at 0.6 m: 1.23 +- 0.3 mm.
+constexpr double kThesisDistance = 0.6, kThesisStdMm = 1.23, kThesisBandMm = 0.3;
+
+/// A plot drawn with OpenCV: std against distance, Fankhauser's curve, the thesis's point.
+cv::Mat plotPrecision(const std::vector<PrecisionRow>& rows, const KinectV2Options& sensor) {
+  const int W = 720, H = 480, left = 80, right = 30, top = 40, bottom = 60;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double x0 = 0.55, x1 = 1.05, y0 = 0.0, y1 = 2.5;
+  auto px = [&](double x, double y) {
+    return cv::Point(int(left + (x - x0) / (x1 - x0) * (W - left - right)),
+                     int(H - bottom - (y - y0) / (y1 - y0) * (H - top - bottom)));
+  };
+  const cv::Scalar black(0, 0, 0), grey(200, 200, 200), blue(180, 90, 20), red(40, 40, 200), green(60, 150, 60);
+  for (double y = 0; y <= y1 + 1e-9; y += 0.5) {
+    cv::line(img, px(x0, y), px(x1, y), grey, 1);
+    char t[16];
+    std::snprintf(t, sizeof t, "%.1f", y);
+    cv::putText(img, t, px(x0, y) + cv::Point(-45, 5), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
+  }
+  for (double x = 0.6; x <= 1.0 + 1e-9; x += 0.1) {
+    cv::line(img, px(x, y0), px(x, y1), grey, 1);
+    char t[16];
+    std::snprintf(t, sizeof t, "%.1f", x);
+    cv::putText(img, t, px(x, y0) + cv::Point(-12, 22), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
+  }
+  cv::rectangle(img, px(x0, y1), px(x1, y0), black, 1);
+  cv::putText(img, "distance (m)", cv::Point(W / 2 - 50, H - 15), cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1, cv::LINE_AA);
+  cv::putText(img, "std of the centre pixel (mm)", cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1, cv::LINE_AA);
+  // Fankhauser 2015 at normal incidence.
+  for (double x = 0.55; x < 1.045; x += 0.005)
+    cv::line(img, px(x, 1e3 * kinectAxialSigma(sensor, x, 0)), px(x + 0.005, 1e3 * kinectAxialSigma(sensor, x + 0.005, 0)),
+             blue, 2, cv::LINE_AA);
+  // The thesis's unit.
+  cv::line(img, px(kThesisDistance, kThesisStdMm - kThesisBandMm), px(kThesisDistance, kThesisStdMm + kThesisBandMm), green, 2);
+  cv::circle(img, px(kThesisDistance, kThesisStdMm), 6, green, 2, cv::LINE_AA);
+  for (const auto& r : rows) cv::circle(img, px(r.distance_m, r.std_mm), 5, red, cv::FILLED, cv::LINE_AA);
+  cv::putText(img, "simulated (red), Fankhauser 2015 (blue), thesis unit 1.23 +- 0.3 mm (green)",
+              cv::Point(left + 5, H - bottom - 10), cv::FONT_HERSHEY_SIMPLEX, 0.42, black, 1, cv::LINE_AA);
+  return img;
+}
+
+}  // namespace
+
+int commandDepthPrecision(const DepthPrecisionArgs& args) {
+  if (args.frames < 2 || args.frames > 100000) throw InputError("--frames: expected 2..100000");
+  if (args.distances_m.empty()) throw InputError("--distances: expected at least one distance");
+  for (double d : args.distances_m)
+    if (!(d >= 0.5 && d <= 4.5)) throw InputError("--distances: " + std::to_string(d) + " outside 0.5..4.5 m");
+  KinectV2Options sensor;
+  sensor.model = args.model;
+  std::string error;
+  if (!sensor.IsValid(&error)) throw InputError("--model: " + error);
+  const KinectV2Model model(sensor);
+  const auto& K = sensor.intrinsics;
+  const int u = static_cast<int>(std::lround(K.cx)), v = static_cast<int>(std::lround(K.cy));
+  StagedDirectory out(args.out, "depth_precision.csv");
+  std::vector<PrecisionRow> rows;
+  for (std::size_t di = 0; di < args.distances_m.size(); ++di) {
+    const double d = args.distances_m[di];
+    // The plate's front face at z = d, square to the optical axis, centred on the centre pixel.
+    World world;
+    world.type = "plate";
+    world.materials = {Material{"plate", {0.5f, 0.5f, 0.5f}, float(sensor.reference_nir), 0.0f}};
+    const Eigen::Vector3d centre = K.unproject(u, v, d);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translate(Eigen::Vector3d(centre.x(), centre.y(), d + 0.0025));
+    addBox(world.mesh, T, {0.05, 0.05, 0.0025}, 0);
+    const RayCaster caster(world.mesh);
+    std::unique_ptr<TumDatasetWriter> writer;
+    char name[32];
+    std::snprintf(name, sizeof name, "d%.2f", d);
+    if (args.keep_frames) {
+      RigCalibration calibration;
+      CameraCalibration camera;
+      camera.name = "cam0";
+      camera.intrinsics = K;
+      calibration.cameras = {camera};
+      writer = std::make_unique<TumDatasetWriter>(out.path() + "/" + name, calibration);
+    }
+    double sum = 0, sum2 = 0;
+    int valid = 0;
+    for (int k = 0; k < args.frames; ++k) {
+      const double t = k / 30.0;  // the device's 30 Hz
+      RigFrame rig;
+      rig.index = k;
+      rig.frames.push_back(model.render(caster, world, Eigen::Isometry3d::Identity(), t, 0, di + 1, std::uint64_t(k)));
+      const double z = rig.frames[0].depth_m.at<float>(v, u);
+      if (z > 0) sum += z, sum2 += z * z, ++valid;
+      if (writer) {
+        const std::vector<Eigen::Isometry3d> truth = {Eigen::Isometry3d::Identity()};
+        writer->write(rig, &truth);
+      }
+    }
+    if (writer) writer->finish();
+    const double mean = valid ? sum / valid : 0.0;
+    const double var = valid > 1 ? (sum2 - valid * mean * mean) / (valid - 1) : 0.0;
+    rows.push_back({d, 1e3 * std::sqrt(std::max(0.0, var)), 1e3 * (mean - d), valid});
+    std::fprintf(stderr, "depth-precision: %.2f m: std %.3f mm over %d frames\n", d, rows.back().std_mm, valid);
+  }
+  {
+    AtomicOfstream csv(out.path() + "/depth_precision.csv");
+    csv.stream() << "distance_m,std_mm,mean_error_mm,frames\n";
+    char line[96];
+    for (const auto& r : rows) {
+      std::snprintf(line, sizeof line, "%.3f,%.4f,%.4f,%d\n", r.distance_m, r.std_mm, r.mean_error_mm, r.frames);
+      csv.stream() << line;
+    }
+    csv.commit();
+  }
+  if (!cv::imwrite(out.path() + "/depth_precision.png", plotPrecision(rows, sensor)))
+    throw std::runtime_error(args.out + "/depth_precision.png: cannot write");
+  out.commit();
+  std::printf("distance_m  std_mm  mean_error_mm  frames   (Fankhauser std_mm)\n");
+  for (const auto& r : rows)
+    std::printf("%10.2f  %6.3f  %13.4f  %6d   (%.3f)\n", r.distance_m, r.std_mm, r.mean_error_mm, r.frames,
+                1e3 * kinectAxialSigma(sensor, r.distance_m, 0));
+  std::printf("thesis unit at 0.6 m: %.2f +- %.2f mm; written to %s/depth_precision.{csv,png}\n", kThesisStdMm,
+              kThesisBandMm, args.out.c_str());
+  return 0;
+}
+
+}  // namespace scanbench

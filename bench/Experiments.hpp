@@ -1,0 +1,23 @@
+#pragma once
+/// `scanbench experiment NAME`: validation studies of the simulator against published figures.
+#include <string>
+#include <vector>
+
+namespace scanbench {
+
+/// The thesis's flat-plate study (sec. 4.x): a 100 x 100 mm plate of the reference NIR
+/// reflectivity, square to the camera at each distance; the standard deviation of the centre
+/// pixel over `frames` frames.
+struct DepthPrecisionArgs {
+  std::string out;
+  int frames = 450;
+  std::vector<double> distances_m = {0.6, 0.7, 0.8, 0.9, 1.0};
+  std::string model = "tof";
+  bool keep_frames = false;   ///< each distance's frames as a TUM dataset, DIR/d0.60/...
+};
+
+/// Writes DIR/depth_precision.csv (distance_m,std_mm,mean_error_mm,frames) and
+/// DIR/depth_precision.png (the measured points, Fankhauser's curve, the thesis's point).
+int commandDepthPrecision(const DepthPrecisionArgs& args);
+
+}  // namespace scanbench
