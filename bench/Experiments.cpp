@@ -6,7 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
+
+#include <Eigen/QR>
 
 #include "bench/OutputDir.hpp"
 #include "core/AtomicFile.hpp"
@@ -142,6 +146,92 @@ int commandDepthPrecision(const DepthPrecisionArgs& args) {
                 1e3 * kinectAxialSigma(sensor, r.distance_m, 0));
   std::printf("thesis unit at 0.6 m: %.2f +- %.2f mm; written to %s/depth_precision.{csv,png}\n", kThesisStdMm,
               kThesisBandMm, args.out.c_str());
+  return 0;
+}
+
+
+int commandCalibrateNoise(const CalibrateNoiseArgs& args) {
+  std::ifstream in(args.measured_csv);
+  if (!in) throw InputError(args.measured_csv + ": not found");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(args.measured_csv + ": empty (expected a header distance_m,std_mm[,angle_deg])");
+  std::vector<std::string> columns;
+  {
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) {
+      while (!c.empty() && (c.back() == '\r' || c.back() == ' ')) c.pop_back();
+      columns.push_back(c);
+    }
+  }
+  auto column = [&](const std::string& name) {
+    for (std::size_t i = 0; i < columns.size(); ++i)
+      if (columns[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  const int c_distance = column("distance_m"), c_std = column("std_mm"), c_angle = column("angle_deg");
+  if (c_distance < 0 || c_std < 0)
+    throw InputError(args.measured_csv + ":1: header must name distance_m and std_mm (got '" + line + "')");
+  struct Sample {
+    double z, theta, sigma_mm;
+  };
+  std::vector<Sample> samples;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty() || line == "\r") continue;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) {
+      try {
+        std::size_t used = 0;
+        v.push_back(std::stod(c, &used));
+      } catch (const std::exception&) {
+        throw InputError(args.measured_csv + ":" + std::to_string(number) + ": '" + c + "' is not a number");
+      }
+    }
+    if (v.size() != columns.size())
+      throw InputError(args.measured_csv + ":" + std::to_string(number) + ": expected " + std::to_string(columns.size()) +
+                       " values, got " + std::to_string(v.size()));
+    const Sample s{v[c_distance], c_angle >= 0 ? v[c_angle] * M_PI / 180 : 0.0, v[c_std]};
+    if (!(s.z >= 0.3 && s.z <= 6.0) || !(s.theta >= 0 && s.theta < 1.5) || !(s.sigma_mm > 0 && s.sigma_mm < 100))
+      throw InputError(args.measured_csv + ":" + std::to_string(number) +
+                       ": expected 0.3 <= distance_m <= 6, 0 <= angle_deg < 86, 0 < std_mm < 100");
+    samples.push_back(s);
+  }
+  bool angles = false;
+  for (const auto& s : samples) angles |= s.theta > 0;
+  const int unknowns = angles ? 4 : 3;
+  if (static_cast<int>(samples.size()) < unknowns)
+    throw InputError(args.measured_csv + ": " + std::to_string(samples.size()) + " rows; the fit needs at least " +
+                     std::to_string(unknowns));
+  // Fankhauser 2015: sigma = a0 + a1 z + a2 z^2 + a3 z^1.5 theta^2 / (pi/2 - theta)^2, linear in a.
+  const KinectV2Options defaults;
+  Eigen::MatrixXd A(samples.size(), unknowns);
+  Eigen::VectorXd b(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Sample& s = samples[i];
+    const double g = s.z * std::sqrt(s.z) * s.theta * s.theta / ((M_PI / 2 - s.theta) * (M_PI / 2 - s.theta));
+    A(i, 0) = 1, A(i, 1) = s.z, A(i, 2) = s.z * s.z;
+    if (angles) A(i, 3) = g;
+    b(i) = s.sigma_mm - (angles ? 0.0 : defaults.noise_a3_mm * g);
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  if (qr.rank() < unknowns)
+    throw InputError(args.measured_csv + ": the rows do not determine the fit (need " + std::to_string(unknowns) +
+                     " distinct distances" + (angles ? " and angles" : "") + ")");
+  const Eigen::VectorXd a = qr.solve(b);
+  const double a3 = angles ? a(3) : defaults.noise_a3_mm;
+  const double rms = std::sqrt((A * a - b).squaredNorm() / double(samples.size()));
+  char yaml[512];
+  std::snprintf(yaml, sizeof yaml,
+                "# fitted by scanbench calibrate-noise to %s (%zu rows, rms residual %.3f mm)\n"
+                "sensor:\n  noise_a0_mm: %.6f\n  noise_a1_mm: %.6f\n  noise_a2_mm: %.6f\n  noise_a3_mm: %.6f\n",
+                args.measured_csv.c_str(), samples.size(), rms, a(0), a(1), a(2), a3);
+  std::printf("%s", yaml);
+  if (!angles) std::printf("# noise_a3_mm (the angle term) kept at its default: no angle in the table\n");
+  if (!args.out.empty()) {
+    AtomicOfstream f(args.out);
+    f.stream() << yaml;
+    f.commit();
+  }
   return 0;
 }
 

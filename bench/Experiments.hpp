@@ -20,4 +20,14 @@ struct DepthPrecisionArgs {
 /// DIR/depth_precision.png (the measured points, Fankhauser's curve, the thesis's point).
 int commandDepthPrecision(const DepthPrecisionArgs& args);
 
+
+/// Fits the axial-noise coefficients (sensor.noise_a0_mm .. a3_mm) to a unit's measured std:
+/// CSV with header `distance_m,std_mm` and optionally `angle_deg` (default 0). a3 (the angle
+/// term) is fitted only when angles other than 0 are given; otherwise it keeps its default.
+struct CalibrateNoiseArgs {
+  std::string measured_csv;
+  std::string out;   ///< if set: the keys as a YAML file (else printed only)
+};
+int commandCalibrateNoise(const CalibrateNoiseArgs& args);
+
 }  // namespace scanbench

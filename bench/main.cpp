@@ -59,6 +59,12 @@ int main(int argc, char** argv) {
   c_precision->add_option("--model", precision.model, "sensor model")->check(CLI::IsMember({"tof", "gaussian"}));
   c_precision->add_flag("--keep-frames", precision.keep_frames, "also write each distance's frames (TUM layout)");
 
+  CalibrateNoiseArgs calibrate;
+  auto* c_calibrate = app.add_subcommand(
+      "calibrate-noise", "fit the axial-noise keys (sensor.noise_a0_mm..a3_mm) to a unit's measured std table");
+  c_calibrate->add_option("measured", calibrate.measured_csv, "CSV: distance_m,std_mm[,angle_deg]")->required();
+  c_calibrate->add_option("--out", calibrate.out, "also write the keys to this YAML file");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -72,6 +78,7 @@ int main(int argc, char** argv) {
     if (*c_score) return commandScore(score);
     if (*c_scene) return commandScene(scene);
     if (*c_precision) return commandDepthPrecision(precision);
+    if (*c_calibrate) return commandCalibrateNoise(calibrate);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -237,6 +238,48 @@ TEST(Cli, DepthPrecisionExperimentWritesItsTableAndPlot) {
   EXPECT_EQ(frames.size(), 60u);
   expectCleanFailure(runCli("experiment depth-precision --out " + dir + "/bad --distances 0.3"), dir + "/bad",
                      {"--distances", "0.5..4.5"});
+}
+
+TEST(Cli, CalibrateNoiseFitsTheCoefficientsOfATable) {
+  const std::string dir = testing::tempDir("cli_calibrate");
+  // A unit whose std grows with distance (as the thesis's did): a0 0.9, a1 0.3, a2 0.5, and an
+  // angle term 0.2, sampled exactly.
+  auto sigma = [](double z, double theta) {
+    return 0.9 + 0.3 * z + 0.5 * z * z + 0.2 * z * std::sqrt(z) * theta * theta / std::pow(M_PI / 2 - theta, 2);
+  };
+  {
+    std::ofstream f(dir + "/angles.csv");
+    f.precision(12);
+    f << "distance_m,angle_deg,std_mm\n";
+    for (double z : {0.6, 0.8, 1.0, 1.5})
+      for (double deg : {0.0, 30.0, 60.0}) f << z << "," << deg << "," << sigma(z, deg * M_PI / 180) << "\n";
+  }
+  const Outcome fit = runCli("calibrate-noise " + dir + "/angles.csv --out " + dir + "/keys.yaml");
+  ASSERT_EQ(fit.code, 0) << fit.output;
+  for (const char* key : {"noise_a0_mm: 0.900000", "noise_a1_mm: 0.300000", "noise_a2_mm: 0.500000", "noise_a3_mm: 0.200000"})
+    EXPECT_NE(fit.output.find(key), std::string::npos) << key << "\n" << fit.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/keys.yaml"));
+  // The keys are a scenario fragment: they load.
+  const Outcome load = runCli("scene " + dir + "/keys.yaml --export " + dir + "/w.ply");
+  EXPECT_EQ(load.code, 0) << load.output;
+  // Distances only: a0..a2 fitted, the angle term kept.
+  {
+    std::ofstream f(dir + "/plain.csv");
+    f.precision(12);
+    f << "distance_m,std_mm\n";
+    for (double z : {0.6, 0.7, 0.8, 0.9, 1.0}) f << z << "," << sigma(z, 0.0) << "\n";
+  }
+  const Outcome plain = runCli("calibrate-noise " + dir + "/plain.csv");
+  ASSERT_EQ(plain.code, 0) << plain.output;
+  EXPECT_NE(plain.output.find("noise_a2_mm: 0.500000"), std::string::npos) << plain.output;
+  EXPECT_NE(plain.output.find("noise_a3_mm: 0.100000"), std::string::npos) << plain.output;
+  // Bad tables name the file and line.
+  std::ofstream(dir + "/bad.csv") << "distance_m,std_mm\n0.6,1.2\n0.7,abc\n";
+  const Outcome bad = runCli("calibrate-noise " + dir + "/bad.csv");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("bad.csv:3"), std::string::npos) << bad.output;
+  std::ofstream(dir + "/few.csv") << "distance_m,std_mm\n0.6,1.2\n0.6,1.3\n0.6,1.25\n";
+  EXPECT_EQ(runCli("calibrate-noise " + dir + "/few.csv").code, 2);
 }
 
 }  // namespace
