@@ -59,6 +59,10 @@ bool KinectV2Options::IsValid(std::string* error) const {
     if (error) *error = "max_incidence_deg must be in (0, 90)";
     return false;
   }
+  if (!(subframe_interval_ms >= 0 && subframe_interval_ms <= 30)) {
+    if (error) *error = "subframe_interval_ms must be in [0, 30]";
+    return false;
+  }
   if (model != "tof" && model != "gaussian") {
     if (error) *error = "model must be tof or gaussian";
     return false;
@@ -98,6 +102,13 @@ KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(optio
 Frame KinectV2Model::render(const RayCaster& caster, const World& world,
                             const Eigen::Isometry3d& T_world_cam, double t, int camera,
                             std::uint64_t noise_seed, std::uint64_t frame_key) const {
+  return render(caster, world, {T_world_cam, T_world_cam, T_world_cam}, t, camera, noise_seed, frame_key);
+}
+
+Frame KinectV2Model::render(const RayCaster& caster, const World& world,
+                            const std::array<Eigen::Isometry3d, 3>& T_world_cam_at, double t, int camera,
+                            std::uint64_t noise_seed, std::uint64_t frame_key) const {
+  const Eigen::Isometry3d& T_world_cam = T_world_cam_at[0];
   const auto& K = options_.intrinsics;
   const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
   // Per-thread scratch kept across frames: fresh buffers of this size cost page faults.
@@ -147,7 +158,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
-  if (options_.model == "tof") renderTofDepth(caster, world, T_world_cam, hits, frame_seed, frame.depth_m);
+  if (options_.model == "tof") renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, frame.depth_m);
   return frame;
 }
 
@@ -163,12 +174,13 @@ double returnAmplitude(const KinectV2Options& o, const Material& m, double range
 }  // namespace
 
 void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
-                                   const Eigen::Isometry3d& T_world_cam, const std::vector<RayHit>& hits,
-                                   std::uint64_t frame_seed, cv::Mat& depth_m) const {
+                                   const std::array<Eigen::Isometry3d, 3>& T_world_cam,
+                                   const std::vector<RayHit>& hits, std::uint64_t frame_seed,
+                                   cv::Mat& depth_m) const {
   const auto& K = options_.intrinsics;
   const int W = K.width, H = K.height;
-  const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
-  const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
+  const Eigen::Matrix3f R = T_world_cam[0].linear().cast<float>();
+  const Eigen::Vector3f origin = T_world_cam[0].translation().cast<float>();
   // Pixels at a depth edge get sub-rays over their footprint.
   thread_local std::vector<int> edge_pixels_tls;
   std::vector<int>& edge_pixels = edge_pixels_tls;
@@ -199,6 +211,40 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   thread_local std::vector<RayHit> sub_hits_tls;
   std::vector<RayHit>& sub_hits = sub_hits_tls;
   caster.castRays(origin, sub_dirs, float(options_.max_range_m * 1.5), sub_hits);
+  // Each frequency's raw frames are captured at their own time: when the camera has moved in
+  // between, its returns are cast again from where it was (the edge pixels stay those of the
+  // first). Unmoved, all three share the first cast.
+  struct Capture {
+    const std::vector<RayHit>* hits;
+    const std::vector<RayHit>* sub_hits;
+    const std::vector<Eigen::Vector3f>* sub_dirs;
+    Eigen::Matrix3f R;
+  };
+  std::array<Capture, 3> captures;
+  thread_local std::array<std::vector<RayHit>, 2> moved_hits_tls, moved_sub_hits_tls;
+  thread_local std::array<std::vector<Eigen::Vector3f>, 2> moved_dirs_tls, moved_sub_dirs_tls;
+  auto& moved_hits = moved_hits_tls;
+  auto& moved_sub_hits = moved_sub_hits_tls;
+  auto& moved_dirs = moved_dirs_tls;
+  auto& moved_sub_dirs = moved_sub_dirs_tls;
+  for (int k = 0; k < 3; ++k) {
+    if (k == 0 || T_world_cam[k].isApprox(T_world_cam[0], 1e-12)) {
+      captures[k] = {&hits, &sub_hits, &sub_dirs, R};
+      continue;
+    }
+    const Eigen::Matrix3f Rk = T_world_cam[k].linear().cast<float>();
+    const Eigen::Vector3f ok = T_world_cam[k].translation().cast<float>();
+    auto& dirs = moved_dirs[k - 1];
+    dirs.resize(rays_cam_.size());
+    for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = Rk * rays_cam_[i];
+    caster.castImage(ok, dirs, W, H, float(options_.max_range_m * 1.5), moved_hits[k - 1]);
+    auto& sdirs = moved_sub_dirs[k - 1];
+    sdirs.resize(sub_dirs.size());
+    for (std::size_t e = 0; e < edge_pixels.size(); ++e)
+      for (int q = 0; q < 4; ++q) sdirs[e * 4 + q] = Rk * subrays_cam_[edge_pixels[e] * 4 + q];
+    caster.castRays(ok, sdirs, float(options_.max_range_m * 1.5), moved_sub_hits[k - 1]);
+    captures[k] = {&moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
+  }
   thread_local std::vector<int> edge_index_tls;
   std::vector<int>& edge_index = edge_index_tls;
   edge_index.assign(static_cast<std::size_t>(W) * H, -1);
@@ -219,32 +265,36 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       if (centre.range <= 0) continue;
       const Eigen::Vector3f dir = R * rays_cam_[i];
       const double cos_centre = std::abs(double(centre.normal.dot(dir)));
-      // The pixel's returns, summed as phasors. One return (most pixels) needs no sum: its
-      // phases are its range's, its amplitude its own.
-      std::array<std::complex<double>, 3> S{};
+      // The pixel's returns, summed as phasors, each frequency from its own capture. One
+      // return (most pixels) needs no sum: its phase is its range's, its amplitude its own.
       double amplitude_sum = 0;
       std::array<double, 3> phase, magnitude;
       const int e = edge_index[i];
-      if (e < 0) {
-        const double a = returnAmplitude(options_, world.materials[centre.material], centre.range, cos_centre);
-        for (int k = 0; k < 3; ++k) {
-          phase[k] = 2 * M_PI * centre.range / wrapRange(kKinectFrequencies[k]);
+      for (int k = 0; k < 3; ++k) {
+        const Capture& c = captures[k];
+        const double wrap = wrapRange(kKinectFrequencies[k]);
+        if (e < 0) {
+          const RayHit& h = (*c.hits)[i];
+          const double cos_inc = std::abs(double(h.normal.dot(c.R * rays_cam_[i])));
+          const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
+          phase[k] = 2 * M_PI * h.range / wrap;
           magnitude[k] = a;
+          if (k == 0) amplitude_sum = a;
+          continue;
         }
-        amplitude_sum = a;
-      } else {
-        for (int k = 0; k < 4; ++k) {
-          const RayHit& h = sub_hits[e * 4 + k];
+        std::complex<double> S = 0;
+        for (int q = 0; q < 4; ++q) {
+          const RayHit& h = (*c.sub_hits)[e * 4 + q];
           if (h.range <= 0) continue;
-          const double cos_inc = std::abs(double(h.normal.dot(sub_dirs[e * 4 + k])));
+          const double cos_inc = std::abs(double(h.normal.dot((*c.sub_dirs)[e * 4 + q])));
           const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
-          const auto p = tofPhasors(h.range, a);
-          for (int q = 0; q < 3; ++q) S[q] += p[q];
-          amplitude_sum += a;
+          S += std::polar(a, 2 * M_PI * h.range / wrap);
+          if (k == 0) amplitude_sum += a;
         }
-        for (int k = 0; k < 3; ++k) phase[k] = std::arg(S[k]), magnitude[k] = std::abs(S[k]);
+        phase[k] = std::arg(S);
+        magnitude[k] = std::abs(S);
       }
-      const double amplitude = magnitude[0];
+      const double amplitude = std::min({magnitude[0], magnitude[1], magnitude[2]});
       if (amplitude < options_.min_amplitude || amplitude_sum > options_.saturation_amplitude) continue;
       if (cos_centre < cos_max) continue;
       // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,

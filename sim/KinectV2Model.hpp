@@ -2,6 +2,7 @@
 /// Kinect v2 depth + color at depth resolution: ray-cast geometry, the axial noise model of
 /// Fankhauser et al. 2015, the device's working range, and color from material albedo.
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -44,6 +45,9 @@ struct KinectV2Options {
   /// 3 x 3 neighbourhood, drops the pixels lying between their neighbours' depths (flying).
   bool edge_filter = true;
   double edge_jump_m = 0.03;
+  /// Time between the captures of the three frequencies (each 3 phase steps) within a frame;
+  /// a moving camera sees each frequency from elsewhere. 0: all at the frame's time.
+  double subframe_interval_ms = 10.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -57,11 +61,20 @@ class KinectV2Model {
   /// generator keyed by (noise_seed, frame_key, pixel): the output does not depend on threads.
   Frame render(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_cam,
                double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
+  /// The same with the camera where it was at each frequency's capture (the raw frames of one
+  /// depth frame are taken over `subframe_interval_ms` apiece, see captureTimes): motion during
+  /// capture. Color and the Gaussian model use the first.
+  Frame render(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam_at,
+               double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
+  /// Offsets (s) of the three frequencies' captures from the frame's time stamp.
+  std::array<double, 3> captureOffsets() const {
+    return {0.0, options_.subframe_interval_ms * 1e-3, 2 * options_.subframe_interval_ms * 1e-3};
+  }
   const KinectV2Options& options() const { return options_; }
 
  private:
   /// The ToF depth image from the primary hits (and sub-rays at edges).
-  void renderTofDepth(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_cam,
+  void renderTofDepth(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam,
                       const std::vector<RayHit>& hits, std::uint64_t frame_seed, cv::Mat& depth_m) const;
 
   KinectV2Options options_;

@@ -72,14 +72,21 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   int k_truth = 0;
   for (int k = 0;; ++k) {
     const double t_frame = o.settle_s + k / o.fps;
-    // Cart ground truth at its fixed rate up to this frame time.
-    while (k_truth * dt_truth <= t_frame + 1e-9) {
-      cart.advanceTo(k_truth * dt_truth);
-      cart_truth.push_back({cart.time(), cart.T_world_cart()});
-      ++k_truth;
+    // The cart where each frequency of the frame is captured, and its ground truth at its
+    // fixed rate up to then (time only moves forward).
+    std::array<Eigen::Isometry3d, 3> T_world_cart_at;
+    const auto offsets = sensor.captureOffsets();
+    for (int f = 0; f < 3; ++f) {
+      const double t_capture = t_frame + offsets[f];
+      while (k_truth * dt_truth <= t_capture + 1e-9) {
+        cart.advanceTo(k_truth * dt_truth);
+        cart_truth.push_back({cart.time(), cart.T_world_cart()});
+        ++k_truth;
+      }
+      cart.advanceTo(t_capture);
+      T_world_cart_at[f] = cart.T_world_cart();
     }
-    cart.advanceTo(t_frame);
-    const Eigen::Isometry3d T_world_cart = cart.T_world_cart();
+    const Eigen::Isometry3d& T_world_cart = T_world_cart_at[0];
     const double station = world.rail.alignment.station(T_world_cart.translation());
     if (station > end_x) break;
     window.moveTo(station);
@@ -90,9 +97,11 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
     for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
       const auto& cam = calibration.cameras[c];
       T_world_cam.push_back(T_world_cart * cam.T_cart_cam);
-      rig.frames.push_back(sensor.render(caster, world, T_world_cam.back(),
-                                         t_frame + cam.clock_offset_s, static_cast<int>(c),
-                                         o.noise_seed, (std::uint64_t(k) << 8) | c));
+      const std::array<Eigen::Isometry3d, 3> T_world_cam_at = {T_world_cart_at[0] * cam.T_cart_cam,
+                                                               T_world_cart_at[1] * cam.T_cart_cam,
+                                                               T_world_cart_at[2] * cam.T_cart_cam};
+      rig.frames.push_back(sensor.render(caster, world, T_world_cam_at, t_frame + cam.clock_offset_s,
+                                         static_cast<int>(c), o.noise_seed, (std::uint64_t(k) << 8) | c));
     }
     for (std::size_t i = 0; i < world.defects.size(); ++i) {
       bool seen = false;

@@ -179,5 +179,50 @@ TEST(KinectV2Model, WeakReturnsAreInvalidAndSpecularHighlightsSaturate) {
   }
 }
 
+TEST(KinectV2Model, DepthErrorGrowsWithSpeedDuringCapture) {
+  // A plate turned 40 deg about the vertical: moving sideways, each frequency's capture sees it
+  // at another range, and the decoded depth is off by what the motion explains.
+  const World w = plateWorld(1.0, 0.0);
+  World turned;
+  turned.materials = w.materials;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(0, 0, 1.0));
+  T.rotate(Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  addBox(turned.mesh, T, {2.0, 2.0, 0.001}, 0);
+  const RayCaster caster(turned.mesh);
+  KinectV2Options o;
+  o.noise = false;
+  const KinectV2Model sensor(o);
+  const Frame still = sensor.render(caster, turned, Eigen::Isometry3d::Identity(), 0, 0, 1, 1);
+  std::vector<double> errors;
+  for (double speed : {0.0, 0.1, 0.5, 2.0}) {
+    std::array<Eigen::Isometry3d, 3> at;
+    const auto offsets = sensor.captureOffsets();
+    for (int k = 0; k < 3; ++k) {
+      at[k] = Eigen::Isometry3d::Identity();
+      at[k].translation().x() = speed * offsets[k];
+    }
+    const Frame moving = sensor.render(caster, turned, at, 0, 0, 1, 1);
+    double sum = 0;
+    int n = 0;
+    for (int v = 162; v < 262; ++v)
+      for (int u = 206; u < 306; ++u) {
+        const float a = moving.depth_m.at<float>(v, u), b = still.depth_m.at<float>(v, u);
+        if (a > 0 && b > 0) sum += std::abs(a - b), ++n;
+      }
+    ASSERT_GT(n, 9000) << speed;
+    errors.push_back(sum / n);
+  }
+  EXPECT_EQ(errors[0], 0.0);  // unmoved: the same frame
+  EXPECT_GT(errors[1], 0.0);
+  EXPECT_GT(errors[2], errors[1]);
+  EXPECT_GT(errors[3], errors[2]);
+  // Small motions: the error is linear in speed (phases off by what the range changed).
+  EXPECT_NEAR(errors[2] / errors[1], 5.0, 1.0);
+  // 2 m/s moves the camera 40 mm over the captures, the plate's range by ~tan(40 deg) of that:
+  // millimetres to centimetres of error, the thesis's reason to stay at 0.1 m/s.
+  EXPECT_GT(errors[3], 0.003);
+}
+
 }  // namespace
 }  // namespace scanbench
