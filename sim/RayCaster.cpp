@@ -60,50 +60,59 @@ RayCaster::~RayCaster() {
   if (device_) rtcReleaseDevice(device_);
 }
 
+void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
+                           RayHit* const out[16], bool coherent) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  for (int k = 0; k < 16; ++k) {
+    valid[k] = lanes[k] ? -1 : 0;
+    const Eigen::Vector3f d = lanes[k] ? *lanes[k] : Eigen::Vector3f::UnitZ();
+    packet.ray.org_x[k] = origin.x();
+    packet.ray.org_y[k] = origin.y();
+    packet.ray.org_z[k] = origin.z();
+    packet.ray.dir_x[k] = d.x();
+    packet.ray.dir_y[k] = d.y();
+    packet.ray.dir_z[k] = d.z();
+    packet.ray.tnear[k] = 0.0f;
+    packet.ray.tfar[k] = max_range;
+    packet.ray.time[k] = 0.0f;
+    packet.ray.mask[k] = 0xFFFFFFFFu;
+    packet.ray.id[k] = k;
+    packet.ray.flags[k] = 0;
+    packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect16(valid, scene_, &context, &packet);
+  for (int k = 0; k < 16; ++k) {
+    if (!lanes[k] || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+    RayHit& h = *out[k];
+    h.range = packet.ray.tfar[k];
+    h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
+    h.triangle = packet.hit.primID[k];
+    h.mesh = packet.hit.geomID[k];
+    h.material = (*materials_[h.mesh])[h.triangle];
+  }
+}
+
 void RayCaster::castImage(const Eigen::Vector3f& origin,
                           const std::vector<Eigen::Vector3f>& directions, int width, int height,
                           float max_range, std::vector<RayHit>& hits) const {
   hits.assign(static_cast<std::size_t>(width) * height, RayHit{});
   const int tiles_x = (width + 3) / 4, tiles_y = (height + 3) / 4;
   tbb::parallel_for(0, tiles_y, [&](int ty) {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // camera rays of a 4x4 tile
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
-    int pixel[16];
+    const Eigen::Vector3f* lanes[16];
+    RayHit* out[16];
     for (int tx = 0; tx < tiles_x; ++tx) {
-      for (int k = 0; k < 16; ++k) {
+      for (int k = 0; k < 16; ++k) {  // a 4x4 tile of camera rays: coherent
         const int u = tx * 4 + (k & 3), v = ty * 4 + (k >> 2);
         const bool inside = u < width && v < height;
-        valid[k] = inside ? -1 : 0;
-        pixel[k] = inside ? v * width + u : -1;
-        const Eigen::Vector3f& d = inside ? directions[pixel[k]] : directions[0];
-        packet.ray.org_x[k] = origin.x();
-        packet.ray.org_y[k] = origin.y();
-        packet.ray.org_z[k] = origin.z();
-        packet.ray.dir_x[k] = d.x();
-        packet.ray.dir_y[k] = d.y();
-        packet.ray.dir_z[k] = d.z();
-        packet.ray.tnear[k] = 0.0f;
-        packet.ray.tfar[k] = max_range;
-        packet.ray.time[k] = 0.0f;
-        packet.ray.mask[k] = 0xFFFFFFFFu;
-        packet.ray.id[k] = k;
-        packet.ray.flags[k] = 0;
-        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        lanes[k] = inside ? &directions[v * width + u] : nullptr;
+        out[k] = inside ? &hits[v * width + u] : nullptr;
       }
-      rtcIntersect16(valid, scene_, &context, &packet);
-      for (int k = 0; k < 16; ++k) {
-        if (pixel[k] < 0 || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-        RayHit& h = hits[pixel[k]];
-        h.range = packet.ray.tfar[k];
-        h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
-        h.triangle = packet.hit.primID[k];
-        h.mesh = packet.hit.geomID[k];
-        h.material = (*materials_[h.mesh])[h.triangle];
-      }
+      castPacket(origin, lanes, max_range, out, true);
     }
   });
 }
@@ -113,41 +122,14 @@ void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen:
   hits.assign(directions.size(), RayHit{});
   const int packets = static_cast<int>((directions.size() + 15) / 16);
   tbb::parallel_for(0, packets, [&](int p) {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
+    const Eigen::Vector3f* lanes[16];
+    RayHit* out[16];
     for (int k = 0; k < 16; ++k) {
       const std::size_t i = std::size_t(p) * 16 + k;
-      const bool inside = i < directions.size();
-      valid[k] = inside ? -1 : 0;
-      const Eigen::Vector3f& d = directions[inside ? i : 0];
-      packet.ray.org_x[k] = origin.x();
-      packet.ray.org_y[k] = origin.y();
-      packet.ray.org_z[k] = origin.z();
-      packet.ray.dir_x[k] = d.x();
-      packet.ray.dir_y[k] = d.y();
-      packet.ray.dir_z[k] = d.z();
-      packet.ray.tnear[k] = 0.0f;
-      packet.ray.tfar[k] = max_range;
-      packet.ray.time[k] = 0.0f;
-      packet.ray.mask[k] = 0xFFFFFFFFu;
-      packet.ray.id[k] = k;
-      packet.ray.flags[k] = 0;
-      packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+      lanes[k] = i < directions.size() ? &directions[i] : nullptr;
+      out[k] = i < directions.size() ? &hits[i] : nullptr;
     }
-    rtcIntersect16(valid, scene_, &context, &packet);
-    for (int k = 0; k < 16; ++k) {
-      const std::size_t i = std::size_t(p) * 16 + k;
-      if (i >= directions.size() || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-      RayHit& h = hits[i];
-      h.range = packet.ray.tfar[k];
-      h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
-      h.triangle = packet.hit.primID[k];
-      h.mesh = packet.hit.geomID[k];
-      h.material = (*materials_[h.mesh])[h.triangle];
-    }
+    castPacket(origin, lanes, max_range, out, false);
   });
 }
 

@@ -49,6 +49,10 @@ class RayCaster {
                     float max_range) const;
 
  private:
+  /// One packet of up to 16 rays (null lanes are off), their hits written through `out`.
+  void castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
+                  RayHit* const out[16], bool coherent) const;
+
   RTCDeviceTy* device_ = nullptr;
   RTCSceneTy* scene_ = nullptr;
   std::string error_;  ///< last message of Embree's error callback
