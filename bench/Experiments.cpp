@@ -150,6 +150,58 @@ int commandDepthPrecision(const DepthPrecisionArgs& args) {
 }
 
 
+int commandDepthSpeed(const DepthSpeedArgs& args) {
+  if (args.speeds_mps.empty()) throw InputError("--speeds: expected at least one speed");
+  for (double v : args.speeds_mps)
+    if (!(v >= 0 && v <= 20)) throw InputError("--speeds: " + std::to_string(v) + " outside 0..20 m/s");
+  if (!(args.angle_deg >= 0 && args.angle_deg <= 70)) throw InputError("--angle: expected 0..70 deg");
+  KinectV2Options sensor;
+  sensor.noise = false;
+  const KinectV2Model model(sensor);
+  World world;
+  world.type = "plate";
+  world.materials = {Material{"plate", {0.5f, 0.5f, 0.5f}, float(sensor.reference_nir), 0.0f}};
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(0, 0, 1.0));
+  T.rotate(Eigen::AngleAxisd(args.angle_deg * M_PI / 180, Eigen::Vector3d::UnitY()));
+  addBox(world.mesh, T, {2.0, 2.0, 0.001}, 0);
+  const RayCaster caster(world.mesh);
+  const Frame still = model.render(caster, world, Eigen::Isometry3d::Identity(), 0, 0, 1, 1);
+  StagedDirectory out(args.out, "depth_speed.csv");
+  AtomicOfstream csv(out.path() + "/depth_speed.csv");
+  csv.stream() << "speed_mps,mean_abs_error_mm,rms_error_mm,valid_fraction\n";
+  std::printf("speed_mps  mean_abs_error_mm  rms_error_mm  valid_fraction   (captures %.0f ms apart)\n",
+              sensor.subframe_interval_ms);
+  for (double speed : args.speeds_mps) {
+    std::array<Eigen::Isometry3d, 3> at;
+    const auto offsets = model.captureOffsets();
+    for (int k = 0; k < 3; ++k) {
+      at[k] = Eigen::Isometry3d::Identity();
+      at[k].translation().x() = speed * offsets[k];
+    }
+    const Frame moving = model.render(caster, world, at, 0, 0, 1, 1);
+    double sum = 0, sum2 = 0;
+    int n = 0, total = 0;
+    for (int v = 0; v < moving.depth_m.rows; ++v)
+      for (int u = 0; u < moving.depth_m.cols; ++u) {
+        const float b = still.depth_m.at<float>(v, u), a = moving.depth_m.at<float>(v, u);
+        if (b <= 0) continue;
+        ++total;
+        if (a <= 0) continue;
+        sum += std::abs(a - b), sum2 += double(a - b) * (a - b), ++n;
+      }
+    char line[128];
+    std::snprintf(line, sizeof line, "%.3f,%.4f,%.4f,%.4f\n", speed, n ? 1e3 * sum / n : 0.0,
+                  n ? 1e3 * std::sqrt(sum2 / n) : 0.0, total ? double(n) / total : 0.0);
+    csv.stream() << line;
+    std::printf("%9.2f  %17.3f  %12.3f  %14.4f\n", speed, n ? 1e3 * sum / n : 0.0, n ? 1e3 * std::sqrt(sum2 / n) : 0.0,
+                total ? double(n) / total : 0.0);
+  }
+  csv.commit();
+  out.commit();
+  return 0;
+}
+
 int commandCalibrateNoise(const CalibrateNoiseArgs& args) {
   std::ifstream in(args.measured_csv);
   if (!in) throw InputError(args.measured_csv + ": not found");

@@ -21,6 +21,17 @@ struct DepthPrecisionArgs {
 int commandDepthPrecision(const DepthPrecisionArgs& args);
 
 
+/// Depth error from motion during capture: a plate turned `angle_deg` about the vertical at
+/// 1 m, the camera moving sideways at each speed while the three frequencies are captured;
+/// DIR/depth_speed.csv (speed_mps,mean_abs_error_mm,rms_error_mm,valid_fraction) against the
+/// same frame taken standing still, without noise.
+struct DepthSpeedArgs {
+  std::string out;
+  std::vector<double> speeds_mps = {0.0, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0};
+  double angle_deg = 40.0;
+};
+int commandDepthSpeed(const DepthSpeedArgs& args);
+
 /// Fits the axial-noise coefficients (sensor.noise_a0_mm .. a3_mm) to a unit's measured std:
 /// CSV with header `distance_m,std_mm` and optionally `angle_deg` (default 0). a3 (the angle
 /// term) is fitted only when angles other than 0 are given; otherwise it keeps its default.

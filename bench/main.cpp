@@ -59,6 +59,13 @@ int main(int argc, char** argv) {
   c_precision->add_option("--model", precision.model, "sensor model")->check(CLI::IsMember({"tof", "gaussian"}));
   c_precision->add_flag("--keep-frames", precision.keep_frames, "also write each distance's frames (TUM layout)");
 
+  DepthSpeedArgs speed;
+  auto* c_speed = c_exp->add_subcommand(
+      "depth-speed", "depth error from motion during capture against speed (CSV)");
+  c_speed->add_option("--out", speed.out, "output directory")->required();
+  c_speed->add_option("--speeds", speed.speeds_mps, "camera speeds in m/s (0 0.1 0.25 0.5 1 1.5 2)");
+  c_speed->add_option("--angle", speed.angle_deg, "plate turned this far from square to the camera (40)");
+
   CalibrateNoiseArgs calibrate;
   auto* c_calibrate = app.add_subcommand(
       "calibrate-noise", "fit the axial-noise keys (sensor.noise_a0_mm..a3_mm) to a unit's measured std table");
@@ -79,6 +86,7 @@ int main(int argc, char** argv) {
     if (*c_scene) return commandScene(scene);
     if (*c_precision) return commandDepthPrecision(precision);
     if (*c_calibrate) return commandCalibrateNoise(calibrate);
+    if (*c_speed) return commandDepthSpeed(speed);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

@@ -282,5 +282,23 @@ TEST(Cli, CalibrateNoiseFitsTheCoefficientsOfATable) {
   EXPECT_EQ(runCli("calibrate-noise " + dir + "/few.csv").code, 2);
 }
 
+TEST(Cli, DepthSpeedExperimentGrowsWithSpeed) {
+  const std::string dir = testing::tempDir("cli_speed");
+  const Outcome ok = runCli("experiment depth-speed --out " + dir + "/out --speeds 0 0.1 1 2");
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  std::ifstream csv(dir + "/out/depth_speed.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "speed_mps,mean_abs_error_mm,rms_error_mm,valid_fraction");
+  std::vector<double> error;
+  while (std::getline(csv, line)) error.push_back(std::stod(line.substr(line.find(',') + 1)));
+  ASSERT_EQ(error.size(), 4u);
+  EXPECT_EQ(error[0], 0.0);
+  EXPECT_GT(error[1], 0.0);
+  EXPECT_NEAR(error[2] / error[1], 10.0, 1.0);  // linear in speed
+  EXPECT_NEAR(error[3] / error[2], 2.0, 0.2);
+  expectCleanFailure(runCli("experiment depth-speed --out " + dir + "/bad --speeds -1"), dir + "/bad", {"--speeds"});
+}
+
 }  // namespace
 }  // namespace scanbench
