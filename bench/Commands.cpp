@@ -11,7 +11,6 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
-#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -366,6 +365,9 @@ int commandScene(const SceneArgs& args) {
     const RayCaster caster(part.mesh);
     canvas->draw(part, caster, lo.x(), hi.x(), lo.y(), hi.y());
   };
+  auto progress = [](int k, int n) {
+    if (n > 1) std::fprintf(stderr, "\rscene: %d/%d tiles%s", k, n, k == n ? "\n" : "");
+  };
   auto timed = [&](const std::function<World()>& build) {
     const auto t0 = std::chrono::steady_clock::now();
     World w = build();
@@ -377,45 +379,34 @@ int commandScene(const SceneArgs& args) {
     mpp = std::max(0.002, (length + 1.0) / 4000.0);
     canvas = std::make_unique<TopViewCanvas>(-0.5, length + 0.5, -half_width, half_width, mpp);
     // Tile by tile too; the first tile carries the truth profiles of the whole road.
-    const double tile = RailWorldWindowOptions{}.tile_m;
-    const long tiles = std::max(1L, static_cast<long>(std::ceil(length / tile)));
-    for (long k = 0; k < tiles; ++k) {
-      const double inf = std::numeric_limits<double>::infinity();
-      const World part = timed([&] {
-        return buildRoadWorldTile(sc.road, k == 0 ? -inf : k * tile, k + 1 == tiles ? inf : (k + 1) * tile, k == 0);
-      });
+    const WorldTiling tiling(length, RailWorldWindowOptions{}.tile_m, 0.0);
+    for (int k = 0; k < tiling.count(); ++k) {
+      const auto [x0, x1] = tiling.bounds(k);
+      const World part = timed([&] { return buildRoadWorldTile(sc.road, x0, x1, k == 0); });
       add(part);
       if (k == 0) {
         info = part;
         info.mesh = TriangleMesh{};
       }
-      if (tiles > 1) std::fprintf(stderr, "\rscene: %ld/%ld tiles", k + 1, tiles);
+      progress(k + 1, tiling.count());
     }
-    if (tiles > 1) std::fprintf(stderr, "\n");
   } else {
     // Rail: tile by tile (RailWorldWindow's tiles), so that any length fits in memory.
     const RailWorldOptions wo = args.run == "survey" ? sc.world : sc.inspectionWorld();
     const TrackAlignment alignment(wo.alignment, wo.length_m);
     Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
-    for (double s = -0.6; s <= wo.length_m + 0.6 + 1e-9; s += 0.25)
+    for (double s = -kRailWorldMargin_m; s <= wo.length_m + kRailWorldMargin_m + 1e-9; s += 0.25)
       for (double y : {-2.3, 2.3}) {
         const Eigen::Vector2d p = alignment.toWorld({s, y, 0.0}).head<2>();
         lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
       }
     mpp = std::max(0.002, std::max(hi.x() - lo.x(), hi.y() - lo.y()) / 4000.0);
     canvas = std::make_unique<TopViewCanvas>(lo.x(), hi.x(), lo.y(), hi.y(), mpp);
-    const RailWorldWindowOptions window;
-    const double inf = std::numeric_limits<double>::infinity();
-    if (wo.length_m + 1.2 <= window.tile_m) {
-      add(timed([&] { return buildRailWorldTile(wo, -inf, inf); }));
-    } else {
-      const long first = static_cast<long>(std::floor(-0.6 / window.tile_m));
-      const long last = static_cast<long>(std::floor((wo.length_m + 0.6) / window.tile_m));
-      for (long k = first; k <= last; ++k) {
-        add(timed([&] { return buildRailWorldTile(wo, k * window.tile_m, (k + 1) * window.tile_m); }));
-        std::fprintf(stderr, "\rscene: %ld/%ld tiles", k - first + 1, last - first + 1);
-      }
-      std::fprintf(stderr, "\n");
+    const WorldTiling tiling(wo.length_m, RailWorldWindowOptions{}.tile_m, kRailWorldMargin_m);
+    for (int k = 0; k < tiling.count(); ++k) {
+      const auto [x0, x1] = tiling.bounds(k);
+      add(timed([&] { return buildRailWorldTile(wo, x0, x1); }));
+      progress(k + 1, tiling.count());
     }
   }
   ply->commit();

@@ -128,6 +128,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
   frame.depth_m = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
   frame.bgr = cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
+  const bool tof = options_.model == "tof";
   const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key));
   tbb::parallel_for(0, K.height, [&](int v) {
     float* depth = frame.depth_m.ptr<float>(v);
@@ -149,7 +150,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       const double shade = (0.3 + 0.7 * cos_inc) * texture;
       for (int c = 0; c < 3; ++c) bgr[u][c] = gammaEncode8(m.albedo_rgb[2 - c] * shade);
       if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
-      if (options_.model == "tof") continue;  // decoded below from the pixel's phasors
+      if (tof) continue;  // decoded below from the pixel's phasors
       double z_meas = z;
       if (options_.noise) {
         const double theta = std::acos(std::min(1.0, cos_inc));
@@ -158,7 +159,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
-  if (options_.model == "tof") renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, frame.depth_m);
+  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, frame.depth_m);
   return frame;
 }
 
@@ -272,12 +273,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const int e = edge_index[i];
       for (int k = 0; k < 3; ++k) {
         const Capture& c = captures[k];
-        const double wrap = wrapRange(kKinectFrequencies[k]);
         if (e < 0) {
           const RayHit& h = (*c.hits)[i];
           const double cos_inc = std::abs(double(h.normal.dot(c.R * rays_cam_[i])));
           const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
-          phase[k] = 2 * M_PI * h.range / wrap;
+          phase[k] = tofPhase(h.range, kKinectFrequencies[k]);
           magnitude[k] = a;
           if (k == 0) amplitude_sum = a;
           continue;
@@ -288,7 +288,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           if (h.range <= 0) continue;
           const double cos_inc = std::abs(double(h.normal.dot((*c.sub_dirs)[e * 4 + q])));
           const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
-          S += std::polar(a, 2 * M_PI * h.range / wrap);
+          S += std::polar(a, tofPhase(h.range, kKinectFrequencies[k]));
           if (k == 0) amplitude_sum += a;
         }
         phase[k] = std::arg(S);

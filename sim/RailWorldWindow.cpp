@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -16,34 +15,36 @@ bool RailWorldWindowOptions::IsValid(std::string* error) const {
   return true;
 }
 
-RailWorldWindow::RailWorldWindow(const RailWorldOptions& world, const RailWorldWindowOptions& options)
-    : world_options_(world), options_(options) {
+namespace {
+
+const RailWorldWindowOptions& checked(const RailWorldWindowOptions& options) {
   std::string error;
-  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
-  // A short track is one tile holding everything (the rails and bed reach 0.6 m past its ends).
-  single_ = world.length_m + 1.2 <= options_.tile_m;
+  if (!options.IsValid(&error)) throw std::invalid_argument(error);
+  return options;
+}
+
+}  // namespace
+
+RailWorldWindow::RailWorldWindow(const RailWorldOptions& world, const RailWorldWindowOptions& options)
+    : world_options_(world),
+      options_(checked(options)),
+      tiling_(world.length_m, options_.tile_m, kRailWorldMargin_m) {
   moveTo(0.0);
 }
 
 void RailWorldWindow::moveTo(double station) {
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<long> wanted;
-  if (single_) {
-    wanted = {0};
-  } else {
-    const long first = static_cast<long>(std::floor((station - options_.reach_m) / options_.tile_m));
-    const long last = static_cast<long>(std::floor((station + options_.reach_m) / options_.tile_m));
-    for (long k = first; k <= last; ++k) wanted.push_back(k);
-  }
+  std::vector<int> wanted;
+  for (int k = tiling_.tileOf(station - options_.reach_m); k <= tiling_.tileOf(station + options_.reach_m); ++k)
+    wanted.push_back(k);
   bool changed = false;
   for (auto it = tiles_.begin(); it != tiles_.end();) {
     const bool keep = std::find(wanted.begin(), wanted.end(), it->first) != wanted.end();
     changed |= !keep;
     it = keep ? std::next(it) : tiles_.erase(it);
   }
-  for (long k : wanted) {
+  for (int k : wanted) {
     if (tiles_.count(k)) continue;
-    const double x0 = single_ ? -inf : k * options_.tile_m, x1 = single_ ? inf : (k + 1) * options_.tile_m;
+    const auto [x0, x1] = tiling_.bounds(k);
     World tile = buildRailWorldTile(world_options_, x0, x1);
     triangles_built_ += tile.mesh.triangles.size();
     if (info_.type.empty()) {

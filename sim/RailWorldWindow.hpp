@@ -6,9 +6,13 @@
 #include <memory>
 
 #include "scenes/RailWorld.hpp"
+#include "scenes/WorldTiling.hpp"
 #include "sim/RayCaster.hpp"
 
 namespace scanbench {
+
+/// Rails and ballast reach this far past the track's ends.
+constexpr double kRailWorldMargin_m = 0.6;
 
 struct RailWorldWindowOptions {
   double tile_m = 20.0;   ///< tile length along the track (whole metres)
@@ -34,8 +38,8 @@ class RailWorldWindow {
  private:
   RailWorldOptions world_options_;
   RailWorldWindowOptions options_;
-  bool single_ = false;
-  std::map<long, World> tiles_;  ///< by index k: stations [k tile_m, (k + 1) tile_m)
+  WorldTiling tiling_;
+  std::map<int, World> tiles_;  ///< by tile index
   std::unique_ptr<RayCaster> caster_;
   World info_;
   std::size_t triangles_built_ = 0;

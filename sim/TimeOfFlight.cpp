@@ -8,7 +8,7 @@ namespace scanbench {
 std::array<std::complex<double>, 3> tofPhasors(double range_m, double amplitude) {
   std::array<std::complex<double>, 3> p;
   for (int k = 0; k < 3; ++k)
-    p[k] = std::polar(amplitude, 2 * M_PI * range_m / wrapRange(kKinectFrequencies[k]));
+    p[k] = std::polar(amplitude, tofPhase(range_m, kKinectFrequencies[k]));
   return p;
 }
 

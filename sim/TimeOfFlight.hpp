@@ -4,6 +4,7 @@
 /// decoded from the three wrapped phases by phase unwrapping (the principle libfreenect2
 /// documents for the device: wrap counts chosen so the three agree, then their weighted mean).
 #include <array>
+#include <cmath>
 #include <complex>
 
 namespace scanbench {
@@ -14,6 +15,9 @@ constexpr std::array<double, 3> kKinectFrequencies = {80e6, 16e6, 120e6};
 
 /// One frequency's half wavelength: the range over which its phase wraps (m).
 inline double wrapRange(double frequency_hz) { return kSpeedOfLight / (2 * frequency_hz); }
+
+/// Phase (rad, unwrapped) of a return at `range_m` at one modulation frequency.
+inline double tofPhase(double range_m, double frequency_hz) { return 2 * M_PI * range_m / wrapRange(frequency_hz); }
 
 /// The phasor of one return of amplitude `amplitude` at range `range_m`, at each frequency.
 std::array<std::complex<double>, 3> tofPhasors(double range_m, double amplitude);
