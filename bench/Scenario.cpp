@@ -294,6 +294,36 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.min_range_m = r.number("sensor.min_range_m", 0.5, 0.1, 10.0);
   k.max_range_m = r.number("sensor.max_range_m", 4.5, 0.2, 10.0);
   if (k.max_range_m <= k.min_range_m) r.fail("sensor.max_range_m", "must exceed sensor.min_range_m");
+  // Lens models: the depth camera's factory intrinsics and Brown distortion by default.
+  PinholeCamera& K = k.intrinsics;
+  K.fx = r.number("sensor.fx", K.fx, 100.0, 2000.0);
+  K.fy = r.number("sensor.fy", K.fy, 100.0, 2000.0);
+  K.cx = r.number("sensor.cx", K.cx, 0.0, K.width - 1.0);
+  K.cy = r.number("sensor.cy", K.cy, 0.0, K.height - 1.0);
+  K.k1 = r.number("sensor.k1", K.k1, -2.0, 2.0);
+  K.k2 = r.number("sensor.k2", K.k2, -2.0, 2.0);
+  K.k3 = r.number("sensor.k3", K.k3, -2.0, 2.0);
+  K.p1 = r.number("sensor.p1", K.p1, -0.1, 0.1);
+  K.p2 = r.number("sensor.p2", K.p2, -0.1, 0.1);
+  if (std::string e; !K.IsValid(&e)) r.fail("sensor.k1", e);
+  KinectColorOptions& color = k.color;
+  color.enabled = r.get<bool>("sensor.color", color.enabled);
+  // 1 is the camera's 1920 x 1080; 0.5 is 960 x 540 (kinect2_bridge's qhd), fewer pixels to render.
+  const double color_scale = r.number("sensor.color_scale", 1.0, 0.1, 1.0);
+  color.intrinsics.width = static_cast<int>(std::lround(color.intrinsics.width * color_scale));
+  color.intrinsics.height = static_cast<int>(std::lround(color.intrinsics.height * color_scale));
+  color.intrinsics.fx *= color_scale;
+  color.intrinsics.fy *= color_scale;
+  color.intrinsics.cx = (color.intrinsics.cx + 0.5) * color_scale - 0.5;
+  color.intrinsics.cy = (color.intrinsics.cy + 0.5) * color_scale - 0.5;
+  color.exposure_ms = r.number("sensor.color_exposure_ms", color.exposure_ms, 0.0, 100.0);
+  color.delay_ms = r.number("sensor.color_delay_ms", color.delay_ms, -100.0, 100.0);
+  color.noise_dn = r.number("sensor.color_noise_dn", color.noise_dn, 0.0, 50.0);
+  color.offset_m.x() = r.number("sensor.color_offset_x_m", color.offset_m.x(), -0.5, 0.5);
+  color.offset_m.y() = r.number("sensor.color_offset_y_m", color.offset_m.y(), -0.5, 0.5);
+  color.offset_m.z() = r.number("sensor.color_offset_z_m", color.offset_m.z(), -0.5, 0.5);
+  sim.output.exr = r.get<bool>("output.exr", sim.output.exr);
+  sim.output.color_format = r.choice("output.color_format", sim.output.color_format, {"jpg", "png"});
 
   // Defects: explicit lists and/or random ones.
   const int tie_count = static_cast<int>(railTiePositions(w).size());

@@ -9,6 +9,21 @@
 
 namespace scanbench {
 
+namespace {
+
+void writeIntrinsics(cv::FileStorage& fs, const PinholeCamera& k) {
+  fs << "width" << k.width << "height" << k.height << "fx" << k.fx << "fy" << k.fy << "cx" << k.cx
+     << "cy" << k.cy << "k1" << k.k1 << "k2" << k.k2 << "p1" << k.p1 << "p2" << k.p2 << "k3" << k.k3;
+}
+
+cv::Mat toCv(const Eigen::Isometry3d& T) {
+  cv::Mat m;
+  cv::eigen2cv(Eigen::Matrix4d(T.matrix()), m);
+  return m;
+}
+
+}  // namespace
+
 void writeCalibration(const std::string& path, const RigCalibration& calibration) {
   const std::string tmp = path + ".partial.yaml";
   {
@@ -16,12 +31,15 @@ void writeCalibration(const std::string& path, const RigCalibration& calibration
     fs << "depth_scale" << calibration.depth_scale;
     fs << "cameras" << "[";
     for (const auto& c : calibration.cameras) {
-      cv::Mat T;
-      cv::eigen2cv(Eigen::Matrix4d(c.T_cart_cam.matrix()), T);
-      fs << "{" << "name" << c.name << "width" << c.intrinsics.width << "height"
-         << c.intrinsics.height << "fx" << c.intrinsics.fx << "fy" << c.intrinsics.fy << "cx"
-         << c.intrinsics.cx << "cy" << c.intrinsics.cy << "T_cart_cam" << T << "clock_offset_s"
-         << c.clock_offset_s << "}";
+      fs << "{" << "name" << c.name;
+      writeIntrinsics(fs, c.intrinsics);
+      fs << "T_cart_cam" << toCv(c.T_cart_cam) << "clock_offset_s" << c.clock_offset_s;
+      if (c.color) {
+        fs << "color" << "{";
+        writeIntrinsics(fs, c.color->intrinsics);
+        fs << "T_depth_color" << toCv(c.color->T_depth_color) << "}";
+      }
+      fs << "}";
     }
     fs << "]";
   }
@@ -37,6 +55,47 @@ T required(const cv::FileNode& node, const char* key, const std::string& where) 
   T value;
   n >> value;
   return value;
+}
+
+template <typename T>
+T optional(const cv::FileNode& node, const char* key, T fallback) {
+  const cv::FileNode n = node[key];
+  if (n.empty()) return fallback;
+  T value;
+  n >> value;
+  return value;
+}
+
+/// Intrinsics; distortion coefficients are optional (0 when absent: a pinhole camera).
+PinholeCamera readIntrinsics(const cv::FileNode& node, const std::string& where) {
+  PinholeCamera k;
+  k.width = required<int>(node, "width", where);
+  k.height = required<int>(node, "height", where);
+  k.fx = required<double>(node, "fx", where);
+  k.fy = required<double>(node, "fy", where);
+  k.cx = required<double>(node, "cx", where);
+  k.cy = required<double>(node, "cy", where);
+  k.k1 = optional<double>(node, "k1", 0.0);
+  k.k2 = optional<double>(node, "k2", 0.0);
+  k.p1 = optional<double>(node, "p1", 0.0);
+  k.p2 = optional<double>(node, "p2", 0.0);
+  k.k3 = optional<double>(node, "k3", 0.0);
+  std::string error;
+  if (!k.IsValid(&error)) throw InputError(where + ": " + error);
+  return k;
+}
+
+Eigen::Isometry3d readPose(const cv::FileNode& node, const char* key, const std::string& where) {
+  cv::Mat T = required<cv::Mat>(node, key, where);
+  if (T.rows != 4 || T.cols != 4) throw InputError(where + ": " + key + " must be 4x4");
+  Eigen::Matrix4d M;
+  cv::cv2eigen(T, M);
+  if ((M.topLeftCorner<3, 3>() * M.topLeftCorner<3, 3>().transpose() - Eigen::Matrix3d::Identity())
+          .norm() > 1e-6)
+    throw InputError(where + ": " + key + " rotation is not orthonormal");
+  Eigen::Isometry3d pose;
+  pose.matrix() = M;
+  return orthonormalized(pose);
 }
 
 }  // namespace
@@ -60,24 +119,16 @@ RigCalibration readCalibration(const std::string& path) {
     const std::string where = path + ": cameras[" + std::to_string(i++) + "]";
     CameraCalibration c;
     c.name = required<std::string>(node, "name", where);
-    c.intrinsics.width = required<int>(node, "width", where);
-    c.intrinsics.height = required<int>(node, "height", where);
-    c.intrinsics.fx = required<double>(node, "fx", where);
-    c.intrinsics.fy = required<double>(node, "fy", where);
-    c.intrinsics.cx = required<double>(node, "cx", where);
-    c.intrinsics.cy = required<double>(node, "cy", where);
-    cv::Mat T = required<cv::Mat>(node, "T_cart_cam", where);
-    if (T.rows != 4 || T.cols != 4) throw InputError(where + ": T_cart_cam must be 4x4");
-    Eigen::Matrix4d M;
-    cv::cv2eigen(T, M);
-    c.T_cart_cam.matrix() = M;
-    if ((M.topLeftCorner<3, 3>() * M.topLeftCorner<3, 3>().transpose() - Eigen::Matrix3d::Identity())
-            .norm() > 1e-6)
-      throw InputError(where + ": T_cart_cam rotation is not orthonormal");
-    c.T_cart_cam = orthonormalized(c.T_cart_cam);
+    c.intrinsics = readIntrinsics(node, where);
+    c.T_cart_cam = readPose(node, "T_cart_cam", where);
     c.clock_offset_s = required<double>(node, "clock_offset_s", where);
-    std::string error;
-    if (!c.intrinsics.IsValid(&error)) throw InputError(where + ": " + error);
+    if (const cv::FileNode color = node["color"]; !color.empty()) {
+      if (!color.isMap()) throw InputError(where + ": 'color' must be a map");
+      ColorCameraCalibration cc;
+      cc.intrinsics = readIntrinsics(color, where + ".color");
+      cc.T_depth_color = readPose(color, "T_depth_color", where + ".color");
+      c.color = cc;
+    }
     calibration.cameras.push_back(c);
   }
   return calibration;

@@ -2,6 +2,7 @@
 /// Rig calibration: per camera intrinsics, extrinsics to the cart, clock offset; depth scale.
 /// Stored as `calibration.yaml` in OpenCV FileStorage YAML, readable by any YAML parser.
 #include <Eigen/Geometry>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -9,9 +10,16 @@
 
 namespace scanbench {
 
+/// A unit's color camera, seen from its depth camera.
+struct ColorCameraCalibration {
+  PinholeCamera intrinsics;
+  Eigen::Isometry3d T_depth_color = Eigen::Isometry3d::Identity();  ///< color optical frame in depth's
+};
+
 struct CameraCalibration {
   std::string name = "cam0";
-  PinholeCamera intrinsics;
+  PinholeCamera intrinsics;                     ///< the depth camera's
+  std::optional<ColorCameraCalibration> color;  ///< absent: color images are registered to depth
   Eigen::Isometry3d T_cart_cam = Eigen::Isometry3d::Identity();
   double clock_offset_s = 0.0;  ///< camera clock minus cart clock
 };

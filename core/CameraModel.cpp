@@ -1,6 +1,25 @@
 #include "core/CameraModel.hpp"
 
+#include <Eigen/LU>
+#include <cmath>
+#include <mutex>
+
 namespace scanbench {
+
+Eigen::Vector2d PinholeCamera::undistort(const Eigen::Vector2d& xd) const {
+  Eigen::Vector2d x = xd;
+  for (int it = 0; it < 20; ++it) {
+    const Eigen::Vector2d r = distort(x) - xd;
+    if (r.squaredNorm() < 1e-26) break;
+    // Jacobian of distort() by central differences (smooth, cheap, no algebra to get wrong).
+    const double h = 1e-7;
+    Eigen::Matrix2d J;
+    J.col(0) = (distort(x + Eigen::Vector2d(h, 0)) - distort(x - Eigen::Vector2d(h, 0))) / (2 * h);
+    J.col(1) = (distort(x + Eigen::Vector2d(0, h)) - distort(x - Eigen::Vector2d(0, h))) / (2 * h);
+    x -= J.inverse() * r;
+  }
+  return x;
+}
 
 bool PinholeCamera::IsValid(std::string* error) const {
   if (width <= 0 || height <= 0) {
@@ -11,7 +30,54 @@ bool PinholeCamera::IsValid(std::string* error) const {
     if (error) *error = "focal lengths must be positive";
     return false;
   }
+  if (!std::isfinite(k1) || !std::isfinite(k2) || !std::isfinite(k3) || !std::isfinite(p1) ||
+      !std::isfinite(p2)) {
+    if (error) *error = "distortion coefficients must be finite";
+    return false;
+  }
+  // The distortion must be invertible over the image: the radial factor stays positive and
+  // grows monotonically in r out to the corners (a wrong sign or scale folds the image).
+  if (hasDistortion()) {
+    double r_max2 = 0;
+    for (double u : {0.0, double(width - 1)})
+      for (double v : {0.0, double(height - 1)})
+        r_max2 = std::max(r_max2, std::pow((u - cx) / fx, 2) + std::pow((v - cy) / fy, 2));
+    double previous = 0;
+    for (int k = 1; k <= 200; ++k) {
+      const double r = std::sqrt(r_max2) * 1.2 * k / 200;  // undistorted radius, with margin
+      const double rd = distort(Eigen::Vector2d(r, 0)).x();
+      const double rd_y = distort(Eigen::Vector2d(0, r)).y();
+      if (!(rd > previous) || !(rd_y > 0)) {
+        if (error) *error = "distortion coefficients fold the image (not invertible over its extent)";
+        return false;
+      }
+      previous = rd;
+    }
+  }
   return true;
+}
+
+std::vector<Eigen::Vector2f> pixelRays(const PinholeCamera& camera) {
+  std::vector<Eigen::Vector2f> rays(static_cast<std::size_t>(camera.width) * camera.height);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u)
+      rays[std::size_t(v) * camera.width + u] = camera.unproject(u, v, 1.0).head<2>().cast<float>();
+  return rays;
+}
+
+std::shared_ptr<const std::vector<Eigen::Vector2f>> sharedPixelRays(const PinholeCamera& camera) {
+  const auto same = [](const PinholeCamera& a, const PinholeCamera& b) {
+    return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx &&
+           a.cy == b.cy && a.k1 == b.k1 && a.k2 == b.k2 && a.k3 == b.k3 && a.p1 == b.p1 && a.p2 == b.p2;
+  };
+  static std::mutex mutex;
+  static std::vector<std::pair<PinholeCamera, std::shared_ptr<const std::vector<Eigen::Vector2f>>>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  for (const auto& [c, rays] : cache)
+    if (same(c, camera)) return rays;
+  if (cache.size() >= 16) cache.erase(cache.begin());
+  cache.emplace_back(camera, std::make_shared<const std::vector<Eigen::Vector2f>>(pixelRays(camera)));
+  return cache.back().second;
 }
 
 }  // namespace scanbench

@@ -45,6 +45,8 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   cloud.valid.assign(n, 0);
   cloud.has_normal.assign(n, 0);
 
+  CV_Assert(w == camera.width && h == camera.height);
+  const auto rays = sharedPixelRays(camera);
   std::vector<double> count(n, 0.0), x(n, 0.0), y(n, 0.0), z(n, 0.0), zz(n, 0.0);
   for (int v = 0; v < h; ++v) {
     const float* row = depth_m.ptr<float>(v);
@@ -52,7 +54,8 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       const float d = row[u];
       if (!(d > 0.0f) || !std::isfinite(d)) continue;
       const int i = v * w + u;
-      const Eigen::Vector3d p = camera.unproject(u, v, d);
+      const Eigen::Vector2f& ray = (*rays)[i];
+      const Eigen::Vector3d p(double(ray.x()) * d, double(ray.y()) * d, d);
       cloud.points[i] = p.cast<float>();
       cloud.valid[i] = 1;
       count[i] = 1;

@@ -9,6 +9,8 @@
 #include <tbb/parallel_for.h>
 
 #include "core/AtomicFile.hpp"
+#include "core/ColorRegistration.hpp"
+#include "core/DepthExr.hpp"
 #include "core/Error.hpp"
 
 namespace fs = std::filesystem;
@@ -95,22 +97,37 @@ RigFrame TumDatasetReader::read(std::size_t index) const {
     Frame frame;
     frame.t = entry.t;
     frame.camera = static_cast<int>(c);
-    const cv::Mat raw = cv::imread(entry.path, cv::IMREAD_UNCHANGED);
-    if (raw.empty()) throw InputError(entry.path + ": missing or unreadable depth image");
-    if (raw.type() != CV_16UC1)
-      throw InputError(entry.path + ": depth image must be 16-bit single channel");
-    if (raw.cols != intr.width || raw.rows != intr.height)
-      throw InputError(entry.path + ": depth image is " + std::to_string(raw.cols) + "x" +
-                       std::to_string(raw.rows) + ", calibration says " +
-                       std::to_string(intr.width) + "x" + std::to_string(intr.height));
-    raw.convertTo(frame.depth_m, CV_32F, 1.0 / calibration_.depth_scale);
-    if (const auto& rgb_path = cameras_[c].rgb[index]) {
-      frame.bgr = cv::imread(*rgb_path, cv::IMREAD_COLOR);
-      if (frame.bgr.empty()) throw InputError(*rgb_path + ": missing or unreadable color image");
-      if (frame.bgr.size() != raw.size())
-        throw InputError(*rgb_path + ": color image size differs from depth image");
+    const bool exr = entry.path.size() > 4 && entry.path.compare(entry.path.size() - 4, 4, ".exr") == 0;
+    if (exr) {
+      frame.depth_m = readDepthExr(entry.path);
     } else {
-      frame.bgr = cv::Mat(raw.size(), CV_8UC3, cv::Scalar(128, 128, 128));
+      const cv::Mat raw = cv::imread(entry.path, cv::IMREAD_UNCHANGED);
+      if (raw.empty()) throw InputError(entry.path + ": missing or unreadable depth image");
+      if (raw.type() != CV_16UC1)
+        throw InputError(entry.path + ": depth image must be 16-bit single channel");
+      raw.convertTo(frame.depth_m, CV_32F, 1.0 / calibration_.depth_scale);
+    }
+    if (frame.depth_m.cols != intr.width || frame.depth_m.rows != intr.height)
+      throw InputError(entry.path + ": depth image is " + std::to_string(frame.depth_m.cols) + "x" +
+                       std::to_string(frame.depth_m.rows) + ", calibration says " +
+                       std::to_string(intr.width) + "x" + std::to_string(intr.height));
+    if (const auto& rgb_path = cameras_[c].rgb[index]) {
+      const cv::Mat color = cv::imread(*rgb_path, cv::IMREAD_COLOR);
+      if (color.empty()) throw InputError(*rgb_path + ": missing or unreadable color image");
+      if (const auto& cc = calibration_.cameras[c].color) {
+        if (color.cols != cc->intrinsics.width || color.rows != cc->intrinsics.height)
+          throw InputError(*rgb_path + ": color image is " + std::to_string(color.cols) + "x" +
+                           std::to_string(color.rows) + ", calibration says " +
+                           std::to_string(cc->intrinsics.width) + "x" + std::to_string(cc->intrinsics.height));
+        frame.bgr = registerColorToDepth(frame.depth_m, intr, color, *cc);
+      } else {
+        if (color.size() != frame.depth_m.size())
+          throw InputError(*rgb_path + ": color image size differs from depth image (and the "
+                           "calibration has no color camera to register it with)");
+        frame.bgr = color;
+      }
+    } else {
+      frame.bgr = cv::Mat(frame.depth_m.size(), CV_8UC3, cv::Scalar(128, 128, 128));
     }
     rig.frames.push_back(std::move(frame));
   }
@@ -132,17 +149,23 @@ struct TumDatasetWriter::CameraStreams {
       : depth_txt(dir + "/depth.txt"), rgb_txt(dir + "/rgb.txt") {}
 };
 
-TumDatasetWriter::TumDatasetWriter(std::string directory, RigCalibration calibration)
-    : directory_(std::move(directory)), calibration_(std::move(calibration)) {
+TumDatasetWriter::TumDatasetWriter(std::string directory, RigCalibration calibration,
+                                   DatasetWriteOptions options)
+    : directory_(std::move(directory)), calibration_(std::move(calibration)), options_(std::move(options)) {
+  if (options_.color_format != "jpg" && options_.color_format != "png")
+    throw std::invalid_argument("color format must be jpg or png");
   fs::create_directories(directory_);
   for (const auto& cam : calibration_.cameras) {
     const std::string dir = directory_ + "/" + cam.name;
     fs::create_directories(dir + "/depth");
     fs::create_directories(dir + "/rgb");
+    if (options_.exr) fs::create_directories(dir + "/exr");
     auto s = std::make_unique<CameraStreams>(dir);
     s->depth_txt.stream() << "# depth maps: 16-bit PNG, metres x " << calibration_.depth_scale
                           << ", 0 = invalid\n# timestamp filename\n";
-    s->rgb_txt.stream() << "# color images registered to depth\n# timestamp filename\n";
+    s->rgb_txt.stream() << (cam.color ? "# color camera images (intrinsics and pose in calibration.yaml)\n"
+                                      : "# color images registered to depth\n")
+                        << "# timestamp filename\n";
     streams_.push_back(std::move(s));
   }
 }
@@ -153,22 +176,28 @@ void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isome
   // Encode every image of the rig frame in parallel (PNG encoding dominates writing), then
   // write them in camera order.
   struct Encoded {
-    std::string dir, stamp;
-    std::vector<uchar> depth_png, rgb_png;
+    std::vector<uchar> depth_png, rgb;
+    std::vector<char> exr;
   };
   std::vector<Encoded> encoded(rig.frames.size());
-  tbb::parallel_for(std::size_t{0}, rig.frames.size() * 2, [&](std::size_t job) {
-    const Frame& f = rig.frames[job / 2];
+  const int jobs_per_frame = options_.exr ? 3 : 2;
+  tbb::parallel_for(std::size_t{0}, rig.frames.size() * jobs_per_frame, [&](std::size_t job) {
+    const Frame& f = rig.frames[job / jobs_per_frame];
     const std::vector<int> png_params = {cv::IMWRITE_PNG_COMPRESSION, 1};
-    Encoded& e = encoded[job / 2];
-    if (job % 2 == 0) {
+    Encoded& e = encoded[job / jobs_per_frame];
+    if (job % jobs_per_frame == 0) {
       cv::Mat depth16;
       f.depth_m.convertTo(depth16, CV_16U, calibration_.depth_scale);  // saturates, rounds
       // Depth beyond the 16-bit range would wrap; those pixels are marked invalid instead.
       depth16.setTo(0, f.depth_m > 65535.0 / calibration_.depth_scale);
       cv::imencode(".png", depth16, e.depth_png, png_params);
+    } else if (job % jobs_per_frame == 1) {
+      if (!f.color.empty() && options_.color_format == "jpg")
+        cv::imencode(".jpg", f.color, e.rgb, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
+      else if (!f.color.empty() || !f.bgr.empty())
+        cv::imencode(".png", f.color.empty() ? f.bgr : f.color, e.rgb, png_params);
     } else {
-      cv::imencode(".png", f.bgr, e.rgb_png, png_params);
+      e.exr = encodeDepthExr(f);
     }
   });
   for (std::size_t k = 0; k < rig.frames.size(); ++k) {
@@ -177,16 +206,23 @@ void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isome
     const std::string dir = directory_ + "/" + calibration_.cameras[f.camera].name;
     const std::string stamp = formatTimestamp(f.t);
     const std::string depth_rel = "depth/" + stamp + ".png";
-    const std::string rgb_rel = "rgb/" + stamp + ".png";
-    for (const auto& [rel, bytes] : {std::pair{depth_rel, &encoded[k].depth_png},
-                                     std::pair{rgb_rel, &encoded[k].rgb_png}}) {
+    const bool raw_color = !f.color.empty();
+    const std::string rgb_rel = "rgb/" + formatTimestamp(raw_color ? f.t_color : f.t) + "." +
+                                (raw_color ? options_.color_format : std::string("png"));
+    const std::string exr_rel = "exr/" + stamp + ".exr";
+    const auto put = [&](const std::string& rel, const char* data, std::size_t size) {
       std::ofstream out(dir + "/" + rel, std::ios::binary | std::ios::trunc);
-      out.write(reinterpret_cast<const char*>(bytes->data()), std::streamsize(bytes->size()));
+      out.write(data, std::streamsize(size));
       if (!out) throw std::runtime_error(dir + "/" + rel + ": cannot write frame");
-      bytes_ += bytes->size();
-    }
+      bytes_ += size;
+    };
+    put(depth_rel, reinterpret_cast<const char*>(encoded[k].depth_png.data()), encoded[k].depth_png.size());
     s.depth_txt.stream() << stamp << " " << depth_rel << "\n";
-    s.rgb_txt.stream() << stamp << " " << rgb_rel << "\n";
+    if (!encoded[k].rgb.empty()) {
+      put(rgb_rel, reinterpret_cast<const char*>(encoded[k].rgb.data()), encoded[k].rgb.size());
+      s.rgb_txt.stream() << formatTimestamp(raw_color ? f.t_color : f.t) << " " << rgb_rel << "\n";
+    }
+    if (options_.exr) put(exr_rel, encoded[k].exr.data(), encoded[k].exr.size());
     if (T_world_cam) s.truth.push_back({f.t, T_world_cam->at(f.camera)});
   }
 }

@@ -12,7 +12,9 @@
 namespace scanbench {
 
 /// Reads `calibration.yaml` and `camN/{depth,rgb}.txt`; color is associated to depth by the
-/// nearest time stamp within `association_tolerance_s`. Rig frame i is the i-th depth frame of
+/// nearest time stamp within `association_tolerance_s`, and registered to depth when the
+/// calibration has the camera's color camera (else it must be registered already). Depth files
+/// are 16-bit PNG (x depth_scale) or EXR (float metres). Rig frame i is the i-th depth frame of
 /// every camera.
 class TumDatasetReader : public FrameSource {
  public:
@@ -39,11 +41,21 @@ class TumDatasetReader : public FrameSource {
   std::size_t size_ = 0;
 };
 
+struct DatasetWriteOptions {
+  /// Color camera images (Frame::color) as `jpg` (what a Kinect v2 delivers: it compresses
+  /// color on the device) or `png`. Color registered to depth (Frame::bgr) is always PNG.
+  std::string color_format = "jpg";
+  int jpeg_quality = 90;
+  /// Also each depth frame as EXR (`camN/exr/STAMP.exr`, see core/DepthExr.hpp) with its
+  /// ground-truth channels when the frame carries them.
+  bool exr = false;
+};
+
 /// Writes a dataset frame by frame; `finish()` closes the index files. Depth is written as
-/// 16-bit PNG (metres x depth_scale), color as 8-bit PNG.
+/// 16-bit PNG (metres x depth_scale), color as the options say.
 class TumDatasetWriter {
  public:
-  TumDatasetWriter(std::string directory, RigCalibration calibration);
+  TumDatasetWriter(std::string directory, RigCalibration calibration, DatasetWriteOptions options = {});
   ~TumDatasetWriter();
   /// Writes one rig frame. `T_world_cam`, if given, is each camera's true pose (sim only).
   void write(const RigFrame& frame, const std::vector<Eigen::Isometry3d>* T_world_cam = nullptr);
@@ -54,6 +66,7 @@ class TumDatasetWriter {
  private:
   std::string directory_;
   RigCalibration calibration_;
+  DatasetWriteOptions options_;
   struct CameraStreams;
   std::vector<std::unique_ptr<CameraStreams>> streams_;
   std::size_t bytes_ = 0;

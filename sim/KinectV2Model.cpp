@@ -4,6 +4,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <array>
 #include <cmath>
 #include <complex>
 #include <stdexcept>
@@ -27,30 +28,79 @@ double gaussian(std::uint64_t key) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
 }
 
+/// 32-bit integer hash (Wellons' lowbias32): cheap, well mixed.
+inline std::uint32_t hash32(std::uint32_t x) {
+  x ^= x >> 16;
+  x *= 0x7feb352dU;
+  x ^= x >> 15;
+  x *= 0x846ca68bU;
+  x ^= x >> 16;
+  return x;
+}
+
 /// Smooth value noise in [-1, 1] on a lattice of `cell` metres (trilinear).
-double valueNoise(const Eigen::Vector3d& p, double cell, std::uint64_t seed) {
-  const Eigen::Vector3d q = p / cell;
-  const Eigen::Vector3d f = q.array().floor();
-  const Eigen::Vector3d w = q - f;
-  const auto lattice = [&](int dx, int dy, int dz) {
-    const std::uint64_t k = seed ^ (std::uint64_t(std::int64_t(f.x()) + dx) * 0x9E3779B1ULL) ^
-                            (std::uint64_t(std::int64_t(f.y()) + dy) * 0x85EBCA77ULL << 1) ^
-                            (std::uint64_t(std::int64_t(f.z()) + dz) * 0xC2B2AE3DULL << 2);
-    return 2.0 * uniform01(splitmix64(k)) - 1.0;
-  };
-  double v = 0;
+float valueNoise(const Eigen::Vector3f& p, float inv_cell, std::uint32_t seed) {
+  const float qx = p.x() * inv_cell, qy = p.y() * inv_cell, qz = p.z() * inv_cell;
+  const float fx = std::floor(qx), fy = std::floor(qy), fz = std::floor(qz);
+  const float wx = qx - fx, wy = qy - fy, wz = qz - fz;
+  const std::uint32_t ix = std::uint32_t(std::int32_t(fx)), iy = std::uint32_t(std::int32_t(fy)),
+                      iz = std::uint32_t(std::int32_t(fz));
+  float corner[8];
   for (int c = 0; c < 8; ++c) {
-    const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
-    v += lattice(dx, dy, dz) * (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) *
-         (dz ? w.z() : 1 - w.z());
+    const std::uint32_t h = hash32(seed + (ix + (c & 1)) * 0x9E3779B1U + (iy + ((c >> 1) & 1)) * 0x85EBCA77U +
+                                   (iz + (c >> 2)) * 0xC2B2AE3DU);
+    corner[c] = float(h) * (2.0f / 4294967296.0f) - 1.0f;
   }
-  return v;
+  const float x00 = corner[0] + wx * (corner[1] - corner[0]), x10 = corner[2] + wx * (corner[3] - corner[2]);
+  const float x01 = corner[4] + wx * (corner[5] - corner[4]), x11 = corner[6] + wx * (corner[7] - corner[6]);
+  const float y0 = x00 + wy * (x10 - x00), y1 = x01 + wy * (x11 - x01);
+  return y0 + wz * (y1 - y0);
+}
+
+/// sRGB-like gamma (1/2.2) of a linear value to 8 bits, by table.
+inline std::uint8_t gammaEncode8f(float linear) {
+  static const std::array<std::uint8_t, 4097> table = [] {
+    std::array<std::uint8_t, 4097> t{};
+    for (int i = 0; i <= 4096; ++i) t[i] = gammaEncode8(i / 4096.0);
+    return t;
+  }();
+  const float x = linear < 0 ? 0.0f : (linear > 1 ? 1.0f : linear);
+  return table[int(x * 4096.0f + 0.5f)];
 }
 
 }  // namespace
 
+PinholeCamera kinectV2ColorIntrinsics() {
+  PinholeCamera k;
+  k.width = 1920;
+  k.height = 1080;
+  k.fx = k.fy = 1081.37;
+  k.cx = 959.5;
+  k.cy = 539.5;
+  k.k1 = k.k2 = k.k3 = k.p1 = k.p2 = 0.0;
+  return k;
+}
+
+bool KinectColorOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!intrinsics.IsValid(&e)) {
+    if (error) *error = "color intrinsics: " + e;
+    return false;
+  }
+  if (!(exposure_ms >= 0 && exposure_ms <= 100 && std::abs(delay_ms) <= 100 && noise_dn >= 0 && noise_dn <= 50)) {
+    if (error) *error = "color: exposure_ms in [0, 100], |delay_ms| <= 100, noise_dn in [0, 50]";
+    return false;
+  }
+  if (!offset_m.allFinite() || offset_m.norm() > 1.0) {
+    if (error) *error = "color: offset_m must be finite and within 1 m";
+    return false;
+  }
+  return true;
+}
+
 bool KinectV2Options::IsValid(std::string* error) const {
   if (!intrinsics.IsValid(error)) return false;
+  if (color.enabled && !color.IsValid(error)) return false;
   if (!(min_range_m > 0 && max_range_m > min_range_m)) {
     if (error) *error = "range must satisfy 0 < min_range_m < max_range_m";
     return false;
@@ -84,6 +134,17 @@ double kinectAxialSigma(const KinectV2Options& o, double z, double theta) {
   return std::max(0.0, mm) * 1e-3;
 }
 
+namespace {
+
+/// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
+/// (the emitter sits beside the lens), falling with the square of the range.
+double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
+  const double specular = m.specular > 0 ? m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent) : 0.0;
+  return (m.nir_reflectivity * cos_inc + specular) / (range_m * range_m);
+}
+
+}  // namespace
+
 KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(options)) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("sensor: " + error);
@@ -97,6 +158,13 @@ KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(optio
         subrays_cam_[(v * K.width + u) * 4 + k] =
             K.unproject(u + ((k & 1) ? 0.25 : -0.25), v + ((k & 2) ? 0.25 : -0.25), 1.0).normalized().cast<float>();
     }
+  if (options_.color.enabled) {
+    const auto& C = options_.color.intrinsics;
+    color_rays_cam_.resize(static_cast<std::size_t>(C.width) * C.height);
+    for (int v = 0; v < C.height; ++v)
+      for (int u = 0; u < C.width; ++u)
+        color_rays_cam_[std::size_t(v) * C.width + u] = C.unproject(u, v, 1.0).normalized().cast<float>();
+  }
 }
 
 Frame KinectV2Model::render(const RayCaster& caster, const World& world,
@@ -126,31 +194,28 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
   frame.t = t;
   frame.camera = camera;
   frame.depth_m = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
-  frame.bgr = cv::Mat(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  frame.depth_true_m = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
+  frame.amplitude = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
+  frame.material = cv::Mat(K.height, K.width, CV_16UC1, cv::Scalar(65535));
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
   const bool tof = options_.model == "tof";
   const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key));
   tbb::parallel_for(0, K.height, [&](int v) {
     float* depth = frame.depth_m.ptr<float>(v);
-    cv::Vec3b* bgr = frame.bgr.ptr<cv::Vec3b>(v);
+    float* depth_true = frame.depth_true_m.ptr<float>(v);
+    float* amplitude = frame.amplitude.ptr<float>(v);
+    std::uint16_t* material = frame.material.ptr<std::uint16_t>(v);
     for (int u = 0; u < K.width; ++u) {
       const int i = v * K.width + u;
       const RayHit& h = hits[i];
       if (h.range <= 0) continue;
-      const Eigen::Vector3f& d_cam = rays_cam_[i];
-      const double z = h.range * d_cam.z();
+      const double z = h.range * rays_cam_[i].z();
       const double cos_inc = std::abs(double(h.normal.dot(dirs[i])));
-      const Eigen::Vector3d p_world = origin.cast<double>() + double(h.range) * dirs[i].cast<double>();
-      const std::uint16_t material_id = h.material;
-      const Material& m = world.materials[material_id];
-      // Color: albedo with mm-scale texture, lit by the enclosure's LEDs beside the camera.
-      const double texture =
-          1.0 + m.texture_contrast * (0.6 * valueNoise(p_world, 0.004, 17 + 7919ULL * material_id) +
-                                      0.4 * valueNoise(p_world, 0.015, 101));
-      const double shade = (0.3 + 0.7 * cos_inc) * texture;
-      for (int c = 0; c < 3; ++c) bgr[u][c] = gammaEncode8(m.albedo_rgb[2 - c] * shade);
-      if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
+      depth_true[u] = static_cast<float>(z);
+      amplitude[u] = static_cast<float>(returnAmplitude(options_, world.materials[h.material], h.range, cos_inc));
+      material[u] = h.material;
       if (tof) continue;  // decoded below from the pixel's phasors
+      if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
       double z_meas = z;
       if (options_.noise) {
         const double theta = std::acos(std::min(1.0, cos_inc));
@@ -163,16 +228,6 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
   return frame;
 }
 
-namespace {
-
-/// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
-/// (the emitter sits beside the lens), falling with the square of the range.
-double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
-  const double specular = m.specular > 0 ? m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent) : 0.0;
-  return (m.nir_reflectivity * cos_inc + specular) / (range_m * range_m);
-}
-
-}  // namespace
 
 void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                                    const std::array<Eigen::Isometry3d, 3>& T_world_cam,
@@ -183,27 +238,31 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   const Eigen::Matrix3f R = T_world_cam[0].linear().cast<float>();
   const Eigen::Vector3f origin = T_world_cam[0].translation().cast<float>();
   // Pixels at a depth edge get sub-rays over their footprint.
+  // Depth edges: a 4-neighbour more than 1 cm or 2 % away, or a hit beside no hit.
+  thread_local std::vector<std::uint8_t> edge_tls;
+  std::vector<std::uint8_t>& edge = edge_tls;
+  edge.assign(static_cast<std::size_t>(W) * H, 0);
+  tbb::parallel_for(0, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      const float r = hits[v * W + u].range;
+      for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+        const float q = hits[vv * W + uu].range;
+        if ((r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r)) edge[v * W + u] = 1;
+      }
+    }
+  });
+  // Pixels at a depth edge get sub-rays over their footprint.
   thread_local std::vector<int> edge_pixels_tls;
   std::vector<int>& edge_pixels = edge_pixels_tls;
   edge_pixels.clear();
-  if (options_.edge_subrays) {
-    thread_local std::vector<std::uint8_t> edge_tls;
-    std::vector<std::uint8_t>& edge = edge_tls;
-    edge.assign(static_cast<std::size_t>(W) * H, 0);
-    tbb::parallel_for(0, H, [&](int v) {
-      for (int u = 0; u < W; ++u) {
-        const float r = hits[v * W + u].range;
-        for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
-          const int uu = u + du, vv = v + dv;
-          if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-          const float q = hits[vv * W + uu].range;
-          if ((r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r)) edge[v * W + u] = 1;
-        }
-      }
-    });
-    for (int i = 0; i < W * H; ++i)
-      if (edge[i]) edge_pixels.push_back(i);
-  }
+  if (options_.edge_subrays)  // in 2 x 2 pixel blocks: the 16 sub-rays cast together are neighbours
+    for (int by = 0; by < H; by += 2)
+      for (int bx = 0; bx < W; bx += 2)
+        for (int v = by; v < std::min(H, by + 2); ++v)
+          for (int u = bx; u < std::min(W, bx + 2); ++u)
+            if (edge[v * W + u]) edge_pixels.push_back(v * W + u);
   thread_local std::vector<Eigen::Vector3f> sub_dirs_tls;
   std::vector<Eigen::Vector3f>& sub_dirs = sub_dirs_tls;
   sub_dirs.resize(edge_pixels.size() * 4);
@@ -211,10 +270,14 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     for (int k = 0; k < 4; ++k) sub_dirs[e * 4 + k] = R * subrays_cam_[edge_pixels[e] * 4 + k];
   thread_local std::vector<RayHit> sub_hits_tls;
   std::vector<RayHit>& sub_hits = sub_hits_tls;
-  caster.castRays(origin, sub_dirs, float(options_.max_range_m * 1.5), sub_hits);
+  const float max_range = float(options_.max_range_m * 1.5);
+  caster.castRays(origin, sub_dirs, max_range, sub_hits, true);
   // Each frequency's raw frames are captured at their own time: when the camera has moved in
-  // between, its returns are cast again from where it was (the edge pixels stay those of the
-  // first). Unmoved, all three share the first cast.
+  // between, each pixel's return is taken again from where it was (the edge pixels stay those
+  // of the first). Unmoved, all three share the first cast. Moved by little (every surface
+  // point shifts by under motion_replane_m), a pixel's moved ray meets the tangent plane of its
+  // first hit, unless it lands beside a depth edge, where it is cast again; moved by more, the
+  // whole image is cast again.
   struct Capture {
     const std::vector<RayHit>* hits;
     const std::vector<RayHit>* sub_hits;
@@ -238,12 +301,70 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     auto& dirs = moved_dirs[k - 1];
     dirs.resize(rays_cam_.size());
     for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = Rk * rays_cam_[i];
-    caster.castImage(ok, dirs, W, H, float(options_.max_range_m * 1.5), moved_hits[k - 1]);
+    const Eigen::Isometry3d T_k0 = T_world_cam[0].inverse() * T_world_cam[k];
+    const double shift = T_k0.translation().norm() +
+                         Eigen::AngleAxisd(T_k0.linear()).angle() * options_.max_range_m * 1.5;
+    auto& moved = moved_hits[k - 1];
+    if (shift > options_.motion_replane_m) {
+      caster.castImage(ok, dirs, W, H, max_range, moved);
+    } else {
+      moved = hits;
+      const Eigen::Isometry3f T_cam0_world = T_world_cam[0].inverse().cast<float>();
+      thread_local std::vector<std::uint8_t> recast_tls;
+      std::vector<std::uint8_t>& recast = recast_tls;
+      recast.assign(moved.size(), 0);
+      tbb::parallel_for(0, H, [&](int v) {
+        for (int u = 0; u < W; ++u) {
+          const int i = v * W + u;
+          RayHit& h = moved[i];
+          if (h.range <= 0) {
+            recast[i] = 1;  // something may come into view
+            continue;
+          }
+          const Eigen::Vector3f p0 = origin + h.range * (R * rays_cam_[i]);
+          const float denom = h.normal.dot(dirs[i]);
+          if (std::abs(denom) < 1e-3f) {
+            recast[i] = 1;
+            continue;
+          }
+          const float range = h.normal.dot(p0 - ok) / denom;
+          // Where the moved ray meets the plane, seen in the first capture's image: if the
+          // pixel there is no depth edge and sees that very point (its range agrees), the point
+          // is on the visible surface and nothing nearer hides it.
+          const Eigen::Vector3f q = T_cam0_world * (ok + range * dirs[i]);
+          bool smooth = range > 0 && q.z() > 0;
+          if (smooth) {
+            const Eigen::Vector2d px = K.project(q.cast<double>());
+            const int pu = int(std::lround(px.x())), pv = int(std::lround(px.y()));
+            smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
+                     std::abs(hits[pv * W + pu].range - q.norm()) < float(options_.motion_replane_m);
+          }
+          if (smooth) h.range = range;
+          else recast[i] = 1;
+        }
+      });
+      thread_local std::vector<int> recast_pixels_tls;
+      thread_local std::vector<Eigen::Vector3f> recast_dirs_tls;
+      thread_local std::vector<RayHit> recast_hits_tls;
+      std::vector<int>& recast_pixels = recast_pixels_tls;
+      std::vector<Eigen::Vector3f>& recast_dirs = recast_dirs_tls;
+      std::vector<RayHit>& recast_hits = recast_hits_tls;
+      recast_pixels.clear();
+      for (int ty = 0; ty < H; ty += 4)  // in 4 x 4 tiles: each 16 rays cast together are neighbours
+        for (int tx = 0; tx < W; tx += 4)
+          for (int v = ty; v < std::min(H, ty + 4); ++v)
+            for (int u = tx; u < std::min(W, tx + 4); ++u)
+              if (recast[v * W + u]) recast_pixels.push_back(v * W + u);
+      recast_dirs.resize(recast_pixels.size());
+      for (std::size_t j = 0; j < recast_pixels.size(); ++j) recast_dirs[j] = dirs[recast_pixels[j]];
+      caster.castRays(ok, recast_dirs, max_range, recast_hits, true);
+      for (std::size_t j = 0; j < recast_pixels.size(); ++j) moved[recast_pixels[j]] = recast_hits[j];
+    }
     auto& sdirs = moved_sub_dirs[k - 1];
     sdirs.resize(sub_dirs.size());
     for (std::size_t e = 0; e < edge_pixels.size(); ++e)
       for (int q = 0; q < 4; ++q) sdirs[e * 4 + q] = Rk * subrays_cam_[edge_pixels[e] * 4 + q];
-    caster.castRays(ok, sdirs, float(options_.max_range_m * 1.5), moved_sub_hits[k - 1]);
+    caster.castRays(ok, sdirs, max_range, moved_sub_hits[k - 1], true);
     captures[k] = {&moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
   }
   thread_local std::vector<int> edge_index_tls;
@@ -352,6 +473,221 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   } else {
     decoded.copyTo(depth_m);  // the scratch stays with the thread
   }
+}
+
+cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
+                                   const Eigen::Isometry3d& T_world_depth_open,
+                                   const Eigen::Isometry3d& T_world_depth_close, std::uint64_t noise_seed,
+                                   std::uint64_t frame_key) const {
+  if (!options_.color.enabled) throw std::logic_error("renderColor: the color camera is disabled");
+  const PinholeCamera& C = options_.color.intrinsics;
+  const int W = C.width, H = C.height;
+  const Eigen::Isometry3d T_depth_color = options_.color.T_depth_color();
+  const Eigen::Isometry3d T_open = T_world_depth_open * T_depth_color;
+  const Eigen::Isometry3d T_close = T_world_depth_close * T_depth_color;
+  Eigen::Isometry3d T_mid = Eigen::Isometry3d::Identity();
+  T_mid.linear() = Eigen::Quaterniond(T_open.linear()).slerp(0.5, Eigen::Quaterniond(T_close.linear())).toRotationMatrix();
+  T_mid.translation() = 0.5 * (T_open.translation() + T_close.translation());
+  const bool moving = !T_open.isApprox(T_close, 1e-12);
+  const Eigen::Matrix3f R = T_mid.linear().cast<float>();
+  const Eigen::Vector3f origin = T_mid.translation().cast<float>();
+  const float max_range = float(options_.max_range_m * 1.5);
+  // Rays where they change the image: one per 2 x 2 pixels (the even pixels), and one for each
+  // other pixel whose four even neighbours are not on one smooth surface (edges, corners).
+  // Elsewhere a pixel's surface point, normal and texture are interpolated from its even
+  // neighbours: at these distances 2 pixels span about 1.3 mm, a third of the texture's finest
+  // cell, so the interpolation is invisible while casting a quarter of the rays.
+  const int W2 = (W + 1) / 2, H2 = (H + 1) / 2;
+  struct Sample {
+    Eigen::Vector3f p = Eigen::Vector3f::Zero();  // world point
+    Eigen::Vector3f n = Eigen::Vector3f::Zero();  // unit normal
+    float range = 0, texture = 1, cos_inc = 0;
+    std::uint16_t material = 0;
+  };
+  thread_local std::vector<Eigen::Vector3f> dirs_tls;
+  thread_local std::vector<RayHit> hits_tls;
+  thread_local std::vector<Sample> coarse_tls;
+  std::vector<Eigen::Vector3f>& dirs = dirs_tls;
+  std::vector<RayHit>& hits = hits_tls;
+  std::vector<Sample>& coarse = coarse_tls;
+  dirs.resize(std::size_t(W2) * H2);
+  tbb::parallel_for(0, H2, [&](int v2) {
+    for (int u2 = 0; u2 < W2; ++u2)
+      dirs[std::size_t(v2) * W2 + u2] = R * color_rays_cam_[std::size_t(2 * v2) * W + 2 * u2];
+  });
+  caster.castImage(origin, dirs, W2, H2, max_range, hits);
+  const auto texture_at = [&](const Eigen::Vector3f& p, std::uint16_t material) {
+    const Material& m = world.materials[material];
+    if (m.texture_contrast == 0) return 1.0f;
+    return 1.0f + m.texture_contrast * (0.6f * valueNoise(p, 1 / 0.004f, 17 + 7919U * material) +
+                                        0.4f * valueNoise(p, 1 / 0.015f, 101));
+  };
+  const auto sample_of = [&](const RayHit& h, const Eigen::Vector3f& dir) {
+    Sample smp;
+    if (h.range <= 0) return smp;
+    smp.range = h.range;
+    smp.p = origin + h.range * dir;
+    smp.n = h.normal;
+    smp.material = h.material;
+    smp.cos_inc = std::abs(h.normal.dot(dir));
+    smp.texture = texture_at(smp.p, h.material);
+    return smp;
+  };
+  coarse.resize(dirs.size());
+  tbb::parallel_for(0, H2, [&](int v2) {
+    for (int u2 = 0; u2 < W2; ++u2) {
+      const std::size_t j = std::size_t(v2) * W2 + u2;
+      coarse[j] = sample_of(hits[j], dirs[j]);
+    }
+  });
+  // Which odd pixels can be interpolated.
+  const auto smooth = [&](const Sample* const* s, int count) {
+    for (int k = 0; k < count; ++k)
+      if (s[k]->range <= 0 || s[k]->material != s[0]->material || s[k]->n.dot(s[0]->n) < 0.8f ||
+          std::abs(s[k]->range - s[0]->range) > std::max(0.004f, 0.01f * s[0]->range))
+        return false;
+    return true;
+  };
+  thread_local std::vector<Sample> full_tls;
+  thread_local std::vector<std::uint8_t> needs_ray_tls;
+  std::vector<Sample>& full = full_tls;
+  std::vector<std::uint8_t>& needs_ray = needs_ray_tls;
+  full.resize(std::size_t(W) * H);
+  needs_ray.assign(std::size_t(W) * H, 0);
+  tbb::parallel_for(0, H, [&](int v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = std::size_t(v) * W + u;
+      const int u2 = u / 2, v2 = v / 2;
+      const bool odd_u = u & 1, odd_v = v & 1;
+      if (!odd_u && !odd_v) {
+        full[i] = coarse[std::size_t(v2) * W2 + u2];
+        continue;
+      }
+      if ((odd_u && u2 + 1 >= W2) || (odd_v && v2 + 1 >= H2)) {
+        needs_ray[i] = 1;
+        continue;
+      }
+      const Sample* s[4];
+      int count = 0;
+      s[count++] = &coarse[std::size_t(v2) * W2 + u2];
+      if (odd_u) s[count++] = &coarse[std::size_t(v2) * W2 + u2 + 1];
+      if (odd_v) s[count++] = &coarse[std::size_t(v2 + 1) * W2 + u2];
+      if (odd_u && odd_v) s[count++] = &coarse[std::size_t(v2 + 1) * W2 + u2 + 1];
+      if (!smooth(s, count)) {
+        needs_ray[i] = 1;
+        continue;
+      }
+      Sample& out = full[i];
+      out = Sample{};
+      const float w = 1.0f / float(count);  // the pixel sits midway between its neighbours
+      for (int k = 0; k < count; ++k) {
+        out.p += w * s[k]->p;
+        out.n += w * s[k]->n;
+        out.range += w * s[k]->range;
+        out.texture += w * (s[k]->texture - 1.0f);
+      }
+      out.n.normalize();
+      out.material = s[0]->material;
+      out.cos_inc = std::abs(out.n.dot(R * color_rays_cam_[i]));
+    }
+  });
+  thread_local std::vector<int> refine_tls;
+  thread_local std::vector<Eigen::Vector3f> refine_dirs_tls;
+  thread_local std::vector<RayHit> refine_hits_tls;
+  std::vector<int>& refine = refine_tls;
+  std::vector<Eigen::Vector3f>& refine_dirs = refine_dirs_tls;
+  std::vector<RayHit>& refine_hits = refine_hits_tls;
+  refine.clear();
+  // In 8 x 8 tiles, so that each 16 rays cast together are neighbours.
+  for (int ty = 0; ty < H; ty += 8)
+    for (int tx = 0; tx < W; tx += 8)
+      for (int v = ty; v < std::min(H, ty + 8); ++v)
+        for (int u = tx; u < std::min(W, tx + 8); ++u)
+          if (needs_ray[std::size_t(v) * W + u]) refine.push_back(v * W + u);
+  refine_dirs.resize(refine.size());
+  for (std::size_t k = 0; k < refine.size(); ++k) refine_dirs[k] = R * color_rays_cam_[refine[k]];
+  caster.castRays(origin, refine_dirs, max_range, refine_hits, true);
+  tbb::parallel_for(std::size_t{0}, refine.size(), [&](std::size_t k) {
+    full[refine[k]] = sample_of(refine_hits[k], refine_dirs[k]);
+  });
+  // Sharp image in linear light: albedo times texture, lit by the enclosure's LEDs beside the
+  // camera; and where each pixel's surface point moves over the exposure.
+  thread_local cv::Mat sharp_tls, motion_tls;
+  cv::Mat& sharp = sharp_tls;
+  cv::Mat& motion = motion_tls;
+  sharp.create(H, W, CV_32FC3);
+  motion.create(H, W, CV_32FC2);
+  const Eigen::Isometry3d T_open_world = T_open.inverse(), T_close_world = T_close.inverse();
+  tbb::parallel_for(0, H, [&](int v) {
+    cv::Vec3f* out = sharp.ptr<cv::Vec3f>(v);
+    cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
+    for (int u = 0; u < W; ++u) {
+      const Sample& smp = full[std::size_t(v) * W + u];
+      mv[u] = cv::Vec2f(0, 0);
+      if (smp.range <= 0) {
+        out[u] = cv::Vec3f(0, 0, 0);
+        continue;
+      }
+      const Material& m = world.materials[smp.material];
+      const float shade = (0.3f + 0.7f * smp.cos_inc) * smp.texture;
+      out[u] = cv::Vec3f(m.albedo_rgb[2] * shade, m.albedo_rgb[1] * shade, m.albedo_rgb[0] * shade);
+      if (moving) {
+        const Eigen::Vector3d p = smp.p.cast<double>();
+        const Eigen::Vector3d a = T_open_world * p, b = T_close_world * p;
+        if (a.z() > 0.05 && b.z() > 0.05) {
+          const Eigen::Vector2d d = C.project(b) - C.project(a);
+          mv[u] = cv::Vec2f(float(d.x()), float(d.y()));
+        }
+      }
+    }
+  });
+  // Motion blur: a pixel integrates, over the exposure, the surface points passing through it:
+  // those at q - (s - 1/2) d in the mid-exposure image, s in [0, 1].
+  cv::Mat bgr(H, W, CV_8UC3);
+  const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key ^ 0xC0102ULL));
+  const float sigma = float(options_.color.noise_dn);
+  const float* base = sharp.ptr<float>(0);
+  const std::size_t stride = sharp.step1();  // floats per row
+  tbb::parallel_for(0, H, [&](int v) {
+    const cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
+    const float* s_row = sharp.ptr<float>(v);
+    std::uint8_t* out = bgr.ptr<std::uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      const float dx = mv[u][0], dy = mv[u][1];
+      const float len = std::max(std::abs(dx), std::abs(dy));
+      float c0 = s_row[3 * u], c1 = s_row[3 * u + 1], c2 = s_row[3 * u + 2];
+      if (len > 0.5f) {
+        const int n = std::min(64, int(std::ceil(len)));  // samples at most a pixel apart
+        c0 = c1 = c2 = 0;
+        for (int k = 0; k < n; ++k) {
+          const float s = (float(k) + 0.5f) / float(n) - 0.5f;  // midpoints of n equal parts
+          const float x = std::min(std::max(u - s * dx, 0.0f), float(W - 1));
+          const float y = std::min(std::max(v - s * dy, 0.0f), float(H - 1));
+          const int x0 = std::min(int(x), W - 2), y0 = std::min(int(y), H - 2);
+          const float fx = x - x0, fy = y - y0;
+          const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
+          const float* p0 = base + std::size_t(y0) * stride + 3 * x0;
+          const float* p1 = p0 + stride;
+          c0 += w00 * p0[0] + w01 * p0[3] + w10 * p1[0] + w11 * p1[3];
+          c1 += w00 * p0[1] + w01 * p0[4] + w10 * p1[1] + w11 * p1[4];
+          c2 += w00 * p0[2] + w01 * p0[5] + w10 * p1[2] + w11 * p1[5];
+        }
+        const float inv = 1.0f / float(n);
+        c0 *= inv, c1 *= inv, c2 *= inv;
+      }
+      // Image noise: one normal deviate per pixel (sum of four 16-bit uniforms), luminance.
+      float noise = 0;
+      if (sigma > 0) {
+        const std::uint64_t h = splitmix64(frame_seed ^ (std::uint64_t(v) * W + u) * 0x9E3779B97F4A7C15ULL);
+        const float sum = float(h & 0xFFFF) + float((h >> 16) & 0xFFFF) + float((h >> 32) & 0xFFFF) + float(h >> 48);
+        noise = sigma * (sum / 65536.0f - 2.0f) * 1.7320508f;
+      }
+      out[3 * u] = cv::saturate_cast<uchar>(float(gammaEncode8f(c0)) + noise);
+      out[3 * u + 1] = cv::saturate_cast<uchar>(float(gammaEncode8f(c1)) + noise);
+      out[3 * u + 2] = cv::saturate_cast<uchar>(float(gammaEncode8f(c2)) + noise);
+    }
+  });
+  return bgr;
 }
 
 }  // namespace scanbench

@@ -1,6 +1,7 @@
 #pragma once
-/// Kinect v2 depth + color at depth resolution: ray-cast geometry, the axial noise model of
-/// Fankhauser et al. 2015, the device's working range, and color from material albedo.
+/// Kinect v2 depth and color cameras: ray-cast geometry through the factory lens models, the
+/// time-of-flight depth measurement (see KinectV2Options::model), and the color camera with its
+/// own pose, exposure (motion blur) and time stamp.
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
@@ -14,8 +15,33 @@
 
 namespace scanbench {
 
+/// Factory color intrinsics of a Kinect v2 (libfreenect2's ColorCameraParams defaults):
+/// 1920 x 1080, 84.1 x 53.8 deg.
+PinholeCamera kinectV2ColorIntrinsics();
+
+/// The color camera of the unit.
+struct KinectColorOptions {
+  bool enabled = true;
+  PinholeCamera intrinsics = kinectV2ColorIntrinsics();
+  /// Color optical centre in the depth optical frame (the lenses sit 5.2 cm apart), axes parallel.
+  Eigen::Vector3d offset_m{0.052, 0.0, 0.0};
+  /// Exposure time: the image integrates the scene over it (motion blur).
+  double exposure_ms = 15.0;
+  /// Color is not synchronised with depth: the middle of its exposure, and its time stamp, lie
+  /// this long after the depth frame's.
+  double delay_ms = 8.0;
+  double noise_dn = 1.5;               ///< image noise, standard deviation in 8-bit levels
+  Eigen::Isometry3d T_depth_color() const {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = offset_m;
+    return T;
+  }
+  bool IsValid(std::string* error) const;
+};
+
 struct KinectV2Options {
-  PinholeCamera intrinsics;            ///< 512 x 424, fx = fy ~ 365 (70.6 x 60 deg)
+  PinholeCamera intrinsics;            ///< 512 x 424, fx = fy ~ 365 (70.6 x 60 deg), distorted
+  KinectColorOptions color;
   double min_range_m = 0.5;            ///< working range of the device
   double max_range_m = 4.5;
   /// Axial noise, Fankhauser 2015 eq. (the fit for Kinect v2):
@@ -48,6 +74,11 @@ struct KinectV2Options {
   /// Time between the captures of the three frequencies (each 3 phase steps) within a frame;
   /// a moving camera sees each frequency from elsewhere. 0: all at the frame's time.
   double subframe_interval_ms = 10.0;
+  /// Motion within a frame that moves every surface point by less than this is rendered by
+  /// re-ranging each pixel on its first hit's tangent plane (and casting again beside depth
+  /// edges); more, and each capture is cast anew. The plane's error is about shift^2 / (2 x
+  /// radius of curvature): 0.1 mm for 3 mm on a 4 cm stone.
+  double motion_replane_m = 0.003;
   bool IsValid(std::string* error) const;
 };
 
@@ -57,18 +88,30 @@ double kinectAxialSigma(const KinectV2Options& o, double z_m, double theta_rad);
 class KinectV2Model {
  public:
   explicit KinectV2Model(KinectV2Options options);
-  /// Renders a frame seen from `T_world_cam` (optical frame). Noise is drawn from a counter-based
+  /// Renders a depth frame seen from `T_world_cam` (depth optical frame), with its ground-truth
+  /// channels (Frame::depth_true_m, amplitude, material). Noise is drawn from a counter-based
   /// generator keyed by (noise_seed, frame_key, pixel): the output does not depend on threads.
   Frame render(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_cam,
                double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
   /// The same with the camera where it was at each frequency's capture (the raw frames of one
   /// depth frame are taken over `subframe_interval_ms` apiece, see captureTimes): motion during
-  /// capture. Color and the Gaussian model use the first.
+  /// capture. The Gaussian model uses the first.
   Frame render(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam_at,
                double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
   /// Offsets (s) of the three frequencies' captures from the frame's time stamp.
   std::array<double, 3> captureOffsets() const {
     return {0.0, options_.subframe_interval_ms * 1e-3, 2 * options_.subframe_interval_ms * 1e-3};
+  }
+  /// The color image of the depth camera moving from `T_world_depth_open` to
+  /// `T_world_depth_close` while the shutter is open: rendered sharp at mid-exposure, then
+  /// blurred along each pixel's own image motion over the exposure, then image noise.
+  cv::Mat renderColor(const RayCaster& caster, const World& world, const Eigen::Isometry3d& T_world_depth_open,
+                      const Eigen::Isometry3d& T_world_depth_close, std::uint64_t noise_seed,
+                      std::uint64_t frame_key) const;
+  /// Offsets (s) of the color exposure's opening and closing from the depth frame's time stamp.
+  std::array<double, 2> colorExposure() const {
+    const auto& c = options_.color;
+    return {(c.delay_ms - c.exposure_ms / 2) * 1e-3, (c.delay_ms + c.exposure_ms / 2) * 1e-3};
   }
   const KinectV2Options& options() const { return options_; }
 
@@ -80,6 +123,7 @@ class KinectV2Model {
   KinectV2Options options_;
   std::vector<Eigen::Vector3f> rays_cam_;  ///< unit pixel rays in the camera frame
   std::vector<Eigen::Vector3f> subrays_cam_;  ///< 4 per pixel, at (+-1/4, +-1/4) of a pixel
+  std::vector<Eigen::Vector3f> color_rays_cam_;  ///< unit color pixel rays, color optical frame
 };
 
 }  // namespace scanbench

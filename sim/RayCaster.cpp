@@ -101,6 +101,7 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
                           const std::vector<Eigen::Vector3f>& directions, int width, int height,
                           float max_range, std::vector<RayHit>& hits) const {
   hits.assign(static_cast<std::size_t>(width) * height, RayHit{});
+  rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
   const int tiles_x = (width + 3) / 4, tiles_y = (height + 3) / 4;
   tbb::parallel_for(0, tiles_y, [&](int ty) {
     const Eigen::Vector3f* lanes[16];
@@ -118,8 +119,9 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
 }
 
 void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
-                         float max_range, std::vector<RayHit>& hits) const {
+                         float max_range, std::vector<RayHit>& hits, bool coherent) const {
   hits.assign(directions.size(), RayHit{});
+  rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
   const int packets = static_cast<int>((directions.size() + 15) / 16);
   tbb::parallel_for(0, packets, [&](int p) {
     const Eigen::Vector3f* lanes[16];
@@ -129,7 +131,7 @@ void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen:
       lanes[k] = i < directions.size() ? &directions[i] : nullptr;
       out[k] = i < directions.size() ? &hits[i] : nullptr;
     }
-    castPacket(origin, lanes, max_range, out, false);
+    castPacket(origin, lanes, max_range, out, coherent);
   });
 }
 
@@ -139,6 +141,7 @@ namespace scanbench {
 
 RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                              float max_range) const {
+  rays_cast_.fetch_add(1, std::memory_order_relaxed);
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;

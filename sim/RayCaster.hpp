@@ -2,6 +2,7 @@
 /// Embree 3 ray caster over world meshes (one, or the tiles of a long world), casting pinhole
 /// images as 16-ray packets.
 #include <Eigen/Geometry>
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -36,9 +37,10 @@ class RayCaster {
   /// directions `directions` (row-major), with 4x4 pixel tiles as packets of 16, in parallel.
   void castImage(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
                  int width, int height, float max_range, std::vector<RayHit>& hits) const;
-  /// Casts rays of any directions from one origin, 16 at a time, in parallel.
+  /// Casts rays of any directions from one origin, 16 at a time, in parallel. `coherent`: each
+  /// 16 consecutive rays are close in direction (Embree traverses them as one packet).
   void castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
-                float max_range, std::vector<RayHit>& hits) const;
+                float max_range, std::vector<RayHit>& hits, bool coherent = false) const;
   /// Range of the first hit along one unit ray, 0 if none within max_range.
   float castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                 float max_range) const {
@@ -48,6 +50,9 @@ class RayCaster {
   RayHit castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                     float max_range) const;
 
+ /// Rays cast so far by this caster (all threads), for throughput figures.
+  std::uint64_t raysCast() const { return rays_cast_.load(std::memory_order_relaxed); }
+
  private:
   /// One packet of up to 16 rays (null lanes are off), their hits written through `out`.
   void castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
@@ -55,6 +60,7 @@ class RayCaster {
 
   RTCDeviceTy* device_ = nullptr;
   RTCSceneTy* scene_ = nullptr;
+  mutable std::atomic<std::uint64_t> rays_cast_{0};
   std::string error_;  ///< last message of Embree's error callback
   std::vector<const std::vector<std::uint16_t>*> materials_;  ///< per mesh, per triangle
 };

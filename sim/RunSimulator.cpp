@@ -1,5 +1,6 @@
 #include "sim/RunSimulator.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -59,7 +60,10 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   KinectV2Model sensor(o.sensor);
   RigCalibration calibration;
   calibration.cameras = railRigCameras(world.rail, o.rig, o.sensor.intrinsics);
-  TumDatasetWriter writer(dataset_dir, calibration);
+  if (o.sensor.color.enabled)
+    for (auto& c : calibration.cameras)
+      c.color = ColorCameraCalibration{o.sensor.color.intrinsics, o.sensor.color.T_depth_color()};
+  TumDatasetWriter writer(dataset_dir, calibration, o.output);
   double write_s = 0;
 
   const double end_x = world.rail.length_m - o.end_margin_m;
@@ -72,19 +76,28 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   int k_truth = 0;
   for (int k = 0;; ++k) {
     const double t_frame = o.settle_s + k / o.fps;
-    // The cart where each frequency of the frame is captured, and its ground truth at its
-    // fixed rate up to then (time only moves forward).
+    // The cart where each frequency of the frame is captured and where the color exposure
+    // opens and closes, and its ground truth at its fixed rate up to then (time only moves
+    // forward, so the instants are visited in order).
     std::array<Eigen::Isometry3d, 3> T_world_cart_at;
+    std::array<Eigen::Isometry3d, 2> T_world_cart_color;
+    std::vector<std::pair<double, Eigen::Isometry3d*>> instants;
     const auto offsets = sensor.captureOffsets();
-    for (int f = 0; f < 3; ++f) {
-      const double t_capture = t_frame + offsets[f];
+    for (int f = 0; f < 3; ++f) instants.push_back({t_frame + offsets[f], &T_world_cart_at[f]});
+    if (o.sensor.color.enabled) {
+      const auto exposure = sensor.colorExposure();
+      for (int e = 0; e < 2; ++e) instants.push_back({t_frame + exposure[e], &T_world_cart_color[e]});
+    }
+    std::stable_sort(instants.begin(), instants.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [t_capture, pose] : instants) {
       while (k_truth * dt_truth <= t_capture + 1e-9) {
         cart.advanceTo(k_truth * dt_truth);
         cart_truth.push_back({cart.time(), cart.T_world_cart()});
         ++k_truth;
       }
-      cart.advanceTo(t_capture);
-      T_world_cart_at[f] = cart.T_world_cart();
+      cart.advanceTo(std::max(t_capture, cart.time()));
+      *pose = cart.T_world_cart();
     }
     const Eigen::Isometry3d& T_world_cart = T_world_cart_at[0];
     const double station = world.rail.alignment.station(T_world_cart.translation());
@@ -100,8 +113,15 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       const std::array<Eigen::Isometry3d, 3> T_world_cam_at = {T_world_cart_at[0] * cam.T_cart_cam,
                                                                T_world_cart_at[1] * cam.T_cart_cam,
                                                                T_world_cart_at[2] * cam.T_cart_cam};
+      const std::uint64_t key = (std::uint64_t(k) << 8) | c;
       rig.frames.push_back(sensor.render(caster, world, T_world_cam_at, t_frame + cam.clock_offset_s,
-                                         static_cast<int>(c), o.noise_seed, (std::uint64_t(k) << 8) | c));
+                                         static_cast<int>(c), o.noise_seed, key));
+      if (o.sensor.color.enabled) {
+        Frame& f = rig.frames.back();
+        f.color = sensor.renderColor(caster, world, T_world_cart_color[0] * cam.T_cart_cam,
+                                     T_world_cart_color[1] * cam.T_cart_cam, o.noise_seed, key);
+        f.t_color = f.t + o.sensor.color.delay_ms * 1e-3;
+      }
     }
     for (std::size_t i = 0; i < world.defects.size(); ++i) {
       bool seen = false;

@@ -5,6 +5,7 @@
 #include <functional>
 #include <string>
 
+#include "core/TumDataset.hpp"
 #include "scenes/World.hpp"
 #include "sim/RailWorldWindow.hpp"
 #include "sim/KinectV2Model.hpp"
@@ -22,6 +23,7 @@ struct SimulationOptions {
   double end_margin_m = 0.6;       ///< stop when the cart is this close to the track's end
   std::uint64_t noise_seed = 1;
   double truth_rate_hz = 100.0;    ///< cart/groundtruth.txt rate
+  DatasetWriteOptions output;      ///< color format, EXR
   bool IsValid(std::string* error) const;
 };
 

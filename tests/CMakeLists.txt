@@ -5,6 +5,7 @@ add_executable(scanbench_tests
   ChangeDetectorTest.cpp
   CliTest.cpp
   DatasetTest.cpp
+  ColorCameraTest.cpp
   KinectV2ModelTest.cpp
   MetricsTest.cpp
   RailCartTest.cpp

@@ -84,17 +84,24 @@ TEST(KinectV2Model, SameSeedSameFrameOnAnyThreadCount) {
   const KinectV2Model sensor{KinectV2Options{}};
   const RigCalibration rig = testing::railRig(w);
   const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  Eigen::Isometry3d T_close = T;
+  T_close.translation() += T.linear().col(0) * 0.01;  // the color exposure sees 1 cm of motion
   Frame one, two;
+  cv::Mat color_one, color_two;
   {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
     one = sensor.render(caster, w, T, 0, 0, 42, 3);
+    color_one = sensor.renderColor(caster, w, T, T_close, 42, 3);
   }
   {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
     two = sensor.render(caster, w, T, 0, 0, 42, 3);
+    color_two = sensor.renderColor(caster, w, T, T_close, 42, 3);
   }
   EXPECT_EQ(cv::norm(one.depth_m, two.depth_m, cv::NORM_INF), 0.0);
-  EXPECT_EQ(cv::norm(one.bgr, two.bgr, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(color_one, color_two, cv::NORM_INF), 0.0);
+  EXPECT_EQ(color_one.cols, 1920);
+  EXPECT_EQ(color_one.rows, 1080);
   const Frame other = sensor.render(caster, w, T, 0, 0, 43, 3);
   EXPECT_GT(cv::norm(one.depth_m, other.depth_m, cv::NORM_INF), 0.0);  // the seed matters
   // The rig sees the rail: with one ray per pixel and no ToF, most pixels are valid at ~0.6 m.
