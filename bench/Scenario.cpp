@@ -322,6 +322,21 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   color.offset_m.x() = r.number("sensor.color_offset_x_m", color.offset_m.x(), -0.5, 0.5);
   color.offset_m.y() = r.number("sensor.color_offset_y_m", color.offset_m.y(), -0.5, 0.5);
   color.offset_m.z() = r.number("sensor.color_offset_z_m", color.offset_m.z(), -0.5, 0.5);
+  k.motion_replane_m = r.number("sensor.motion_replane_m", k.motion_replane_m, 0.0, 0.05);
+  k.bilateral_filter = r.get<bool>("sensor.bilateral_filter", k.bilateral_filter);
+  k.bilateral_sigma_m = r.number("sensor.bilateral_sigma_m", k.bilateral_sigma_m, 0.0, 0.1, true);
+  k.multipath = r.get<bool>("sensor.multipath", k.multipath);
+  k.multipath_samples = r.integer("sensor.multipath_samples", k.multipath_samples, 1, 64);
+  k.ambient_nir = r.number("sensor.ambient_nir", k.ambient_nir, 0.0, 1000.0);
+  k.range_offset_mm = r.number("sensor.range_offset_mm", k.range_offset_mm, -100.0, 100.0);
+  k.wiggling_amplitude_mm = r.number("sensor.wiggling_amplitude_mm", k.wiggling_amplitude_mm, 0.0, 100.0);
+  k.wiggling_period_m = r.number("sensor.wiggling_period_m", k.wiggling_period_m, 0.0, 20.0, true);
+  k.temperature_drift_mm = r.number("sensor.temperature_drift_mm", k.temperature_drift_mm, -100.0, 100.0);
+  k.warmup_tau_s = r.number("sensor.warmup_tau_s", k.warmup_tau_s, 0.0, 1e5, true);
+  k.powered_on_s = r.number("sensor.powered_on_s", k.powered_on_s, 0.0, 1e6);
+  sim.capture_offset_s = 1e-3 * r.number("cameras.capture_offset_ms", 0.0, -1000.0, 1000.0);
+  sim.clock_offset_s = 1e-3 * r.number("cameras.clock_offset_ms", 0.0, -1e6, 1e6);
+  sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 100.0);
   sim.output.exr = r.get<bool>("output.exr", sim.output.exr);
   sim.output.color_format = r.choice("output.color_format", sim.output.color_format, {"jpg", "png"});
 

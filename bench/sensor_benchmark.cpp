@@ -8,6 +8,8 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
+#include <functional>
+
 #include "scenes/RailWorld.hpp"
 #include "sim/KinectV2Model.hpp"
 #include "sim/RailRig.hpp"
@@ -73,10 +75,12 @@ void BM_CastDepthImage(benchmark::State& state) {
 }
 BENCHMARK(BM_CastDepthImage)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void renderDepth(benchmark::State& state, const std::string& model, bool moving) {
+void renderDepth(benchmark::State& state, const std::string& model, bool moving,
+                 const std::function<void(KinectV2Options&)>& effect = {}) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   KinectV2Options o;
   o.model = model;
+  if (effect) effect(o);
   const KinectV2Model sensor(o);
   const Scene& s = scene();
   const auto offsets = sensor.captureOffsets();
@@ -99,6 +103,25 @@ void BM_RenderGaussian(benchmark::State& state) { renderDepth(state, "gaussian",
 BENCHMARK(BM_RenderTofMoving)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderTofStill)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderGaussian)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// What each optional effect costs, on top of the moving ToF frame (2 threads).
+void BM_EffectBilateral(benchmark::State& state) {
+  renderDepth(state, "tof", true, [](KinectV2Options& o) { o.bilateral_filter = true; });
+}
+void BM_EffectMultipath2(benchmark::State& state) {
+  renderDepth(state, "tof", true, [](KinectV2Options& o) { o.multipath = true; });
+}
+void BM_EffectAmbientAndSystematic(benchmark::State& state) {
+  renderDepth(state, "tof", true, [](KinectV2Options& o) {
+    o.ambient_nir = 1.0;
+    o.range_offset_mm = 2;
+    o.wiggling_amplitude_mm = 2;
+    o.temperature_drift_mm = 3;
+  });
+}
+BENCHMARK(BM_EffectBilateral)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EffectMultipath2)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EffectAmbientAndSystematic)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_RenderColor(benchmark::State& state) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));

@@ -117,6 +117,13 @@ bool KinectV2Options::IsValid(std::string* error) const {
     if (error) *error = "model must be tof or gaussian";
     return false;
   }
+  if (!(bilateral_sigma_m > 0 && multipath_samples >= 1 && multipath_samples <= 64 && ambient_nir >= 0 &&
+        std::abs(range_offset_mm) <= 1000 && wiggling_amplitude_mm >= 0 && wiggling_period_m > 0 &&
+        std::abs(temperature_drift_mm) <= 1000 && warmup_tau_s > 0 && powered_on_s >= 0 && motion_replane_m >= 0)) {
+    if (error) *error = "effects: bilateral_sigma_m > 0, multipath_samples in [1, 64], ambient_nir >= 0, "
+                        "wiggling_amplitude_mm >= 0, wiggling_period_m > 0, warmup_tau_s > 0, powered_on_s >= 0";
+    return false;
+  }
   if (!(reference_nir > 0 && min_amplitude >= 0 && saturation_amplitude > min_amplitude &&
         specular_gain >= 0 && specular_exponent >= 1 && max_unwrap_residual_m > 0)) {
     if (error) *error = "ToF parameters: reference_nir > 0, 0 <= min_amplitude < saturation_amplitude, "
@@ -224,14 +231,14 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
-  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, frame.depth_m);
+  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, t, frame.depth_m);
   return frame;
 }
 
 
 void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                                    const std::array<Eigen::Isometry3d, 3>& T_world_cam,
-                                   const std::vector<RayHit>& hits, std::uint64_t frame_seed,
+                                   const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
                                    cv::Mat& depth_m) const {
   const auto& K = options_.intrinsics;
   const int W = K.width, H = K.height;
@@ -372,9 +379,77 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   edge_index.assign(static_cast<std::size_t>(W) * H, -1);
   for (std::size_t e = 0; e < edge_pixels.size(); ++e) edge_index[edge_pixels[e]] = static_cast<int>(e);
 
+  // Multipath: from each pixel's surface point, secondary rays (cosine-distributed about its
+  // normal) find the surfaces that light it indirectly; a surface the camera sees (and so the
+  // emitter beside it lights) adds a return of amplitude rho_p rho_q cos_q / |q - o|^2 / N
+  // over the path o -> q -> p -> o.
+  const int paths = options_.multipath ? options_.multipath_samples : 0;
+  thread_local std::vector<float> path_amplitude_tls, path_range_tls;
+  std::vector<float>& path_amplitude = path_amplitude_tls;
+  std::vector<float>& path_range = path_range_tls;
+  if (paths > 0) {
+    thread_local std::vector<Eigen::Vector3f> from_tls, towards_tls;
+    thread_local std::vector<RayHit> bounce_tls;
+    std::vector<Eigen::Vector3f>& from = from_tls;
+    std::vector<Eigen::Vector3f>& towards = towards_tls;
+    std::vector<RayHit>& bounce = bounce_tls;
+    const std::size_t n = std::size_t(W) * H * paths;
+    from.assign(n, origin);
+    towards.assign(n, Eigen::Vector3f::UnitZ());
+    tbb::parallel_for(0, H, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const int i = v * W + u;
+        const RayHit& h = hits[i];
+        if (h.range <= 0) continue;
+        const Eigen::Vector3f dir = R * rays_cam_[i];
+        Eigen::Vector3f nrm = h.normal.dot(dir) < 0 ? h.normal : Eigen::Vector3f(-h.normal);
+        const Eigen::Vector3f a = (std::abs(nrm.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY()).cross(nrm).normalized();
+        const Eigen::Vector3f b = nrm.cross(a);
+        const Eigen::Vector3f p = origin + h.range * dir + 1e-4f * nrm;
+        for (int s = 0; s < paths; ++s) {
+          const std::uint64_t key = splitmix64(frame_seed ^ 0x6d756c7469ULL ^ (std::uint64_t(i) * paths + s));
+          const float r = std::sqrt(float(uniform01(key))), phi = float(2 * M_PI * uniform01(splitmix64(key)));
+          const std::size_t j = std::size_t(i) * paths + s;
+          from[j] = p;
+          towards[j] = (r * std::cos(phi) * a + r * std::sin(phi) * b + std::sqrt(std::max(0.0f, 1 - r * r)) * nrm).normalized();
+        }
+      }
+    });
+    caster.castRays(from, towards, max_range, bounce);
+    path_amplitude.assign(n, 0.0f);
+    path_range.assign(n, 0.0f);
+    const Eigen::Isometry3f T_cam_world = T_world_cam[0].inverse().cast<float>();
+    tbb::parallel_for(0, H, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const int i = v * W + u;
+        if (hits[i].range <= 0) continue;
+        const float rho_p = world.materials[hits[i].material].nir_reflectivity;
+        for (int s = 0; s < paths; ++s) {
+          const std::size_t j = std::size_t(i) * paths + s;
+          const RayHit& q = bounce[j];
+          if (q.range <= 0) continue;
+          const Eigen::Vector3f qw = from[j] + q.range * towards[j];
+          const Eigen::Vector3f qc = T_cam_world * qw;
+          if (qc.z() <= 0.05f) continue;
+          const Eigen::Vector2d px = K.project(qc.cast<double>());
+          const int pu = int(std::lround(px.x())), pv = int(std::lround(px.y()));
+          const float dist = qc.norm();
+          if (pu < 0 || pv < 0 || pu >= W || pv >= H || std::abs(hits[pv * W + pu].range - dist) > 0.01f) continue;
+          const Eigen::Vector3f to_emitter = (origin - qw) / dist;
+          const float cos_q = std::abs(q.normal.dot(to_emitter));
+          path_amplitude[j] = rho_p * world.materials[q.material].nir_reflectivity * cos_q / (dist * dist) / float(paths);
+          path_range[j] = 0.5f * (dist + q.range + hits[i].range);
+        }
+      }
+    });
+  }
+
   double f2 = 0;
   for (double f : kKinectFrequencies) f2 += f * f;
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
+  const double systematic_m =
+      1e-3 * (options_.range_offset_mm +
+              options_.temperature_drift_mm * std::exp(-(options_.powered_on_s + std::max(0.0, t)) / options_.warmup_tau_s));
   thread_local cv::Mat decoded_tls;
   cv::Mat& decoded = decoded_tls;
   decoded.create(H, W, CV_32FC1);
@@ -415,8 +490,20 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         phase[k] = std::arg(S);
         magnitude[k] = std::abs(S);
       }
+      if (paths > 0) {  // the indirect returns join each frequency's sum
+        for (int k = 0; k < 3; ++k) {
+          std::complex<double> S = std::polar(magnitude[k], phase[k]);
+          for (int s = 0; s < paths; ++s) {
+            const std::size_t j = std::size_t(i) * paths + s;
+            if (path_amplitude[j] > 0) S += std::polar(double(path_amplitude[j]), tofPhase(path_range[j], kKinectFrequencies[k]));
+          }
+          phase[k] = std::arg(S);
+          magnitude[k] = std::abs(S);
+        }
+      }
+      const double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
       const double amplitude = std::min({magnitude[0], magnitude[1], magnitude[2]});
-      if (amplitude < options_.min_amplitude || amplitude_sum > options_.saturation_amplitude) continue;
+      if (amplitude < options_.min_amplitude || amplitude_sum + ambient > options_.saturation_amplitude) continue;
       if (cos_centre < cos_max) continue;
       // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
       // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
@@ -436,14 +523,45 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       }
       for (int k = 0; k < 3; ++k)
         if (options_.noise && magnitude[k] > 0)
-          phase[k] += sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] * normal[k];
+          phase[k] += sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] *
+                      std::sqrt(1.0 + ambient / magnitude[k]) * normal[k];
       const TofDecoded d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
       if (!d.valid) continue;
-      const double z = d.range_m * rays_cam_[i].z();
+      double range = d.range_m + systematic_m;
+      if (options_.wiggling_amplitude_mm > 0)
+        range += 1e-3 * options_.wiggling_amplitude_mm * std::sin(2 * M_PI * d.range_m / options_.wiggling_period_m);
+      const double z = range * rays_cam_[i].z();
       if (z < options_.min_range_m || z > options_.max_range_m) continue;
       out[u] = static_cast<float>(z);
     }
   });
+  // The driver's bilateral filter: each valid pixel becomes the weighted mean of its valid 3 x 3
+  // neighbours, weights exp(-d_px^2 / 2) exp(-dz^2 / (2 sigma^2)).
+  if (options_.bilateral_filter) {
+    thread_local cv::Mat smoothed_tls;
+    cv::Mat& smoothed = smoothed_tls;
+    decoded.copyTo(smoothed);
+    const float inv2s2 = float(1.0 / (2 * options_.bilateral_sigma_m * options_.bilateral_sigma_m));
+    tbb::parallel_for(0, H, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const float z = decoded.at<float>(v, u);
+        if (z <= 0) continue;
+        float sum = 0, weight = 0;
+        for (int dv = -1; dv <= 1; ++dv)
+          for (int du = -1; du <= 1; ++du) {
+            const int uu = u + du, vv = v + dv;
+            if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+            const float q = decoded.at<float>(vv, uu);
+            if (q <= 0) continue;
+            const float w = std::exp(-0.5f * float(du * du + dv * dv) - (q - z) * (q - z) * inv2s2);
+            sum += w * q;
+            weight += w;
+          }
+        smoothed.at<float>(v, u) = sum / weight;
+      }
+    });
+    std::swap(decoded, smoothed);
+  }
   // The driver's edge filter: at a jump in depth (the 3 x 3 neighbourhood spans more than
   // edge_jump_m), a pixel lying between its neighbours (some nearer, some farther by more than
   // 1 % or 5 mm) is a mixed return and is dropped. Steep but continuous surfaces stay.

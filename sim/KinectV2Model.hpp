@@ -79,6 +79,31 @@ struct KinectV2Options {
   /// edges); more, and each capture is cast anew. The plane's error is about shift^2 / (2 x
   /// radius of curvature): 0.1 mm for 3 mm on a 4 cm stone.
   double motion_replane_m = 0.003;
+
+  // Optional effects, all off by default (the noise above is calibrated on the device's output,
+  // which already holds whatever its driver filters).
+  /// The driver's bilateral filter on depth: 3 x 3, spatial sigma 1 pixel, range sigma below.
+  bool bilateral_filter = false;
+  double bilateral_sigma_m = 0.005;
+  /// Single-bounce multipath: light from the emitter reaching a pixel's surface by way of
+  /// another surface (concave corners: rail web and tie plate, spike and plate). Estimated by
+  /// `multipath_samples` cosine-distributed secondary rays per pixel; each adds its path's
+  /// phasor to the pixel's sum.
+  bool multipath = false;
+  int multipath_samples = 2;
+  /// Ambient near infrared (sunlight) as a return amplitude per unit reflectivity (the units of
+  /// the return amplitude, 1/m^2): adds shot noise (phase noise x sqrt(1 + ambient / return))
+  /// and counts towards saturation. 0: the enclosure keeps it dark.
+  double ambient_nir = 0.0;
+  /// Systematic range errors: a constant offset, the periodic "wiggling" error of the
+  /// modulation's harmonics (amplitude, period in range), and a temperature drift that decays
+  /// as the unit warms up (offset when cold, time constant, time since power-on at t = 0).
+  double range_offset_mm = 0.0;
+  double wiggling_amplitude_mm = 0.0;
+  double wiggling_period_m = 0.468;    ///< a quarter of the 80 MHz wrap, c / (8 x 80 MHz)
+  double temperature_drift_mm = 0.0;
+  double warmup_tau_s = 600.0;
+  double powered_on_s = 0.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -118,7 +143,7 @@ class KinectV2Model {
  private:
   /// The ToF depth image from the primary hits (and sub-rays at edges).
   void renderTofDepth(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam,
-                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, cv::Mat& depth_m) const;
+                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t, cv::Mat& depth_m) const;
 
   KinectV2Options options_;
   std::vector<Eigen::Vector3f> rays_cam_;  ///< unit pixel rays in the camera frame

@@ -61,7 +61,7 @@ RayCaster::~RayCaster() {
 }
 
 void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
-                           RayHit* const out[16], bool coherent) const {
+                           RayHit* const out[16], bool coherent, const Eigen::Vector3f* const origins[16]) const {
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -70,9 +70,10 @@ void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f*
   for (int k = 0; k < 16; ++k) {
     valid[k] = lanes[k] ? -1 : 0;
     const Eigen::Vector3f d = lanes[k] ? *lanes[k] : Eigen::Vector3f::UnitZ();
-    packet.ray.org_x[k] = origin.x();
-    packet.ray.org_y[k] = origin.y();
-    packet.ray.org_z[k] = origin.z();
+    const Eigen::Vector3f& o = origins && origins[k] ? *origins[k] : origin;
+    packet.ray.org_x[k] = o.x();
+    packet.ray.org_y[k] = o.y();
+    packet.ray.org_z[k] = o.z();
     packet.ray.dir_x[k] = d.x();
     packet.ray.dir_y[k] = d.y();
     packet.ray.dir_z[k] = d.z();
@@ -138,6 +139,27 @@ void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen:
 }  // namespace scanbench
 
 namespace scanbench {
+
+void RayCaster::castRays(const std::vector<Eigen::Vector3f>& origins,
+                         const std::vector<Eigen::Vector3f>& directions, float max_range,
+                         std::vector<RayHit>& hits) const {
+  if (origins.size() != directions.size()) throw std::invalid_argument("castRays: one origin per ray");
+  hits.assign(directions.size(), RayHit{});
+  rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
+  const int packets = static_cast<int>((directions.size() + 15) / 16);
+  tbb::parallel_for(0, packets, [&](int p) {
+    const Eigen::Vector3f* lanes[16];
+    const Eigen::Vector3f* from[16];
+    RayHit* out[16];
+    for (int k = 0; k < 16; ++k) {
+      const std::size_t i = std::size_t(p) * 16 + k;
+      lanes[k] = i < directions.size() ? &directions[i] : nullptr;
+      from[k] = i < directions.size() ? &origins[i] : nullptr;
+      out[k] = i < directions.size() ? &hits[i] : nullptr;
+    }
+    castPacket(Eigen::Vector3f::Zero(), lanes, max_range, out, false, from);
+  });
+}
 
 RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                              float max_range) const {

@@ -41,6 +41,9 @@ class RayCaster {
   /// 16 consecutive rays are close in direction (Embree traverses them as one packet).
   void castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
                 float max_range, std::vector<RayHit>& hits, bool coherent = false) const;
+  /// Casts rays each from its own origin (secondary rays), 16 at a time, in parallel.
+  void castRays(const std::vector<Eigen::Vector3f>& origins, const std::vector<Eigen::Vector3f>& directions,
+                float max_range, std::vector<RayHit>& hits) const;
   /// Range of the first hit along one unit ray, 0 if none within max_range.
   float castRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                 float max_range) const {
@@ -55,8 +58,9 @@ class RayCaster {
 
  private:
   /// One packet of up to 16 rays (null lanes are off), their hits written through `out`.
+  /// `origins`, if given, overrides `origin` lane by lane.
   void castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
-                  RayHit* const out[16], bool coherent) const;
+                  RayHit* const out[16], bool coherent, const Eigen::Vector3f* const origins[16] = nullptr) const;
 
   RTCDeviceTy* device_ = nullptr;
   RTCSceneTy* scene_ = nullptr;

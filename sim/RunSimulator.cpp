@@ -19,6 +19,11 @@ bool SimulationOptions::IsValid(std::string* error) const {
     if (error) *error = "fps must be in (0, 30] (Kinect v2 maximum)";
     return false;
   }
+  if (!(std::abs(capture_offset_s) <= 1.0 && std::abs(clock_offset_s) <= 1e6 && clock_jitter_s >= 0 &&
+        clock_jitter_s <= 0.1)) {
+    if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.1]";
+    return false;
+  }
   if (settle_s < 0 || end_margin_m < 0 || !(truth_rate_hz > 0)) {
     if (error) *error = "settle_s and end_margin_m must be >= 0, truth_rate_hz > 0";
     return false;
@@ -27,6 +32,19 @@ bool SimulationOptions::IsValid(std::string* error) const {
 }
 
 namespace {
+
+/// A standard normal deviate keyed by (seed, key): the same on every run and thread count.
+double standardNormal(std::uint64_t seed, std::uint64_t key) {
+  const auto mix = [](std::uint64_t x) {
+    x += 0x9e3779b97f4a7c15ULL;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+  };
+  const std::uint64_t h1 = mix(seed ^ mix(key)), h2 = mix(h1);
+  const double u1 = ((h1 >> 11) + 0.5) / 9007199254740992.0, u2 = ((h2 >> 11) + 0.5) / 9007199254740992.0;
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
 
 /// Whether the point is in the camera's image and working range and not occluded.
 bool observes(const RayCaster& caster, const KinectV2Options& sensor,
@@ -60,9 +78,12 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   KinectV2Model sensor(o.sensor);
   RigCalibration calibration;
   calibration.cameras = railRigCameras(world.rail, o.rig, o.sensor.intrinsics);
-  if (o.sensor.color.enabled)
-    for (auto& c : calibration.cameras)
-      c.color = ColorCameraCalibration{o.sensor.color.intrinsics, o.sensor.color.T_depth_color()};
+  for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
+    auto& cam = calibration.cameras[c];
+    if (o.sensor.color.enabled)
+      cam.color = ColorCameraCalibration{o.sensor.color.intrinsics, o.sensor.color.T_depth_color()};
+    cam.clock_offset_s = double(c) * o.clock_offset_s;
+  }
   TumDatasetWriter writer(dataset_dir, calibration, o.output);
   double write_s = 0;
 
@@ -76,17 +97,21 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   int k_truth = 0;
   for (int k = 0;; ++k) {
     const double t_frame = o.settle_s + k / o.fps;
-    // The cart where each frequency of the frame is captured and where the color exposure
-    // opens and closes, and its ground truth at its fixed rate up to then (time only moves
-    // forward, so the instants are visited in order).
-    std::array<Eigen::Isometry3d, 3> T_world_cart_at;
-    std::array<Eigen::Isometry3d, 2> T_world_cart_color;
+    // The cart where each camera captures each frequency of the frame and where its color
+    // exposure opens and closes (camera c triggers c x capture_offset_s after camera 0), and
+    // its ground truth at its fixed rate up to then (time only moves forward, so the instants
+    // are visited in order).
+    const std::size_t cameras = calibration.cameras.size();
+    std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cart_at(cameras);
+    std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cart_color(cameras);
     std::vector<std::pair<double, Eigen::Isometry3d*>> instants;
     const auto offsets = sensor.captureOffsets();
-    for (int f = 0; f < 3; ++f) instants.push_back({t_frame + offsets[f], &T_world_cart_at[f]});
-    if (o.sensor.color.enabled) {
-      const auto exposure = sensor.colorExposure();
-      for (int e = 0; e < 2; ++e) instants.push_back({t_frame + exposure[e], &T_world_cart_color[e]});
+    const auto exposure = sensor.colorExposure();
+    for (std::size_t c = 0; c < cameras; ++c) {
+      const double t_c = t_frame + double(c) * o.capture_offset_s;
+      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], &T_world_cart_at[c][f]});
+      if (o.sensor.color.enabled)
+        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], &T_world_cart_color[c][e]});
     }
     std::stable_sort(instants.begin(), instants.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -99,28 +124,30 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       cart.advanceTo(std::max(t_capture, cart.time()));
       *pose = cart.T_world_cart();
     }
-    const Eigen::Isometry3d& T_world_cart = T_world_cart_at[0];
-    const double station = world.rail.alignment.station(T_world_cart.translation());
+    const double station = world.rail.alignment.station(T_world_cart_at[0][0].translation());
     if (station > end_x) break;
     window.moveTo(station);
     const RayCaster& caster = window.caster();
     RigFrame rig;
     rig.index = k;
     std::vector<Eigen::Isometry3d> T_world_cam;
-    for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
+    for (std::size_t c = 0; c < cameras; ++c) {
       const auto& cam = calibration.cameras[c];
-      T_world_cam.push_back(T_world_cart * cam.T_cart_cam);
-      const std::array<Eigen::Isometry3d, 3> T_world_cam_at = {T_world_cart_at[0] * cam.T_cart_cam,
-                                                               T_world_cart_at[1] * cam.T_cart_cam,
-                                                               T_world_cart_at[2] * cam.T_cart_cam};
+      const auto& at = T_world_cart_at[c];
+      T_world_cam.push_back(at[0] * cam.T_cart_cam);
+      const std::array<Eigen::Isometry3d, 3> T_world_cam_at = {at[0] * cam.T_cart_cam, at[1] * cam.T_cart_cam,
+                                                               at[2] * cam.T_cart_cam};
       const std::uint64_t key = (std::uint64_t(k) << 8) | c;
-      rig.frames.push_back(sensor.render(caster, world, T_world_cam_at, t_frame + cam.clock_offset_s,
-                                         static_cast<int>(c), o.noise_seed, key));
+      // The camera's time stamp: its capture time on its own clock, with the host's jitter.
+      const double t_capture = t_frame + double(c) * o.capture_offset_s;
+      const double stamp = t_capture + cam.clock_offset_s + o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x6a6974ULL, key);
+      rig.frames.push_back(sensor.render(caster, world, T_world_cam_at, stamp, static_cast<int>(c), o.noise_seed, key));
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
-        f.color = sensor.renderColor(caster, world, T_world_cart_color[0] * cam.T_cart_cam,
-                                     T_world_cart_color[1] * cam.T_cart_cam, o.noise_seed, key);
-        f.t_color = f.t + o.sensor.color.delay_ms * 1e-3;
+        f.color = sensor.renderColor(caster, world, T_world_cart_color[c][0] * cam.T_cart_cam,
+                                     T_world_cart_color[c][1] * cam.T_cart_cam, o.noise_seed, key);
+        f.t_color = t_capture + cam.clock_offset_s + o.sensor.color.delay_ms * 1e-3 +
+                    o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key);
       }
     }
     for (std::size_t i = 0; i < world.defects.size(); ++i) {

@@ -19,6 +19,12 @@ struct SimulationOptions {
   RailCartOptions cart;
   RailRigOptions rig;
   double fps = 2.0;                ///< every camera's frame rate
+  /// Cameras are not triggered together: camera c captures c x capture_offset_s after camera
+  /// 0, its clock reads c x clock_offset_s ahead of the cart's (the rig's computers are
+  /// synchronised in software), and each time stamp carries the host's jitter (std).
+  double capture_offset_s = 0.0;
+  double clock_offset_s = 0.0;
+  double clock_jitter_s = 0.0;
   double settle_s = 2.0;           ///< recording starts once the cart is at speed
   double end_margin_m = 0.6;       ///< stop when the cart is this close to the track's end
   std::uint64_t noise_seed = 1;

@@ -152,6 +152,53 @@ defects:
   expectCleanFailure(runCli("run " + path + " --out " + dir + "/run"), dir + "/run", {path, "world.type"});
 }
 
+TEST(Cli, SimulatedDatasetCarriesClocksColorAndExr) {
+  const std::string dir = testing::tempDir("cli_clocks");
+  const std::string path = writeScenario(dir, "clocks.yaml", R"(seed: 3
+world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+cameras: {fps: 5, clock_offset_ms: 5, capture_offset_ms: 3, clock_jitter_ms: 0.5}
+sensor: {color_scale: 0.25, color_delay_ms: 8}
+output: {exr: true}
+)");
+  const std::string out = dir + "/ds";
+  const Outcome o = runCli("simulate " + path + " --out " + out);
+  ASSERT_EQ(o.code, 0) << o.output;
+  const TumDatasetReader reader(out);
+  const auto& cal = reader.calibration();
+  ASSERT_EQ(cal.cameras.size(), 2u);
+  ASSERT_TRUE(cal.cameras[1].color.has_value());
+  EXPECT_EQ(cal.cameras[1].color->intrinsics.width, 480);
+  EXPECT_NEAR(cal.cameras[1].clock_offset_s - cal.cameras[0].clock_offset_s, 0.005, 1e-12);
+  ASSERT_GT(reader.size(), 3u);
+  const auto stamps = [&](const std::string& file) {
+    std::vector<double> t;
+    std::ifstream in(out + "/" + file);
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && line[0] != '#') t.push_back(std::stod(line));
+    return t;
+  };
+  const auto d0 = stamps("cam0/depth.txt"), d1 = stamps("cam1/depth.txt"), c1 = stamps("cam1/rgb.txt");
+  ASSERT_EQ(d0.size(), d1.size());
+  ASSERT_EQ(c1.size(), d1.size());
+  double offset = 0, jitter = 0;
+  for (std::size_t i = 0; i < d0.size(); ++i) {
+    offset += (d1[i] - d0[i]) / d0.size();
+    jitter += std::pow(d1[i] - d0[i] - 0.008, 2) / d0.size();
+    EXPECT_NEAR(c1[i] - d1[i], 0.008, 0.003);  // color after depth, each with its own jitter
+  }
+  EXPECT_NEAR(offset, 0.008, 0.001);  // 3 ms later capture + 5 ms clock offset
+  EXPECT_GT(std::sqrt(jitter), 0.0002);  // two stamps' jitter: 0.7 ms expected
+  EXPECT_LT(std::sqrt(jitter), 0.0015);
+  // Color registered to depth by the reader; EXR frames with ground truth beside the PNGs.
+  const RigFrame f = reader.read(1);
+  EXPECT_EQ(f.frames[1].bgr.size(), f.frames[1].depth_m.size());
+  EXPECT_GT(cv::countNonZero(f.frames[1].bgr.reshape(1)), f.frames[1].bgr.total());
+  int exr = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out + "/cam0/exr")) exr += e.path().extension() == ".exr";
+  EXPECT_EQ(exr, int(d0.size()));
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4

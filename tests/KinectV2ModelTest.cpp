@@ -231,5 +231,107 @@ TEST(KinectV2Model, DepthErrorGrowsWithSpeedDuringCapture) {
   EXPECT_GT(errors[3], 0.003);
 }
 
+/// Mean and std of depth over the central 100 x 100 pixels (valid only), and the valid count.
+struct PatchStats {
+  double mean = 0, std = 0;
+  int valid = 0;
+};
+PatchStats centrePatch(const cv::Mat& depth, const cv::Mat* reference = nullptr) {
+  double sum = 0, sq = 0;
+  int n = 0;
+  for (int v = 162; v < 262; ++v)
+    for (int u = 206; u < 306; ++u) {
+      const float z = depth.at<float>(v, u);
+      if (z <= 0) continue;
+      const double d = reference ? z - reference->at<float>(v, u) : z;
+      sum += d, sq += d * d, ++n;
+    }
+  PatchStats s;
+  s.valid = n;
+  if (n == 0) return s;
+  s.mean = sum / n;
+  s.std = std::sqrt(std::max(0.0, sq / n - s.mean * s.mean));
+  return s;
+}
+
+TEST(KinectV2Model, OptionalEffectsDoWhatTheySay) {
+  const World w = plateWorld(1.0, 0.0);
+  const RayCaster caster(w.mesh);
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const auto depth = [&](const KinectV2Options& o, double t = 0) {
+    return KinectV2Model(o).render(caster, w, I, t, 0, 5, 5).depth_m;
+  };
+  KinectV2Options clean;
+  clean.noise = false;
+  const cv::Mat truth = depth(clean);
+  const PatchStats base = centrePatch(depth(KinectV2Options{}), &truth);
+  // The bilateral filter averages neighbours on one surface: noise falls (by about 2-3x).
+  KinectV2Options bilateral;
+  bilateral.bilateral_filter = true;
+  EXPECT_LT(centrePatch(depth(bilateral), &truth).std, 0.6 * base.std);
+  // Ambient light: shot noise grows by sqrt(1 + ambient / return). The plate's return at 1 m
+  // is 0.5 x 1 / 1^2 = 0.5; ambient 1.5 x reflectivity 0.5 = 0.75: x sqrt(2.5).
+  KinectV2Options sunny;
+  sunny.ambient_nir = 1.5;
+  EXPECT_NEAR(centrePatch(depth(sunny), &truth).std / base.std, std::sqrt(2.5), 0.08);
+  sunny.ambient_nir = 50;  // direct sun on a white plate: the pixels saturate
+  EXPECT_EQ(centrePatch(depth(sunny)).valid, 0);
+  // Systematic errors on the clean range (the patch's rays are within 8 deg of the axis, so
+  // a range error e shows as about e in depth).
+  KinectV2Options offset = clean;
+  offset.range_offset_mm = 5;
+  EXPECT_NEAR(centrePatch(depth(offset), &truth).mean, 0.005, 0.0001);
+  KinectV2Options warm = clean;
+  warm.temperature_drift_mm = 4;
+  warm.warmup_tau_s = 100;
+  EXPECT_NEAR(centrePatch(depth(warm, 0.0), &truth).mean, 0.004, 0.0001);
+  EXPECT_NEAR(centrePatch(depth(warm, 300.0), &truth).mean, 0.004 * std::exp(-3.0), 0.0001);
+  KinectV2Options wiggle = clean;
+  wiggle.wiggling_amplitude_mm = 3;
+  const PatchStats wiggled = centrePatch(depth(wiggle), &truth);
+  EXPECT_NEAR(wiggled.mean, 0.003 * std::sin(2 * M_PI * 1.0 / wiggle.wiggling_period_m), 0.0003);
+  // Multipath: a flat plate lights nothing else; it changes nothing there.
+  KinectV2Options multipath = clean;
+  multipath.multipath = true;
+  EXPECT_EQ(cv::norm(depth(multipath), truth, cv::NORM_INF), 0.0);
+}
+
+TEST(KinectV2Model, MultipathPushesDepthAwayWhereAnotherSurfaceLightsIt) {
+  // A white wall at z = 1 m and a white floor 15 cm below the optical axis meeting it at a right
+  // angle: the floor, lit strongly near the camera, lights the wall too, over longer paths, so
+  // the wall's mixed return reads farther. Without the floor (the plate test above) multipath
+  // changes nothing.
+  World w;
+  w.materials = {Material{"white", {0.8f, 0.8f, 0.8f}, 0.9f, 0.0f}};
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0, 0, 1.0);
+  addBox(w.mesh, T, {2.0, 2.0, 0.001}, 0);
+  T.translation() = Eigen::Vector3d(0, 0.15, 0.5);
+  addBox(w.mesh, T, {2.0, 0.001, 0.5}, 0);
+  const RayCaster caster(w.mesh);
+  KinectV2Options clean;
+  clean.noise = false;
+  clean.edge_filter = false;
+  KinectV2Options multipath = clean;
+  multipath.multipath = true;
+  multipath.multipath_samples = 16;
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const cv::Mat direct = KinectV2Model(clean).render(caster, w, I, 0, 0, 1, 1).depth_m;
+  const cv::Mat bounced = KinectV2Model(multipath).render(caster, w, I, 0, 0, 1, 1).depth_m;
+  double sum = 0;
+  int n = 0, farther = 0;
+  for (int v = 0; v < 424; ++v)
+    for (int u = 200; u < 312; ++u) {
+      const float a = direct.at<float>(v, u), b = bounced.at<float>(v, u);
+      if (a < 0.99f || b <= 0) continue;  // wall pixels only
+      const double y = clean.intrinsics.unproject(u, v, a).y();
+      if (y < -0.10 || y > 0.14) continue;
+      sum += b - a, ++n, farther += b > a;
+    }
+  ASSERT_GT(n, 1000);
+  EXPECT_GT(sum / n, 0.002);     // millimetres to centimetres, as ToF cameras show in corners
+  EXPECT_GT(farther, 0.95 * n);  // a longer path only ever pulls the phase later
+}
+
 }  // namespace
 }  // namespace scanbench
