@@ -334,6 +334,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.temperature_drift_mm = r.number("sensor.temperature_drift_mm", k.temperature_drift_mm, -100.0, 100.0);
   k.warmup_tau_s = r.number("sensor.warmup_tau_s", k.warmup_tau_s, 0.0, 1e5, true);
   k.powered_on_s = r.number("sensor.powered_on_s", k.powered_on_s, 0.0, 1e6);
+  k.interference = r.get<bool>("sensor.interference", k.interference);
+  k.interference_coherence = r.number("sensor.interference_coherence", k.interference_coherence, 0.0, 1.0);
   sim.capture_offset_s = 1e-3 * r.number("cameras.capture_offset_ms", 0.0, -1000.0, 1000.0);
   sim.clock_offset_s = 1e-3 * r.number("cameras.clock_offset_ms", 0.0, -1e6, 1e6);
   sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 100.0);

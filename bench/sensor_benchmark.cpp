@@ -76,7 +76,8 @@ void BM_CastDepthImage(benchmark::State& state) {
 BENCHMARK(BM_CastDepthImage)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void renderDepth(benchmark::State& state, const std::string& model, bool moving,
-                 const std::function<void(KinectV2Options&)>& effect = {}) {
+                 const std::function<void(KinectV2Options&)>& effect = {},
+                 const std::vector<Eigen::Vector3d>& others = {}) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   KinectV2Options o;
   o.model = model;
@@ -90,7 +91,7 @@ void renderDepth(benchmark::State& state, const std::string& model, bool moving,
   int valid = 0;
   const std::uint64_t rays_before = s.caster->raysCast();
   for (auto _ : state) {
-    const Frame f = sensor.render(*s.caster, s.world, at, 0.0, 0, 1, ++key);
+    const Frame f = sensor.render(*s.caster, s.world, at, 0.0, 0, 1, ++key, others);
     valid = cv::countNonZero(f.depth_m);
     benchmark::DoNotOptimize(valid);
   }
@@ -119,6 +120,12 @@ void BM_EffectAmbientAndSystematic(benchmark::State& state) {
     o.temperature_drift_mm = 3;
   });
 }
+void BM_EffectInterference(benchmark::State& state) {
+  // The rig's other camera, beside this one.
+  const Eigen::Vector3d other = scene().T_world_cam.translation() + Eigen::Vector3d(0, 1.0, 0);
+  renderDepth(state, "tof", true, [](KinectV2Options& o) { o.interference = true; }, {other});
+}
+BENCHMARK(BM_EffectInterference)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EffectBilateral)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EffectMultipath2)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EffectAmbientAndSystematic)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -31,12 +31,16 @@ std::vector<char> encodeDepthExr(const Frame& frame) {
   for (int i = 0; i < W * H; ++i)
     valid.at<std::uint16_t>(i) = half(z.at<float>(i) > 0 ? 1.0f : 0.0f).bits();
   add("valid", Imf::HALF, valid, sizeof(std::uint16_t));
-  cv::Mat material;
+  cv::Mat material, defect;
   if (!frame.depth_true_m.empty()) add("Z_true", Imf::FLOAT, frame.depth_true_m, sizeof(float));
   if (!frame.amplitude.empty()) add("amplitude", Imf::FLOAT, frame.amplitude, sizeof(float));
   if (!frame.material.empty()) {
     frame.material.convertTo(material, CV_32S);  // UINT channel: 32-bit
     add("material", Imf::UINT, material, sizeof(std::uint32_t));
+  }
+  if (!frame.defect.empty()) {
+    frame.defect.convertTo(defect, CV_32S);
+    add("defect", Imf::UINT, defect, sizeof(std::uint32_t));
   }
   Imf::StdOSStream stream;
   {
@@ -56,7 +60,7 @@ cv::Mat readDepthExrChannel(const std::string& path, const std::string& channel)
     const int W = dw.max.x - dw.min.x + 1, H = dw.max.y - dw.min.y + 1;
     if (!file.header().channels().findChannel(channel))
       throw InputError(path + ": EXR has no '" + channel + "' channel");
-    const bool material = channel == "material";
+    const bool material = channel == "material" || channel == "defect";
     cv::Mat out(H, W, material ? CV_32S : CV_32FC1);
     const std::size_t bytes = 4;
     char* base = reinterpret_cast<char*>(out.data) - (std::ptrdiff_t(dw.min.x) + std::ptrdiff_t(dw.min.y) * W) * bytes;

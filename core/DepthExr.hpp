@@ -6,7 +6,8 @@
 ///   Z_true    FLOAT  depth of the first surface on the pixel's centre ray, m (0 = none)
 ///   amplitude FLOAT  the return's amplitude (reflectivity x cos(incidence) / range^2, 1/m^2)
 ///   material  UINT   id of the material hit (world.json's materials; 65535 = none)
-/// The last three are written when the frame carries them.
+///   defect    UINT   the defect hit: its id in truth/defects.json + 1 (0 = none)
+/// The last four are written when the frame carries them.
 #include <string>
 #include <vector>
 
@@ -19,7 +20,8 @@ std::vector<char> encodeDepthExr(const Frame& frame);
 /// Reads the Z channel of an EXR depth frame (CV_32FC1 metres); throws InputError naming the
 /// file when it is missing, corrupt or has no Z channel.
 cv::Mat readDepthExr(const std::string& path);
-/// Reads one channel ("Z", "Z_true", "amplitude", "valid" as CV_32FC1; "material" as CV_16UC1).
+/// Reads one channel ("Z", "Z_true", "amplitude", "valid" as CV_32FC1; "material", "defect" as
+/// CV_16UC1).
 cv::Mat readDepthExrChannel(const std::string& path, const std::string& channel);
 
 }  // namespace scanbench

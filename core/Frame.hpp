@@ -17,10 +17,12 @@ struct Frame {
   double t_color = 0.0;
   /// Simulation only, for the EXR ground truth: the depth of the first surface along each
   /// pixel's centre ray (CV_32FC1, 0 = none), the return amplitude (CV_32FC1, 1/m^2 at unit
-  /// reflectivity) and the material id of the surface hit (CV_16UC1, 65535 = none).
+  /// reflectivity), the material id of the surface hit (CV_16UC1, 65535 = none) and the
+  /// defect hit (CV_16UC1: the id in truth/defects.json + 1; 0 = none).
   cv::Mat depth_true_m;
   cv::Mat amplitude;
   cv::Mat material;
+  cv::Mat defect;
 };
 
 /// The frames of all cameras of the rig taken at one tick.

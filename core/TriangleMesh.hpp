@@ -1,5 +1,6 @@
 #pragma once
-/// Indexed triangle mesh with one material id per triangle.
+/// Indexed triangle mesh with one material id per triangle, and one object id per triangle
+/// (0: background; a world's defect d has id d + 1, so its pixels can be labelled).
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
@@ -10,6 +11,7 @@ struct TriangleMesh {
   std::vector<Eigen::Vector3f> vertices;
   std::vector<Eigen::Vector3i> triangles;
   std::vector<std::uint16_t> materials;  ///< (triangles.size())
+  std::vector<std::uint16_t> objects;    ///< (triangles.size())
 
   std::size_t addVertex(const Eigen::Vector3d& p) {
     vertices.push_back(p.cast<float>());
@@ -18,6 +20,11 @@ struct TriangleMesh {
   void addTriangle(std::size_t a, std::size_t b, std::size_t c, std::uint16_t material) {
     triangles.emplace_back(int(a), int(b), int(c));
     materials.push_back(material);
+    objects.push_back(0);
+  }
+  /// Marks the triangles from `first` on as object `id`.
+  void markObject(std::size_t first, std::uint16_t id) {
+    for (std::size_t t = first; t < objects.size(); ++t) objects[t] = id;
   }
   void addQuad(std::size_t a, std::size_t b, std::size_t c, std::size_t d, std::uint16_t material) {
     addTriangle(a, b, c, material);
@@ -30,6 +37,7 @@ struct TriangleMesh {
     for (const auto& v : other.vertices) vertices.push_back((T * v.cast<double>()).cast<float>());
     for (const auto& t : other.triangles) triangles.push_back(t + Eigen::Vector3i::Constant(base));
     materials.insert(materials.end(), other.materials.begin(), other.materials.end());
+    objects.insert(objects.end(), other.objects.begin(), other.objects.end());
   }
 };
 

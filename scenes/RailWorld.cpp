@@ -464,6 +464,7 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
           world.defects.push_back(d);
           continue;
         }
+        const std::size_t first_triangle = part.triangles.size();
         const double shank_top = head_bottom + 0.002;
         const double shank_bottom = seat.z0 - kShankDepth + raise;
         Eigen::Isometry3d T_shank = Eigen::Isometry3d::Identity();
@@ -481,6 +482,7 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
           d.tie = static_cast<int>(t);
           d.rail = r;
           d.spike = s;
+          part.markObject(first_triangle, static_cast<std::uint16_t>(d.id + 1));
           world.defects.push_back(d);
         }
       }
@@ -497,7 +499,7 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translate(Eigen::Vector3d(x, y, ground + 0.3 * size));
       TriangleMesh& part = in(x) ? mesh : scratch;
-      const std::size_t first_vertex = part.vertices.size();
+      const std::size_t first_vertex = part.vertices.size(), first_triangle = part.triangles.size();
       addStone(part, T, size, object_rng, kForeignObject);
       Eigen::Vector3f top = part.vertices[first_vertex];
       for (std::size_t i = first_vertex; i < part.vertices.size(); ++i)
@@ -509,6 +511,7 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
       d.height_mm = (d.position.z() - ground) * 1e3;
       d.rail = rail;
       d.kind = where;
+      part.markObject(first_triangle, static_cast<std::uint16_t>(d.id + 1));
       world.defects.push_back(d);
     };
     for (const auto& obj : o.railhead_objects)
@@ -528,7 +531,10 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
       TrueDefect d;
       d.id = static_cast<int>(world.defects.size());
       d.type = "vegetation";
-      d.position = addTuft(in(v.x_m) ? mesh : scratch, root, v.height_mm * 1e-3, 40, grass);
+      TriangleMesh& part = in(v.x_m) ? mesh : scratch;
+      const std::size_t first_triangle = part.triangles.size();
+      d.position = addTuft(part, root, v.height_mm * 1e-3, 40, grass);
+      part.markObject(first_triangle, static_cast<std::uint16_t>(d.id + 1));
       d.height_mm = (d.position.z() - root.z()) * 1e3;
       world.defects.push_back(d);
     }

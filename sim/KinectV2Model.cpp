@@ -117,6 +117,10 @@ bool KinectV2Options::IsValid(std::string* error) const {
     if (error) *error = "model must be tof or gaussian";
     return false;
   }
+  if (!(interference_coherence >= 0 && interference_coherence <= 1)) {
+    if (error) *error = "interference_coherence must be in [0, 1]";
+    return false;
+  }
   if (!(bilateral_sigma_m > 0 && multipath_samples >= 1 && multipath_samples <= 64 && ambient_nir >= 0 &&
         std::abs(range_offset_mm) <= 1000 && wiggling_amplitude_mm >= 0 && wiggling_period_m > 0 &&
         std::abs(temperature_drift_mm) <= 1000 && warmup_tau_s > 0 && powered_on_s >= 0 && motion_replane_m >= 0)) {
@@ -182,7 +186,8 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
 
 Frame KinectV2Model::render(const RayCaster& caster, const World& world,
                             const std::array<Eigen::Isometry3d, 3>& T_world_cam_at, double t, int camera,
-                            std::uint64_t noise_seed, std::uint64_t frame_key) const {
+                            std::uint64_t noise_seed, std::uint64_t frame_key,
+                            const std::vector<Eigen::Vector3d>& other_emitters) const {
   const Eigen::Isometry3d& T_world_cam = T_world_cam_at[0];
   const auto& K = options_.intrinsics;
   const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
@@ -204,6 +209,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
   frame.depth_true_m = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
   frame.amplitude = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(0));
   frame.material = cv::Mat(K.height, K.width, CV_16UC1, cv::Scalar(65535));
+  frame.defect = cv::Mat(K.height, K.width, CV_16UC1, cv::Scalar(0));
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
   const bool tof = options_.model == "tof";
   const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key));
@@ -212,6 +218,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
     float* depth_true = frame.depth_true_m.ptr<float>(v);
     float* amplitude = frame.amplitude.ptr<float>(v);
     std::uint16_t* material = frame.material.ptr<std::uint16_t>(v);
+    std::uint16_t* defect = frame.defect.ptr<std::uint16_t>(v);
     for (int u = 0; u < K.width; ++u) {
       const int i = v * K.width + u;
       const RayHit& h = hits[i];
@@ -221,6 +228,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth_true[u] = static_cast<float>(z);
       amplitude[u] = static_cast<float>(returnAmplitude(options_, world.materials[h.material], h.range, cos_inc));
       material[u] = h.material;
+      defect[u] = h.object;
       if (tof) continue;  // decoded below from the pixel's phasors
       if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
       double z_meas = z;
@@ -231,7 +239,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
-  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, t, frame.depth_m);
+  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, t, other_emitters, frame.depth_m);
   return frame;
 }
 
@@ -239,7 +247,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
 void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                                    const std::array<Eigen::Isometry3d, 3>& T_world_cam,
                                    const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
-                                   cv::Mat& depth_m) const {
+                                   const std::vector<Eigen::Vector3d>& other_emitters, cv::Mat& depth_m) const {
   const auto& K = options_.intrinsics;
   const int W = K.width, H = K.height;
   const Eigen::Matrix3f R = T_world_cam[0].linear().cast<float>();
@@ -444,6 +452,50 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     });
   }
 
+  // Interference: the amplitude each pixel's surface receives from the other units' emitters
+  // (a shadow ray tells whether an emitter sees it), and one random phase per frame, unit and
+  // frequency for the unlocked modulation.
+  thread_local std::vector<float> foreign_tls;
+  std::vector<float>& foreign = foreign_tls;
+  const bool interfering = options_.interference && !other_emitters.empty();
+  std::array<std::complex<double>, 3> foreign_phase{};
+  if (interfering) {
+    foreign.assign(std::size_t(W) * H, 0.0f);
+    for (const Eigen::Vector3d& emitter : other_emitters) {
+      const Eigen::Vector3f e = emitter.cast<float>();
+      thread_local std::vector<Eigen::Vector3f> from_tls, towards_tls;
+      thread_local std::vector<RayHit> blocked_tls;
+      std::vector<Eigen::Vector3f>& from = from_tls;
+      std::vector<Eigen::Vector3f>& towards = towards_tls;
+      std::vector<RayHit>& blocked = blocked_tls;
+      from.assign(std::size_t(W) * H, e);
+      towards.assign(std::size_t(W) * H, Eigen::Vector3f::UnitZ());
+      tbb::parallel_for(0, H, [&](int v) {
+        for (int u = 0; u < W; ++u) {
+          const int i = v * W + u;
+          if (hits[i].range <= 0) continue;
+          const Eigen::Vector3f p = origin + hits[i].range * (R * rays_cam_[i]);
+          towards[i] = (p - e).normalized();
+        }
+      });
+      caster.castRays(from, towards, max_range * 2, blocked);
+      tbb::parallel_for(0, H, [&](int v) {
+        for (int u = 0; u < W; ++u) {
+          const int i = v * W + u;
+          if (hits[i].range <= 0) continue;
+          const Eigen::Vector3f p = origin + hits[i].range * (R * rays_cam_[i]);
+          const float distance = (p - e).norm();
+          if (blocked[i].range <= 0 || std::abs(blocked[i].range - distance) > 0.005f) continue;  // in its shadow
+          const float cos_e = std::abs(hits[i].normal.dot(towards[i]));
+          foreign[i] += world.materials[hits[i].material].nir_reflectivity * cos_e / (distance * distance);
+        }
+      });
+    }
+    for (int k = 0; k < 3; ++k)
+      foreign_phase[k] = std::polar(options_.interference_coherence,
+                                    2 * M_PI * uniform01(splitmix64(frame_seed ^ 0x696e7466ULL ^ std::uint64_t(k))));
+  }
+
   double f2 = 0;
   for (double f : kKinectFrequencies) f2 += f * f;
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
@@ -501,7 +553,15 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           magnitude[k] = std::abs(S);
         }
       }
-      const double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
+      double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
+      if (interfering && foreign[i] > 0) {
+        ambient += foreign[i];
+        for (int k = 0; k < 3; ++k) {
+          const std::complex<double> S = std::polar(magnitude[k], phase[k]) + double(foreign[i]) * foreign_phase[k];
+          phase[k] = std::arg(S);
+          magnitude[k] = std::abs(S);
+        }
+      }
       const double amplitude = std::min({magnitude[0], magnitude[1], magnitude[2]});
       if (amplitude < options_.min_amplitude || amplitude_sum + ambient > options_.saturation_amplitude) continue;
       if (cos_centre < cos_max) continue;

@@ -104,6 +104,13 @@ struct KinectV2Options {
   double temperature_drift_mm = 0.0;
   double warmup_tau_s = 600.0;
   double powered_on_s = 0.0;
+  /// Interference between units: another unit's emitter lights the surfaces too (if it sees
+  /// them): its light adds shot noise like ambient light, and, as the units' clocks are not
+  /// locked, a phasor at a random phase per frame and frequency, reduced by
+  /// `interference_coherence` (how little the beat between the units' modulation averages out
+  /// over an exposure).
+  bool interference = false;
+  double interference_coherence = 0.1;
   bool IsValid(std::string* error) const;
 };
 
@@ -121,8 +128,10 @@ class KinectV2Model {
   /// The same with the camera where it was at each frequency's capture (the raw frames of one
   /// depth frame are taken over `subframe_interval_ms` apiece, see captureTimes): motion during
   /// capture. The Gaussian model uses the first.
+  /// `other_emitters`: where the other units' emitters are (world), for `interference`.
   Frame render(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam_at,
-               double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key) const;
+               double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key,
+               const std::vector<Eigen::Vector3d>& other_emitters = {}) const;
   /// Offsets (s) of the three frequencies' captures from the frame's time stamp.
   std::array<double, 3> captureOffsets() const {
     return {0.0, options_.subframe_interval_ms * 1e-3, 2 * options_.subframe_interval_ms * 1e-3};
@@ -143,7 +152,8 @@ class KinectV2Model {
  private:
   /// The ToF depth image from the primary hits (and sub-rays at edges).
   void renderTofDepth(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam,
-                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t, cv::Mat& depth_m) const;
+                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
+                      const std::vector<Eigen::Vector3d>& other_emitters, cv::Mat& depth_m) const;
 
   KinectV2Options options_;
   std::vector<Eigen::Vector3f> rays_cam_;  ///< unit pixel rays in the camera frame

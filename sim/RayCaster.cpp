@@ -31,6 +31,7 @@ RayCaster::RayCaster(const std::vector<const TriangleMesh*>& meshes) {
   for (const TriangleMesh* mesh : meshes) {
     if (mesh->triangles.empty()) {  // nothing to attach; the ids of the others stay their index
       materials_.push_back(&mesh->materials);
+      objects_.push_back(nullptr);
       continue;
     }
     RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -49,6 +50,7 @@ RayCaster::RayCaster(const std::vector<const TriangleMesh*>& meshes) {
     rtcAttachGeometryByID(scene_, geom, static_cast<unsigned>(materials_.size()));
     rtcReleaseGeometry(geom);
     materials_.push_back(&mesh->materials);
+    objects_.push_back(mesh->objects.size() == mesh->triangles.size() ? &mesh->objects : nullptr);
   }
   rtcCommitScene(scene_);
   if (rtcGetDeviceError(device_) != RTC_ERROR_NONE || !error_.empty())
@@ -95,6 +97,7 @@ void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f*
     h.triangle = packet.hit.primID[k];
     h.mesh = packet.hit.geomID[k];
     h.material = (*materials_[h.mesh])[h.triangle];
+    h.object = objects_[h.mesh] ? (*objects_[h.mesh])[h.triangle] : 0;
   }
 }
 
@@ -189,6 +192,7 @@ RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3
   hit.triangle = rh.hit.primID;
   hit.mesh = rh.hit.geomID;
   hit.material = (*materials_[hit.mesh])[hit.triangle];
+  hit.object = objects_[hit.mesh] ? (*objects_[hit.mesh])[hit.triangle] : 0;
   return hit;
 }
 

@@ -20,6 +20,7 @@ struct RayHit {
   unsigned triangle = 0;               ///< within its mesh
   unsigned mesh = 0;                   ///< which of the caster's meshes
   std::uint16_t material = 0;          ///< the triangle's material id
+  std::uint16_t object = 0;            ///< the triangle's object id (a defect's id + 1; 0 none)
 };
 
 class RayCaster {
@@ -67,6 +68,7 @@ class RayCaster {
   mutable std::atomic<std::uint64_t> rays_cast_{0};
   std::string error_;  ///< last message of Embree's error callback
   std::vector<const std::vector<std::uint16_t>*> materials_;  ///< per mesh, per triangle
+  std::vector<const std::vector<std::uint16_t>*> objects_;    ///< per mesh, per triangle (null: none)
 };
 
 }  // namespace scanbench

@@ -141,7 +141,12 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       // The camera's time stamp: its capture time on its own clock, with the host's jitter.
       const double t_capture = t_frame + double(c) * o.capture_offset_s;
       const double stamp = t_capture + cam.clock_offset_s + o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x6a6974ULL, key);
-      rig.frames.push_back(sensor.render(caster, world, T_world_cam_at, stamp, static_cast<int>(c), o.noise_seed, key));
+      std::vector<Eigen::Vector3d> others;  // the other units' emitters, for interference
+      if (o.sensor.interference)
+        for (std::size_t c2 = 0; c2 < cameras; ++c2)
+          if (c2 != c) others.push_back((T_world_cart_at[c2][0] * calibration.cameras[c2].T_cart_cam).translation());
+      rig.frames.push_back(
+          sensor.render(caster, world, T_world_cam_at, stamp, static_cast<int>(c), o.noise_seed, key, others));
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
         f.color = sensor.renderColor(caster, world, T_world_cart_color[c][0] * cam.T_cart_cam,

@@ -186,6 +186,7 @@ TEST(DepthExr, ChannelsRoundTripAndCorruptFilesAreNamed) {
   const cv::Mat material = readDepthExrChannel(dir + "/f.exr", "material");
   EXPECT_EQ(cv::norm(material, f.material, cv::NORM_INF), 0.0);
   EXPECT_EQ(material.at<std::uint16_t>(212, 256), 2);  // the box, in the middle of the image
+  EXPECT_EQ(cv::norm(readDepthExrChannel(dir + "/f.exr", "defect"), f.defect, cv::NORM_INF), 0.0);
   std::ofstream(dir + "/cut.exr", std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() / 2));
   try {
     readDepthExr(dir + "/cut.exr");
@@ -193,6 +194,31 @@ TEST(DepthExr, ChannelsRoundTripAndCorruptFilesAreNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("cut.exr"), std::string::npos) << e.what();
   }
+}
+
+TEST(DepthExr, DefectPixelsCarryTheirTruthId) {
+  RailWorldOptions o = testing::tinyTrack();
+  o.raised_spikes = {{2, 0, 0, 15.0}};  // tie 2, left rail, gauge side
+  o.railhead_objects = {{1.0, 1, 30.0}};
+  const World w = buildRailWorld(o);
+  ASSERT_EQ(w.defects.size(), 2u);
+  const RayCaster caster(w.mesh);
+  const KinectV2Model sensor{KinectV2Options{}};
+  const RigCalibration rig = testing::railRig(w);
+  std::array<int, 3> count{};
+  for (int c = 0; c < 2; ++c) {
+    const Frame f = sensor.render(caster, w, testing::cartAt(w, w.defects[c].position.x()) * rig.cameras[c].T_cart_cam,
+                                  0, c, 1, 1);
+    for (int i = 0; i < int(f.defect.total()); ++i) {
+      const int id = f.defect.at<std::uint16_t>(i);
+      ASSERT_LE(id, 2);
+      ++count[id];
+    }
+  }
+  // Each defect in view of the camera on its rail covers pixels labelled with its id + 1.
+  EXPECT_GT(count[1], 30);
+  EXPECT_GT(count[2], 30);
+  EXPECT_GT(count[0], 400000);
 }
 
 }  // namespace

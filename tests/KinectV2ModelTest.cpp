@@ -290,6 +290,19 @@ TEST(KinectV2Model, OptionalEffectsDoWhatTheySay) {
   wiggle.wiggling_amplitude_mm = 3;
   const PatchStats wiggled = centrePatch(depth(wiggle), &truth);
   EXPECT_NEAR(wiggled.mean, 0.003 * std::sin(2 * M_PI * 1.0 / wiggle.wiggling_period_m), 0.0003);
+  // Interference: a second unit 30 cm beside this one lights the plate as brightly as this
+  // one does: its light's shot noise (x sqrt(1 + ~1)) and an unlocked phasor (a bias).
+  KinectV2Options interfering;
+  interfering.interference = true;
+  const std::vector<Eigen::Vector3d> other = {Eigen::Vector3d(0.3, 0, 0)};
+  const PatchStats disturbed = centrePatch(
+      KinectV2Model(interfering).render(caster, w, {I, I, I}, 0, 0, 5, 5, other).depth_m, &truth);
+  EXPECT_GT(disturbed.std, 1.25 * base.std);
+  EXPECT_LT(disturbed.std, 1.6 * base.std);
+  KinectV2Options alone = interfering;
+  alone.interference = false;  // switched off, the other unit changes nothing
+  EXPECT_EQ(cv::norm(KinectV2Model(alone).render(caster, w, {I, I, I}, 0, 0, 5, 5, other).depth_m,
+                     depth(KinectV2Options{}), cv::NORM_INF), 0.0);
   // Multipath: a flat plate lights nothing else; it changes nothing there.
   KinectV2Options multipath = clean;
   multipath.multipath = true;

@@ -34,6 +34,31 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
 
+TEST(Scenario, SensorLensColorAndEffectKeys) {
+  const std::string path = scenarioFile("sensor", "seed: 3\n");
+  const Scenario d = loadScenario(path);
+  EXPECT_DOUBLE_EQ(d.simulation.sensor.intrinsics.k2, -0.26819);  // the factory lens by default
+  EXPECT_EQ(d.simulation.sensor.color.intrinsics.width, 1920);
+  const Scenario sc = loadScenario(path, {"sensor.color_scale=0.5", "sensor.k1=0", "sensor.k2=0", "sensor.k3=0",
+                                          "sensor.multipath=true", "cameras.clock_jitter_ms=1", "output.exr=true"});
+  EXPECT_EQ(sc.simulation.sensor.color.intrinsics.width, 960);
+  EXPECT_EQ(sc.simulation.sensor.color.intrinsics.height, 540);
+  EXPECT_DOUBLE_EQ(sc.simulation.sensor.color.intrinsics.cx, 479.5);
+  EXPECT_FALSE(sc.simulation.sensor.intrinsics.hasDistortion());
+  EXPECT_TRUE(sc.simulation.sensor.multipath);
+  EXPECT_DOUBLE_EQ(sc.simulation.clock_jitter_s, 0.001);
+  EXPECT_TRUE(sc.simulation.output.exr);
+  try {
+    loadScenario(path, {"sensor.k1=-1.5"});
+    FAIL() << "a folding lens must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sensor.k1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadScenario(path, {"sensor.color_scale=2"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"output.color_format=bmp"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"sensor.multipath_samples=0"}), InputError);
+}
+
 TEST(Scenario, RandomDefectsTakeTurnsAndRepeat) {
   const std::string path = scenarioFile("random", R"(seed: 5
 world: {length_m: 8}
