@@ -523,6 +523,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         const Capture& c = captures[k];
         if (e < 0) {
           const RayHit& h = (*c.hits)[i];
+          if (k > 0 && c.hits == captures[0].hits) {  // the same return as the first capture's
+            phase[k] = tofPhase(h.range, kKinectFrequencies[k]);
+            magnitude[k] = magnitude[0];
+            continue;
+          }
           const double cos_inc = std::abs(double(h.normal.dot(c.R * rays_cam_[i])));
           const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
           phase[k] = tofPhase(h.range, kKinectFrequencies[k]);

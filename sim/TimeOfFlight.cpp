@@ -12,39 +12,54 @@ std::array<std::complex<double>, 3> tofPhasors(double range_m, double amplitude)
   return p;
 }
 
+namespace {
+
+struct DecodeConstants {
+  std::array<double, 3> range, inv_range, weight;
+  double inv_weight_sum;
+  int coarse_wraps;
+  DecodeConstants() {
+    double weight_sum = 0;
+    for (int k = 0; k < 3; ++k) {
+      range[k] = wrapRange(kKinectFrequencies[k]);
+      inv_range[k] = 1.0 / range[k];
+      weight[k] = kKinectFrequencies[k] * kKinectFrequencies[k];
+      weight_sum += weight[k];
+    }
+    inv_weight_sum = 1.0 / weight_sum;
+    coarse_wraps = static_cast<int>(std::round(kSpeedOfLight / (2 * 8e6) / range[1]));
+  }
+};
+
+}  // namespace
+
 TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_residual_m) {
-  std::array<double, 3> wrapped, range, weight;
-  double weight_sum = 0;
+  static const DecodeConstants c;
+  std::array<double, 3> wrapped;
   for (int k = 0; k < 3; ++k) {
-    range[k] = wrapRange(kKinectFrequencies[k]);
-    double f = phases[k] - 2 * M_PI * std::floor(phases[k] / (2 * M_PI));
-    wrapped[k] = f / (2 * M_PI) * range[k];
-    weight[k] = kKinectFrequencies[k] * kKinectFrequencies[k];
-    weight_sum += weight[k];
+    const double turns = phases[k] * (0.5 / M_PI);
+    wrapped[k] = (turns - std::floor(turns)) * c.range[k];
   }
   // Coarse to fine: each wrap of the 16 MHz phase (9.4 m; two span the 18.7 m that 8 MHz, the
   // frequencies' common divisor, leaves unambiguous) places the 80 MHz wrap, which places the
   // 120 MHz one. The candidate whose three ranges agree best wins.
   TofDecoded best;
   double best_cost = std::numeric_limits<double>::max();
-  const int coarse_wraps = static_cast<int>(std::round(kSpeedOfLight / (2 * 8e6) / range[1]));
-  for (int n = 0; n < coarse_wraps; ++n) {
+  for (int n = 0; n < c.coarse_wraps; ++n) {
     std::array<double, 3> d;
-    d[1] = wrapped[1] + n * range[1];
-    d[0] = wrapped[0] + std::round((d[1] - wrapped[0]) / range[0]) * range[0];
-    d[2] = wrapped[2] + std::round((d[0] - wrapped[2]) / range[2]) * range[2];
-    double mean = 0;
-    for (int k = 0; k < 3; ++k) mean += weight[k] * d[k];
-    mean /= weight_sum;
+    d[1] = wrapped[1] + n * c.range[1];
+    d[0] = wrapped[0] + std::round((d[1] - wrapped[0]) * c.inv_range[0]) * c.range[0];
+    d[2] = wrapped[2] + std::round((d[0] - wrapped[2]) * c.inv_range[2]) * c.range[2];
+    const double mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
     double cost = 0;
-    for (int k = 0; k < 3; ++k) cost += weight[k] * (d[k] - mean) * (d[k] - mean);
-    cost /= weight_sum;
+    for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);
+    cost *= c.inv_weight_sum;
     if (cost < best_cost) {
       best_cost = cost;
       best.range_m = mean;
-      best.residual_m = std::sqrt(cost);
     }
   }
+  best.residual_m = std::sqrt(best_cost);
   best.valid = best.residual_m <= max_residual_m;
   if (!best.valid) best.range_m = 0.0;
   return best;
