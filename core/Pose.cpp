@@ -11,21 +11,36 @@
 
 namespace scanbench {
 
-void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
-                        const std::string& comment) {
-  AtomicOfstream file(path);
-  auto& out = file.stream();
+struct TumTrajectoryWriter::Impl {
+  AtomicOfstream file;
+  explicit Impl(const std::string& path) : file(path) {}
+};
+
+TumTrajectoryWriter::TumTrajectoryWriter(const std::string& path, const std::string& comment)
+    : impl_(std::make_unique<Impl>(path)) {
+  auto& out = impl_->file.stream();
   out << "# " << (comment.empty() ? "trajectory" : comment) << "\n";
   out << "# timestamp tx ty tz qx qy qz qw\n";
+}
+
+TumTrajectoryWriter::~TumTrajectoryWriter() = default;
+
+void TumTrajectoryWriter::add(double t_s, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.rotation());
+  const Eigen::Vector3d t = T.translation();
   char line[256];
-  for (const auto& p : trajectory) {
-    const Eigen::Quaterniond q(p.T.rotation());
-    const Eigen::Vector3d t = p.T.translation();
-    std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", p.t, t.x(),
-                  t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
-    out << line;
-  }
-  file.commit();
+  std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t_s, t.x(), t.y(), t.z(), q.x(),
+                q.y(), q.z(), q.w());
+  impl_->file.stream() << line;
+}
+
+void TumTrajectoryWriter::commit() { impl_->file.commit(); }
+
+void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
+                        const std::string& comment) {
+  TumTrajectoryWriter writer(path, comment);
+  for (const auto& p : trajectory) writer.add(p.t, p.T);
+  writer.commit();
 }
 
 Trajectory readTumTrajectory(const std::string& path) {

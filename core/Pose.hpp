@@ -1,6 +1,7 @@
 #pragma once
 /// Poses, timed trajectories and the TUM RGB-D trajectory format.
 #include <Eigen/Geometry>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,19 @@ using Trajectory = std::vector<TimedPose>;
 void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
                         const std::string& comment = "");
 /// Reads a TUM trajectory; throws InputError naming the file and line on malformed input.
+/// Writes a TUM trajectory pose by pose (bounded memory on long runs); commit() puts it in place.
+class TumTrajectoryWriter {
+ public:
+  TumTrajectoryWriter(const std::string& path, const std::string& comment);
+  ~TumTrajectoryWriter();
+  void add(double t, const Eigen::Isometry3d& T);
+  void commit();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 Trajectory readTumTrajectory(const std::string& path);
 
 /// Pose at time t by linear/slerp interpolation; clamps outside the trajectory's span.

@@ -1,4 +1,5 @@
 add_library(scanbench_sim
+  CartSensors.cpp
   KinectV2Model.cpp
   RailCart.cpp
   RailRig.cpp

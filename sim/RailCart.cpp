@@ -103,7 +103,8 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
     << "      <freejoint name=\"cart_free\"/>\n"
     << "      <geom name=\"enclosure\" type=\"box\" pos=\"0 0 " << R + 0.35 << "\" size=\"0.45 "
     << g.rail_center_y_m[0] + 0.1 << " 0.3\" mass=\"" << o.body_mass_kg
-    << "\" contype=\"0\" conaffinity=\"0\"/>\n";
+    << "\" contype=\"0\" conaffinity=\"0\"/>\n"
+    << "      <site name=\"imu\" pos=\"0 0 " << kImuHeight_m << "\"/>\n";
   const char* names[2][2] = {{"fl", "fr"}, {"rl", "rr"}};
   for (int a = 0; a < 2; ++a) {
     const double ax = a == 0 ? o.wheelbase_m / 2 : -o.wheelbase_m / 2;
@@ -125,7 +126,10 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
   for (int r = 0; r < 2; ++r)
     x << "    <velocity name=\"drive_" << names[1][r] << "\" joint=\"axle_" << names[1][r]
       << "\" kv=\"" << o.servo_gain << "\"/>\n";
-  x << "  </actuator>\n</mujoco>\n";
+  x << "  </actuator>\n  <sensor>\n"
+    << "    <gyro name=\"gyro\" site=\"imu\"/>\n"
+    << "    <accelerometer name=\"accelerometer\" site=\"imu\"/>\n"
+    << "  </sensor>\n</mujoco>\n";
   return x.str();
 }
 
@@ -147,6 +151,10 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   if (!model_) throw std::runtime_error(std::string("MuJoCo: ") + err);
   data_ = mj_makeData(model_);
   body_ = mj_name2id(model_, mjOBJ_BODY, "cart");
+  gyro_adr_ = model_->sensor_adr[mj_name2id(model_, mjOBJ_SENSOR, "gyro")];
+  accel_adr_ = model_->sensor_adr[mj_name2id(model_, mjOBJ_SENSOR, "accelerometer")];
+  for (int r = 0; r < 2; ++r)
+    rear_axle_qpos_[r] = model_->jnt_qposadr[mj_name2id(model_, mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
   mj_forward(model_, data_);
 }
 
@@ -159,13 +167,16 @@ double RailCart::time() const { return data_->time; }
 
 void RailCart::advanceTo(double t) {
   const double R = options_.wheel_radius_m;
+  bool stepped = false;
   while (data_->time < t - 0.5 * model_->opt.timestep) {
     const double ramp = options_.ramp_s > 0 ? std::min(1.0, data_->time / options_.ramp_s) : 1.0;
     for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = ramp * options_.speed_mps / R;
     mj_step(model_, data_);
+    stepped = true;
   }
-  // After mj_step, poses belong to the state before integration (NOTES): recompute them.
-  mj_forward(model_, data_);
+  // After mj_step, poses and sensors belong to the state before integration (NOTES):
+  // recompute them (once: an unmoved state stays computed).
+  if (stepped) mj_forward(model_, data_);
 }
 
 Eigen::Isometry3d RailCart::T_world_cart() const {
@@ -176,6 +187,16 @@ Eigen::Isometry3d RailCart::T_world_cart() const {
   T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
   return T;
 }
+
+Eigen::Vector3d RailCart::gyro() const {
+  return {data_->sensordata[gyro_adr_], data_->sensordata[gyro_adr_ + 1], data_->sensordata[gyro_adr_ + 2]};
+}
+
+Eigen::Vector3d RailCart::specificForce() const {
+  return {data_->sensordata[accel_adr_], data_->sensordata[accel_adr_ + 1], data_->sensordata[accel_adr_ + 2]};
+}
+
+double RailCart::rearAxleAngle(int rail) const { return data_->qpos[rear_axle_qpos_[rail]]; }
 
 double RailCart::forwardSpeed() const {
   // Free joint velocity: linear part in world coordinates (qvel[0..2]).

@@ -12,6 +12,9 @@ struct mjData_;
 
 namespace scanbench {
 
+/// Height of the IMU above the cart origin (inside the enclosure).
+constexpr double kImuHeight_m = 0.2;
+
 struct RailCartOptions {
   double speed_mps = 0.1;          ///< cruise speed setpoint
   double ramp_s = 1.0;             ///< time to reach the setpoint from rest
@@ -44,6 +47,12 @@ class RailCart {
   double time() const;
   /// Pose of the cart frame in the world, consistent with the current state.
   Eigen::Isometry3d T_world_cart() const;
+  /// The IMU's true readings (at kImuHeight_m above the cart origin, cart axes): angular
+  /// velocity (rad/s) and specific force (acceleration minus gravity, m/s^2).
+  Eigen::Vector3d gyro() const;
+  Eigen::Vector3d specificForce() const;
+  /// Rotation of a rear wheel about its axle (rad; rail 0 left, 1 right).
+  double rearAxleAngle(int rail) const;
   /// Forward speed of the cart body (m/s).
   double forwardSpeed() const;
   /// The MJCF text the model was built from.
@@ -55,6 +64,8 @@ class RailCart {
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   int body_ = -1;
+  int gyro_adr_ = 0, accel_adr_ = 0;
+  int rear_axle_qpos_[2] = {0, 0};
 };
 
 /// The MJCF of a cart on `track` (also used by tests).

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/AtomicFile.hpp"
+#include "core/Pose.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
 #include "sim/RayCaster.hpp"
@@ -19,6 +20,7 @@ bool SimulationOptions::IsValid(std::string* error) const {
     if (error) *error = "fps must be in (0, 30] (Kinect v2 maximum)";
     return false;
   }
+  if (!imu.IsValid(error) || !odometry.IsValid(error)) return false;
   if (!(std::abs(capture_offset_s) <= 1.0 && std::abs(clock_offset_s) <= 1e6 && clock_jitter_s >= 0 &&
         clock_jitter_s <= 0.1)) {
     if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.1]";
@@ -91,10 +93,60 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   const int expected = static_cast<int>(
       std::max(0.0, (end_x - o.cart.start_x_m - o.cart.speed_mps * (o.settle_s - o.cart.ramp_s / 2)) /
                         o.cart.speed_mps * o.fps));
-  Trajectory cart_truth;
   std::vector<int> observed_frames(world.defects.size(), 0);
-  const double dt_truth = 1.0 / o.truth_rate_hz;
-  int k_truth = 0;
+  // The cart's streams, each at its own rate, written as the cart reaches their sample times:
+  // the true pose, the IMU, the wheel encoders.
+  std::filesystem::create_directories(dataset_dir + "/cart");
+  TumTrajectoryWriter cart_truth(dataset_dir + "/cart/groundtruth.txt",
+                                 "true cart pose in world (simulation), " + std::to_string(o.truth_rate_hz) + " Hz");
+  AtomicOfstream imu_file(dataset_dir + "/cart/imu.txt"), odometry_file(dataset_dir + "/cart/odometry.txt");
+  imu_file.stream() << "# IMU (simulated MEMS), " << o.imu.rate_hz << " Hz; frame: cart axes (x forward, y left, "
+                    << "z up), " << kImuHeight_m << " m above the cart origin\n"
+                    << "# timestamp gx gy gz (rad/s) ax ay az (specific force, m/s^2)\n";
+  odometry_file.stream() << "# rear wheel encoders, " << o.odometry.counts_per_rev << " counts/rev, "
+                         << o.odometry.rate_hz << " Hz; distance_m = mean counts / counts_per_rev x 2 pi x "
+                         << "assumed wheel radius " << o.cart.wheel_radius_m * (1 + o.odometry.wheel_radius_error)
+                         << " m\n# timestamp left_counts right_counts distance_m\n";
+  ImuModel imu(o.imu, o.noise_seed);
+  struct Stream {
+    double dt;
+    long k;
+  };
+  std::array<Stream, 3> streams = {Stream{1.0 / o.truth_rate_hz, 0}, Stream{1.0 / o.imu.rate_hz, 0},
+                                   Stream{1.0 / o.odometry.rate_hz, 0}};
+  const auto record = [&](int stream) {
+    char line[256];
+    if (stream == 0) {
+      cart_truth.add(cart.time(), cart.T_world_cart());
+    } else if (stream == 1) {
+      Eigen::Vector3d g, a;
+      imu.measure(cart.gyro(), cart.specificForce(), &g, &a);
+      std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f\n", cart.time(), g.x(), g.y(), g.z(),
+                    a.x(), a.y(), a.z());
+      imu_file.stream() << line;
+    } else {
+      const std::int64_t left = encoderCounts(cart.rearAxleAngle(0), o.odometry);
+      const std::int64_t right = encoderCounts(cart.rearAxleAngle(1), o.odometry);
+      const double distance = 0.5 * (odometryDistance(left, o.cart.wheel_radius_m, o.odometry) +
+                                     odometryDistance(right, o.cart.wheel_radius_m, o.odometry));
+      std::snprintf(line, sizeof line, "%.6f %lld %lld %.6f\n", cart.time(), static_cast<long long>(left),
+                    static_cast<long long>(right), distance);
+      odometry_file.stream() << line;
+    }
+  };
+  // Visits every stream's samples up to t in time order (ties: truth, IMU, encoders).
+  const auto sampleUpTo = [&](double t) {
+    for (;;) {
+      int next = 0;
+      for (int i = 1; i < 3; ++i)
+        if (streams[i].k * streams[i].dt < streams[next].k * streams[next].dt) next = i;
+      const double t_next = streams[next].k * streams[next].dt;
+      if (t_next > t + 1e-9) return;
+      cart.advanceTo(std::max(t_next, cart.time()));
+      record(next);
+      ++streams[next].k;
+    }
+  };
   for (int k = 0;; ++k) {
     const double t_frame = o.settle_s + k / o.fps;
     // The cart where each camera captures each frequency of the frame and where its color
@@ -116,11 +168,7 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
     std::stable_sort(instants.begin(), instants.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
     for (const auto& [t_capture, pose] : instants) {
-      while (k_truth * dt_truth <= t_capture + 1e-9) {
-        cart.advanceTo(k_truth * dt_truth);
-        cart_truth.push_back({cart.time(), cart.T_world_cart()});
-        ++k_truth;
-      }
+      sampleUpTo(t_capture);
       cart.advanceTo(std::max(t_capture, cart.time()));
       *pose = cart.T_world_cart();
     }
@@ -172,9 +220,9 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
                                 "for start_x_m, settle time and end margin");
   const auto t_write = Clock::now();
   writer.finish();
-  std::filesystem::create_directories(dataset_dir + "/cart");
-  writeTumTrajectory(dataset_dir + "/cart/groundtruth.txt", cart_truth,
-                     "true cart pose in world (simulation), " + std::to_string(o.truth_rate_hz) + " Hz");
+  cart_truth.commit();
+  imu_file.commit();
+  odometry_file.commit();
   writeWorldTruth(world, dataset_dir + "/truth", &observed_frames);
   write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
   stats.write_s = write_s;

@@ -7,6 +7,7 @@
 
 #include "core/TumDataset.hpp"
 #include "scenes/World.hpp"
+#include "sim/CartSensors.hpp"
 #include "sim/RailWorldWindow.hpp"
 #include "sim/KinectV2Model.hpp"
 #include "sim/RailCart.hpp"
@@ -30,6 +31,8 @@ struct SimulationOptions {
   std::uint64_t noise_seed = 1;
   double truth_rate_hz = 100.0;    ///< cart/groundtruth.txt rate
   DatasetWriteOptions output;      ///< color format, EXR
+  ImuOptions imu;                  ///< cart/imu.txt
+  OdometryOptions odometry;        ///< cart/odometry.txt
   bool IsValid(std::string* error) const;
 };
 

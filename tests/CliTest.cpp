@@ -197,6 +197,55 @@ output: {exr: true}
   int exr = 0;
   for (const auto& e : std::filesystem::directory_iterator(out + "/cam0/exr")) exr += e.path().extension() == ".exr";
   EXPECT_EQ(exr, int(d0.size()));
+
+  // The cart's IMU (200 Hz) and wheel encoders (100 Hz) over the same span as its ground truth.
+  const auto rows = [&](const std::string& file) {
+    std::vector<std::vector<double>> r;
+    std::ifstream in(out + "/" + file);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ss(line);
+      std::vector<double> v;
+      for (double x; ss >> x;) v.push_back(x);
+      r.push_back(v);
+    }
+    return r;
+  };
+  const auto imu = rows("cart/imu.txt"), odo = rows("cart/odometry.txt"), truth = rows("cart/groundtruth.txt");
+  ASSERT_GT(imu.size(), 400u);
+  ASSERT_EQ(imu[0].size(), 7u);
+  ASSERT_EQ(odo[0].size(), 4u);
+  const double span = truth.back()[0] - truth.front()[0];
+  EXPECT_NEAR(imu.size(), 200 * span, 3);
+  EXPECT_NEAR(odo.size(), 100 * span, 3);
+  double az = 0, gx = 0, gx2 = 0;
+  std::size_t n = 0;
+  for (const auto& r : imu)
+    if (r[0] > 2.0) az += r[6], gx += r[1], gx2 += r[1] * r[1], ++n;  // at cruise speed
+  az /= n, gx /= n;
+  EXPECT_NEAR(az, 9.81, 0.1);  // specific force: gravity's reaction, plus a bias of ~0.02
+  // Gyro white noise: 8.7e-5 rad/s/sqrt(Hz) x sqrt(200 Hz) = 1.2e-3 rad/s (and the cart's own
+  // small rocking).
+  const double gyro_std = std::sqrt(gx2 / n - gx * gx);
+  EXPECT_GT(gyro_std, 1.0e-3);
+  EXPECT_LT(gyro_std, 2.0e-3);
+  // Encoders read the distance the cart covered, 0.5 % long (the assumed wheel radius), with
+  // a little slip of the driven wheels.
+  const auto at = [&](double t, int col) {
+    for (const auto& r : truth)
+      if (r[0] >= t - 1e-6) return r[col];
+    return truth.back()[col];
+  };
+  const double t0 = 2.0, t1 = odo.back()[0];
+  double odo0 = 0, odo1 = 0;
+  for (const auto& r : odo) {
+    if (r[0] <= t0 + 1e-6) odo0 = r[3];
+    odo1 = r[3];
+  }
+  const double travelled = at(t1, 1) - at(t0, 1);
+  EXPECT_GT(travelled, 0.1);
+  EXPECT_NEAR((odo1 - odo0) / travelled, 1.005, 0.01);
 }
 
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
