@@ -23,3 +23,7 @@ target_compile_options(registration_benchmark PRIVATE -Wno-array-bounds)
 add_executable(sensor_benchmark sensor_benchmark.cpp)
 target_link_libraries(sensor_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb)
 scanbench_target_options(sensor_benchmark)
+
+add_executable(cart_benchmark cart_benchmark.cpp)
+target_link_libraries(cart_benchmark PRIVATE scanbench_sim benchmark::benchmark)
+scanbench_target_options(cart_benchmark)

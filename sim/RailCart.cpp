@@ -32,6 +32,39 @@ void installHandlers() {
 
 }  // namespace
 
+RailChords railChords(const RailGeometry& g, int rail) {
+  const TrackAlignment& A = g.alignment;
+  const double rail_box_half_h = 0.02;
+  double min_radius = 1e9;
+  for (const auto& c : A.options().curves) min_radius = std::min(min_radius, std::abs(c.radius_m));
+  const double chord = std::clamp(std::sqrt(8 * 1e-4 * min_radius), 0.2, 2.0);
+  RailChords chords;
+  chords.station0 = -2.0;
+  const double s1 = g.length_m + 2.0;
+  const int n = static_cast<int>(std::ceil((s1 - chords.station0) / chord));
+  chords.step = (s1 - chords.station0) / n;
+  for (int k = 0; k < n; ++k) {
+    const double a = chords.station0 + chords.step * k, b = a + chords.step;
+    const Eigen::Vector3d pa = A.toWorld({a, g.rail_center_y_m[rail], g.rail_top_z_m});
+    const Eigen::Vector3d pb = A.toWorld({b, g.rail_center_y_m[rail], g.rail_top_z_m});
+    const Eigen::Isometry3d T_mid = A.T_world_track((a + b) / 2);
+    const Eigen::Vector3d ex = (pb - pa).normalized();
+    const Eigen::Vector3d ez = (T_mid.linear().col(2) - T_mid.linear().col(2).dot(ex) * ex).normalized();
+    Eigen::Matrix3d R;
+    R << ex, ez.cross(ex), ez;
+    chords.rotation.emplace_back(R);
+    chords.centre.push_back((pa + pb) / 2 - rail_box_half_h * ez);
+    chords.half_length = std::max(chords.half_length, (pb - pa).norm() / 2 + 0.005);
+  }
+  return chords;
+}
+
+int firstChord(const RailChords& chords, double station) {
+  const int n = static_cast<int>(chords.centre.size());
+  const int k = static_cast<int>(std::floor((station - chords.station0) / chords.step)) - chords.slots() / 2;
+  return std::clamp(k, 0, n - chords.slots());
+}
+
 bool RailCartOptions::IsValid(std::string* error) const {
   auto fail = [&](const char* e) {
     if (error) *error = e;
@@ -72,26 +105,19 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
         << o.flange_friction << " 0.005 0.0001\"/>\n";
       continue;
     }
-    double min_radius = 1e9;
-    for (const auto& c : A.options().curves) min_radius = std::min(min_radius, std::abs(c.radius_m));
-    const double chord = std::clamp(std::sqrt(8 * 1e-4 * min_radius), 0.2, 2.0);
-    const double s0 = -2.0, s1 = g.length_m + 2.0;
-    const int n = static_cast<int>(std::ceil((s1 - s0) / chord));
-    for (int k = 0; k < n; ++k) {
-      const double a = s0 + (s1 - s0) * k / n, b = s0 + (s1 - s0) * (k + 1) / n;
-      const Eigen::Vector3d pa = A.toWorld({a, g.rail_center_y_m[r], g.rail_top_z_m});
-      const Eigen::Vector3d pb = A.toWorld({b, g.rail_center_y_m[r], g.rail_top_z_m});
-      const Eigen::Isometry3d T_mid = A.T_world_track((a + b) / 2);
-      const Eigen::Vector3d ex = (pb - pa).normalized();
-      const Eigen::Vector3d ez = (T_mid.linear().col(2) - T_mid.linear().col(2).dot(ex) * ex).normalized();
-      Eigen::Matrix3d R;
-      R << ex, ez.cross(ex), ez;
-      const Eigen::Quaterniond q(R);
-      const Eigen::Vector3d c = (pa + pb) / 2 - rail_box_half_h * ez;
-      x << "    <geom name=\"rail" << r << "_" << k << "\" type=\"box\" pos=\"" << c.x() << " "
-        << c.y() << " " << c.z() << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " "
-        << q.z() << "\" size=\"" << (pb - pa).norm() / 2 + 0.005 << " " << head_half << " "
-        << rail_box_half_h << "\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/>\n";
+    // Only a window of chords around the cart exists in the model, as mocap bodies that the
+    // cart moves ahead as it goes (RailCart::advanceTo): collision cost stays that of a few
+    // boxes whatever the track's length.
+    const RailChords chords = railChords(g, r);
+    const int first = firstChord(chords, o.start_x_m);
+    for (int k = first; k < first + chords.slots(); ++k) {
+      const int slot = k % chords.slots();  // chord k always sits in slot k mod slots
+      const Eigen::Vector3d& c = chords.centre[k];
+      const Eigen::Quaterniond& q = chords.rotation[k];
+      x << "    <body name=\"chord" << r << "_" << slot << "\" mocap=\"true\" pos=\"" << c.x() << " " << c.y() << " "
+        << c.z() << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << "\"><geom type=\"box\" size=\""
+        << chords.half_length << " " << head_half << " " << rail_box_half_h << "\" friction=\"" << o.flange_friction
+        << " 0.005 0.0001\"/></body>\n";
     }
   }
   const Eigen::Isometry3d T_start = A.T_world_track(o.start_x_m);
@@ -155,6 +181,17 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   accel_adr_ = model_->sensor_adr[mj_name2id(model_, mjOBJ_SENSOR, "accelerometer")];
   for (int r = 0; r < 2; ++r)
     rear_axle_qpos_[r] = model_->jnt_qposadr[mj_name2id(model_, mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
+  if (!track.alignment.identity()) {
+    alignment_ = track.alignment;
+    for (int r = 0; r < 2; ++r) {
+      chords_[r] = railChords(track, r);
+      chord_first_[r] = firstChord(chords_[r], options_.start_x_m);
+      for (int slot = 0; slot < chords_[r].slots(); ++slot) {
+        const std::string name = "chord" + std::to_string(r) + "_" + std::to_string(slot);
+        chord_mocap_[r].push_back(model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, name.c_str())]);
+      }
+    }
+  }
   mj_forward(model_, data_);
 }
 
@@ -171,12 +208,36 @@ void RailCart::advanceTo(double t) {
   while (data_->time < t - 0.5 * model_->opt.timestep) {
     const double ramp = options_.ramp_s > 0 ? std::min(1.0, data_->time / options_.ramp_s) : 1.0;
     for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = ramp * options_.speed_mps / R;
+    if (alignment_ && ++steps_since_window_ >= 20) moveChordWindow();
     mj_step(model_, data_);
     stepped = true;
   }
   // After mj_step, poses and sensors belong to the state before integration (NOTES):
   // recompute them (once: an unmoved state stays computed).
   if (stepped) mj_forward(model_, data_);
+}
+
+void RailCart::moveChordWindow() {
+  steps_since_window_ = 0;
+  const mjtNum* p = data_->xpos + 3 * body_;
+  const double station = alignment_->station(Eigen::Vector3d(p[0], p[1], p[2]));
+  for (int r = 0; r < 2; ++r) {
+    const RailChords& chords = chords_[r];
+    const int first = firstChord(chords, station);
+    if (first == chord_first_[r]) continue;
+    // Chords leaving the window hand their slots to those entering (chord k in slot k mod n).
+    for (int k = first; k < first + chords.slots(); ++k) {
+      if (k >= chord_first_[r] && k < chord_first_[r] + chords.slots()) continue;  // already in place
+      const int mocap = chord_mocap_[r][k % chords.slots()];
+      for (int i = 0; i < 3; ++i) data_->mocap_pos[3 * mocap + i] = chords.centre[k][i];
+      const Eigen::Quaterniond& q = chords.rotation[k];
+      data_->mocap_quat[4 * mocap] = q.w();
+      data_->mocap_quat[4 * mocap + 1] = q.x();
+      data_->mocap_quat[4 * mocap + 2] = q.y();
+      data_->mocap_quat[4 * mocap + 3] = q.z();
+    }
+    chord_first_[r] = first;
+  }
 }
 
 Eigen::Isometry3d RailCart::T_world_cart() const {

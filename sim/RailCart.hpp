@@ -3,7 +3,10 @@
 /// on the railheads, rear axle driven by a velocity servo at the speed setpoint.
 #include <Eigen/Geometry>
 #include <memory>
+#include <algorithm>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "scenes/World.hpp"
 
@@ -31,6 +34,20 @@ struct RailCartOptions {
   double timestep_s = 0.001;
   bool IsValid(std::string* error) const;
 };
+
+/// A rail on a curve or grade as a chain of straight boxes ("chords"), overlapping by a
+/// centimetre so that no box end faces a wheel, short enough that their sagitta stays under
+/// 0.1 mm. Only kChordSlots of them, around the cart, are in the MuJoCo model at a time.
+constexpr int kChordSlots = 8;
+struct RailChords {
+  double station0 = 0, step = 0, half_length = 0;
+  std::vector<Eigen::Vector3d> centre;         ///< box centre (world)
+  std::vector<Eigen::Quaterniond> rotation;    ///< box axes: x along the chord, z up
+  int slots() const { return std::min<int>(kChordSlots, int(centre.size())); }
+};
+RailChords railChords(const RailGeometry& track, int rail);
+/// The first chord of the window around `station`.
+int firstChord(const RailChords& chords, double station);
 
 /// The cart frame: origin on the track centreline at railhead-top height, midway between the
 /// axles; x forward, y left, z up.
@@ -65,6 +82,13 @@ class RailCart {
   mjData_* data_ = nullptr;
   int body_ = -1;
   int gyro_adr_ = 0, accel_adr_ = 0;
+  // The chord window (curved or graded track only).
+  void moveChordWindow();
+  std::optional<TrackAlignment> alignment_;
+  RailChords chords_[2];
+  int chord_first_[2] = {0, 0};
+  std::vector<int> chord_mocap_[2];
+  int steps_since_window_ = 0;
   int rear_axle_qpos_[2] = {0, 0};
 };
 
