@@ -28,7 +28,7 @@ TEST(CameraModel, DistortionRoundTripsOverTheImage) {
   EXPECT_LT(worst, 1e-6);
   // The lens bends: a corner pixel's ray differs from the pinhole's by pixels, not nothing.
   const Eigen::Vector2d pinhole = K.undistorted().project(K.unproject(0, 0, 1.0));
-  EXPECT_GT(pinhole.norm(), 5.0);
+  EXPECT_GT(pinhole.norm(), 20.0);  // 25 px at the corner
   std::string error;
   PinholeCamera folded = K;
   folded.k1 = -1.5;
