@@ -329,7 +329,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   color.intrinsics.cx = (color.intrinsics.cx + 0.5) * color_scale - 0.5;
   color.intrinsics.cy = (color.intrinsics.cy + 0.5) * color_scale - 0.5;
   color.exposure_ms = r.number("sensor.color_exposure_ms", color.exposure_ms, 0.0, 100.0);
-  color.delay_ms = r.number("sensor.color_delay_ms", color.delay_ms, -100.0, 100.0);
+  // Within the reader's 20 ms association of color to depth (less the stamps' jitter).
+  color.delay_ms = r.number("sensor.color_delay_ms", color.delay_ms, -16.0, 16.0);
   color.noise_dn = r.number("sensor.color_noise_dn", color.noise_dn, 0.0, 50.0);
   color.offset_m.x() = r.number("sensor.color_offset_x_m", color.offset_m.x(), -0.5, 0.5);
   color.offset_m.y() = r.number("sensor.color_offset_y_m", color.offset_m.y(), -0.5, 0.5);
@@ -350,7 +351,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.interference_coherence = r.number("sensor.interference_coherence", k.interference_coherence, 0.0, 1.0);
   sim.capture_offset_s = 1e-3 * r.number("cameras.capture_offset_ms", 0.0, -1000.0, 1000.0);
   sim.clock_offset_s = 1e-3 * r.number("cameras.clock_offset_ms", 0.0, -1e6, 1e6);
-  sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 100.0);
+  sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 2.0);
   sim.output.exr = r.get<bool>("output.exr", sim.output.exr);
   sim.output.color_format = r.choice("output.color_format", sim.output.color_format, {"jpg", "png"});
 
@@ -612,6 +613,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.match_tolerance_m = r.number("scoring.match_tolerance_m", 0.05, 0.001, 1.0);
 
   r.rejectUnknown();
+  // What the keys allow one by one must also hold together (timing of a frame's captures).
+  if (std::string e; !sc.simulation.IsValid(&e)) r.fail("cameras.fps", e);
   return sc;
 }
 

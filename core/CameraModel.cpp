@@ -22,12 +22,12 @@ Eigen::Vector2d PinholeCamera::undistort(const Eigen::Vector2d& xd) const {
 }
 
 bool PinholeCamera::IsValid(std::string* error) const {
-  if (width <= 0 || height <= 0) {
-    if (error) *error = "image size must be positive";
+  if (width < 2 || height < 2) {
+    if (error) *error = "image size must be at least 2 x 2";
     return false;
   }
-  if (!(fx > 0 && fy > 0)) {
-    if (error) *error = "focal lengths must be positive";
+  if (!(fx > 0 && fy > 0 && std::isfinite(fx) && std::isfinite(fy) && std::isfinite(cx) && std::isfinite(cy))) {
+    if (error) *error = "focal lengths must be positive and finite, the principal point finite";
     return false;
   }
   if (!std::isfinite(k1) || !std::isfinite(k2) || !std::isfinite(k3) || !std::isfinite(p1) ||
@@ -35,23 +35,29 @@ bool PinholeCamera::IsValid(std::string* error) const {
     if (error) *error = "distortion coefficients must be finite";
     return false;
   }
-  // The distortion must be invertible over the image: the radial factor stays positive and
-  // grows monotonically in r out to the corners (a wrong sign or scale folds the image).
+  // The distortion must be invertible over the image: walking out from the centre, the
+  // distorted radius must grow steadily until it passes the image's farthest corner (with a
+  // margin), along both axes. Otherwise some pixels have no ray (the lens folds the image).
   if (hasDistortion()) {
-    double r_max2 = 0;
+    double corner2 = 0;
     for (double u : {0.0, double(width - 1)})
       for (double v : {0.0, double(height - 1)})
-        r_max2 = std::max(r_max2, std::pow((u - cx) / fx, 2) + std::pow((v - cy) / fy, 2));
-    double previous = 0;
-    for (int k = 1; k <= 200; ++k) {
-      const double r = std::sqrt(r_max2) * 1.2 * k / 200;  // undistorted radius, with margin
-      const double rd = distort(Eigen::Vector2d(r, 0)).x();
-      const double rd_y = distort(Eigen::Vector2d(0, r)).y();
-      if (!(rd > previous) || !(rd_y > 0)) {
+        corner2 = std::max(corner2, std::pow((u - cx) / fx, 2) + std::pow((v - cy) / fy, 2));
+    const double target = 1.05 * std::sqrt(corner2);
+    for (const Eigen::Vector2d axis : {Eigen::Vector2d(1, 0), Eigen::Vector2d(0, 1), Eigen::Vector2d(M_SQRT1_2, M_SQRT1_2)}) {
+      double previous = 0;
+      bool reached = false;
+      for (int k = 1; k <= 4000 && !reached; ++k) {
+        const double r = 0.001 * k;  // undistorted radius, out to 4
+        const double rd = distort(r * axis).norm();
+        if (!(rd > previous)) break;
+        previous = rd;
+        reached = rd >= target;
+      }
+      if (!reached) {
         if (error) *error = "distortion coefficients fold the image (not invertible over its extent)";
         return false;
       }
-      previous = rd;
     }
   }
   return true;

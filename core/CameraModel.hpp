@@ -44,9 +44,15 @@ struct PinholeCamera {
     return {x.x() * z, x.y() * z, z};
   }
   /// Pixel of a camera-frame point; z must be positive.
+  /// Points beyond the radius where the radial distortion turns back (which a valid lens puts
+  /// outside its image) project far outside the image rather than folding back into it.
   Eigen::Vector2d project(const Eigen::Vector3d& p) const {
     Eigen::Vector2d x(p.x() / p.z(), p.y() / p.z());
-    if (hasDistortion()) x = distort(x);
+    if (hasDistortion()) {
+      const double r2 = x.squaredNorm();
+      if (1 + r2 * (3 * k1 + r2 * (5 * k2 + r2 * 7 * k3)) <= 0) return {-1e9, -1e9};
+      x = distort(x);
+    }
     return {fx * x.x() + cx, fy * x.y() + cy};
   }
   /// The same pinhole without distortion.

@@ -180,6 +180,10 @@ void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isome
     std::vector<char> exr;
   };
   std::vector<Encoded> encoded(rig.frames.size());
+  for (const Frame& f : rig.frames)
+    if (!f.color.empty() && !calibration_.cameras.at(f.camera).color)
+      throw std::invalid_argument("dataset writer: camera " + calibration_.cameras.at(f.camera).name +
+                                  " has color camera images but no color camera in its calibration");
   const int jobs_per_frame = options_.exr ? 3 : 2;
   tbb::parallel_for(std::size_t{0}, rig.frames.size() * jobs_per_frame, [&](std::size_t job) {
     const Frame& f = rig.frames[job / jobs_per_frame];

@@ -87,8 +87,9 @@ bool KinectColorOptions::IsValid(std::string* error) const {
     if (error) *error = "color intrinsics: " + e;
     return false;
   }
-  if (!(exposure_ms >= 0 && exposure_ms <= 100 && std::abs(delay_ms) <= 100 && noise_dn >= 0 && noise_dn <= 50)) {
-    if (error) *error = "color: exposure_ms in [0, 100], |delay_ms| <= 100, noise_dn in [0, 50]";
+  if (!(exposure_ms >= 0 && exposure_ms <= 100 && std::abs(delay_ms) <= 16 && noise_dn >= 0 && noise_dn <= 50)) {
+    if (error) *error = "color: exposure_ms in [0, 100], |delay_ms| <= 16 (the reader pairs color within 20 ms), "
+                        "noise_dn in [0, 50]";
     return false;
   }
   if (!offset_m.allFinite() || offset_m.norm() > 1.0) {

@@ -182,6 +182,14 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   for (int r = 0; r < 2; ++r)
     rear_axle_qpos_[r] = model_->jnt_qposadr[mj_name2id(model_, mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
   if (!track.alignment.identity()) {
+    // The chord window must reach past the wheels, with the travel between two of its moves.
+    const RailChords probe = railChords(track, 0);
+    const double reach = (probe.slots() / 2 - 1) * probe.step;
+    const double needed = options_.wheelbase_m / 2 + options_.wheel_radius_m + 20 * options_.speed_mps * options_.timestep_s;
+    if (probe.slots() == kChordSlots && needed > reach)
+      throw std::invalid_argument("vehicle: wheelbase, wheel radius and speed x timestep reach " +
+                                  std::to_string(needed) + " m from the cart centre, beyond the rail window's " +
+                                  std::to_string(reach) + " m");
     alignment_ = track.alignment;
     for (int r = 0; r < 2; ++r) {
       chords_[r] = railChords(track, r);

@@ -22,8 +22,21 @@ bool SimulationOptions::IsValid(std::string* error) const {
   }
   if (!imu.IsValid(error) || !odometry.IsValid(error)) return false;
   if (!(std::abs(capture_offset_s) <= 1.0 && std::abs(clock_offset_s) <= 1e6 && clock_jitter_s >= 0 &&
-        clock_jitter_s <= 0.1)) {
-    if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.1]";
+        clock_jitter_s <= 0.002)) {
+    if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.002]";
+    return false;
+  }
+  // A frame's instants (each camera's three captures and its color exposure) must end before
+  // the next frame's begin: the cart only moves forward.
+  const double sub = 2 * sensor.subframe_interval_ms * 1e-3;
+  const double color_open = sensor.color.enabled ? (sensor.color.delay_ms - sensor.color.exposure_ms / 2) * 1e-3 : 0.0;
+  const double color_close = sensor.color.enabled ? (sensor.color.delay_ms + sensor.color.exposure_ms / 2) * 1e-3 : 0.0;
+  const double spread = std::abs(capture_offset_s);  // the rig's two cameras
+  const double span = spread + std::max(sub, color_close) - std::min(0.0, color_open);
+  if (!(span < 1.0 / fps)) {
+    if (error)
+      *error = "a frame's captures span " + std::to_string(span * 1e3) + " ms (sub-frames, color exposure, camera " +
+               "offset), more than the " + std::to_string(1e3 / fps) + " ms between frames";
     return false;
   }
   if (settle_s < 0 || end_margin_m < 0 || !(truth_rate_hz > 0)) {
@@ -147,6 +160,7 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       ++streams[next].k;
     }
   };
+  std::vector<double> last_depth_stamp(calibration.cameras.size(), -1e300), last_color_stamp = last_depth_stamp;
   for (int k = 0;; ++k) {
     const double t_frame = o.settle_s + k / o.fps;
     // The cart where each camera captures each frequency of the frame and where its color
@@ -193,14 +207,19 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       if (o.sensor.interference)
         for (std::size_t c2 = 0; c2 < cameras; ++c2)
           if (c2 != c) others.push_back((T_world_cart_at[c2][0] * calibration.cameras[c2].T_cart_cam).translation());
+      // The sensor's physics runs on true time (warm-up drift); the frame carries its stamp.
       rig.frames.push_back(
-          sensor.render(caster, world, T_world_cam_at, stamp, static_cast<int>(c), o.noise_seed, key, others));
+          sensor.render(caster, world, T_world_cam_at, t_capture, static_cast<int>(c), o.noise_seed, key, others));
+      rig.frames.back().t = std::max(stamp, last_depth_stamp[c] + 1e-6);  // jitter never reorders frames
+      last_depth_stamp[c] = rig.frames.back().t;
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
         f.color = sensor.renderColor(caster, world, T_world_cart_color[c][0] * cam.T_cart_cam,
                                      T_world_cart_color[c][1] * cam.T_cart_cam, o.noise_seed, key);
-        f.t_color = t_capture + cam.clock_offset_s + o.sensor.color.delay_ms * 1e-3 +
-                    o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key);
+        f.t_color = std::max(t_capture + cam.clock_offset_s + o.sensor.color.delay_ms * 1e-3 +
+                                 o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key),
+                             last_color_stamp[c] + 1e-6);
+        last_color_stamp[c] = f.t_color;
       }
     }
     for (std::size_t i = 0; i < world.defects.size(); ++i) {

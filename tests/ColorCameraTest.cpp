@@ -34,6 +34,26 @@ TEST(CameraModel, DistortionRoundTripsOverTheImage) {
   folded.k1 = -1.5;
   EXPECT_FALSE(folded.IsValid(&error));
   EXPECT_NE(error.find("fold"), std::string::npos);
+  // A lens whose distortion peaks inside the corners' radius folds them too (k1 -0.2 peaks
+  // at a distorted radius of 0.86; the corner lies at 0.92).
+  PinholeCamera peaked = K.undistorted();
+  peaked.k1 = -0.2;
+  EXPECT_FALSE(peaked.IsValid(&error));
+  // Tangential terms round-trip as well, and a point beyond the turn projects outside.
+  PinholeCamera tangential = K;
+  tangential.p1 = 0.002;
+  tangential.p2 = -0.0015;
+  ASSERT_TRUE(tangential.IsValid(&error)) << error;
+  double worst_t = 0;
+  for (int v = 0; v < K.height; v += 13)
+    for (int u = 0; u < K.width; u += 13)
+      worst_t = std::max(worst_t, (tangential.project(tangential.unproject(u, v, 0.8)) - Eigen::Vector2d(u, v)).norm());
+  EXPECT_LT(worst_t, 1e-6);
+  PinholeCamera barrel = K.undistorted();
+  barrel.k1 = -0.1;
+  ASSERT_TRUE(barrel.IsValid(&error)) << error;
+  const Eigen::Vector2d far = barrel.project(Eigen::Vector3d(2.5, 0, 1));  // 68 deg off axis
+  EXPECT_TRUE(far.x() < 0 || far.x() > K.width) << far.transpose();
 }
 
 TEST(Calibration, DistortionAndColorCameraRoundTrip) {
@@ -45,7 +65,11 @@ TEST(Calibration, DistortionAndColorCameraRoundTrip) {
   writeCalibration(dir + "/calibration.yaml", rig);
   const RigCalibration back = readCalibration(dir + "/calibration.yaml");
   ASSERT_EQ(back.cameras.size(), 1u);
-  EXPECT_DOUBLE_EQ(back.cameras[0].intrinsics.k2, c.intrinsics.k2);
+  const PinholeCamera& k = back.cameras[0].intrinsics;
+  for (const auto& [a, b] : {std::pair{k.fx, c.intrinsics.fx}, {k.fy, c.intrinsics.fy}, {k.cx, c.intrinsics.cx},
+                             {k.cy, c.intrinsics.cy}, {k.k1, c.intrinsics.k1}, {k.k2, c.intrinsics.k2},
+                             {k.k3, c.intrinsics.k3}, {k.p1, c.intrinsics.p1}, {k.p2, c.intrinsics.p2}})
+    EXPECT_DOUBLE_EQ(a, b);
   ASSERT_TRUE(back.cameras[0].color.has_value());
   EXPECT_EQ(back.cameras[0].color->intrinsics.width, 1920);
   EXPECT_NEAR(back.cameras[0].color->T_depth_color.translation().x(), 0.052, 1e-12);

@@ -57,6 +57,16 @@ TEST(Scenario, SensorLensColorAndEffectKeys) {
   EXPECT_THROW(loadScenario(path, {"sensor.color_scale=2"}), InputError);
   EXPECT_THROW(loadScenario(path, {"output.color_format=bmp"}), InputError);
   EXPECT_THROW(loadScenario(path, {"sensor.multipath_samples=0"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"sensor.color_delay_ms=40"}), InputError);  // beyond color pairing
+  // A frame's captures must end before the next begins: 30 FPS leaves 33 ms, and 15 ms
+  // between the frequencies makes them span 30 ms, plus 10 ms between the cameras.
+  EXPECT_NO_THROW(loadScenario(path, {"cameras.fps=30", "sensor.subframe_interval_ms=15"}));
+  try {
+    loadScenario(path, {"cameras.fps=30", "sensor.subframe_interval_ms=15", "cameras.capture_offset_ms=10"});
+    FAIL() << "overlapping frames must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("between frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Scenario, RandomDefectsTakeTurnsAndRepeat) {
