@@ -344,16 +344,16 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
             continue;
           }
           const float range = h.normal.dot(p0 - ok) / denom;
-          // Where the moved ray meets the plane, seen in the first capture's image: if the
-          // pixel there is no depth edge and sees that very point (its range agrees), the point
-          // is on the visible surface and nothing nearer hides it.
+          // Where the moved ray meets the plane, seen in the first capture's image.
           const Eigen::Vector3f q = T_cam0_world * (ok + range * dirs[i]);
           bool smooth = range > 0 && q.z() > 0;
           if (smooth) {
             const Eigen::Vector2d px = K.project(q.cast<double>());
             const int pu = int(std::lround(px.x())), pv = int(std::lround(px.y()));
+            // The pixel there sees the very triangle the plane belongs to: the moved ray meets
+            // that flat facet (a crease between facets, or a nearer surface, means casting again).
             smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
-                     std::abs(hits[pv * W + pu].range - q.norm()) < float(options_.motion_replane_m);
+                     hits[pv * W + pu].triangle == h.triangle && hits[pv * W + pu].mesh == h.mesh;
           }
           if (smooth) h.range = range;
           else recast[i] = 1;

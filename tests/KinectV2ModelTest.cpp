@@ -346,5 +346,35 @@ TEST(KinectV2Model, MultipathPushesDepthAwayWhereAnotherSurfaceLightsIt) {
   EXPECT_GT(farther, 0.95 * n);  // a longer path only ever pulls the phase later
 }
 
+TEST(KinectV2Model, TangentPlaneMotionMatchesCastingEveryCaptureAnew) {
+  // The rail seen by the rig's camera, moving along the track at 0.1 m/s between the three
+  // captures (1 and 2 mm): re-ranging on tangent planes (casting again beside depth edges)
+  // against casting every capture whole.
+  const World w = buildRailWorld(testing::tinyTrack(2.0));
+  const RayCaster caster(w.mesh);
+  const RigCalibration rig = testing::railRig(w);
+  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  std::array<Eigen::Isometry3d, 3> at = {T, T, T};
+  at[1].translation().x() += 0.001;
+  at[2].translation().x() += 0.002;
+  KinectV2Options replane;
+  replane.noise = false;
+  KinectV2Options recast = replane;
+  recast.motion_replane_m = 0;
+  const cv::Mat a = KinectV2Model(replane).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  const cv::Mat b = KinectV2Model(recast).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  int both = 0, close = 0, one = 0;
+  for (int i = 0; i < int(a.total()); ++i) {
+    const float za = a.at<float>(i), zb = b.at<float>(i);
+    if ((za > 0) != (zb > 0)) ++one;
+    if (za <= 0 || zb <= 0) continue;
+    ++both;
+    close += std::abs(za - zb) < 1e-4f;
+  }
+  ASSERT_GT(both, 150000);
+  EXPECT_GT(close, 0.995 * both);  // within 0.1 mm
+  EXPECT_LT(one, 0.005 * both);    // valid in one and not the other: edge pixels only
+}
+
 }  // namespace
 }  // namespace scanbench
