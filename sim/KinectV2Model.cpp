@@ -148,6 +148,24 @@ double kinectAxialSigma(const KinectV2Options& o, double z, double theta) {
 
 namespace {
 
+/// Casts the pixels flagged in `mask` (W x H) from `origin` along `direction(pixel)`, listed tile
+/// by tile (tile x tile pixels) so that each 16 rays cast together are neighbours. Fills the
+/// pixels cast, their directions and their hits (the vectors are the caller's scratch).
+template <typename Direction>
+void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const std::vector<std::uint8_t>& mask, int W,
+                 int H, int tile, Direction&& direction, float max_range, std::vector<int>& pixels,
+                 std::vector<Eigen::Vector3f>& dirs, std::vector<RayHit>& hits) {
+  pixels.clear();
+  for (int ty = 0; ty < H; ty += tile)
+    for (int tx = 0; tx < W; tx += tile)
+      for (int v = ty; v < std::min(H, ty + tile); ++v)
+        for (int u = tx; u < std::min(W, tx + tile); ++u)
+          if (mask[std::size_t(v) * W + u]) pixels.push_back(v * W + u);
+  dirs.resize(pixels.size());
+  for (std::size_t j = 0; j < pixels.size(); ++j) dirs[j] = direction(pixels[j]);
+  caster.castRays(origin, dirs, max_range, hits, true);
+}
+
 /// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
 /// (the emitter sits beside the lens), falling with the square of the range.
 double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
@@ -365,15 +383,8 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       std::vector<int>& recast_pixels = recast_pixels_tls;
       std::vector<Eigen::Vector3f>& recast_dirs = recast_dirs_tls;
       std::vector<RayHit>& recast_hits = recast_hits_tls;
-      recast_pixels.clear();
-      for (int ty = 0; ty < H; ty += 4)  // in 4 x 4 tiles: each 16 rays cast together are neighbours
-        for (int tx = 0; tx < W; tx += 4)
-          for (int v = ty; v < std::min(H, ty + 4); ++v)
-            for (int u = tx; u < std::min(W, tx + 4); ++u)
-              if (recast[v * W + u]) recast_pixels.push_back(v * W + u);
-      recast_dirs.resize(recast_pixels.size());
-      for (std::size_t j = 0; j < recast_pixels.size(); ++j) recast_dirs[j] = dirs[recast_pixels[j]];
-      caster.castRays(ok, recast_dirs, max_range, recast_hits, true);
+      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, recast_pixels, recast_dirs,
+                  recast_hits);
       for (std::size_t j = 0; j < recast_pixels.size(); ++j) moved[recast_pixels[j]] = recast_hits[j];
     }
     auto& sdirs = moved_sub_dirs[k - 1];
@@ -781,16 +792,8 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   std::vector<int>& refine = refine_tls;
   std::vector<Eigen::Vector3f>& refine_dirs = refine_dirs_tls;
   std::vector<RayHit>& refine_hits = refine_hits_tls;
-  refine.clear();
-  // In 8 x 8 tiles, so that each 16 rays cast together are neighbours.
-  for (int ty = 0; ty < H; ty += 8)
-    for (int tx = 0; tx < W; tx += 8)
-      for (int v = ty; v < std::min(H, ty + 8); ++v)
-        for (int u = tx; u < std::min(W, tx + 8); ++u)
-          if (needs_ray[std::size_t(v) * W + u]) refine.push_back(v * W + u);
-  refine_dirs.resize(refine.size());
-  for (std::size_t k = 0; k < refine.size(); ++k) refine_dirs[k] = R * color_rays_cam_[refine[k]];
-  caster.castRays(origin, refine_dirs, max_range, refine_hits, true);
+  castFlagged(caster, origin, needs_ray, W, H, 8, [&](int i) { return Eigen::Vector3f(R * color_rays_cam_[i]); },
+              max_range, refine, refine_dirs, refine_hits);
   tbb::parallel_for(std::size_t{0}, refine.size(), [&](std::size_t k) {
     full[refine[k]] = sample_of(refine_hits[k], refine_dirs[k]);
   });
