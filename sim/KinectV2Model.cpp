@@ -148,13 +148,20 @@ double kinectAxialSigma(const KinectV2Options& o, double z, double theta) {
 
 namespace {
 
+/// A subset of an image's pixels cast again: which, along what, what they hit.
+struct FlaggedCast {
+  std::vector<int> pixels;
+  std::vector<Eigen::Vector3f> dirs;
+  std::vector<RayHit> hits;
+};
+
 /// Casts the pixels flagged in `mask` (W x H) from `origin` along `direction(pixel)`, listed tile
-/// by tile (tile x tile pixels) so that each 16 rays cast together are neighbours. Fills the
-/// pixels cast, their directions and their hits (the vectors are the caller's scratch).
+/// by tile (tile x tile pixels) so that each 16 rays cast together are neighbours.
 template <typename Direction>
 void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const std::vector<std::uint8_t>& mask, int W,
-                 int H, int tile, Direction&& direction, float max_range, std::vector<int>& pixels,
-                 std::vector<Eigen::Vector3f>& dirs, std::vector<RayHit>& hits) {
+                 int H, int tile, Direction&& direction, float max_range, FlaggedCast& out) {
+  std::vector<int>& pixels = out.pixels;
+  std::vector<Eigen::Vector3f>& dirs = out.dirs;
   pixels.clear();
   for (int ty = 0; ty < H; ty += tile)
     for (int tx = 0; tx < W; tx += tile)
@@ -163,7 +170,7 @@ void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const s
           if (mask[std::size_t(v) * W + u]) pixels.push_back(v * W + u);
   dirs.resize(pixels.size());
   for (std::size_t j = 0; j < pixels.size(); ++j) dirs[j] = direction(pixels[j]);
-  caster.castRays(origin, dirs, max_range, hits, true);
+  caster.castRays(origin, dirs, max_range, out.hits, true);
 }
 
 /// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
@@ -377,15 +384,10 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           else recast[i] = 1;
         }
       });
-      thread_local std::vector<int> recast_pixels_tls;
-      thread_local std::vector<Eigen::Vector3f> recast_dirs_tls;
-      thread_local std::vector<RayHit> recast_hits_tls;
-      std::vector<int>& recast_pixels = recast_pixels_tls;
-      std::vector<Eigen::Vector3f>& recast_dirs = recast_dirs_tls;
-      std::vector<RayHit>& recast_hits = recast_hits_tls;
-      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, recast_pixels, recast_dirs,
-                  recast_hits);
-      for (std::size_t j = 0; j < recast_pixels.size(); ++j) moved[recast_pixels[j]] = recast_hits[j];
+      thread_local FlaggedCast again_tls;
+      FlaggedCast& again = again_tls;
+      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
+      for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
     }
     auto& sdirs = moved_sub_dirs[k - 1];
     sdirs.resize(sub_dirs.size());
@@ -786,16 +788,12 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       out.cos_inc = std::abs(out.n.dot(R * color_rays_cam_[i]));
     }
   });
-  thread_local std::vector<int> refine_tls;
-  thread_local std::vector<Eigen::Vector3f> refine_dirs_tls;
-  thread_local std::vector<RayHit> refine_hits_tls;
-  std::vector<int>& refine = refine_tls;
-  std::vector<Eigen::Vector3f>& refine_dirs = refine_dirs_tls;
-  std::vector<RayHit>& refine_hits = refine_hits_tls;
+  thread_local FlaggedCast refine_tls;
+  FlaggedCast& refine = refine_tls;
   castFlagged(caster, origin, needs_ray, W, H, 8, [&](int i) { return Eigen::Vector3f(R * color_rays_cam_[i]); },
-              max_range, refine, refine_dirs, refine_hits);
-  tbb::parallel_for(std::size_t{0}, refine.size(), [&](std::size_t k) {
-    full[refine[k]] = sample_of(refine_hits[k], refine_dirs[k]);
+              max_range, refine);
+  tbb::parallel_for(std::size_t{0}, refine.pixels.size(), [&](std::size_t k) {
+    full[refine.pixels[k]] = sample_of(refine.hits[k], refine.dirs[k]);
   });
   // Sharp image in linear light: albedo times texture, lit by the enclosure's LEDs beside the
   // camera; and where each pixel's surface point moves over the exposure.

@@ -124,29 +124,19 @@ void RayCaster::castImage(const Eigen::Vector3f& origin,
 
 void RayCaster::castRays(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>& directions,
                          float max_range, std::vector<RayHit>& hits, bool coherent) const {
-  hits.assign(directions.size(), RayHit{});
-  rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
-  const int packets = static_cast<int>((directions.size() + 15) / 16);
-  tbb::parallel_for(0, packets, [&](int p) {
-    const Eigen::Vector3f* lanes[16];
-    RayHit* out[16];
-    for (int k = 0; k < 16; ++k) {
-      const std::size_t i = std::size_t(p) * 16 + k;
-      lanes[k] = i < directions.size() ? &directions[i] : nullptr;
-      out[k] = i < directions.size() ? &hits[i] : nullptr;
-    }
-    castPacket(origin, lanes, max_range, out, coherent);
-  });
+  castRayList(origin, nullptr, directions, max_range, hits, coherent);
 }
-
-}  // namespace scanbench
-
-namespace scanbench {
 
 void RayCaster::castRays(const std::vector<Eigen::Vector3f>& origins,
                          const std::vector<Eigen::Vector3f>& directions, float max_range,
                          std::vector<RayHit>& hits) const {
   if (origins.size() != directions.size()) throw std::invalid_argument("castRays: one origin per ray");
+  castRayList(Eigen::Vector3f::Zero(), &origins, directions, max_range, hits, false);
+}
+
+void RayCaster::castRayList(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>* origins,
+                            const std::vector<Eigen::Vector3f>& directions, float max_range,
+                            std::vector<RayHit>& hits, bool coherent) const {
   hits.assign(directions.size(), RayHit{});
   rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
   const int packets = static_cast<int>((directions.size() + 15) / 16);
@@ -156,11 +146,12 @@ void RayCaster::castRays(const std::vector<Eigen::Vector3f>& origins,
     RayHit* out[16];
     for (int k = 0; k < 16; ++k) {
       const std::size_t i = std::size_t(p) * 16 + k;
-      lanes[k] = i < directions.size() ? &directions[i] : nullptr;
-      from[k] = i < directions.size() ? &origins[i] : nullptr;
-      out[k] = i < directions.size() ? &hits[i] : nullptr;
+      const bool in = i < directions.size();
+      lanes[k] = in ? &directions[i] : nullptr;
+      from[k] = in && origins ? &(*origins)[i] : nullptr;
+      out[k] = in ? &hits[i] : nullptr;
     }
-    castPacket(Eigen::Vector3f::Zero(), lanes, max_range, out, false, from);
+    castPacket(origin, lanes, max_range, out, coherent, origins ? from : nullptr);
   });
 }
 

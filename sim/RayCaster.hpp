@@ -58,6 +58,10 @@ class RayCaster {
   std::uint64_t raysCast() const { return rays_cast_.load(std::memory_order_relaxed); }
 
  private:
+  /// The rays of castRays, 16 at a time in parallel; `origins` (one per ray) or else `origin`.
+  void castRayList(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>* origins,
+                   const std::vector<Eigen::Vector3f>& directions, float max_range, std::vector<RayHit>& hits,
+                   bool coherent) const;
   /// One packet of up to 16 rays (null lanes are off), their hits written through `out`.
   /// `origins`, if given, overrides `origin` lane by lane.
   void castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f* const lanes[16], float max_range,
