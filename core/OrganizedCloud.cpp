@@ -1,33 +1,25 @@
 #include "core/OrganizedCloud.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 
 namespace scanbench {
 
 namespace {
 
-/// Summed-area table of a W x H field, one extra row and column of zeros.
-class IntegralImage {
- public:
-  IntegralImage(int w, int h) : w_(w + 1), sum_((w + 1) * (h + 1), 0.0) {}
-  void build(int w, int h, const std::vector<double>& values) {
-    for (int v = 0; v < h; ++v) {
-      double row = 0;
-      for (int u = 0; u < w; ++u) {
-        row += values[v * w + u];
-        sum_[(v + 1) * w_ + (u + 1)] = sum_[v * w_ + (u + 1)] + row;
-      }
-    }
+/// Window sums of a summed-area table: count, x, y, z, z^2.
+struct Sums {
+  double c = 0, x = 0, y = 0, z = 0, zz = 0;
+  Sums& operator+=(const Sums& o) {
+    c += o.c, x += o.x, y += o.y, z += o.z, zz += o.zz;
+    return *this;
   }
-  /// Sum over the inclusive box [u0, u1] x [v0, v1].
-  double box(int u0, int v0, int u1, int v1) const {
-    return sum_[(v1 + 1) * w_ + (u1 + 1)] - sum_[v0 * w_ + (u1 + 1)] -
-           sum_[(v1 + 1) * w_ + u0] + sum_[v0 * w_ + u0];
+  Sums& operator-=(const Sums& o) {
+    c -= o.c, x -= o.x, y -= o.y, z -= o.z, zz -= o.zz;
+    return *this;
   }
-
- private:
-  int w_;
-  std::vector<double> sum_;
 };
 
 }  // namespace
@@ -47,53 +39,80 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
 
   CV_Assert(w == camera.width && h == camera.height);
   const auto rays = sharedPixelRays(camera);
-  std::vector<double> count(n, 0.0), x(n, 0.0), y(n, 0.0), z(n, 0.0), zz(n, 0.0);
-  for (int v = 0; v < h; ++v) {
+  // Rows are independent in every pass but the summed-area table's: the result does not depend
+  // on the thread count.
+  auto rows = [&](auto&& body) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& range) {
+      for (int v = range.begin(); v != range.end(); ++v) body(v);
+    });
+  };
+  auto point = [&](int i, float d) {
+    const Eigen::Vector2f& ray = (*rays)[i];
+    return Eigen::Vector3d(double(ray.x()) * d, double(ray.y()) * d, d);
+  };
+  rows([&](int v) {
     const float* row = depth_m.ptr<float>(v);
     for (int u = 0; u < w; ++u) {
       const float d = row[u];
       if (!(d > 0.0f) || !std::isfinite(d)) continue;
       const int i = v * w + u;
-      const Eigen::Vector2f& ray = (*rays)[i];
-      const Eigen::Vector3d p(double(ray.x()) * d, double(ray.y()) * d, d);
-      cloud.points[i] = p.cast<float>();
+      cloud.points[i] = point(i, d).cast<float>();
       cloud.valid[i] = 1;
-      count[i] = 1;
-      x[i] = p.x();
-      y[i] = p.y();
-      z[i] = p.z();
-      zz[i] = p.z() * p.z();
+    }
+  });
+  // Summed-area table, one extra row and column of zeros (double: sums of 200k depths).
+  const int W = w + 1;
+  std::vector<Sums> table(static_cast<std::size_t>(W) * (h + 1));
+  for (int v = 0; v < h; ++v) {
+    Sums row;
+    const float* depth = depth_m.ptr<float>(v);
+    for (int u = 0; u < w; ++u) {
+      const int i = v * w + u;
+      if (cloud.valid[i]) {
+        const Eigen::Vector3d p = point(i, depth[u]);
+        row += Sums{1.0, p.x(), p.y(), p.z(), p.z() * p.z()};
+      }
+      Sums s = table[v * W + (u + 1)];
+      s += row;
+      table[(v + 1) * W + (u + 1)] = s;
     }
   }
-  IntegralImage I_count(w, h), I_x(w, h), I_y(w, h), I_z(w, h), I_zz(w, h);
-  I_count.build(w, h, count);
-  I_x.build(w, h, x);
-  I_y.build(w, h, y);
-  I_z.build(w, h, z);
-  I_zz.build(w, h, zz);
+  auto box = [&](int u0, int v0, int u1, int v1) {
+    Sums s = table[(v1 + 1) * W + (u1 + 1)];
+    s -= table[v0 * W + (u1 + 1)];
+    s -= table[(v1 + 1) * W + u0];
+    s += table[v0 * W + u0];
+    return s;
+  };
 
   const int r = options.window_radius_px;
   const int full = (2 * r + 1) * (2 * r + 1);
   const double max_var = options.max_depth_std_m * options.max_depth_std_m;
-  // Mean point of the window centred at (u, v), if the window is complete and edge-free.
-  auto mean_at = [&](int u, int v, Eigen::Vector3d* mean) {
-    if (u - r < 0 || v - r < 0 || u + r >= w || v + r >= h) return false;
-    const double c = I_count.box(u - r, v - r, u + r, v + r);
-    if (c < full) return false;
-    const double mz = I_z.box(u - r, v - r, u + r, v + r) / c;
-    if (I_zz.box(u - r, v - r, u + r, v + r) / c - mz * mz > max_var) return false;
-    *mean = {I_x.box(u - r, v - r, u + r, v + r) / c, I_y.box(u - r, v - r, u + r, v + r) / c, mz};
-    return true;
-  };
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
+  // The mean point of the window centred at each pixel, where the window is complete and
+  // edge-free (mean_ok).
+  std::vector<Eigen::Vector3d> mean(n);
+  std::vector<unsigned char> mean_ok(n, 0);
+  rows([&](int v) {
+    if (v - r < 0 || v + r >= h) return;
+    for (int u = r; u + r < w; ++u) {
+      const Sums s = box(u - r, v - r, u + r, v + r);
+      if (s.c < full) continue;
+      const double mz = s.z / s.c;
+      if (s.zz / s.c - mz * mz > max_var) continue;
+      const int i = v * w + u;
+      mean[i] = {s.x / s.c, s.y / s.c, mz};
+      mean_ok[i] = 1;
+    }
+  });
+  // Normal: central differences of the window means r pixels to each side.
+  rows([&](int v) {
+    if (v - r < 0 || v + r >= h) return;
+    for (int u = r; u + r < w; ++u) {
       const int i = v * w + u;
       if (!cloud.valid[i]) continue;
-      Eigen::Vector3d l, rgt, up, down;
-      if (!mean_at(u - r, v, &l) || !mean_at(u + r, v, &rgt) || !mean_at(u, v - r, &up) ||
-          !mean_at(u, v + r, &down))
-        continue;
-      Eigen::Vector3d nrm = (rgt - l).cross(down - up);
+      const int l = i - r, rg = i + r, up = i - r * w, dn = i + r * w;
+      if (!mean_ok[l] || !mean_ok[rg] || !mean_ok[up] || !mean_ok[dn]) continue;
+      Eigen::Vector3d nrm = (mean[rg] - mean[l]).cross(mean[dn] - mean[up]);
       const double len = nrm.norm();
       if (len < 1e-12) continue;
       nrm /= len;
@@ -101,7 +120,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       cloud.normals[i] = nrm.cast<float>();
       cloud.has_normal[i] = 1;
     }
-  }
+  });
   return cloud;
 }
 
