@@ -10,15 +10,11 @@ scanbench_target_options(scanbench)
 
 # Benchmarks against peers in the same binary (Google Benchmark).
 find_package(benchmark REQUIRED)
-find_package(PCL 1.13 REQUIRED COMPONENTS common filters registration)
+# Every registration method on the same frames; the peers' PCL templates are compiled in
+# core/PeerRegistration.cpp (PCL_NO_PRECOMPILE), not Debian's baseline build.
 add_executable(registration_benchmark registration_benchmark.cpp)
-target_link_libraries(registration_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb ${PCL_LIBRARIES})
-target_include_directories(registration_benchmark SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-# PCL's templates compiled here (PCL_NO_PRECOMPILE): the peer runs code built like ours, not
-# Debian's baseline build (NOTES.md: 5-10x slower). GCC 12 warns falsely inside Eigen there.
-target_compile_definitions(registration_benchmark PRIVATE ${PCL_DEFINITIONS} PCL_NO_PRECOMPILE)
+target_link_libraries(registration_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb)
 scanbench_target_options(registration_benchmark)
-target_compile_options(registration_benchmark PRIVATE -Wno-array-bounds)
 
 add_executable(sensor_benchmark sensor_benchmark.cpp)
 target_link_libraries(sensor_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb)

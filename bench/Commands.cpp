@@ -115,7 +115,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
   json frames = json::array();
   for (const auto& f : r.frames) {
     json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
-              {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information}};
+              {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
+              {"registration_ms", f.registration_ms}};
     if (!f.ok) {
       j["failure"] = f.failure;
       std::cerr << "warning: " << dataset << ": frame " << f.index << " (t=" << formatTimestamp(f.t)
@@ -143,7 +144,19 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"frames", frames},
              {"failed_frames", r.failed_frames},
              {"map_points", r.map.size()},
-             {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame}}}});
+             {"registration", {{"method", registrationMethodName(options.method)},
+                               {"mapping", options.pose_graph ? "posegraph" : "chain"},
+                               {"skip_edges", r.skip_edges},
+                               {"skip_edges_failed", r.skip_edges_failed},
+                               {"graph", {{"relative_edges", r.graph.relative_edges},
+                                          {"absolute_edges", r.graph.absolute_edges},
+                                          {"initial_cost", r.graph.initial_cost},
+                                          {"final_cost", r.graph.final_cost},
+                                          {"iterations", r.graph.iterations},
+                                          {"converged", r.graph.converged},
+                                          {"solve_ms", r.graph.solve_ms}}}}},
+             {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
+                         {"registration_ms_median", r.registration_ms_median}}}});
   return o;
 }
 
@@ -160,6 +173,11 @@ json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
   return {{"ate_rmse_m", m.ate_rmse_m},         {"ate_max_m", m.ate_max_m},
           {"rpe_trans_rmse_m", m.rpe_trans_rmse_m}, {"rpe_rot_rmse_deg", m.rpe_rot_rmse_rad * 180 / M_PI},
           {"drift_percent", m.drift_percent},   {"path_length_m", m.path_length_m},
+          {"along_track_rmse_m", m.along_track_rmse_m}, {"along_track_mean_m", m.along_track_mean_m},
+          {"cross_track_rmse_m", m.cross_track_rmse_m},
+          {"along_track_drift_percent", m.along_track_drift_percent},
+          {"rpe_1m_trans_rmse_m", m.rpe_1m_trans_rmse_m},
+          {"rpe_1m_rot_rmse_deg", m.rpe_1m_rot_rmse_rad * 180 / M_PI},
           {"poses", m.poses},                   {"failed_frames", failed_frames}};
 }
 
@@ -262,12 +280,18 @@ void printTable(const json& report) {
   row("trajectory.rpe_trans_rmse_mm", num(t["rpe_trans_rmse_m"].get<double>() * 1e3, 3));
   row("trajectory.rpe_rot_rmse_deg", num(t["rpe_rot_rmse_deg"].get<double>(), 4));
   row("trajectory.drift_percent", num(t["drift_percent"].get<double>(), 4));
+  if (t.contains("along_track_drift_percent")) {
+    row("trajectory.along_track_drift_percent", num(t["along_track_drift_percent"].get<double>(), 4));
+    row("trajectory.cross_track_rmse_mm", num(t["cross_track_rmse_m"].get<double>() * 1e3, 3));
+  }
   row("trajectory.failed_frames", std::to_string(t["failed_frames"].get<int>()) + " of " +
                                       std::to_string(t["poses"].get<int>()));
   if (report.contains("survey")) {
     const auto& s = report["survey"]["trajectory"];
     row("survey.ate_rmse_mm", num(s["ate_rmse_m"].get<double>() * 1e3, 3));
     row("survey.drift_percent", num(s["drift_percent"].get<double>(), 4));
+    if (s.contains("along_track_drift_percent"))
+      row("survey.along_track_drift_percent", num(s["along_track_drift_percent"].get<double>(), 4));
   }
   const auto& d = report["defects"];
   row("defects.truth / detected", std::to_string(d["truth"].size()) + " / " + std::to_string(d["detected"].size()));
@@ -312,7 +336,10 @@ int commandProcess(const ProcessArgs& args) {
   std::optional<PointMap> prior;
   if (!args.prior_map.empty()) prior.emplace(loadPriorMap(args.prior_map));
   StagedDirectory out(args.out, kProcessMarker);
-  const ProcessOutput o = processDataset(args.dataset, PipelineOptions{}, prior ? &*prior : nullptr,
+  PipelineOptions options;
+  options.method = parseRegistrationMethod(args.method);
+  options.pose_graph = args.mapping == "posegraph";
+  const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr,
                                          out.path(), out.path() + "/map.ply", "");
   out.commit();
   std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration\n",

@@ -21,6 +21,8 @@ struct ProcessArgs {
   std::string dataset;
   std::string out;
   std::string prior_map;
+  std::string method = "ours";      ///< registration.method names
+  std::string mapping = "chain";    ///< chain | posegraph
 };
 struct ScoreArgs {
   std::string dir;

@@ -6,6 +6,7 @@
 #include "bench/Commands.hpp"
 #include "bench/Experiments.hpp"
 #include "core/Error.hpp"
+#include "core/PeerRegistration.hpp"
 
 int main(int argc, char** argv) {
   using namespace scanbench;
@@ -31,6 +32,10 @@ int main(int argc, char** argv) {
   c_proc->add_option("dataset", proc.dataset, "dataset directory (TUM RGB-D layout)")->required();
   c_proc->add_option("--out", proc.out, "output directory")->required();
   c_proc->add_option("--prior-map", proc.prior_map, "prior map (PLY with normals) to localise in and compare with");
+  c_proc->add_option("--method", proc.method, "registration method")
+      ->check(CLI::IsMember(scanbench::registrationMethodNames()));
+  c_proc->add_option("--mapping", proc.mapping, "chain the pairs or solve a pose graph")
+      ->check(CLI::IsMember({"chain", "posegraph"}));
 
   SceneArgs scene;
   auto* c_scene = app.add_subcommand("scene", "build a scenario's world and export it (PLY + top view PNG)");

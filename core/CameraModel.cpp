@@ -44,7 +44,7 @@ bool PinholeCamera::IsValid(std::string* error) const {
       for (double v : {0.0, double(height - 1)})
         corner2 = std::max(corner2, std::pow((u - cx) / fx, 2) + std::pow((v - cy) / fy, 2));
     const double target = 1.05 * std::sqrt(corner2);
-    for (const Eigen::Vector2d axis : {Eigen::Vector2d(1, 0), Eigen::Vector2d(0, 1), Eigen::Vector2d(M_SQRT1_2, M_SQRT1_2)}) {
+    for (const Eigen::Vector2d& axis : {Eigen::Vector2d(1, 0), Eigen::Vector2d(0, 1), Eigen::Vector2d(M_SQRT1_2, M_SQRT1_2)}) {
       double previous = 0;
       bool reached = false;
       for (int k = 1; k <= 4000 && !reached; ++k) {

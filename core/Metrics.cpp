@@ -77,17 +77,53 @@ TrajectoryMetrics evaluateTrajectory(const Trajectory& estimate, const Trajector
     m.ate_max_m = std::max(m.ate_max_m, e);
   }
   m.ate_rmse_m = std::sqrt(sq / src.size());
-  double sq_t = 0, sq_r = 0;
+  double sq_t = 0, sq_r = 0, sq_along = 0, sum_along = 0, sq_cross = 0;
+  std::vector<double> path(pairs.size(), 0.0);  // true path length up to each pose
   for (std::size_t i = 1; i < pairs.size(); ++i) {
     const Eigen::Isometry3d dP = pairs[i - 1].first->T.inverse() * pairs[i].first->T;
     const Eigen::Isometry3d dQ = pairs[i - 1].second->T.inverse() * pairs[i].second->T;
     const Eigen::Isometry3d E = dQ.inverse() * dP;
     sq_t += E.translation().squaredNorm();
     sq_r += std::pow(Eigen::AngleAxisd(E.rotation()).angle(), 2);
-    m.path_length_m += dQ.translation().norm();
+    const double step = dQ.translation().norm();
+    m.path_length_m += step;
+    path[i] = m.path_length_m;
+    if (step > 1e-9) {
+      // E's translation is in the true frame i-1, as is the true motion dQ.
+      const Eigen::Vector3d a = dQ.translation() / step;
+      const double along = E.translation().dot(a);
+      sq_along += along * along;
+      sum_along += along;
+      sq_cross += (E.translation() - along * a).squaredNorm();
+    }
   }
-  m.rpe_trans_rmse_m = std::sqrt(sq_t / (pairs.size() - 1));
-  m.rpe_rot_rmse_rad = std::sqrt(sq_r / (pairs.size() - 1));
+  const double n_rel = double(pairs.size() - 1);
+  m.rpe_trans_rmse_m = std::sqrt(sq_t / n_rel);
+  m.rpe_rot_rmse_rad = std::sqrt(sq_r / n_rel);
+  m.along_track_rmse_m = std::sqrt(sq_along / n_rel);
+  m.along_track_mean_m = sum_along / n_rel;
+  m.cross_track_rmse_m = std::sqrt(sq_cross / n_rel);
+  m.along_track_drift_percent = m.path_length_m > 0 ? 100.0 * sum_along / m.path_length_m : 0;
+  {
+    double sq_t1 = 0, sq_r1 = 0;
+    int n1 = 0;
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      j = std::max(j, i);
+      while (j < pairs.size() && path[j] - path[i] < 1.0) ++j;
+      if (j == pairs.size()) break;
+      const Eigen::Isometry3d dP = pairs[i].first->T.inverse() * pairs[j].first->T;
+      const Eigen::Isometry3d dQ = pairs[i].second->T.inverse() * pairs[j].second->T;
+      const Eigen::Isometry3d E = dQ.inverse() * dP;
+      sq_t1 += E.translation().squaredNorm();
+      sq_r1 += std::pow(Eigen::AngleAxisd(E.rotation()).angle(), 2);
+      ++n1;
+    }
+    if (n1 > 0) {
+      m.rpe_1m_trans_rmse_m = std::sqrt(sq_t1 / n1);
+      m.rpe_1m_rot_rmse_rad = std::sqrt(sq_r1 / n1);
+    }
+  }
   const Eigen::Isometry3d dP = pairs.front().first->T.inverse() * pairs.back().first->T;
   const Eigen::Isometry3d dQ = pairs.front().second->T.inverse() * pairs.back().second->T;
   m.drift_percent =

@@ -20,6 +20,15 @@ struct TrajectoryMetrics {
   double rpe_rot_rmse_rad = 0.0;
   double drift_percent = 0.0;    ///< end-point error of the first->last relative motion / path
   double path_length_m = 0.0;    ///< of the true trajectory
+  /// The consecutive-frame translation error split along the true motion of the pair (the
+  /// direction repeated track structure leaves weakly constrained) and across it.
+  double along_track_rmse_m = 0.0;
+  double along_track_mean_m = 0.0;       ///< > 0: the estimate travels too far
+  double cross_track_rmse_m = 0.0;
+  double along_track_drift_percent = 0.0;  ///< sum of along-track errors / path length
+  /// Relative pose error over 1 m of true path (RPE per metre); 0 when the path is shorter.
+  double rpe_1m_trans_rmse_m = 0.0;
+  double rpe_1m_rot_rmse_rad = 0.0;
   Eigen::Isometry3d T_truth_estimate = Eigen::Isometry3d::Identity();  ///< ATE alignment
   /// Alignment from positions and orientations together: determined even when the trajectory is
   /// a straight line (where positions leave the rotation about the line free). Use it to take

@@ -1,8 +1,10 @@
 #include "core/Pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <deque>
 #include <optional>
 
 #include "core/Error.hpp"
@@ -10,11 +12,14 @@
 namespace scanbench {
 
 bool PipelineOptions::IsValid(std::string* error) const {
-  if (!odometry.IsValid(error) || !localisation.IsValid(error) || !change.IsValid(error))
+  if (!odometry.IsValid(error) || !localisation.IsValid(error) || !change.IsValid(error) ||
+      !peer.IsValid(error) || !graph.IsValid(error))
     return false;
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
-      !(initial_search_step_m > 0) || min_overlap_ratio < 0) {
-    if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0 required";
+      !(initial_search_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
+      !(motion_prior_information > 0)) {
+    if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
+                        "and motion_prior_information > 0 required";
     return false;
   }
   return true;
@@ -67,11 +72,29 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   RunResult result;
   result.cameras.resize(calib.cameras.size());
   VoxelAccumulator map(options.map_voxel_m);
+  const bool graph_mode = options.pose_graph;
+  // Progress: one pass, or two with the pose graph (registration, then mapping).
+  const std::size_t total = source.size() * (graph_mode ? 2 : 1);
 
-  std::optional<RigView> previous;
-  Eigen::Isometry3d T_prev = Eigen::Isometry3d::Identity();
+  // The last frames (newest at the back) with their poses: the previous one is the pair's
+  // target; with the pose graph, older ones give the skip edges.
+  std::deque<std::pair<RigView, Eigen::Isometry3d>> window;
+  const std::size_t window_size = graph_mode ? static_cast<std::size_t>(options.pose_graph_span) : 1;
   std::optional<Eigen::Isometry3d> velocity;  // T_prev^-1 * T_current of the last pair
   double registration_ms = 0.0;
+  PoseGraph graph;
+  bool anchored = false;  // an absolute (prior map) edge fixes the map frame
+
+  auto register_pair = [&](const RigView& view, const RigView& target, const Eigen::Isometry3d& T_target,
+                           const Eigen::Isometry3d& T_init) {
+    if (options.method == RegistrationMethod::kOurs)
+      return registerToFrame(view, target, T_target, T_init, options.odometry);
+    return registerPeer(options.method, view, target, T_target, T_init, options.peer, options.odometry);
+  };
+  auto integrate = [&](const RigFrame& rig, const RigView& view, const Eigen::Isometry3d& T) {
+    for (std::size_t c = 0; c < rig.frames.size(); ++c)
+      map.integrate(view.clouds[c], T * calib.cameras[c].T_cart_cam, options.integrate_stride_px);
+  };
 
   for (std::size_t i = 0; i < source.size(); ++i) {
     const RigFrame rig = source.read(i);
@@ -93,7 +116,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.rmse_m = r.rmse_m;
       fr.min_information = r.min_information;
     };
-    if (!previous) {
+    std::optional<RegistrationResult> pair_result, map_result;
+    if (window.empty()) {
       if (prior) {
         const RegistrationResult r = searchAlongTrack(
             Eigen::Isometry3d::Identity(), options,
@@ -103,23 +127,32 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                            "): no overlap with the prior map (inlier ratio " +
                            std::to_string(r.inlier_ratio) + ")");
         record(r);
-        if (r.ok) T = r.T_map_cart;
-        else fr.failure = "not localised in the prior map: " + r.failure;
+        if (r.ok) {
+          T = r.T_map_cart;
+          map_result = r;
+        } else {
+          fr.failure = "not localised in the prior map: " + r.failure;
+        }
       }
     } else {
+      const auto& [previous, T_prev] = window.back();
       const Eigen::Isometry3d T_init = orthonormalized(velocity ? T_prev * *velocity : T_prev);
-      auto frame_reg = [&](const Eigen::Isometry3d& Ti) {
-        return registerToFrame(view, *previous, T_prev, Ti, options.odometry);
-      };
-      RegistrationResult r = velocity ? frame_reg(T_init) : searchAlongTrack(T_init, options, frame_reg);
+      auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(view, previous, T_prev, Ti); };
+      // The first pair has no motion prior: search along the track, except for the thesis
+      // pipeline, whose feature matching is its own global initial guess.
+      RegistrationResult r = velocity || options.method == RegistrationMethod::kThesis
+                                 ? frame_reg(T_init)
+                                 : searchAlongTrack(T_init, options, frame_reg);
       if (r.inlier_ratio < options.min_overlap_ratio)
         throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
                          "): no overlap with frame " + std::to_string(i - 1) + " (inlier ratio " +
                          std::to_string(r.inlier_ratio) + ")");
+      if (r.ok) pair_result = r;
       if (prior && r.ok) {
         // Localise in the prior map from the odometry estimate.
         const RegistrationResult rm = registerToMap(view, *prior, r.T_map_cart, options.localisation);
         if (rm.ok) {
+          map_result = rm;
           r = rm;
         } else {
           r.ok = false;
@@ -127,25 +160,81 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         }
       }
       record(r);
-      T = r.ok ? r.T_map_cart : T_init;  // a failed pair falls back to the motion prior
+      if (r.ok) T = r.T_map_cart;                          // localised in the map, or the pair
+      else if (pair_result) T = pair_result->T_map_cart;   // map localisation failed: the pair's
+      else T = T_init;                                     // failed pair: the motion prior
       velocity = orthonormalized(T_prev.inverse() * T);
     }
-    registration_ms +=
+
+    if (graph_mode) {
+      const int k = graph.addPose(T);
+      if (map_result) {
+        graph.addAbsolute(k, map_result->T_map_cart,
+                          bodyInformation(map_result->H, map_result->T_map_cart, map_result->rmse_m));
+        anchored = true;
+      }
+      if (!window.empty()) {
+        const Eigen::Isometry3d& T_prev = window.back().second;
+        if (pair_result) {
+          graph.addRelative(k, k - 1, T_prev.inverse() * pair_result->T_map_cart,
+                            bodyInformation(pair_result->H, pair_result->T_map_cart, pair_result->rmse_m));
+        } else {
+          // Keep the graph connected through the motion prior, weakly.
+          graph.addRelative(k, k - 1, T_prev.inverse() * T,
+                            options.motion_prior_information * Information6::Identity());
+        }
+        // Skip edges to older frames of the window, from the chained estimate.
+        for (std::size_t back = 2; back <= window.size(); ++back) {
+          const auto& [older, T_older] = window[window.size() - back];
+          const RegistrationResult rs = register_pair(view, older, T_older, T);
+          if (!rs.ok) {
+            ++result.skip_edges_failed;
+            continue;
+          }
+          graph.addRelative(k, k - static_cast<int>(back), T_older.inverse() * rs.T_map_cart,
+                            bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m));
+          ++result.skip_edges;
+        }
+      }
+    }
+    fr.registration_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    registration_ms += fr.registration_ms;
     if (!fr.ok) ++result.failed_frames;
 
     result.cart.push_back({fr.t, T});
-    for (std::size_t c = 0; c < rig.frames.size(); ++c) {
-      const Eigen::Isometry3d T_map_cam = T * calib.cameras[c].T_cart_cam;
-      result.cameras[c].push_back({rig.frames[c].t, T_map_cam});
-      map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
-    }
+    for (std::size_t c = 0; c < rig.frames.size(); ++c)
+      result.cameras[c].push_back({rig.frames[c].t, T * calib.cameras[c].T_cart_cam});
+    if (!graph_mode) integrate(rig, view, T);
     result.frames.push_back(fr);
-    T_prev = T;
-    previous = std::move(view);
-    if (progress) progress(i + 1, source.size());
+    window.emplace_back(std::move(view), T);
+    if (window.size() > window_size) window.pop_front();
+    if (progress) progress(i + 1, total);
   }
   result.registration_ms_per_frame = registration_ms / std::max<std::size_t>(1, source.size());
+  {
+    std::vector<double> ms;
+    for (std::size_t i = 1; i < result.frames.size(); ++i) ms.push_back(result.frames[i].registration_ms);
+    if (!ms.empty()) {
+      std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
+      result.registration_ms_median = ms[ms.size() / 2];
+    }
+  }
+  if (graph_mode) {
+    window.clear();
+    if (!anchored && graph.size() > 0) graph.fix(0);
+    result.graph = graph.optimize(options.graph);
+    // The optimised poses, then the map from them: a second pass over the frames (streamed).
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      const Eigen::Isometry3d T = graph.pose(static_cast<int>(i));
+      result.cart[i].T = T;
+      const RigFrame rig = source.read(i);
+      for (std::size_t c = 0; c < rig.frames.size(); ++c)
+        result.cameras[c][i].T = T * calib.cameras[c].T_cart_cam;
+      integrate(rig, makeRigView(rig, calib, options.normals), T);
+      if (progress) progress(source.size() + i + 1, total);
+    }
+  }
   result.map = map.points();
   if (prior) result.detections = detectChanges(result.map, *prior, options.change, &result.change_stats);
   return result;

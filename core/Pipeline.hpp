@@ -9,7 +9,9 @@
 
 #include "core/ChangeDetector.hpp"
 #include "core/FrameSource.hpp"
+#include "core/PeerRegistration.hpp"
 #include "core/PointMap.hpp"
+#include "core/PoseGraph.hpp"
 #include "core/Pose.hpp"
 #include "core/Registration.hpp"
 
@@ -17,6 +19,10 @@ namespace scanbench {
 
 struct PipelineOptions {
   NormalOptions normals;
+  /// Frame-to-frame method. Whichever it is, its result is judged by `odometry`'s failure
+  /// checks (evaluateToFrame); prior-map localisation is always ours (registerToMap).
+  RegistrationMethod method = RegistrationMethod::kOurs;
+  PeerOptions peer;              ///< the PCL and thesis methods' settings
   IcpOptions odometry;           ///< frame-to-frame (projective association)
   /// Frame-to-prior-map (nearest neighbour), refining the odometry estimate: fewer samples.
   IcpOptions localisation = [] {
@@ -34,6 +40,14 @@ struct PipelineOptions {
   /// A pair whose inlier ratio stays below this shares no surface: bad input, not a failure to
   /// fall back from (InputError naming the frames).
   double min_overlap_ratio = 0.01;
+  /// Global optimisation (`mapping.global: posegraph`): every frame is also registered to the
+  /// `pose_graph_span - 1` frames before its predecessor (skip edges), and the poses are
+  /// solved together with Ceres before the map is built from them. Off: the pairs are chained.
+  bool pose_graph = false;
+  int pose_graph_span = 4;
+  PoseGraphOptions graph;
+  /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
+  double motion_prior_information = 1e2;
   ChangeDetectorOptions change;
   bool IsValid(std::string* error) const;
 };
@@ -47,6 +61,7 @@ struct FrameRegistration {
   double inlier_ratio = 0.0;
   double rmse_m = 0.0;
   double min_information = 0.0;
+  double registration_ms = 0.0;   ///< frame in (prepared clouds included) to pose out
 };
 
 struct RunResult {
@@ -57,7 +72,11 @@ struct RunResult {
   std::vector<Detection> detections;         ///< changes against the prior (if any)
   ChangeDetectorStats change_stats;
   int failed_frames = 0;
-  double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping)
+  PoseGraphSummary graph;                    ///< pose graph only
+  int skip_edges = 0;                        ///< pose graph: skip registrations used
+  int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
+  double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping): mean
+  double registration_ms_median = 0.0;       ///< over the frames after the first
 };
 
 using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;

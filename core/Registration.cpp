@@ -83,6 +83,48 @@ std::vector<SampleBlock> makeBlocks(const RigView& source) {
   return blocks;
 }
 
+/// One pass of association over every block at pose `T`, reduced in a fixed order.
+template <typename Associate>
+Accumulator accumulate(const std::vector<SampleBlock>& blocks, const Eigen::Isometry3d& T,
+                       int stride, double gate, Associate& associate) {
+  std::vector<Accumulator> partial(blocks.size());
+  tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t i) {
+    associate(blocks[i], T, stride, gate, partial[i]);
+  });
+  Accumulator acc;
+  for (const auto& p : partial) acc.merge(p);
+  return acc;
+}
+
+/// Statistics and verdict of a solution from its last linearisation.
+void conclude(const Accumulator& last, const IcpOptions& options, RegistrationResult& result) {
+  result.correspondences = last.correspondences;
+  result.inlier_ratio = last.samples > 0 ? double(last.correspondences) / last.samples : 0.0;
+  result.rmse_m = last.correspondences > 0 ? std::sqrt(last.sq_residual / last.correspondences) : 0.0;
+  result.H = last.H;
+  if (last.correspondences > 0) {
+    // Per correspondence, (omega [rad], v [m]): a direction no surface constrains has ~0.
+    const Mat6 Hn = last.H / last.correspondences;
+    result.min_information = Eigen::SelfAdjointEigenSolver<Mat6>(Hn).eigenvalues()(0);
+  }
+  result.ok = false;
+  if (last.correspondences < 12) {
+    result.failure = "too few correspondences (" + std::to_string(last.correspondences) + ")";
+  } else if (result.inlier_ratio < options.min_inlier_ratio) {
+    result.failure = "inlier ratio " + std::to_string(result.inlier_ratio) + " below " +
+                     std::to_string(options.min_inlier_ratio);
+  } else if (result.rmse_m > options.max_rmse_m) {
+    result.failure = "residual RMSE " + std::to_string(result.rmse_m * 1e3) + " mm above " +
+                     std::to_string(options.max_rmse_m * 1e3) + " mm";
+  } else if (result.min_information < options.min_information) {
+    result.failure = "ill-conditioned (min information " +
+                     std::to_string(result.min_information) + ")";
+  } else {
+    result.failure.clear();
+    result.ok = true;
+  }
+}
+
 /// Gauss-Newton on SE(3) with a per-block association callback:
 /// associate(block, T_map_cart, stride, gate, acc) adds the block's residuals to acc.
 template <typename Associate>
@@ -91,17 +133,12 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
   RegistrationResult result;
   Eigen::Isometry3d T = T_init;
   Accumulator last;
+  const auto blocks = makeBlocks(source);
   for (std::size_t level = 0; level < options.sample_stride_px.size(); ++level) {
     const int stride = options.sample_stride_px[level];
     const double gate = options.max_correspondence_m[level];
-    const auto blocks = makeBlocks(source);
     for (int it = 0; it < options.max_iterations_per_level; ++it) {
-      std::vector<Accumulator> partial(blocks.size());
-      tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t i) {
-        associate(blocks[i], T, stride, gate, partial[i]);
-      });
-      Accumulator acc;
-      for (const auto& p : partial) acc.merge(p);
+      const Accumulator acc = accumulate(blocks, T, stride, gate, associate);
       last = acc;
       ++result.iterations;
       if (acc.correspondences < 12) break;
@@ -119,31 +156,54 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
   }
   // Statistics at the solution (the last linearisation is at most one small step away).
   result.T_map_cart = T;
-  result.correspondences = last.correspondences;
-  result.inlier_ratio = last.samples > 0 ? double(last.correspondences) / last.samples : 0.0;
-  result.rmse_m = last.correspondences > 0 ? std::sqrt(last.sq_residual / last.correspondences) : 0.0;
-  result.H = last.H;
-  if (last.correspondences > 0) {
-    // Per correspondence, (omega [rad], v [m]): a direction no surface constrains has ~0.
-    const Mat6 Hn = last.H / last.correspondences;
-    result.min_information = Eigen::SelfAdjointEigenSolver<Mat6>(Hn).eigenvalues()(0);
-  }
-  if (last.correspondences < 12) {
-    result.failure = "too few correspondences (" + std::to_string(last.correspondences) + ")";
-  } else if (result.inlier_ratio < options.min_inlier_ratio) {
-    result.failure = "inlier ratio " + std::to_string(result.inlier_ratio) + " below " +
-                     std::to_string(options.min_inlier_ratio);
-  } else if (result.rmse_m > options.max_rmse_m) {
-    result.failure = "residual RMSE " + std::to_string(result.rmse_m * 1e3) + " mm above " +
-                     std::to_string(options.max_rmse_m * 1e3) + " mm";
-  } else if (result.min_information < options.min_information) {
-    result.failure = "ill-conditioned (min information " +
-                     std::to_string(result.min_information) + ")";
-  } else {
-    result.ok = true;
-  }
+  conclude(last, options, result);
   return result;
 }
+
+/// Projective association of a source rig frame with the same cameras of a target rig frame.
+struct FrameAssociation {
+  const RigView& source;
+  const RigView& target;
+  const Eigen::Isometry3d& T_map_cart_target;
+  const IcpOptions& options;
+
+  void operator()(const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
+                  Accumulator& acc) const {
+    const int c = block.camera;
+    const OrganizedCloud& src = source.clouds[c];
+    const OrganizedCloud& tgt = target.clouds[c];
+    const PinholeCamera& K = target.intrinsics[c];
+    const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
+    const Eigen::Isometry3d T_map_tgt = T_map_cart_target * target.T_cart_cam[c];
+    const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
+    const Eigen::Vector3d pivot = T.translation();
+    const double gate2 = gate * gate;
+    for (int v = block.row_begin; v < block.row_end; ++v) {
+      if (v % stride) continue;
+      for (int u = 0; u < src.width; u += stride) {
+        const int i = src.index(u, v);
+        if (!src.has_normal[i]) continue;
+        ++acc.samples;
+        const Eigen::Vector3d p_src = src.points[i].cast<double>();
+        const Eigen::Vector3d p_t = T_tgt_src * p_src;
+        if (p_t.z() <= 0.05) continue;
+        const Eigen::Vector2d px = K.project(p_t);
+        const int tu = static_cast<int>(std::lround(px.x()));
+        const int tv = static_cast<int>(std::lround(px.y()));
+        if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) continue;
+        const int j = tgt.index(tu, tv);
+        if (!tgt.has_normal[j]) continue;
+        const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
+        if ((p_t - q_t).squaredNorm() > gate2) continue;
+        const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
+        const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
+        if (n_s.dot(n_t) < options.min_normal_dot) continue;
+        acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot,
+                options.huber_m);
+      }
+    }
+  }
+};
 
 }  // namespace
 
@@ -152,42 +212,20 @@ RegistrationResult registerToFrame(const RigView& source, const RigView& target,
                                    const Eigen::Isometry3d& T_map_cart_init,
                                    const IcpOptions& options) {
   return solve(source, T_map_cart_init, options,
-               [&](const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
-                   Accumulator& acc) {
-                 const int c = block.camera;
-                 const OrganizedCloud& src = source.clouds[c];
-                 const OrganizedCloud& tgt = target.clouds[c];
-                 const PinholeCamera& K = target.intrinsics[c];
-                 const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
-                 const Eigen::Isometry3d T_map_tgt = T_map_cart_target * target.T_cart_cam[c];
-                 const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
-                 const Eigen::Vector3d pivot = T.translation();
-                 const double gate2 = gate * gate;
-                 for (int v = block.row_begin; v < block.row_end; ++v) {
-                   if (v % stride) continue;
-                   for (int u = 0; u < src.width; u += stride) {
-                     const int i = src.index(u, v);
-                     if (!src.has_normal[i]) continue;
-                     ++acc.samples;
-                     const Eigen::Vector3d p_src = src.points[i].cast<double>();
-                     const Eigen::Vector3d p_t = T_tgt_src * p_src;
-                     if (p_t.z() <= 0.05) continue;
-                     const Eigen::Vector2d px = K.project(p_t);
-                     const int tu = static_cast<int>(std::lround(px.x()));
-                     const int tv = static_cast<int>(std::lround(px.y()));
-                     if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) continue;
-                     const int j = tgt.index(tu, tv);
-                     if (!tgt.has_normal[j]) continue;
-                     const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
-                     if ((p_t - q_t).squaredNorm() > gate2) continue;
-                     const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
-                     const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
-                     if (n_s.dot(n_t) < options.min_normal_dot) continue;
-                     acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot,
-                             options.huber_m);
-                   }
-                 }
-               });
+               FrameAssociation{source, target, T_map_cart_target, options});
+}
+
+RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
+                                   const Eigen::Isometry3d& T_map_cart_target,
+                                   const Eigen::Isometry3d& T_map_cart,
+                                   const IcpOptions& options) {
+  RegistrationResult result;
+  result.T_map_cart = T_map_cart;
+  FrameAssociation associate{source, target, T_map_cart_target, options};
+  const Accumulator acc = accumulate(makeBlocks(source), T_map_cart, options.sample_stride_px.back(),
+                                     options.max_correspondence_m.back(), associate);
+  conclude(acc, options, result);
+  return result;
 }
 
 RegistrationResult registerToMap(const RigView& source, const PointMap& map,

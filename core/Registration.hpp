@@ -56,6 +56,14 @@ RegistrationResult registerToFrame(const RigView& source, const RigView& target,
                                    const Eigen::Isometry3d& T_map_cart_init,
                                    const IcpOptions& options);
 
+/// The statistics and verdict `registerToFrame` would give at `T_map_cart`, without moving it
+/// (one association at the finest level). Every method's result is checked with this, so that
+/// a failure means the same whichever method produced the pose.
+RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
+                                   const Eigen::Isometry3d& T_map_cart_target,
+                                   const Eigen::Isometry3d& T_map_cart,
+                                   const IcpOptions& options);
+
 /// Pose of `source` in the frame of `map`, associating each sample with its nearest map point.
 RegistrationResult registerToMap(const RigView& source, const PointMap& map,
                                  const Eigen::Isometry3d& T_map_cart_init,

@@ -8,6 +8,7 @@ add_executable(scanbench_tests
   ColorCameraTest.cpp
   KinectV2ModelTest.cpp
   MetricsTest.cpp
+  PeerRegistrationTest.cpp
   RailCartTest.cpp
   RailWorldTest.cpp
   RailWorldWindowTest.cpp

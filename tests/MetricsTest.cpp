@@ -69,6 +69,31 @@ TEST(Metrics, KnownOffsetGivesKnownAte) {
   EXPECT_NEAR(evaluateTrajectory(noisy, truth).ate_rmse_m, 1e-3, 1e-5);
 }
 
+TEST(Metrics, ErrorSplitsAlongAndAcrossTheTrack) {
+  // A cart turned 30 deg in the world moving along its own x: the estimate overstates every
+  // step by 1 % along the motion and adds 0.1 mm sideways, alternating.
+  Trajectory truth, estimate;
+  const Eigen::Vector3d dir(std::cos(M_PI / 6), std::sin(M_PI / 6), 0.0);
+  const Eigen::Vector3d side(-dir.y(), dir.x(), 0.0);
+  for (int i = 0; i < 60; ++i) {
+    TimedPose t, e;
+    t.t = e.t = 0.5 * i;
+    t.T.linear() = e.T.linear() = Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    t.T.translation() = 0.05 * i * dir;
+    e.T.translation() = 0.0505 * i * dir + (i % 2 ? 1e-4 : 0.0) * side;
+    truth.push_back(t);
+    estimate.push_back(e);
+  }
+  const TrajectoryMetrics m = evaluateTrajectory(estimate, truth);
+  EXPECT_NEAR(m.along_track_drift_percent, 1.0, 1e-6);
+  EXPECT_NEAR(m.along_track_mean_m, 0.5e-3, 1e-9);
+  EXPECT_NEAR(m.along_track_rmse_m, 0.5e-3, 1e-9);
+  EXPECT_NEAR(m.cross_track_rmse_m, 1e-4, 1e-9);
+  // Over 1 m (20 steps): 10 mm too far.
+  EXPECT_NEAR(m.rpe_1m_trans_rmse_m, 0.01, 2e-4);
+  EXPECT_NEAR(m.rpe_1m_rot_rmse_rad, 0.0, 1e-9);
+}
+
 TEST(Metrics, MatchDefectsOneToOneWithinTolerance) {
   const std::vector<DefectPoint> truth = {{"raised_spike", {0, 0, 0}}, {"raised_spike", {1, 0, 0}}};
   const std::vector<DefectPoint> detected = {

@@ -1,0 +1,74 @@
+#pragma once
+/// A pose graph over the rig's cart poses, solved with Ceres: relative edges (pairwise
+/// registrations, each weighted by its information), absolute edges (localisation in a prior
+/// map), and a robust loss so that one bad edge cannot bend the whole trajectory.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace scanbench {
+
+using Information6 = Eigen::Matrix<double, 6, 6>;
+
+/// Information of a registration whose Gauss-Newton matrix `H` (left perturbation
+/// (omega, v) about the pose's own position, map axes; residuals in metres) was found at
+/// `T_map_cart` with residual RMSE `rmse_m`: the information of the right (body-frame)
+/// perturbation that the pose graph's edges use. `rmse_floor_m` keeps perfect fits finite;
+/// `correlation` divides it because neighbouring pixels' residuals are not independent.
+Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_map_cart,
+                             double rmse_m, double rmse_floor_m = 5e-4, double correlation = 16.0);
+
+struct PoseGraphOptions {
+  double huber = 3.0;        ///< robust loss scale, in standard deviations of an edge's residual
+  int max_iterations = 50;
+  bool IsValid(std::string* error) const;
+};
+
+struct PoseGraphSummary {
+  int poses = 0;
+  int relative_edges = 0;
+  int absolute_edges = 0;
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  int iterations = 0;
+  bool converged = false;
+  double solve_ms = 0.0;
+};
+
+class PoseGraph {
+ public:
+  /// Adds a pose with its initial value; returns its index.
+  int addPose(const Eigen::Isometry3d& T_map_cart);
+  /// Measurement of T_j^-1 * T_i (pose i seen from pose j) with information on the body-frame
+  /// perturbation (omega, v) of pose i.
+  void addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& information);
+  /// Measurement of pose i itself in the map frame.
+  void addAbsolute(int i, const Eigen::Isometry3d& T_map_cart, const Information6& information);
+  /// Fixes pose i (the first pose when nothing else anchors the map frame).
+  void fix(int i);
+
+  PoseGraphSummary optimize(const PoseGraphOptions& options);
+
+  int size() const { return static_cast<int>(poses_.size()); }
+  Eigen::Isometry3d pose(int i) const;
+
+ private:
+  struct Relative {
+    int i, j;
+    Eigen::Isometry3d T_j_i;
+    Information6 information;
+  };
+  struct Absolute {
+    int i;
+    Eigen::Isometry3d T;
+    Information6 information;
+  };
+  // Per pose: quaternion (x, y, z, w as Eigen stores it) and translation.
+  std::vector<Eigen::Matrix<double, 7, 1>> poses_;
+  std::vector<Relative> relative_;
+  std::vector<Absolute> absolute_;
+  std::vector<int> fixed_;
+};
+
+}  // namespace scanbench

@@ -1,0 +1,176 @@
+// The peer methods (PCL ICP, GICP, NDT and the thesis pipeline) recover a known rig motion on
+// rendered Kinect frames; the pose graph pulls a drifted chain back onto the truth.
+#include <gtest/gtest.h>
+
+#include "TestWorlds.hpp"
+#include "core/ColorRegistration.hpp"
+#include "core/PeerRegistration.hpp"
+#include "core/PoseGraph.hpp"
+
+namespace scanbench {
+namespace {
+
+double translationError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth) {
+  return (truth.inverse() * estimate).translation().norm();
+}
+double rotationError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth) {
+  return Eigen::AngleAxisd((truth.inverse() * estimate).rotation()).angle();
+}
+
+class PeerRegistrationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    world_ = new World(buildRailWorld(testing::tinyTrack()));
+    caster_ = new RayCaster(world_->mesh);
+  }
+  static void TearDownTestSuite() {
+    delete caster_;
+    delete world_;
+  }
+  /// A rig view with its color registered to depth, as the dataset reader gives it.
+  RigView view(const Eigen::Isometry3d& T_world_cart, int index) {
+    const RigCalibration rig = testing::railRig(*world_);
+    RigFrame f = testing::renderRig(*world_, *caster_, sensor_, rig, T_world_cart, index);
+    const KinectColorOptions& co = sensor_.options().color;
+    for (Frame& fr : f.frames) {
+      const Eigen::Isometry3d T_world_cam = T_world_cart * rig.cameras[fr.camera].T_cart_cam;
+      fr.color = sensor_.renderColor(*caster_, *world_, T_world_cam, T_world_cam, 5, index * 8 + fr.camera);
+      fr.bgr = registerColorToDepth(fr.depth_m, rig.cameras[fr.camera].intrinsics, fr.color,
+                                    ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
+    }
+    return makeRigView(f, rig, {});
+  }
+  static World* world_;
+  static RayCaster* caster_;
+  KinectV2Model sensor_{KinectV2Options{}};
+};
+World* PeerRegistrationTest::world_ = nullptr;
+RayCaster* PeerRegistrationTest::caster_ = nullptr;
+
+TEST_F(PeerRegistrationTest, EveryPeerRecoversTheMotionFromAPerturbedStart) {
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0);
+  Eigen::Isometry3d T_b = testing::cartAt(*world_, 1.05);
+  T_b.rotate(Eigen::AngleAxisd(0.002, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()));
+  const RigView a = view(T_a, 0), b = view(T_b, 1);
+  Eigen::Isometry3d init = T_b;
+  init.translation() += Eigen::Vector3d(0.005, 0.002, 0.0);
+  init.rotate(Eigen::AngleAxisd(0.003, Eigen::Vector3d::UnitZ()));
+  // Tolerances from NOTES.md's measurements of these libraries on such frames (PCL's
+  // point-to-plane ICP is the least precise of them, about 1 mm).
+  const std::vector<std::pair<RegistrationMethod, double>> cases = {
+      {RegistrationMethod::kPclIcp, 2.5e-3},
+      {RegistrationMethod::kPclGicp, 1.5e-3},
+      {RegistrationMethod::kPclNdt, 1.5e-3},
+      {RegistrationMethod::kThesis, 2.5e-3}};
+  for (const auto& [method, tolerance] : cases) {
+    PeerDiagnostics d;
+    const RegistrationResult r = registerPeer(method, b, a, T_a, init, PeerOptions{}, IcpOptions{}, &d);
+    const std::string name = registrationMethodName(method);
+    EXPECT_TRUE(r.ok) << name << ": " << r.failure;
+    EXPECT_TRUE(d.converged) << name;
+    EXPECT_GT(d.source_points, 5000) << name;
+    EXPECT_LT(translationError(r.T_map_cart, T_b), tolerance) << name;
+    EXPECT_LT(rotationError(r.T_map_cart, T_b), 3e-3) << name;
+    // The start was 5.4 mm off: each method moved the pose most of the way.
+    EXPECT_LT(translationError(r.T_map_cart, T_b), 0.6 * translationError(init, T_b)) << name;
+  }
+}
+
+TEST_F(PeerRegistrationTest, ThesisFeaturesFindTheMotionFromAStandstillGuess) {
+  // The thesis's SIFT+RANSAC stage is its global initial guess: from "not moved" it finds the
+  // 5 cm along the track that point-to-point ICP alone would stop short of.
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0);
+  const Eigen::Isometry3d T_b = testing::cartAt(*world_, 1.05);
+  const RigView a = view(T_a, 0), b = view(T_b, 1);
+  PeerDiagnostics d;
+  const RegistrationResult r =
+      registerPeer(RegistrationMethod::kThesis, b, a, T_a, T_a, PeerOptions{}, IcpOptions{}, &d);
+  EXPECT_GE(d.feature_inliers, PeerOptions{}.min_feature_inliers);
+  EXPECT_LE(d.feature_inliers, d.feature_matches);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_LT(translationError(r.T_map_cart, T_b), 3e-3);
+}
+
+TEST_F(PeerRegistrationTest, EmptyOrDisjointInputIsAReportedFailure) {
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 0.5);
+  const Eigen::Isometry3d T_far = testing::cartAt(*world_, 2.0);
+  const RigView a = view(T_a, 0), far = view(T_far, 1);
+  RigView empty = a;
+  for (auto& c : empty.clouds) {
+    std::fill(c.valid.begin(), c.valid.end(), 0);
+    std::fill(c.has_normal.begin(), c.has_normal.end(), 0);
+  }
+  for (const char* name : {"pcl_icp", "pcl_gicp", "pcl_ndt", "thesis"}) {
+    const RegistrationMethod m = parseRegistrationMethod(name);
+    const RegistrationResult e = registerPeer(m, empty, a, T_a, T_a, PeerOptions{}, IcpOptions{});
+    EXPECT_FALSE(e.ok) << name;
+    EXPECT_FALSE(e.failure.empty()) << name;
+    const RegistrationResult f = registerPeer(m, far, a, T_a, T_far, PeerOptions{}, IcpOptions{});
+    EXPECT_FALSE(f.ok) << name;
+  }
+  EXPECT_THROW(parseRegistrationMethod("icp"), std::invalid_argument);
+}
+
+Eigen::Isometry3d along(double x, double yaw = 0.0) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, 0, 0);
+  T.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+  return T;
+}
+
+TEST(PoseGraph, SkipEdgesPullADriftedChainBack) {
+  // 40 poses 5 cm apart. Consecutive edges each overstate the step by 0.5 mm (a chain of them
+  // ends 19.5 mm long); edges spanning 4 steps are exact and carry as much information.
+  const int n = 40;
+  PoseGraph g;
+  Eigen::Isometry3d chained = along(0);
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) chained = chained * along(0.0505);
+    g.addPose(chained);
+  }
+  const Information6 info = 1e6 * Information6::Identity();
+  for (int i = 1; i < n; ++i) g.addRelative(i, i - 1, along(0.0505), info);
+  for (int i = 4; i < n; ++i) g.addRelative(i, i - 4, along(0.2), 4.0 * info);
+  g.fix(0);
+  const PoseGraphSummary s = g.optimize(PoseGraphOptions{});
+  EXPECT_TRUE(s.converged);
+  EXPECT_LT(s.final_cost, s.initial_cost);
+  EXPECT_EQ(s.relative_edges, 39 + 36);
+  const double end_error = std::abs(g.pose(n - 1).translation().x() - 0.05 * (n - 1));
+  EXPECT_LT(end_error, 0.25 * 0.0195);  // a quarter of the chain's error or less
+  EXPECT_NEAR(g.pose(0).translation().x(), 0.0, 1e-12);  // the fixed pose stays
+}
+
+TEST(PoseGraph, InformationActsInTheBodyFrame) {
+  // Pose 1 is turned 90 deg about z, so its body x is the map's y. A relative edge that is
+  // certain only along body x moves it along map y to the measurement, and leaves map x to the
+  // weak absolute edge.
+  PoseGraph g;
+  g.addPose(along(0));
+  g.addPose(along(1.0, M_PI / 2));
+  g.fix(0);
+  Information6 info_x = Information6::Identity() * 1e-6;
+  info_x(3, 3) = 1e6;  // v_x
+  for (int k = 0; k < 3; ++k) info_x(k, k) = 1e6;
+  Eigen::Isometry3d Z = along(1.0, M_PI / 2);
+  Z.translation().y() = 0.02;  // measured 2 cm to the map's left
+  Z.translation().x() = 1.05;  // and 5 cm further, which this edge is unsure of
+  g.addRelative(1, 0, Z, info_x);
+  g.addAbsolute(1, along(1.0, M_PI / 2), 1.0 * Information6::Identity());
+  g.optimize(PoseGraphOptions{});
+  EXPECT_NEAR(g.pose(1).translation().y(), 0.02, 1e-4);
+  EXPECT_NEAR(g.pose(1).translation().x(), 1.0, 1e-3);
+}
+
+TEST(PoseGraph, BodyInformationRotatesTheLeftPerturbation) {
+  // H certain only about map-frame translation along y; the pose is turned 90 deg about z, so
+  // in the body frame that is translation along -x.
+  Information6 H = Information6::Zero();
+  H(4, 4) = 100.0;
+  const Information6 B = bodyInformation(H, along(0, M_PI / 2), 1.0, 1e-3, 1.0);
+  EXPECT_NEAR(B(3, 3), 100.0, 1e-9);
+  EXPECT_NEAR(B(4, 4), 0.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace scanbench
