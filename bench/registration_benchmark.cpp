@@ -91,6 +91,16 @@ void BM_Ours(benchmark::State& state) {
   report(state, r);
 }
 
+/// The preparation alone (both cameras' organised clouds and normals), part of every method.
+void BM_Prepare(benchmark::State& state) {
+  const Pair& p = pair();
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
+  for (auto _ : state) {
+    const RigView source = makeRigView(p.source_frame, p.rig, {});
+    benchmark::DoNotOptimize(source);
+  }
+}
+
 void BM_Peer(benchmark::State& state, RegistrationMethod method) {
   const Pair& p = pair();
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
@@ -106,6 +116,7 @@ void BM_Peer(benchmark::State& state, RegistrationMethod method) {
   report(state, r);
 }
 
+BENCHMARK(BM_Prepare)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Ours)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_icp, RegistrationMethod::kPclIcp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_gicp, RegistrationMethod::kPclGicp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();

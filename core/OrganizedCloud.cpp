@@ -9,15 +9,17 @@ namespace scanbench {
 
 namespace {
 
-/// Window sums of a summed-area table: count, x, y, z, z^2.
+/// Window sums of a summed-area table: count, x, y, z, z^2, then the other second moments.
 struct Sums {
-  double c = 0, x = 0, y = 0, z = 0, zz = 0;
+  double c = 0, x = 0, y = 0, z = 0, zz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0;
   Sums& operator+=(const Sums& o) {
     c += o.c, x += o.x, y += o.y, z += o.z, zz += o.zz;
+    xx += o.xx, xy += o.xy, xz += o.xz, yy += o.yy, yz += o.yz;
     return *this;
   }
   Sums& operator-=(const Sums& o) {
     c -= o.c, x -= o.x, y -= o.y, z -= o.z, zz -= o.zz;
+    xx -= o.xx, xy -= o.xy, xz -= o.xz, yy -= o.yy, yz -= o.yz;
     return *this;
   }
 };
@@ -70,7 +72,8 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       const int i = v * w + u;
       if (cloud.valid[i]) {
         const Eigen::Vector3d p = point(i, depth[u]);
-        row += Sums{1.0, p.x(), p.y(), p.z(), p.z() * p.z()};
+        row += Sums{1.0,           p.x(),         p.y(),         p.z(),         p.z() * p.z(),
+                    p.x() * p.x(), p.x() * p.y(), p.x() * p.z(), p.y() * p.y(), p.y() * p.z()};
       }
       Sums s = table[v * W + (u + 1)];
       s += row;
@@ -88,6 +91,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   const int r = options.window_radius_px;
   const int full = (2 * r + 1) * (2 * r + 1);
   const double max_var = options.max_depth_std_m * options.max_depth_std_m;
+  const double max_spread = options.max_plane_residual_m * options.max_plane_residual_m;
   // The mean point of the window centred at each pixel, where the window is complete and
   // edge-free (mean_ok).
   std::vector<Eigen::Vector3d> mean(n);
@@ -116,6 +120,19 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       const double len = nrm.norm();
       if (len < 1e-12) continue;
       nrm /= len;
+      if (!mean_ok[i]) continue;
+      // The window's spread along the normal: n^T C n with C its covariance about its mean.
+      const Sums s = box(u - r, v - r, u + r, v + r);
+      const Eigen::Vector3d& m = mean[i];
+      Eigen::Matrix3d C;
+      C << s.xx / s.c - m.x() * m.x(), s.xy / s.c - m.x() * m.y(), s.xz / s.c - m.x() * m.z(),
+           0, s.yy / s.c - m.y() * m.y(), s.yz / s.c - m.y() * m.z(),
+           0, 0, s.zz / s.c - m.z() * m.z();
+      const double spread = nrm.x() * nrm.x() * C(0, 0) + nrm.y() * nrm.y() * C(1, 1) +
+                            nrm.z() * nrm.z() * C(2, 2) +
+                            2 * (nrm.x() * nrm.y() * C(0, 1) + nrm.x() * nrm.z() * C(0, 2) +
+                                 nrm.y() * nrm.z() * C(1, 2));
+      if (spread > max_spread) continue;
       if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
       cloud.normals[i] = nrm.cast<float>();
       cloud.has_normal[i] = 1;

@@ -12,6 +12,11 @@ namespace scanbench {
 struct NormalOptions {
   int window_radius_px = 3;         ///< box window for smoothing points before differencing
   double max_depth_std_m = 0.01;    ///< windows with more depth spread straddle an edge: no normal
+  /// RMS distance of the window's points from the plane of the pixel's normal: more means the
+  /// window holds structure (a stone's edge, mixed pixels) beyond the sensor's noise: no normal.
+  /// Such points are not rigidly attached to the scene (where a mixed pixel lands depends on the
+  /// viewpoint), and registering them biases the along-track motion.
+  double max_plane_residual_m = 0.0025;
 };
 
 /// Points and normals laid out like the depth image (row-major, width x height). Invalid
