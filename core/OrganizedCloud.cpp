@@ -38,6 +38,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   cloud.normals.assign(n, Eigen::Vector3f::Zero());
   cloud.valid.assign(n, 0);
   cloud.has_normal.assign(n, 0);
+  cloud.planar.assign(n, 0);
 
   CV_Assert(w == camera.width && h == camera.height);
   const auto rays = sharedPixelRays(camera);
@@ -62,10 +63,12 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       cloud.valid[i] = 1;
     }
   });
-  // Summed-area table, one extra row and column of zeros (double: sums of 200k depths).
+  // Summed-area table, one extra row and column of zeros (double: sums of 200k depths). Rows'
+  // prefix sums in parallel, then the columns' in parallel blocks: each entry is the same sum
+  // (row prefix + the entry above) as a serial sweep, so the table does not depend on threads.
   const int W = w + 1;
   std::vector<Sums> table(static_cast<std::size_t>(W) * (h + 1));
-  for (int v = 0; v < h; ++v) {
+  rows([&](int v) {
     Sums row;
     const float* depth = depth_m.ptr<float>(v);
     for (int u = 0; u < w; ++u) {
@@ -75,11 +78,15 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
         row += Sums{1.0,           p.x(),         p.y(),         p.z(),         p.z() * p.z(),
                     p.x() * p.x(), p.x() * p.y(), p.x() * p.z(), p.y() * p.y(), p.y() * p.z()};
       }
-      Sums s = table[v * W + (u + 1)];
-      s += row;
-      table[(v + 1) * W + (u + 1)] = s;
+      table[(v + 1) * W + (u + 1)] = row;
     }
-  }
+  });
+  constexpr int kColumns = 64;
+  tbb::parallel_for(0, (w + kColumns - 1) / kColumns, [&](int block) {
+    const int u0 = block * kColumns + 1, u1 = std::min(W, u0 + kColumns);
+    for (int v = 1; v < h; ++v)
+      for (int u = u0; u < u1; ++u) table[(v + 1) * W + u] += table[v * W + u];
+  });
   auto box = [&](int u0, int v0, int u1, int v1) {
     Sums s = table[(v1 + 1) * W + (u1 + 1)];
     s -= table[v0 * W + (u1 + 1)];
@@ -120,6 +127,9 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       const double len = nrm.norm();
       if (len < 1e-12) continue;
       nrm /= len;
+      if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
+      cloud.normals[i] = nrm.cast<float>();
+      cloud.has_normal[i] = 1;
       if (!mean_ok[i]) continue;
       // The window's spread along the normal: n^T C n with C its covariance about its mean.
       const Sums s = box(u - r, v - r, u + r, v + r);
@@ -132,10 +142,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                             nrm.z() * nrm.z() * C(2, 2) +
                             2 * (nrm.x() * nrm.y() * C(0, 1) + nrm.x() * nrm.z() * C(0, 2) +
                                  nrm.y() * nrm.z() * C(1, 2));
-      if (spread > max_spread) continue;
-      if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
-      cloud.normals[i] = nrm.cast<float>();
-      cloud.has_normal[i] = 1;
+      cloud.planar[i] = spread <= max_spread;
     }
   });
   return cloud;

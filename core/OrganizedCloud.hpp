@@ -13,7 +13,7 @@ struct NormalOptions {
   int window_radius_px = 3;         ///< box window for smoothing points before differencing
   double max_depth_std_m = 0.01;    ///< windows with more depth spread straddle an edge: no normal
   /// RMS distance of the window's points from the plane of the pixel's normal: more means the
-  /// window holds structure (a stone's edge, mixed pixels) beyond the sensor's noise: no normal.
+  /// window holds structure (a stone's edge, mixed pixels) beyond the sensor's noise: not planar.
   /// Such points are not rigidly attached to the scene (where a mixed pixel lands depends on the
   /// viewpoint), and registering them biases the along-track motion.
   double max_plane_residual_m = 0.0025;
@@ -28,6 +28,10 @@ struct OrganizedCloud {
   std::vector<Eigen::Vector3f> normals;
   std::vector<unsigned char> valid;          ///< has a point
   std::vector<unsigned char> has_normal;     ///< has a point and a normal
+  /// Has a normal and its window is planar within NormalOptions::max_plane_residual_m: the
+  /// points registration uses. (Mapping and change detection use every point with a normal,
+  /// small raised structures included.)
+  std::vector<unsigned char> planar;
   cv::Mat bgr;                               ///< color registered to depth (may be empty)
 
   int index(int u, int v) const { return v * width + u; }

@@ -182,7 +182,7 @@ struct FrameAssociation {
       if (v % stride) continue;
       for (int u = 0; u < src.width; u += stride) {
         const int i = src.index(u, v);
-        if (!src.has_normal[i]) continue;
+        if (!src.planar[i]) continue;
         ++acc.samples;
         const Eigen::Vector3d p_src = src.points[i].cast<double>();
         const Eigen::Vector3d p_t = T_tgt_src * p_src;
@@ -192,7 +192,7 @@ struct FrameAssociation {
         const int tv = static_cast<int>(std::lround(px.y()));
         if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) continue;
         const int j = tgt.index(tu, tv);
-        if (!tgt.has_normal[j]) continue;
+        if (!tgt.planar[j]) continue;
         const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
         if ((p_t - q_t).squaredNorm() > gate2) continue;
         const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
@@ -242,7 +242,7 @@ RegistrationResult registerToMap(const RigView& source, const PointMap& map,
                    if (v % stride) continue;
                    for (int u = 0; u < src.width; u += stride) {
                      const int i = src.index(u, v);
-                     if (!src.has_normal[i]) continue;
+                     if (!src.planar[i]) continue;
                      ++acc.samples;
                      const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
                      std::size_t k;

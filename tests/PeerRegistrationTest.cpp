@@ -6,6 +6,7 @@
 #include "core/ColorRegistration.hpp"
 #include "core/PeerRegistration.hpp"
 #include "core/PoseGraph.hpp"
+#include "scenes/MeshShapes.hpp"
 
 namespace scanbench {
 namespace {
@@ -99,6 +100,7 @@ TEST_F(PeerRegistrationTest, EmptyOrDisjointInputIsAReportedFailure) {
   for (auto& c : empty.clouds) {
     std::fill(c.valid.begin(), c.valid.end(), 0);
     std::fill(c.has_normal.begin(), c.has_normal.end(), 0);
+    std::fill(c.planar.begin(), c.planar.end(), 0);
   }
   for (const char* name : {"pcl_icp", "pcl_gicp", "pcl_ndt", "thesis"}) {
     const RegistrationMethod m = parseRegistrationMethod(name);
@@ -109,6 +111,33 @@ TEST_F(PeerRegistrationTest, EmptyOrDisjointInputIsAReportedFailure) {
     EXPECT_FALSE(f.ok) << name;
   }
   EXPECT_THROW(parseRegistrationMethod("icp"), std::invalid_argument);
+}
+
+TEST_F(PeerRegistrationTest, AFlatFloorIsDetectedAsDegenerate) {
+  // Over a bare plane nothing fixes the motion along it (nor the turn about its normal): every
+  // method's pose is flagged, not chained as if it were right.
+  World flat;
+  flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
+  Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
+  T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
+  addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
+  const RayCaster caster(flat.mesh);
+  const RigCalibration rig = testing::railRig(*world_);
+  auto render = [&](const Eigen::Isometry3d& T, int k) {
+    return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
+  };
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
+  const RigView a = render(T_a, 0), b = render(T_b, 1);
+  Eigen::Isometry3d init = T_b;
+  init.translation().x() += 0.01;
+  const RegistrationResult ours = registerToFrame(b, a, T_a, init, IcpOptions{});
+  EXPECT_FALSE(ours.ok);
+  EXPECT_NE(ours.failure.find("ill-conditioned"), std::string::npos) << ours.failure;
+  EXPECT_GT(ours.inlier_ratio, 0.8);  // the surfaces do overlap: degenerate, not disjoint
+  const RegistrationResult icp =
+      registerPeer(RegistrationMethod::kPclIcp, b, a, T_a, init, PeerOptions{}, IcpOptions{});
+  EXPECT_FALSE(icp.ok);
+  EXPECT_NE(icp.failure.find("ill-conditioned"), std::string::npos) << icp.failure;
 }
 
 Eigen::Isometry3d along(double x, double yaw = 0.0) {
