@@ -116,7 +116,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.rmse_m = r.rmse_m;
       fr.min_information = r.min_information;
     };
-    std::optional<RegistrationResult> pair_result, map_result;
+    std::optional<RegistrationResult> pair_attempt, pair_result, map_result;
     if (window.empty()) {
       if (prior) {
         const RegistrationResult r = searchAlongTrack(
@@ -147,6 +147,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
                          "): no overlap with frame " + std::to_string(i - 1) + " (inlier ratio " +
                          std::to_string(r.inlier_ratio) + ")");
+      pair_attempt = r;
       if (r.ok) pair_result = r;
       if (prior && r.ok) {
         // Localise in the prior map from the odometry estimate.
@@ -162,6 +163,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       record(r);
       if (r.ok) T = r.T_map_cart;                          // localised in the map, or the pair
       else if (pair_result) T = pair_result->T_map_cart;   // map localisation failed: the pair's
+      else if (r.degenerate && r.prior_directions > 0) T = r.T_map_cart;  // partly the geometry's
       else T = T_init;                                     // failed pair: the motion prior
       velocity = orthonormalized(T_prev.inverse() * T);
     }
@@ -179,9 +181,12 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           graph.addRelative(k, k - 1, T_prev.inverse() * pair_result->T_map_cart,
                             bodyInformation(pair_result->H, pair_result->T_map_cart, pair_result->rmse_m));
         } else {
-          // Keep the graph connected through the motion prior, weakly.
-          graph.addRelative(k, k - 1, T_prev.inverse() * T,
-                            options.motion_prior_information * Information6::Identity());
+          // Keep the graph connected through the motion prior, weakly; a degenerate pair adds
+          // the information it has in the directions the geometry does constrain.
+          Information6 info = options.motion_prior_information * Information6::Identity();
+          if (pair_attempt && pair_attempt->degenerate && pair_attempt->prior_directions > 0)
+            info += bodyInformation(pair_attempt->H, pair_attempt->T_map_cart, pair_attempt->rmse_m);
+          graph.addRelative(k, k - 1, T_prev.inverse() * T, info);
         }
         // Skip edges to older frames of the window, from the chained estimate.
         for (std::size_t back = 2; back <= window.size(); ++back) {

@@ -108,6 +108,7 @@ void conclude(const Accumulator& last, const IcpOptions& options, RegistrationRe
     result.min_information = Eigen::SelfAdjointEigenSolver<Mat6>(Hn).eigenvalues()(0);
   }
   result.ok = false;
+  result.degenerate = false;
   if (last.correspondences < 12) {
     result.failure = "too few correspondences (" + std::to_string(last.correspondences) + ")";
   } else if (result.inlier_ratio < options.min_inlier_ratio) {
@@ -117,8 +118,10 @@ void conclude(const Accumulator& last, const IcpOptions& options, RegistrationRe
     result.failure = "residual RMSE " + std::to_string(result.rmse_m * 1e3) + " mm above " +
                      std::to_string(options.max_rmse_m * 1e3) + " mm";
   } else if (result.min_information < options.min_information) {
-    result.failure = "ill-conditioned (min information " +
-                     std::to_string(result.min_information) + ")";
+    result.degenerate = true;
+    result.failure = "ill-conditioned (min information " + std::to_string(result.min_information) + ")";
+    if (result.prior_directions > 0)
+      result.failure += ": " + std::to_string(result.prior_directions) + " directions kept from the prior";
   } else {
     result.failure.clear();
     result.ok = true;
@@ -142,7 +145,25 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
       last = acc;
       ++result.iterations;
       if (acc.correspondences < 12) break;
-      const Vec6 xi = acc.H.ldlt().solve(-acc.b);
+      Vec6 xi;
+      if (options.degenerate_from_prior) {
+        // Per correspondence, so that the threshold means the same at every level.
+        const Eigen::SelfAdjointEigenSolver<Mat6> es(acc.H / acc.correspondences);
+        xi.setZero();
+        int weak = 0;
+        for (int k = 0; k < 6; ++k) {
+          const double lambda = es.eigenvalues()(k);
+          if (lambda < options.min_information) {
+            ++weak;
+            continue;
+          }
+          const Vec6 vk = es.eigenvectors().col(k);
+          xi -= vk * (vk.dot(acc.b) / (lambda * acc.correspondences));
+        }
+        result.prior_directions = weak;
+      } else {
+        xi = acc.H.ldlt().solve(-acc.b);
+      }
       if (!xi.allFinite()) break;
       const Eigen::Vector3d pivot = T.translation();
       Eigen::Isometry3d update = Eigen::Isometry3d::Identity();

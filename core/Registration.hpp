@@ -31,8 +31,15 @@ struct IcpOptions {
   // Failure detection (the result's `ok`):
   double min_inlier_ratio = 0.3;    ///< correspondences / source samples at the finest level
   double max_rmse_m = 0.006;        ///< point-to-plane RMSE at the finest level
-  double min_information = 1e-5;    ///< smallest eigenvalue of the 6x6 normal matrix per
-                                    ///< correspondence, (omega, v) in (rad, m): degeneracy
+  /// Smallest eigenvalue of the 6x6 normal matrix per correspondence, (omega, v) in (rad, m):
+  /// degeneracy. A bare plane still shows about 2e-4 (the normals' noise), rail frames 5e-3
+  /// (a short sparse test track) to 1e-2 (the demo's ballast).
+  double min_information = 1e-3;
+  /// Degeneracy-aware update: a direction of the normal matrix with less information than
+  /// min_information is not updated, so it keeps the start's value (the motion prior) while
+  /// the constrained directions are solved (solution remapping, Zhang & Singh 2016). The
+  /// result still fails the conditioning check; RegistrationResult::degenerate says so.
+  bool degenerate_from_prior = true;
   bool IsValid(std::string* error) const;
 };
 
@@ -45,6 +52,10 @@ struct RegistrationResult {
   double inlier_ratio = 0.0;
   double rmse_m = 0.0;
   double min_information = 0.0;     ///< see IcpOptions::min_information
+  /// Failed only the conditioning check: with degenerate_from_prior the pose is the geometry's
+  /// in `prior_directions` fewer than 6 directions and the start's in the rest.
+  bool degenerate = false;
+  int prior_directions = 0;
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();  ///< (omega, v) info
 };
 

@@ -134,10 +134,40 @@ TEST_F(PeerRegistrationTest, AFlatFloorIsDetectedAsDegenerate) {
   EXPECT_FALSE(ours.ok);
   EXPECT_NE(ours.failure.find("ill-conditioned"), std::string::npos) << ours.failure;
   EXPECT_GT(ours.inlier_ratio, 0.8);  // the surfaces do overlap: degenerate, not disjoint
+  EXPECT_TRUE(ours.degenerate);
   const RegistrationResult icp =
       registerPeer(RegistrationMethod::kPclIcp, b, a, T_a, init, PeerOptions{}, IcpOptions{});
   EXPECT_FALSE(icp.ok);
   EXPECT_NE(icp.failure.find("ill-conditioned"), std::string::npos) << icp.failure;
+}
+
+TEST_F(PeerRegistrationTest, DegenerateDirectionsComeFromThePrior) {
+  // Over the bare floor, started 1 cm ahead, 3 mm high and rolled 5 mrad: the floor fixes
+  // height, roll and pitch, which are solved; along, across and yaw stay where the prior put
+  // them (without the remapping they would wander on the normals' noise).
+  World flat;
+  flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
+  Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
+  T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
+  addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
+  const RayCaster caster(flat.mesh);
+  const RigCalibration rig = testing::railRig(*world_);
+  auto render = [&](const Eigen::Isometry3d& T, int k) {
+    return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
+  };
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
+  const RigView a = render(T_a, 0), b = render(T_b, 1);
+  Eigen::Isometry3d init = T_b;
+  init.translation() += Eigen::Vector3d(0.01, 0.0, 0.003);
+  init.rotate(Eigen::AngleAxisd(0.005, Eigen::Vector3d::UnitX()));
+  const RegistrationResult r = registerToFrame(b, a, T_a, init, IcpOptions{});
+  EXPECT_TRUE(r.degenerate);
+  EXPECT_EQ(r.prior_directions, 3);
+  const Eigen::Isometry3d E = T_b.inverse() * r.T_map_cart;
+  EXPECT_LT(std::abs(E.translation().z()), 0.5e-3);                     // solved
+  EXPECT_LT(std::abs(Eigen::AngleAxisd(E.rotation()).angle()), 1e-3);   // roll solved
+  EXPECT_NEAR(E.translation().x(), 0.01, 1e-3);                         // kept from the prior
+  EXPECT_NEAR(E.translation().y(), 0.0, 1e-3);
 }
 
 Eigen::Isometry3d along(double x, double yaw = 0.0) {
