@@ -12,8 +12,12 @@ scanbench_target_options(scanbench)
 find_package(benchmark REQUIRED)
 # Every registration method on the same frames; the peers' PCL templates are compiled in
 # core/PeerRegistration.cpp (PCL_NO_PRECOMPILE), not Debian's baseline build.
-add_executable(registration_benchmark registration_benchmark.cpp)
-target_link_libraries(registration_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb)
+# Open3D (Debian's libopen3d-dev 0.16) is the other peer, in the same binary.
+find_package(Open3D REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+add_executable(registration_benchmark registration_benchmark.cpp Open3dPeers.cpp)
+target_link_libraries(registration_benchmark PRIVATE scanbench_sim benchmark::benchmark TBB::tbb
+  Open3D::Open3D OpenMP::OpenMP_CXX)
 scanbench_target_options(registration_benchmark)
 
 add_executable(sensor_benchmark sensor_benchmark.cpp)

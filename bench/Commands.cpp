@@ -147,6 +147,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
                                {"skip_edges", r.skip_edges},
+                               {"used_odometry", r.used_odometry},
+                               {"odometry_edges", r.odometry_edges},
                                {"skip_edges_failed", r.skip_edges_failed},
                                {"graph", {{"relative_edges", r.graph.relative_edges},
                                           {"absolute_edges", r.graph.absolute_edges},
@@ -339,6 +341,8 @@ int commandProcess(const ProcessArgs& args) {
   PipelineOptions options;
   options.method = parseRegistrationMethod(args.method);
   options.pose_graph = args.mapping == "posegraph";
+  options.pose_graph_span = args.posegraph_span;
+  options.use_odometry = !args.no_odometry;
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr,
                                          out.path(), out.path() + "/map.ply", "");
   out.commit();

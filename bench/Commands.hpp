@@ -23,6 +23,8 @@ struct ProcessArgs {
   std::string prior_map;
   std::string method = "ours";      ///< registration.method names
   std::string mapping = "chain";    ///< chain | posegraph
+  int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
+  bool no_odometry = false;         ///< ignore cart/odometry.txt
 };
 struct ScoreArgs {
   std::string dir;

@@ -602,7 +602,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.pipeline.method = parseRegistrationMethod(sc.registration_method);
   sc.mapping_global = r.choice("mapping.global", "chain", {"chain", "posegraph"});
   sc.pipeline.pose_graph = sc.mapping_global == "posegraph";
-  sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 16);
+  sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 32);
   sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis"});
   PipelineOptions& p = sc.pipeline;
   p.map_voxel_m = r.number("mapping.voxel_mm", 5.0, 1.0, 50.0) * 1e-3;

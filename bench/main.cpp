@@ -36,6 +36,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(scanbench::registrationMethodNames()));
   c_proc->add_option("--mapping", proc.mapping, "chain the pairs or solve a pose graph")
       ->check(CLI::IsMember({"chain", "posegraph"}));
+  c_proc->add_option("--posegraph-span", proc.posegraph_span, "pose graph: skip edges to 2 .. N frames back")
+      ->check(CLI::Range(1, 32));
+  c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
 
   SceneArgs scene;
   auto* c_scene = app.add_subcommand("scene", "build a scenario's world and export it (PLY + top view PNG)");

@@ -1,13 +1,14 @@
 // Pairwise registration on two rendered rail frames 5 cm apart (0.1 m/s at 2 FPS), every
 // method on the same frames from the same start: ours (projective point-to-plane, both cameras
-// jointly), PCL's point-to-plane ICP, GICP and NDT, and the thesis pipeline (SIFT + RANSAC ->
-// PCL ICP -> PCL NDT). Each iteration is what the pipeline pays per frame pair: the source
+// jointly), PCL's point-to-plane ICP, GICP and NDT, Open3D's point-to-plane ICP and GICP, and
+// the thesis pipeline (SIFT + RANSAC -> PCL ICP -> PCL NDT). Each iteration is what the pipeline pays per frame pair: the source
 // frame's preparation (organised cloud, normals) and the method's own work (PCL: voxel grid of
 // both clouds, search structures) to the pose. Counters: the error against the true pose.
 //   build/bench/registration_benchmark [--benchmark_repetitions=5]
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 
+#include "bench/Open3dPeers.hpp"
 #include "core/ColorRegistration.hpp"
 #include "core/PeerRegistration.hpp"
 #include "core/Pipeline.hpp"
@@ -116,11 +117,28 @@ void BM_Peer(benchmark::State& state, RegistrationMethod method) {
   report(state, r);
 }
 
+void BM_Open3d(benchmark::State& state, Open3dMethod method) {
+  const Pair& p = pair();
+  const int threads = static_cast<int>(state.range(0));
+  tbb::global_control tbb_threads(tbb::global_control::max_allowed_parallelism, threads);
+  RegistrationResult r;
+  int points = 0;
+  for (auto _ : state) {
+    const RigView source = makeRigView(p.source_frame, p.rig, {});
+    r = registerOpen3d(method, source, p.target, p.T_target, p.init, threads, IcpOptions{}, &points);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["points"] = points;
+  report(state, r);
+}
+
 BENCHMARK(BM_Prepare)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Ours)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_icp, RegistrationMethod::kPclIcp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_gicp, RegistrationMethod::kPclGicp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_ndt, RegistrationMethod::kPclNdt)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Open3d, point_to_plane, Open3dMethod::kPointToPlane)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Open3d, gicp, Open3dMethod::kGeneralized)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, thesis, RegistrationMethod::kThesis)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -17,9 +17,10 @@ bool PipelineOptions::IsValid(std::string* error) const {
     return false;
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
       !(initial_search_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
-      !(motion_prior_information > 0)) {
+      !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
+      !(odometry_sigma_floor_m > 0)) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
-                        "and motion_prior_information > 0 required";
+                        "and motion_prior_information, odometry sigmas > 0 required";
     return false;
   }
   return true;
@@ -68,6 +69,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PointMap* prior, const ProgressCallback& progress) {
   std::string error;
   if (!options.IsValid(&error)) throw InputError("pipeline options: " + error);
+
   const RigCalibration& calib = source.calibration();
   RunResult result;
   result.cameras.resize(calib.cameras.size());
@@ -83,6 +85,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::optional<Eigen::Isometry3d> velocity;  // T_prev^-1 * T_current of the last pair
   double registration_ms = 0.0;
   PoseGraph graph;
+  const WheelOdometry* odometry = options.use_odometry ? source.odometry() : nullptr;
+  double previous_t = 0.0;
   bool anchored = false;  // an absolute (prior map) edge fixes the map frame
 
   auto register_pair = [&](const RigView& view, const RigView& target, const Eigen::Isometry3d& T_target,
@@ -117,6 +121,14 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.min_information = r.min_information;
     };
     std::optional<RegistrationResult> pair_attempt, pair_result, map_result;
+    std::optional<double> odo_delta;  // wheel distance since the previous frame
+    if (odometry && !window.empty()) {
+      const auto d0 = odometry->at(previous_t), d1 = odometry->at(fr.t);
+      if (d0 && d1) {
+        odo_delta = *d1 - *d0;
+        result.used_odometry = true;
+      }
+    }
     if (window.empty()) {
       if (prior) {
         const RegistrationResult r = searchAlongTrack(
@@ -136,11 +148,19 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       }
     } else {
       const auto& [previous, T_prev] = window.back();
-      const Eigen::Isometry3d T_init = orthonormalized(velocity ? T_prev * *velocity : T_prev);
+      // The start: the last pair's motion again, its distance along the track from the wheels
+      // where they were recorded.
+      Eigen::Isometry3d V = velocity ? *velocity : Eigen::Isometry3d::Identity();
+      if (odo_delta) {
+        const double n = V.translation().norm();
+        V.translation() = n > 1e-6 ? Eigen::Vector3d(V.translation() * (*odo_delta / n))
+                                   : Eigen::Vector3d(*odo_delta, 0.0, 0.0);
+      }
+      const Eigen::Isometry3d T_init = orthonormalized(T_prev * V);
       auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(view, previous, T_prev, Ti); };
       // The first pair has no motion prior: search along the track, except for the thesis
       // pipeline, whose feature matching is its own global initial guess.
-      RegistrationResult r = velocity || options.method == RegistrationMethod::kThesis
+      RegistrationResult r = velocity || odo_delta || options.method == RegistrationMethod::kThesis
                                  ? frame_reg(T_init)
                                  : searchAlongTrack(T_init, options, frame_reg);
       if (r.inlier_ratio < options.min_overlap_ratio)
@@ -188,6 +208,16 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             info += bodyInformation(pair_attempt->H, pair_attempt->T_map_cart, pair_attempt->rmse_m);
           graph.addRelative(k, k - 1, T_prev.inverse() * T, info);
         }
+        if (odo_delta) {
+          // Along the cart's x only: the wheels say nothing of the rest.
+          Eigen::Isometry3d Z = Eigen::Isometry3d::Identity();
+          Z.translation().x() = *odo_delta;
+          const double sigma = options.odometry_sigma_fraction * std::abs(*odo_delta) + options.odometry_sigma_floor_m;
+          Information6 info = Information6::Zero();
+          info(3, 3) = 1.0 / (sigma * sigma);
+          graph.addRelative(k, k - 1, Z, info);
+          ++result.odometry_edges;
+        }
         // Skip edges to older frames of the window, from the chained estimate.
         for (std::size_t back = 2; back <= window.size(); ++back) {
           const auto& [older, T_older] = window[window.size() - back];
@@ -213,6 +243,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     if (!graph_mode) integrate(rig, view, T);
     result.frames.push_back(fr);
     window.emplace_back(std::move(view), T);
+    previous_t = fr.t;
     if (window.size() > window_size) window.pop_front();
     if (progress) progress(i + 1, total);
   }

@@ -41,11 +41,20 @@ struct PipelineOptions {
   /// fall back from (InputError naming the frames).
   double min_overlap_ratio = 0.01;
   /// Global optimisation (`mapping.global: posegraph`): every frame is also registered to the
-  /// `pose_graph_span - 1` frames before its predecessor (skip edges), and the poses are
-  /// solved together with Ceres before the map is built from them. Off: the pairs are chained.
+  /// `pose_graph_span - 1` frames before its predecessor (skip edges), and the poses are solved
+  /// together with Ceres before the map is built from them. Off: the pairs are chained. The
+  /// last `pose_graph_span` frames stay in memory. (Edges to 2, 3, 4 frames back gave 0.75 mm
+  /// ATE on the 20 m preset; to 2, 4, 8 back, 1.05 mm; 16 back no longer overlaps.)
   bool pose_graph = false;
   int pose_graph_span = 4;
   PoseGraphOptions graph;
+  /// Wheel odometry, where the source has it: the distance between frames sets the start's
+  /// along-track motion (so the first pair needs no search) and, in the pose graph, adds an
+  /// edge along the track with std odometry_sigma_fraction x distance + odometry_sigma_floor_m
+  /// (loose: a wheel radius off by 0.5 % must not pull registration's scale).
+  bool use_odometry = true;
+  double odometry_sigma_fraction = 0.02;
+  double odometry_sigma_floor_m = 5e-4;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;
@@ -75,6 +84,8 @@ struct RunResult {
   PoseGraphSummary graph;                    ///< pose graph only
   int skip_edges = 0;                        ///< pose graph: skip registrations used
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
+  int odometry_edges = 0;                    ///< pose graph: wheel odometry edges
+  bool used_odometry = false;                ///< the start of each pair came from the odometry
   double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping): mean
   double registration_ms_median = 0.0;       ///< over the frames after the first
 };

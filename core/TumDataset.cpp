@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <tbb/parallel_for.h>
@@ -60,6 +61,8 @@ TumDatasetReader::TumDatasetReader(std::string directory, double association_tol
     : directory_(std::move(directory)) {
   if (!fs::is_directory(directory_)) throw InputError(directory_ + ": not a dataset directory");
   calibration_ = readCalibration(directory_ + "/calibration.yaml");
+  if (fs::exists(directory_ + "/cart/odometry.txt"))
+    odometry_ = WheelOdometry::read(directory_ + "/cart/odometry.txt");
   size_ = SIZE_MAX;
   for (std::size_t c = 0; c < calibration_.cameras.size(); ++c) {
     const std::string cam_dir = directory_ + "/" + calibration_.cameras[c].name;
@@ -132,6 +135,37 @@ RigFrame TumDatasetReader::read(std::size_t index) const {
     rig.frames.push_back(std::move(frame));
   }
   return rig;
+}
+
+std::optional<double> WheelOdometry::at(double time) const {
+  if (t.empty() || time < t.front() || time > t.back()) return std::nullopt;
+  const auto it = std::lower_bound(t.begin(), t.end(), time);
+  const std::size_t j = static_cast<std::size_t>(it - t.begin());
+  if (j == 0 || t[j] == time) return distance_m[j];
+  const double a = (time - t[j - 1]) / (t[j] - t[j - 1]);
+  return distance_m[j - 1] + a * (distance_m[j] - distance_m[j - 1]);
+}
+
+WheelOdometry WheelOdometry::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open");
+  WheelOdometry o;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream row(line);
+    double t, left, right, d;
+    if (!(row >> t >> left >> right >> d) || !std::isfinite(t) || !std::isfinite(d))
+      throw InputError(path + ":" + std::to_string(number) +
+                       ": expected 'timestamp left_counts right_counts distance_m'");
+    if (!o.t.empty() && t <= o.t.back())
+      throw InputError(path + ":" + std::to_string(number) + ": time stamp does not increase");
+    o.t.push_back(t);
+    o.distance_m.push_back(d);
+  }
+  return o;
 }
 
 Trajectory TumDatasetReader::groundTruth(int camera) const {

@@ -25,6 +25,8 @@ class TumDatasetReader : public FrameSource {
   const std::string& directory() const { return directory_; }
   /// Ground-truth camera poses of camera `camera` (`camN/groundtruth.txt`), empty if absent.
   Trajectory groundTruth(int camera) const;
+  /// `cart/odometry.txt` when the dataset has it.
+  const WheelOdometry* odometry() const override { return odometry_ ? &*odometry_ : nullptr; }
 
  private:
   struct Entry {
@@ -39,6 +41,7 @@ class TumDatasetReader : public FrameSource {
   RigCalibration calibration_;
   std::vector<CameraFiles> cameras_;
   std::size_t size_ = 0;
+  std::optional<WheelOdometry> odometry_;
 };
 
 struct DatasetWriteOptions {

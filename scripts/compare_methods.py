@@ -5,6 +5,7 @@ ATE, RPE, along-track drift, cross-track error, failed pairs and the median ms p
 
     /usr/bin/python3 scripts/compare_methods.py DATASET --out DIR \\
         [--methods ours pcl_icp pcl_gicp pcl_ndt thesis] [--mappings chain posegraph]
+        [--runs ours:chain ours:posegraph pcl_icp:chain ...]   (instead of the full grid)
 
 DATASET is a `scanbench simulate` output (or any dataset with cam0/groundtruth.txt).
 """
@@ -61,15 +62,17 @@ def main():
     ap.add_argument('--out', required=True)
     ap.add_argument('--methods', nargs='+', default=['ours', 'pcl_icp', 'pcl_gicp', 'pcl_ndt', 'thesis'])
     ap.add_argument('--mappings', nargs='+', default=['chain', 'posegraph'])
+    ap.add_argument('--runs', nargs='+', help='method:mapping pairs, instead of the grid')
     a = ap.parse_args()
+    runs = [tuple(r.split(':', 1)) for r in a.runs] if a.runs else \
+        [(m, g) for m in a.methods for g in a.mappings]
     if not os.path.isfile(os.path.join(a.dataset, 'calibration.yaml')):
         sys.exit(f'error: {a.dataset}: not a dataset (no calibration.yaml)')
     os.makedirs(a.out, exist_ok=True)
     rows = []
-    for m in a.methods:
-        for g in a.mappings:
-            print(f'{m} / {g} ...', flush=True)
-            rows.append(run_one(a.dataset, a.out, m, g))
+    for m, g in runs:
+        print(f'{m} / {g} ...', flush=True)
+        rows.append(run_one(a.dataset, a.out, m, g))
     with open(os.path.join(a.out, 'methods.csv'), 'w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()

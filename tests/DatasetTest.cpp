@@ -120,6 +120,28 @@ TEST(TumDataset, RealTumDirectoryWithMillimetreDepth) {
   EXPECT_EQ(f.frames[0].bgr.at<cv::Vec3b>(0, 0), cv::Vec3b(1, 2, 3));
 }
 
+TEST(WheelOdometry, ReadsInterpolatesAndNamesBadLines) {
+  const std::string dir = testing::tempDir("odometry");
+  const std::string path = dir + "/odometry.txt";
+  std::ofstream(path) << "# timestamp left_counts right_counts distance_m\n"
+                         "0.00 0 0 0.000\n0.01 10 12 0.002\n0.02 20 22 0.004\n";
+  const WheelOdometry o = WheelOdometry::read(path);
+  ASSERT_EQ(o.t.size(), 3u);
+  EXPECT_NEAR(*o.at(0.015), 0.003, 1e-12);
+  EXPECT_NEAR(*o.at(0.02), 0.004, 1e-12);
+  EXPECT_FALSE(o.at(0.03).has_value());
+  EXPECT_FALSE(o.at(-0.01).has_value());
+  std::ofstream(path) << "0.00 0 0 0.000\n0.01 10 twelve 0.002\n";
+  try {
+    WheelOdometry::read(path);
+    FAIL() << "malformed line accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("odometry.txt:2"), std::string::npos) << e.what();
+  }
+  std::ofstream(path) << "0.01 0 0 0.000\n0.01 10 12 0.002\n";
+  EXPECT_THROW(WheelOdometry::read(path), InputError);
+}
+
 TEST(PointMap, PlyRoundTripAndNearest) {
   std::vector<MapPoint> pts(100);
   for (int i = 0; i < 100; ++i) {
