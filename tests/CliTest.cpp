@@ -246,6 +246,31 @@ output: {exr: true}
   const double travelled = at(t1, 1) - at(t0, 1);
   EXPECT_GT(travelled, 0.1);
   EXPECT_NEAR((odo1 - odo0) / travelled, 1.005, 0.01);
+
+  // The core on this dataset, chained and with the pose graph: the wheel odometry starts each
+  // pair, the graph holds a consecutive, an odometry and skip edges per frame, and it converges.
+  for (const std::string mapping : {"chain", "posegraph"}) {
+    const std::string proc = dir + "/proc_" + mapping;
+    const Outcome p = runCli("process " + out + " --out " + proc + " --mapping " + mapping);
+    ASSERT_EQ(p.code, 0) << p.output;
+    ASSERT_EQ(runCli("score " + proc + " --truth " + out).code, 0);
+    const auto process = nlohmann::json::parse(std::ifstream(proc + "/process.json"));
+    const auto report = nlohmann::json::parse(std::ifstream(proc + "/report.json"));
+    const int frames = static_cast<int>(process["frames"].size());
+    const auto& reg = process["registration"];
+    EXPECT_EQ(reg["mapping"], mapping);
+    EXPECT_TRUE(reg["used_odometry"].get<bool>());
+    EXPECT_EQ(process["failed_frames"], 0);
+    EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 1e-3) << mapping;
+    if (mapping == "posegraph") {
+      EXPECT_EQ(reg["odometry_edges"], frames - 1);
+      EXPECT_GE(reg["skip_edges"].get<int>(), 2 * (frames - 4));
+      EXPECT_EQ(reg["graph"]["relative_edges"].get<int>(),
+                2 * (frames - 1) + reg["skip_edges"].get<int>());
+      EXPECT_TRUE(reg["graph"]["converged"].get<bool>());
+      EXPECT_LE(reg["graph"]["final_cost"].get<double>(), reg["graph"]["initial_cost"].get<double>());
+    }
+  }
 }
 
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
