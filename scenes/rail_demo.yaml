@@ -28,6 +28,6 @@ defects:
 registration:
   method: ours
 mapping:
-  global: chain
+  global: posegraph     # chain: the pairs chained; posegraph: skip edges + Ceres
 inspection:
   method: thesis
