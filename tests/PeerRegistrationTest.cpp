@@ -41,6 +41,20 @@ class PeerRegistrationTest : public ::testing::Test {
     }
     return makeRigView(f, rig, {});
   }
+  /// The rail rig at two poses over a bare floor 15 cm below the railhead (nothing else).
+  std::pair<RigView, RigView> floorViews(const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
+    World flat;
+    flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
+    Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
+    T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
+    addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
+    const RayCaster caster(flat.mesh);
+    const RigCalibration rig = testing::railRig(*world_);
+    auto render = [&](const Eigen::Isometry3d& T, int k) {
+      return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
+    };
+    return {render(T_a, 0), render(T_b, 1)};
+  }
   static World* world_;
   static RayCaster* caster_;
   KinectV2Model sensor_{KinectV2Options{}};
@@ -116,18 +130,8 @@ TEST_F(PeerRegistrationTest, EmptyOrDisjointInputIsAReportedFailure) {
 TEST_F(PeerRegistrationTest, AFlatFloorIsDetectedAsDegenerate) {
   // Over a bare plane nothing fixes the motion along it (nor the turn about its normal): every
   // method's pose is flagged, not chained as if it were right.
-  World flat;
-  flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
-  Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
-  T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
-  addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
-  const RayCaster caster(flat.mesh);
-  const RigCalibration rig = testing::railRig(*world_);
-  auto render = [&](const Eigen::Isometry3d& T, int k) {
-    return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
-  };
   const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
-  const RigView a = render(T_a, 0), b = render(T_b, 1);
+  const auto [a, b] = floorViews(T_a, T_b);
   Eigen::Isometry3d init = T_b;
   init.translation().x() += 0.01;
   const RegistrationResult ours = registerToFrame(b, a, T_a, init, IcpOptions{});
@@ -145,18 +149,8 @@ TEST_F(PeerRegistrationTest, DegenerateDirectionsComeFromThePrior) {
   // Over the bare floor, started 1 cm ahead, 3 mm high and rolled 5 mrad: the floor fixes
   // height, roll and pitch, which are solved; along, across and yaw stay where the prior put
   // them (without the remapping they would wander on the normals' noise).
-  World flat;
-  flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
-  Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
-  T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
-  addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
-  const RayCaster caster(flat.mesh);
-  const RigCalibration rig = testing::railRig(*world_);
-  auto render = [&](const Eigen::Isometry3d& T, int k) {
-    return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
-  };
   const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
-  const RigView a = render(T_a, 0), b = render(T_b, 1);
+  const auto [a, b] = floorViews(T_a, T_b);
   Eigen::Isometry3d init = T_b;
   init.translation() += Eigen::Vector3d(0.01, 0.0, 0.003);
   init.rotate(Eigen::AngleAxisd(0.005, Eigen::Vector3d::UnitX()));
