@@ -83,6 +83,21 @@ std::vector<SampleBlock> makeBlocks(const RigView& source) {
   return blocks;
 }
 
+/// Calls f(i) for each planar source pixel of `block` on the stride grid, counting it as a
+/// sample.
+template <typename F>
+void forEachSample(const OrganizedCloud& src, const SampleBlock& block, int stride, Accumulator& acc, F&& f) {
+  for (int v = block.row_begin; v < block.row_end; ++v) {
+    if (v % stride) continue;
+    for (int u = 0; u < src.width; u += stride) {
+      const int i = src.index(u, v);
+      if (!src.planar[i]) continue;
+      ++acc.samples;
+      f(i);
+    }
+  }
+}
+
 /// One pass of association over every block at pose `T`, reduced in a fixed order.
 template <typename Associate>
 Accumulator accumulate(const std::vector<SampleBlock>& blocks, const Eigen::Isometry3d& T,
@@ -199,30 +214,23 @@ struct FrameAssociation {
     const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
     const Eigen::Vector3d pivot = T.translation();
     const double gate2 = gate * gate;
-    for (int v = block.row_begin; v < block.row_end; ++v) {
-      if (v % stride) continue;
-      for (int u = 0; u < src.width; u += stride) {
-        const int i = src.index(u, v);
-        if (!src.planar[i]) continue;
-        ++acc.samples;
-        const Eigen::Vector3d p_src = src.points[i].cast<double>();
-        const Eigen::Vector3d p_t = T_tgt_src * p_src;
-        if (p_t.z() <= 0.05) continue;
-        const Eigen::Vector2d px = K.project(p_t);
-        const int tu = static_cast<int>(std::lround(px.x()));
-        const int tv = static_cast<int>(std::lround(px.y()));
-        if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) continue;
-        const int j = tgt.index(tu, tv);
-        if (!tgt.planar[j]) continue;
-        const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
-        if ((p_t - q_t).squaredNorm() > gate2) continue;
-        const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
-        const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
-        if (n_s.dot(n_t) < options.min_normal_dot) continue;
-        acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot,
-                options.huber_m);
-      }
-    }
+    forEachSample(src, block, stride, acc, [&](int i) {
+      const Eigen::Vector3d p_src = src.points[i].cast<double>();
+      const Eigen::Vector3d p_t = T_tgt_src * p_src;
+      if (p_t.z() <= 0.05) return;
+      const Eigen::Vector2d px = K.project(p_t);
+      const int tu = static_cast<int>(std::lround(px.x()));
+      const int tv = static_cast<int>(std::lround(px.y()));
+      if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) return;
+      const int j = tgt.index(tu, tv);
+      if (!tgt.planar[j]) return;
+      const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
+      if ((p_t - q_t).squaredNorm() > gate2) return;
+      const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
+      const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
+      if (n_s.dot(n_t) < options.min_normal_dot) return;
+      acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot, options.huber_m);
+    });
   }
 };
 
@@ -259,22 +267,16 @@ RegistrationResult registerToMap(const RigView& source, const PointMap& map,
                  const OrganizedCloud& src = source.clouds[c];
                  const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
                  const Eigen::Vector3d pivot = T.translation();
-                 for (int v = block.row_begin; v < block.row_end; ++v) {
-                   if (v % stride) continue;
-                   for (int u = 0; u < src.width; u += stride) {
-                     const int i = src.index(u, v);
-                     if (!src.planar[i]) continue;
-                     ++acc.samples;
-                     const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
-                     std::size_t k;
-                     double d2;
-                     if (!map.nearest(p, gate, &k, &d2)) continue;
-                     const Eigen::Vector3d n = map.normal(k);
-                     const Eigen::Vector3d n_s = T_map_src.linear() * src.normals[i].cast<double>();
-                     if (n_s.dot(n) < options.min_normal_dot) continue;
-                     acc.add(p, map.point(k), n, pivot, options.huber_m);
-                   }
-                 }
+                 forEachSample(src, block, stride, acc, [&](int i) {
+                   const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
+                   std::size_t k;
+                   double d2;
+                   if (!map.nearest(p, gate, &k, &d2)) return;
+                   const Eigen::Vector3d n = map.normal(k);
+                   const Eigen::Vector3d n_s = T_map_src.linear() * src.normals[i].cast<double>();
+                   if (n_s.dot(n) < options.min_normal_dot) return;
+                   acc.add(p, map.point(k), n, pivot, options.huber_m);
+                 });
                });
 }
 
