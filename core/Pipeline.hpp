@@ -43,8 +43,9 @@ struct PipelineOptions {
   /// Global optimisation (`mapping.global: posegraph`): every frame is also registered to the
   /// `pose_graph_span - 1` frames before its predecessor (skip edges), and the poses are solved
   /// together with Ceres before the map is built from them. Off: the pairs are chained. The
-  /// last `pose_graph_span` frames stay in memory. (Edges to 2, 3, 4 frames back gave 0.75 mm
-  /// ATE on the 20 m preset; to 2, 4, 8 back, 1.05 mm; 16 back no longer overlaps.)
+  /// last `pose_graph_span` frames stay in memory. On the 20 m preset, edges to 2, 3, 4 frames
+  /// back gave 0.77 mm ATE; to 2, 4, 8, 1.05 mm; to 2, 3, 4, 8, 1.04 mm (the long baselines'
+  /// errors are not independent of the short ones'); 16 back no longer overlaps.
   bool pose_graph = false;
   int pose_graph_span = 4;
   PoseGraphOptions graph;
