@@ -185,6 +185,38 @@ bool featureGuess(const RigView& source, const RigView& target, const PeerOption
   return true;
 }
 
+/// Runs a PCL registration (target <- source) from `start`; returns its final transform.
+template <typename Registration, typename CloudPtr>
+Eigen::Matrix4f align(Registration& reg, const CloudPtr& source, const CloudPtr& target,
+                      const Eigen::Matrix4f& start, bool* converged) {
+  reg.setInputSource(source);
+  reg.setInputTarget(target);
+  typename CloudPtr::element_type aligned;
+  reg.align(aligned, start);
+  *converged = reg.hasConverged();
+  return reg.getFinalTransformation();
+}
+
+/// ICP (point-to-plane or point-to-point) with the peers' gate and iterations; convergence left
+/// to the iteration count (PCL compares its epsilon with the squared step, NOTES.md).
+template <typename Icp>
+Icp& configureIcp(Icp& icp, const PeerOptions& o) {
+  icp.setMaxCorrespondenceDistance(o.max_correspondence_m);
+  icp.setMaximumIterations(o.max_iterations);
+  icp.setTransformationEpsilon(1e-12);
+  icp.setEuclideanFitnessEpsilon(1e-12);
+  return icp;
+}
+
+template <typename Ndt>
+Ndt& configureNdt(Ndt& ndt, const PeerOptions& o) {
+  ndt.setResolution(static_cast<float>(o.ndt_resolution_m));
+  ndt.setStepSize(o.ndt_step_m);
+  ndt.setTransformationEpsilon(1e-5);
+  ndt.setMaximumIterations(o.max_iterations);
+  return ndt;
+}
+
 }  // namespace
 
 RegistrationResult registerPeer(RegistrationMethod method, const RigView& source,
@@ -208,81 +240,48 @@ RegistrationResult registerPeer(RegistrationMethod method, const RigView& source
   const Cloud::Ptr tgt = toPcl(target, o.voxel_m);
   d.source_points = static_cast<int>(src->size());
   d.target_points = static_cast<int>(tgt->size());
-  Eigen::Isometry3d guess = T_map_cart_target.inverse() * T_map_cart_init;
+  const Eigen::Isometry3d guess = T_map_cart_target.inverse() * T_map_cart_init;
   Eigen::Isometry3d rel = guess;
   bool converged = false;
   if (src->size() >= 12 && tgt->size() >= 12) {
+    const Eigen::Matrix4f start = toMatrix(guess);
+    Eigen::Matrix4f result = start;
     switch (method) {
       case RegistrationMethod::kPclIcp: {
         pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
-        icp.setInputSource(src);
-        icp.setInputTarget(tgt);
-        icp.setMaxCorrespondenceDistance(o.max_correspondence_m);
-        icp.setMaximumIterations(o.max_iterations);
-        icp.setTransformationEpsilon(1e-12);  // compared with the squared step (NOTES.md)
-        icp.setEuclideanFitnessEpsilon(1e-12);
-        Cloud aligned;
-        icp.align(aligned, toMatrix(guess));
-        converged = icp.hasConverged();
-        rel = fromMatrix(icp.getFinalTransformation());
+        result = align(configureIcp(icp, o), src, tgt, start, &converged);
         break;
       }
       case RegistrationMethod::kPclGicp: {
         pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
-        gicp.setInputSource(xyz(*src));
-        gicp.setInputTarget(xyz(*tgt));
         gicp.setMaxCorrespondenceDistance(o.max_correspondence_m);
         gicp.setMaximumIterations(o.max_iterations);
         gicp.setTransformationEpsilon(1e-8);
-        pcl::PointCloud<pcl::PointXYZ> aligned;
-        gicp.align(aligned, toMatrix(guess));
-        converged = gicp.hasConverged();
-        rel = fromMatrix(gicp.getFinalTransformation());
+        result = align(gicp, xyz(*src), xyz(*tgt), start, &converged);
         break;
       }
       case RegistrationMethod::kPclNdt: {
         pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
-        ndt.setInputSource(xyz(*src));
-        ndt.setInputTarget(xyz(*tgt));
-        ndt.setResolution(static_cast<float>(o.ndt_resolution_m));
-        ndt.setStepSize(o.ndt_step_m);
-        ndt.setTransformationEpsilon(1e-5);
-        ndt.setMaximumIterations(o.max_iterations);
-        pcl::PointCloud<pcl::PointXYZ> aligned;
-        ndt.align(aligned, toMatrix(guess));
-        converged = ndt.hasConverged();
-        rel = fromMatrix(ndt.getFinalTransformation());
+        result = align(configureNdt(ndt, o), xyz(*src), xyz(*tgt), start, &converged);
         break;
       }
       case RegistrationMethod::kThesis: {
         Eigen::Isometry3d feature_guess;
-        if (featureGuess(source, target, o, &feature_guess, &d)) guess = feature_guess;
-        else d.feature_inliers = 0;
+        const bool features = featureGuess(source, target, o, &feature_guess, &d);
         const auto s = xyz(*src), t = xyz(*tgt);
         pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;  // point-to-point (eq. 3.8)
-        icp.setInputSource(s);
-        icp.setInputTarget(t);
-        icp.setMaxCorrespondenceDistance(o.max_correspondence_m);
-        icp.setMaximumIterations(o.max_iterations);
-        icp.setTransformationEpsilon(1e-12);
-        icp.setEuclideanFitnessEpsilon(1e-12);
-        pcl::PointCloud<pcl::PointXYZ> aligned;
-        icp.align(aligned, toMatrix(guess));
+        bool icp_converged = false, ndt_converged = false;
+        const Eigen::Matrix4f after_icp = align(configureIcp(icp, o), s, t,
+                                                features ? toMatrix(feature_guess) : start, &icp_converged);
         pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
-        ndt.setInputSource(s);
-        ndt.setInputTarget(t);
-        ndt.setResolution(static_cast<float>(o.ndt_resolution_m));
-        ndt.setStepSize(o.ndt_step_m);
-        ndt.setTransformationEpsilon(1e-5);
-        ndt.setMaximumIterations(o.max_iterations);
-        ndt.align(aligned, icp.getFinalTransformation());
-        converged = icp.hasConverged() && ndt.hasConverged();
-        rel = fromMatrix(ndt.getFinalTransformation());
+        result = align(configureNdt(ndt, o), s, t, after_icp, &ndt_converged);
+        converged = icp_converged && ndt_converged;
         break;
       }
       case RegistrationMethod::kOurs:
         break;
     }
+    rel = fromMatrix(result);
   }
   d.converged = converged;
   RegistrationResult r =

@@ -120,7 +120,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.rmse_m = r.rmse_m;
       fr.min_information = r.min_information;
     };
-    std::optional<RegistrationResult> pair_attempt, pair_result, map_result;
+    std::optional<RegistrationResult> pair, map_result;  // this frame's to its predecessor, to the map
     std::optional<double> odo_delta;  // wheel distance since the previous frame
     if (odometry && !window.empty()) {
       const auto d0 = odometry->at(previous_t), d1 = odometry->at(fr.t);
@@ -167,8 +167,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
                          "): no overlap with frame " + std::to_string(i - 1) + " (inlier ratio " +
                          std::to_string(r.inlier_ratio) + ")");
-      pair_attempt = r;
-      if (r.ok) pair_result = r;
+      pair = r;
       if (prior && r.ok) {
         // Localise in the prior map from the odometry estimate.
         const RegistrationResult rm = registerToMap(view, *prior, r.T_map_cart, options.localisation);
@@ -181,10 +180,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         }
       }
       record(r);
-      if (r.ok) T = r.T_map_cart;                          // localised in the map, or the pair
-      else if (pair_result) T = pair_result->T_map_cart;   // map localisation failed: the pair's
-      else if (r.degenerate && r.prior_directions > 0) T = r.T_map_cart;  // partly the geometry's
-      else T = T_init;                                     // failed pair: the motion prior
+      if (r.ok) T = r.T_map_cart;  // localised in the map, or the pair
+      // Map localisation failed: the pair's; a degenerate pair: partly the geometry's.
+      else if (pair->ok || pair->partial()) T = pair->T_map_cart;
+      else T = T_init;             // failed pair: the motion prior
       velocity = orthonormalized(T_prev.inverse() * T);
     }
 
@@ -197,15 +196,14 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       }
       if (!window.empty()) {
         const Eigen::Isometry3d& T_prev = window.back().second;
-        if (pair_result) {
-          graph.addRelative(k, k - 1, T_prev.inverse() * pair_result->T_map_cart,
-                            bodyInformation(pair_result->H, pair_result->T_map_cart, pair_result->rmse_m));
+        if (pair && pair->ok) {
+          graph.addRelative(k, k - 1, T_prev.inverse() * pair->T_map_cart,
+                            bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m));
         } else {
           // Keep the graph connected through the motion prior, weakly; a degenerate pair adds
           // the information it has in the directions the geometry does constrain.
           Information6 info = options.motion_prior_information * Information6::Identity();
-          if (pair_attempt && pair_attempt->degenerate && pair_attempt->prior_directions > 0)
-            info += bodyInformation(pair_attempt->H, pair_attempt->T_map_cart, pair_attempt->rmse_m);
+          if (pair && pair->partial()) info += bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m);
           graph.addRelative(k, k - 1, T_prev.inverse() * T, info);
         }
         if (odo_delta) {

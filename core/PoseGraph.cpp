@@ -38,51 +38,40 @@ Information6 sqrtInformation(const Information6& info) {
   return L.transpose();
 }
 
-/// r = sqrt_info * Log(Z^-1 * T_j^-1 * T_i), (omega, v), first order.
-struct RelativeError {
+/// A measured pose Z with its information: the residual of an estimate (q, t) against it.
+struct PoseMeasurement {
   Eigen::Quaterniond q_z_inv;
   Eigen::Vector3d t_z;
   Information6 sqrt_info;
 
+  /// out = sqrt_info * Log(Z^-1 * (q, t)), (omega, v), first order.
+  template <typename T>
+  void residual(const Eigen::Quaternion<T>& q, const Eigen::Matrix<T, 3, 1>& t, T* out) const {
+    const Eigen::Quaternion<T> qz_inv = q_z_inv.cast<T>();
+    Eigen::Matrix<T, 6, 1> r;
+    r.template head<3>() = T(2) * (qz_inv * q).vec();
+    r.template tail<3>() = qz_inv * (t - t_z.cast<T>());
+    Eigen::Map<Eigen::Matrix<T, 6, 1>>{out} = sqrt_info.cast<T>() * r;
+  }
+};
+
+/// Z measures T_j^-1 * T_i.
+struct RelativeError : PoseMeasurement {
   template <typename T>
   bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, T* out) const {
-    using Q = Eigen::Quaternion<T>;
-    using V = Eigen::Matrix<T, 3, 1>;
-    const Eigen::Map<const Q> Qi(qi), Qj(qj);
-    const Eigen::Map<const V> Ti(ti), Tj(tj);
-    const Q qj_inv = Qj.conjugate();
-    const Q q_rel = qj_inv * Qi;
-    const V t_rel = qj_inv * (Ti - Tj);
-    const Q qz_inv = q_z_inv.cast<T>();
-    const Q dq = qz_inv * q_rel;
-    Eigen::Matrix<T, 6, 1> r;
-    r.template head<3>() = T(2) * dq.vec();
-    r.template tail<3>() = qz_inv * (t_rel - t_z.cast<T>());
-    Eigen::Map<Eigen::Matrix<T, 6, 1>> residual(out);
-    residual = sqrt_info.cast<T>() * r;
+    const Eigen::Map<const Eigen::Quaternion<T>> Qi(qi), Qj(qj);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> Ti(ti), Tj(tj);
+    const Eigen::Quaternion<T> qj_inv = Qj.conjugate();
+    residual<T>(qj_inv * Qi, qj_inv * (Ti - Tj), out);
     return true;
   }
 };
 
-/// r = sqrt_info * Log(Z^-1 * T_i).
-struct AbsoluteError {
-  Eigen::Quaterniond q_z_inv;
-  Eigen::Vector3d t_z;
-  Information6 sqrt_info;
-
+/// Z measures T_i.
+struct AbsoluteError : PoseMeasurement {
   template <typename T>
   bool operator()(const T* qi, const T* ti, T* out) const {
-    using Q = Eigen::Quaternion<T>;
-    using V = Eigen::Matrix<T, 3, 1>;
-    const Eigen::Map<const Q> Qi(qi);
-    const Eigen::Map<const V> Ti(ti);
-    const Q qz_inv = q_z_inv.cast<T>();
-    const Q dq = qz_inv * Qi;
-    Eigen::Matrix<T, 6, 1> r;
-    r.template head<3>() = T(2) * dq.vec();
-    r.template tail<3>() = qz_inv * (Ti - t_z.cast<T>());
-    Eigen::Map<Eigen::Matrix<T, 6, 1>> residual(out);
-    residual = sqrt_info.cast<T>() * r;
+    residual<T>(Eigen::Map<const Eigen::Quaternion<T>>(qi), Eigen::Map<const Eigen::Matrix<T, 3, 1>>(ti), out);
     return true;
   }
 };
@@ -136,16 +125,16 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     problem.AddParameterBlock(p.data() + 4, 3);
   }
   for (const Relative& e : relative_) {
-    auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{
+    auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
         Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
-        sqrtInformation(e.information)});
+        sqrtInformation(e.information)}});
     problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
                              poses_[e.j].data(), poses_[e.j].data() + 4);
   }
   for (const Absolute& e : absolute_) {
-    auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{
+    auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
         Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
-        sqrtInformation(e.information)});
+        sqrtInformation(e.information)}});
     problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
   }
   for (int i : fixed_) {

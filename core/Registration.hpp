@@ -56,6 +56,8 @@ struct RegistrationResult {
   /// in `prior_directions` fewer than 6 directions and the start's in the rest.
   bool degenerate = false;
   int prior_directions = 0;
+  /// Degenerate, but solved in the directions the geometry constrains: usable with the prior.
+  bool partial() const { return degenerate && prior_directions > 0; }
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();  ///< (omega, v) info
 };
 

@@ -18,16 +18,8 @@ double rotationError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d&
   return Eigen::AngleAxisd((truth.inverse() * estimate).rotation()).angle();
 }
 
-class PeerRegistrationTest : public ::testing::Test {
+class PeerRegistrationTest : public testing::TinyTrackSuite {
  protected:
-  static void SetUpTestSuite() {
-    world_ = new World(buildRailWorld(testing::tinyTrack()));
-    caster_ = new RayCaster(world_->mesh);
-  }
-  static void TearDownTestSuite() {
-    delete caster_;
-    delete world_;
-  }
   /// A rig view with its color registered to depth, as the dataset reader gives it.
   RigView view(const Eigen::Isometry3d& T_world_cart, int index) {
     const RigCalibration rig = testing::railRig(*world_);
@@ -55,12 +47,7 @@ class PeerRegistrationTest : public ::testing::Test {
     };
     return {render(T_a, 0), render(T_b, 1)};
   }
-  static World* world_;
-  static RayCaster* caster_;
-  KinectV2Model sensor_{KinectV2Options{}};
 };
-World* PeerRegistrationTest::world_ = nullptr;
-RayCaster* PeerRegistrationTest::caster_ = nullptr;
 
 TEST_F(PeerRegistrationTest, EveryPeerRecoversTheMotionFromAPerturbedStart) {
   const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0);

@@ -17,26 +17,13 @@ PoseError error(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& trut
   return {E.translation().norm(), Eigen::AngleAxisd(E.rotation()).angle()};
 }
 
-class RegistrationTest : public ::testing::Test {
+class RegistrationTest : public testing::TinyTrackSuite {
  protected:
-  static void SetUpTestSuite() {
-    world_ = new World(buildRailWorld(testing::tinyTrack()));
-    caster_ = new RayCaster(world_->mesh);
-  }
-  static void TearDownTestSuite() {
-    delete caster_;
-    delete world_;
-  }
   RigView view(const Eigen::Isometry3d& T_world_cart, int index) {
     const RigCalibration rig = testing::railRig(*world_);
     return makeRigView(testing::renderRig(*world_, *caster_, sensor_, rig, T_world_cart, index), rig, {});
   }
-  static World* world_;
-  static RayCaster* caster_;
-  KinectV2Model sensor_{KinectV2Options{}};
 };
-World* RegistrationTest::world_ = nullptr;
-RayCaster* RegistrationTest::caster_ = nullptr;
 
 TEST_F(RegistrationTest, FrameToFrameRecoversMotionFromPerturbedStarts) {
   const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0);

@@ -1,5 +1,7 @@
 #pragma once
 // Small seeded worlds and rendered rig frames shared by the tests.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <string>
 
@@ -52,5 +54,24 @@ inline std::string tempDir(const std::string& name) {
   std::filesystem::create_directories(p);
   return p.string();
 }
+
+/// A test suite sharing one tiny track and its ray caster (built once per suite) and a
+/// default Kinect v2 model.
+class TinyTrackSuite : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    world_ = new World(buildRailWorld(tinyTrack()));
+    caster_ = new RayCaster(world_->mesh);
+  }
+  static void TearDownTestSuite() {
+    delete caster_;
+    delete world_;
+    caster_ = nullptr;
+    world_ = nullptr;
+  }
+  static inline World* world_ = nullptr;
+  static inline RayCaster* caster_ = nullptr;
+  KinectV2Model sensor_{KinectV2Options{}};
+};
 
 }  // namespace scanbench::testing
