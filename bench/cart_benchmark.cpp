@@ -1,11 +1,14 @@
-// The rail cart in MuJoCo: simulated seconds per wall second and physics steps per second on
-// one core, on straight track and on a curve with cant and grade (the 100 m run is 1000 s of
-// motion at 0.1 m/s: issue 5 asks for it in under 10 s).
+// The vehicles in MuJoCo: simulated seconds per wall second and physics steps per second on
+// one core. The rail cart on straight track and on a curve with cant and grade (the 100 m run
+// is 1000 s of motion at 0.1 m/s: issue 5 asks for it in under 10 s); the road trailer on an
+// ISO 8608 class B road at 0.4 m/s, by height-field cell size (mm).
 //   build/bench/cart_benchmark
 #include <benchmark/benchmark.h>
 
 #include "scenes/RailWorld.hpp"
+#include "scenes/RoadWorld.hpp"
 #include "sim/RailCart.hpp"
+#include "sim/RoadTrailer.hpp"
 
 namespace scanbench {
 namespace {
@@ -39,8 +42,36 @@ void simulate(benchmark::State& state, bool curved) {
 
 void BM_CartStraight(benchmark::State& state) { simulate(state, false); }
 void BM_CartCurve(benchmark::State& state) { simulate(state, true); }
+void BM_Trailer(benchmark::State& state) {
+  // The road as a world is sampled: a grid looked up bilinearly.
+  const RoadSurface surface = iso8608Surface("B", 0.01, 10.0, 45.0, 7);
+  const double x0 = -2, dx = 0.02, y0 = -1.5;
+  std::vector<double> ys;
+  for (double y = y0; y <= 1.5 + 1e-9; y += dx) ys.push_back(y);
+  const int nx = 1300;
+  const Eigen::MatrixXd z = surface.evaluate(x0, dx, nx, ys);
+  const auto height = [&](double x, double y) {
+    const double u = std::clamp((x - x0) / dx, 0.0, nx - 1.001), v = std::clamp((y - y0) / dx, 0.0, ys.size() - 1.001);
+    const int i = int(u), j = int(v);
+    const double fu = u - i, fv = v - j;
+    return (1 - fu) * ((1 - fv) * z(i, j) + fv * z(i, j + 1)) + fu * ((1 - fv) * z(i + 1, j) + fv * z(i + 1, j + 1));
+  };
+  RoadTrailerOptions o;
+  o.hfield_cell_m = state.range(0) * 1e-3;
+  double simulated = 0;
+  for (auto _ : state) {
+    RoadTrailer trailer(o, height);
+    trailer.advanceTo(20.0);
+    simulated += trailer.time();
+    benchmark::DoNotOptimize(trailer.T_world_cart());
+  }
+  state.counters["sim_s_per_s"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
+  state.counters["steps_per_s"] = benchmark::Counter(simulated / o.timestep_s, benchmark::Counter::kIsRate);
+}
+
 BENCHMARK(BM_CartStraight)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CartCurve)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Trailer)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace scanbench

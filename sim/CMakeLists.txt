@@ -1,13 +1,16 @@
 add_library(scanbench_sim
   CartSensors.cpp
   KinectV2Model.cpp
+  MujocoModel.cpp
   RailCart.cpp
   RailRig.cpp
   RailWorldWindow.cpp
   RayCaster.cpp
+  RoadTrailer.cpp
   RunSimulator.cpp
   TimeOfFlight.cpp
   TopView.cpp
+  Vehicle.cpp
 )
 target_link_libraries(scanbench_sim
   PUBLIC scanbench_scenes scanbench_core

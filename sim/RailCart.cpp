@@ -5,32 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
 namespace scanbench {
-
-namespace {
-
-// MuJoCo reports errors through a global hook that must not return; we keep the message and
-// unwind by exception (the hook is called from our own calls into the library).
-thread_local std::string g_mujoco_error;
-void onMujocoError(const char* msg) {
-  g_mujoco_error = msg ? msg : "unknown MuJoCo error";
-  throw std::runtime_error("MuJoCo: " + g_mujoco_error);
-}
-void onMujocoWarning(const char*) {}
-
-void installHandlers() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    mju_user_error = onMujocoError;
-    mju_user_warning = onMujocoWarning;
-  });
-}
-
-}  // namespace
 
 RailChords railChords(const RailGeometry& g, int rail) {
   const TrackAlignment& A = g.alignment;
@@ -78,7 +56,17 @@ bool RailCartOptions::IsValid(std::string* error) const {
   if (!(flange_friction >= 0 && flange_friction <= 1)) return fail("flange_friction must be in [0, 1]");
   if (!(timestep_s > 0 && timestep_s <= 0.01)) return fail("timestep_s must be in (0, 0.01]");
   if (ramp_s < 0) return fail("ramp_s must be >= 0");
+  if (!speed_profile.empty()) try {
+      SpeedProfile check(speed_profile);
+    } catch (const std::invalid_argument& e) {
+      if (error) *error = e.what();
+      return false;
+    }
   return true;
+}
+
+SpeedProfile RailCartOptions::profile() const {
+  return speed_profile.empty() ? SpeedProfile::cruise(speed_mps, ramp_s) : SpeedProfile(speed_profile);
 }
 
 std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
@@ -162,30 +150,21 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
 RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : options_(options) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("vehicle: " + error);
-  installHandlers();
+  profile_ = options_.profile();
   xml_ = railCartXml(track, options_);
-  auto vfs = std::make_unique<mjVFS>();
-  mj_defaultVFS(vfs.get());
-  const char* name = "rail_cart.xml";
-  if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml_.size())) != 0)
-    throw std::runtime_error("MuJoCo: cannot create in-memory model file");
-  const int idx = mj_findFileVFS(vfs.get(), name);
-  std::memcpy(vfs->filedata[idx], xml_.data(), xml_.size());
-  char err[1000] = "";
-  model_ = mj_loadXML(name, vfs.get(), err, sizeof err);
-  mj_deleteVFS(vfs.get());
-  if (!model_) throw std::runtime_error(std::string("MuJoCo: ") + err);
-  data_ = mj_makeData(model_);
-  body_ = mj_name2id(model_, mjOBJ_BODY, "cart");
-  gyro_adr_ = model_->sensor_adr[mj_name2id(model_, mjOBJ_SENSOR, "gyro")];
-  accel_adr_ = model_->sensor_adr[mj_name2id(model_, mjOBJ_SENSOR, "accelerometer")];
+  mujoco_ = std::make_unique<MujocoModel>(xml_, "rail_cart.xml");
+  model_ = mujoco_->model();
+  data_ = mujoco_->data();
+  body_ = mujoco_->id(mjOBJ_BODY, "cart");
+  gyro_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "gyro")];
+  accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
   for (int r = 0; r < 2; ++r)
-    rear_axle_qpos_[r] = model_->jnt_qposadr[mj_name2id(model_, mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
+    rear_axle_qpos_[r] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
   if (!track.alignment.identity()) {
     // The chord window must reach past the wheels, with the travel between two of its moves.
     const RailChords probe = railChords(track, 0);
     const double reach = (probe.slots() / 2 - 1) * probe.step;
-    const double needed = options_.wheelbase_m / 2 + options_.wheel_radius_m + 20 * options_.speed_mps * options_.timestep_s;
+    const double needed = options_.wheelbase_m / 2 + options_.wheel_radius_m + 20 * profile_.maxSpeed() * options_.timestep_s;
     if (probe.slots() == kChordSlots && needed > reach)
       throw std::invalid_argument("vehicle: wheelbase, wheel radius and speed x timestep reach " +
                                   std::to_string(needed) + " m from the cart centre, beyond the rail window's " +
@@ -203,10 +182,7 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   mj_forward(model_, data_);
 }
 
-RailCart::~RailCart() {
-  if (data_) mj_deleteData(data_);
-  if (model_) mj_deleteModel(model_);
-}
+RailCart::~RailCart() = default;
 
 double RailCart::time() const { return data_->time; }
 
@@ -214,8 +190,8 @@ void RailCart::advanceTo(double t) {
   const double R = options_.wheel_radius_m;
   bool stepped = false;
   while (data_->time < t - 0.5 * model_->opt.timestep) {
-    const double ramp = options_.ramp_s > 0 ? std::min(1.0, data_->time / options_.ramp_s) : 1.0;
-    for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = ramp * options_.speed_mps / R;
+    const double setpoint = profile_.speedAt(data_->time) / R;
+    for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = setpoint;
     if (alignment_ && ++steps_since_window_ >= 20) moveChordWindow();
     mj_step(model_, data_);
     stepped = true;

@@ -9,9 +9,8 @@
 #include <vector>
 
 #include "scenes/World.hpp"
-
-struct mjModel_;
-struct mjData_;
+#include "sim/MujocoModel.hpp"
+#include "sim/Vehicle.hpp"
 
 namespace scanbench {
 
@@ -21,6 +20,8 @@ constexpr double kImuHeight_m = 0.2;
 struct RailCartOptions {
   double speed_mps = 0.1;          ///< cruise speed setpoint
   double ramp_s = 1.0;             ///< time to reach the setpoint from rest
+  /// Knots (t_s, speed_mps) of a speed profile in place of the cruise (SpeedProfile).
+  SpeedKnots speed_profile;
   double start_x_m = 0.6;          ///< cart origin along the track at t = 0
   double wheel_radius_m = 0.075;
   double wheelbase_m = 0.6;
@@ -33,6 +34,8 @@ struct RailCartOptions {
   double servo_gain = 20.0;        ///< velocity servo kv (N m s / rad)
   double timestep_s = 0.001;
   bool IsValid(std::string* error) const;
+  /// The setpoint over time: `speed_profile`, or the ramp to the cruise speed.
+  SpeedProfile profile() const;
 };
 
 /// A rail on a curve or grade as a chain of straight boxes ("chords"), overlapping by a
@@ -51,33 +54,34 @@ int firstChord(const RailChords& chords, double station);
 
 /// The cart frame: origin on the track centreline at railhead-top height, midway between the
 /// axles; x forward, y left, z up.
-class RailCart {
+class RailCart : public Vehicle {
  public:
   /// Builds and loads the model; throws std::runtime_error with MuJoCo's message on failure.
   RailCart(const RailGeometry& track, const RailCartOptions& options);
-  ~RailCart();
-  RailCart(const RailCart&) = delete;
-  RailCart& operator=(const RailCart&) = delete;
+  ~RailCart() override;
 
   /// Advances the simulation to time t (a multiple of the timestep; never backwards).
-  void advanceTo(double t);
-  double time() const;
-  /// Pose of the cart frame in the world, consistent with the current state.
-  Eigen::Isometry3d T_world_cart() const;
+  void advanceTo(double t) override;
+  double time() const override;
+  Eigen::Isometry3d T_world_cart() const override;
   /// The IMU's true readings (at kImuHeight_m above the cart origin, cart axes): angular
   /// velocity (rad/s) and specific force (acceleration minus gravity, m/s^2).
-  Eigen::Vector3d gyro() const;
-  Eigen::Vector3d specificForce() const;
+  Eigen::Vector3d gyro() const override;
+  Eigen::Vector3d specificForce() const override;
+  double imuHeight() const override { return kImuHeight_m; }
   /// Rotation of a rear wheel about its axle (rad; rail 0 left, 1 right).
   double rearAxleAngle(int rail) const;
-  /// Forward speed of the cart body (m/s).
-  double forwardSpeed() const;
+  double encoderWheelAngle(int side) const override { return rearAxleAngle(side); }
+  double wheelRadius() const override { return options_.wheel_radius_m; }
+  double forwardSpeed() const override;
   /// The MJCF text the model was built from.
   const std::string& xml() const { return xml_; }
 
  private:
   RailCartOptions options_;
+  SpeedProfile profile_;
   std::string xml_;
+  std::unique_ptr<MujocoModel> mujoco_;
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   int body_ = -1;

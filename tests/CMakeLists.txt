@@ -12,6 +12,7 @@ add_executable(scanbench_tests
   RailCartTest.cpp
   RailWorldTest.cpp
   RailWorldWindowTest.cpp
+  RoadTrailerTest.cpp
   RegistrationTest.cpp
   RoadWorldTest.cpp
   RoughnessTest.cpp
