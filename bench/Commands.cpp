@@ -23,7 +23,7 @@
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
-#include "sim/RailWorldWindow.hpp"
+#include "sim/WorldWindow.hpp"
 #include "sim/TopView.hpp"
 
 namespace fs = std::filesystem;
@@ -77,10 +77,19 @@ json readJson(const std::string& path) {
   }
 }
 
-SimulationStats simulateOne(const RailWorldOptions& world_options, const SimulationOptions& sim,
-                            const std::string& dir, const std::string& label) {
+/// Simulates the scenario's survey or inspection run into `dir`: the rail cart over the track
+/// (the inspection run's with its defects), or the road trailer over the road (the same road
+/// in both runs).
+SimulationStats simulateOne(const Scenario& sc, bool survey, const std::string& dir, const std::string& label) {
   Progress progress("simulate " + label);
-  return simulateRailRun(world_options, sim, dir, [&](int k, int n) { progress(k, std::max(k, n)); });
+  const auto report = [&](int k, int n) { progress(k, std::max(k, n)); };
+  const SimulationOptions sim = survey ? sc.surveySimulation() : sc.inspectionSimulation();
+  try {
+    if (sc.world_type == "road") return simulateRoadRun(sc.road, sim, dir, report);
+    return simulateRailRun(survey ? sc.world : sc.inspectionWorld(), sim, dir, report);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(sc.path + ": " + e.what());
+  }
 }
 
 struct ProcessOutput {
@@ -271,9 +280,9 @@ void printTable(const json& report) {
   };
   if (report.contains("scenario")) {
     const auto& s = report["scenario"];
-    std::printf("scanbench run %s: seed %llu, %.1f m of rail, %.2f m/s, %.1f FPS, registration %s/%s, inspection %s\n",
+    std::printf("scanbench run %s: seed %llu, %.1f m of %s, %.2f m/s, %.1f FPS, registration %s/%s, inspection %s\n",
                 s.value("name", "").c_str(), static_cast<unsigned long long>(s.value("seed", 0ull)),
-                s.value("length_m", 0.0), s.value("speed_mps", 0.0), s.value("fps", 0.0),
+                s.value("length_m", 0.0), s.value("world", "rail").c_str(), s.value("speed_mps", 0.0), s.value("fps", 0.0),
                 s.value("registration", "").c_str(), s.value("mapping", "").c_str(),
                 s.value("inspection", "").c_str());
   }
@@ -310,23 +319,12 @@ void printTable(const json& report) {
 
 }  // namespace
 
-/// The road rig (trailer, downward cameras) is not simulated yet: say so as bad input.
-void requireRail(const Scenario& sc) {
-  if (sc.world_type != "rail")
-    throw InputError(sc.path + ": key 'world.type': road runs cannot be simulated yet (no road "
-                     "rig); 'scanbench scene' builds and exports road worlds");
-}
-
 int commandSimulate(const SimulateArgs& args) {
   const Scenario sc = loadScenario(args.scenario, args.sets);
-  requireRail(sc);
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
   StagedDirectory out(args.out, kDatasetMarker);
-  const bool survey = args.run == "survey";
-  const SimulationStats st =
-      simulateOne(survey ? sc.world : sc.inspectionWorld(),
-                  survey ? sc.surveySimulation() : sc.inspectionSimulation(), out.path(), args.run);
+  const SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run);
   out.commit();
   std::printf("%s: %d rig frames (%d camera frames), %.1f simulated frames/s, %.1f MB\n",
               args.out.c_str(), st.rig_frames, st.camera_frames, st.camera_frames / st.simulate_s,
@@ -410,7 +408,7 @@ int commandScene(const SceneArgs& args) {
     mpp = std::max(0.002, (length + 1.0) / 4000.0);
     canvas = std::make_unique<TopViewCanvas>(-0.5, length + 0.5, -half_width, half_width, mpp);
     // Tile by tile too; the first tile carries the truth profiles of the whole road.
-    const WorldTiling tiling(length, RailWorldWindowOptions{}.tile_m, 0.0);
+    const WorldTiling tiling(length, WorldWindowOptions{}.tile_m, 0.0);
     for (int k = 0; k < tiling.count(); ++k) {
       const auto [x0, x1] = tiling.bounds(k);
       const World part = timed([&] { return buildRoadWorldTile(sc.road, x0, x1, k == 0); });
@@ -422,7 +420,7 @@ int commandScene(const SceneArgs& args) {
       progress(k + 1, tiling.count());
     }
   } else {
-    // Rail: tile by tile (RailWorldWindow's tiles), so that any length fits in memory.
+    // Rail: tile by tile (WorldWindow's tiles), so that any length fits in memory.
     const RailWorldOptions wo = args.run == "survey" ? sc.world : sc.inspectionWorld();
     const TrackAlignment alignment(wo.alignment, wo.length_m);
     Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
@@ -433,7 +431,7 @@ int commandScene(const SceneArgs& args) {
       }
     mpp = std::max(0.002, std::max(hi.x() - lo.x(), hi.y() - lo.y()) / 4000.0);
     canvas = std::make_unique<TopViewCanvas>(lo.x(), hi.x(), lo.y(), hi.y(), mpp);
-    const WorldTiling tiling(wo.length_m, RailWorldWindowOptions{}.tile_m, kRailWorldMargin_m);
+    const WorldTiling tiling(wo.length_m, WorldWindowOptions{}.tile_m, kRailWorldMargin_m);
     for (int k = 0; k < tiling.count(); ++k) {
       const auto [x0, x1] = tiling.bounds(k);
       add(timed([&] { return buildRailWorldTile(wo, x0, x1); }));
@@ -459,12 +457,10 @@ int commandScene(const SceneArgs& args) {
 
 int commandRun(const RunArgs& args) {
   const Scenario sc = loadScenario(args.scenario, args.sets);
-  requireRail(sc);
   StagedDirectory out(args.out, kRunMarker);
   const std::string d = out.path();
-  const SimulationStats s1 = simulateOne(sc.world, sc.surveySimulation(), d + "/survey", "survey");
-  const SimulationStats s2 =
-      simulateOne(sc.inspectionWorld(), sc.inspectionSimulation(), d + "/inspection", "inspection");
+  const SimulationStats s1 = simulateOne(sc, true, d + "/survey", "survey");
+  const SimulationStats s2 = simulateOne(sc, false, d + "/inspection", "inspection");
 
   // Survey: build the prior map. Inspection: localise in it and compare.
   const ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
@@ -479,7 +475,7 @@ int commandRun(const RunArgs& args) {
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};
   const auto& sim = sc.simulation;
   report["scenario"] = {{"file", sc.path}, {"name", sc.name}, {"seed", sc.seed},
-                        {"world", "rail"}, {"length_m", sc.world.length_m},
+                        {"world", sc.world_type}, {"length_m", sc.world.length_m},
                         {"speed_mps", sim.cart.speed_mps}, {"fps", sim.fps},
                         {"cameras", 2}, {"registration", sc.registration_method},
                         {"mapping", sc.mapping_global}, {"inspection", sc.inspection_method},

@@ -206,6 +206,7 @@ SimulationOptions Scenario::inspectionSimulation() const {
   SimulationOptions s = simulation;
   s.noise_seed = seed * 2 + 2;
   s.cart.start_x_m += inspection_start_offset_m;
+  s.trailer.start_x_m += inspection_start_offset_m;
   return s;
 }
 
@@ -265,8 +266,51 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
 
   // Vehicle, cameras, sensor.
   SimulationOptions& sim = sc.simulation;
-  sim.cart.speed_mps = r.number("vehicle.speed_mps", 0.1, 0.0, 5.0, true);
-  sim.cart.start_x_m = r.number("vehicle.start_x_m", 0.6, 0.0, 2000.0);
+  const bool road_run = sc.world_type == "road";
+  sim.cart.speed_mps = r.number("vehicle.speed_mps", road_run ? 0.4 : 0.1, 0.0, 5.0, true);
+  sim.cart.start_x_m = r.number("vehicle.start_x_m", road_run ? 1.0 : 0.6, 0.0, 2000.0);
+  // A speed profile: knots [t_s, speed_mps] from t = 0, in place of the ramp to the cruise speed.
+  if (const YAML::Node n = r.find("vehicle.speed_profile"); n && !n.IsNull()) {
+    const std::string expected = "expected a list of [t_s, speed_mps] knots from t = 0, times increasing, speeds in [0, 5]";
+    if (!n.IsSequence() || n.size() == 0) r.fail("vehicle.speed_profile", expected);
+    SpeedKnots knots;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      if (!n[i].IsSequence() || n[i].size() != 2) r.fail("vehicle.speed_profile", expected);
+      try {
+        knots.push_back({n[i][0].as<double>(), n[i][1].as<double>()});
+      } catch (const YAML::Exception&) {
+        r.fail("vehicle.speed_profile", expected);
+      }
+      if (knots.back()[1] > 5.0) r.fail("vehicle.speed_profile", expected);
+    }
+    try {
+      sim.cart.speed_mps = SpeedProfile(knots).maxSpeed();
+    } catch (const std::invalid_argument& e) {
+      r.fail("vehicle.speed_profile", std::string(e.what()).substr(std::string("speed profile: ").size()));
+    }
+    sim.cart.speed_profile = knots;
+  }
+  // The road trailer (world.type road): the same speed and start, its own build.
+  RoadTrailerOptions& tr = sim.trailer;
+  tr.speed_mps = sim.cart.speed_mps;
+  tr.speed_profile = sim.cart.speed_profile;
+  tr.start_x_m = sim.cart.start_x_m;
+  tr.lateral_y_m = r.number("vehicle.lateral_y_m", tr.lateral_y_m, -1.0, 1.0);
+  tr.track_m = r.number("vehicle.track_m", road.wheel_track_m, 0.5, 3.0);
+  tr.wheel_radius_m = r.number("vehicle.wheel_radius_m", road_run ? tr.wheel_radius_m : sim.cart.wheel_radius_m,
+                               0.05, 0.5);
+  sim.cart.wheel_radius_m = tr.wheel_radius_m;
+  tr.body_mass_kg = r.number("vehicle.body_mass_kg", road_run ? tr.body_mass_kg : sim.cart.body_mass_kg, 1.0, 1000.0);
+  sim.cart.body_mass_kg = tr.body_mass_kg;
+  tr.spring_n_per_m = r.number("vehicle.spring_n_per_m", tr.spring_n_per_m, 100.0, 1e6);
+  tr.damper_ns_per_m = r.number("vehicle.damper_ns_per_m", tr.damper_ns_per_m, 0.0, 1e5);
+  tr.hitch_length_m = r.number("vehicle.hitch_length_m", tr.hitch_length_m, 0.5, 5.0);
+  tr.hitch_height_m = r.number("vehicle.hitch_height_m", tr.hitch_height_m, 0.15, 1.4);
+  tr.tyre_timeconst_s = r.number("vehicle.tyre_timeconst_s", tr.tyre_timeconst_s, 0.002, 0.1);
+  tr.tyre_dampratio = r.number("vehicle.tyre_dampratio", tr.tyre_dampratio, 0.0, 2.0, true);
+  tr.hfield_cell_m = r.number("vehicle.hfield_cell_m", tr.hfield_cell_m, 0.005, 0.2);
+  if (std::string e; road_run && !tr.IsValid(&e)) r.fail("vehicle", e);
+  if (std::string e; !road_run && !sim.cart.IsValid(&e)) r.fail("vehicle", e);
   sc.inspection_start_offset_m = r.number("vehicle.inspection_start_offset_m", 0.03, -0.1, 0.1);
   ImuOptions& imu = sim.imu;
   imu.rate_hz = r.number("vehicle.imu_rate_hz", imu.rate_hz, 10.0, 2000.0);
@@ -286,6 +330,10 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sim.rig.layout = r.choice("cameras.layout", "per_rail", {"per_rail", "both_sides"}) == "per_rail"
                        ? RailRigLayout::kPerRail
                        : RailRigLayout::kBothSides;
+  // The road rig: two cameras looking straight down, one over each wheel path.
+  sim.road_rig.height_m = r.number("cameras.height_m", sim.road_rig.height_m, 0.5, 3.0);
+  sim.road_rig.spacing_m = r.number("cameras.spacing_m", road.wheel_track_m, 0.0, 3.0);
+  sim.road_rig.ahead_m = r.number("cameras.ahead_m", sim.road_rig.ahead_m, -2.0, 3.0);
   KinectV2Options& k = sim.sensor;
   k.noise = r.get<bool>("sensor.noise", true);
   k.noise_a0_mm = r.number("sensor.noise_a0_mm", 1.5, -10.0, 10.0);

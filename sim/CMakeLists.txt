@@ -4,8 +4,9 @@ add_library(scanbench_sim
   MujocoModel.cpp
   RailCart.cpp
   RailRig.cpp
-  RailWorldWindow.cpp
+  WorldWindow.cpp
   RayCaster.cpp
+  RoadRig.cpp
   RoadTrailer.cpp
   RunSimulator.cpp
   TimeOfFlight.cpp

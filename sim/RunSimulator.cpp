@@ -15,7 +15,7 @@
 namespace scanbench {
 
 bool SimulationOptions::IsValid(std::string* error) const {
-  if (!sensor.IsValid(error) || !cart.IsValid(error) || !rig.IsValid(error)) return false;
+  if (!sensor.IsValid(error)) return false;
   if (!(fps > 0 && fps <= 30)) {
     if (error) *error = "fps must be in (0, 30] (Kinect v2 maximum)";
     return false;
@@ -77,22 +77,27 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
   return hit > 0 && hit > distance - 0.003;  // the first surface hit is the point itself
 }
 
-}  // namespace
+/// What a run needs of its world and vehicle: the window of geometry, the vehicle, the
+/// cameras on it, where along the world a position is, and where the recording ends.
+struct RunSetup {
+  WorldWindow& window;
+  Vehicle& vehicle;
+  RigCalibration calibration;
+  std::function<double(const Eigen::Vector3d&)> station;
+  SpeedProfile profile;
+  double start_station = 0, end_station = 0;
+};
 
-SimulationStats simulateRailRun(const RailWorldOptions& world_options, const SimulationOptions& o,
-                                const std::string& dataset_dir, const SimProgress& progress,
-                                const RailWorldWindowOptions& window_options) {
-  std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument(error);
+SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std::string& dataset_dir,
+                          const SimProgress& progress) {
   using Clock = std::chrono::steady_clock;
   SimulationStats stats;
   const auto t_start = Clock::now();
-  RailWorldWindow window(world_options, window_options);
+  WorldWindow& window = setup.window;
   const World& world = window.world();
-  RailCart cart(world.rail, o.cart);
+  Vehicle& cart = setup.vehicle;
   KinectV2Model sensor(o.sensor);
-  RigCalibration calibration;
-  calibration.cameras = railRigCameras(world.rail, o.rig, o.sensor.intrinsics);
+  RigCalibration& calibration = setup.calibration;
   for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
     auto& cam = calibration.cameras[c];
     if (o.sensor.color.enabled)
@@ -102,10 +107,11 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   TumDatasetWriter writer(dataset_dir, calibration, o.output);
   double write_s = 0;
 
-  const double end_x = world.rail.length_m - o.end_margin_m;
-  const int expected = static_cast<int>(
-      std::max(0.0, (end_x - o.cart.start_x_m - o.cart.speed_mps * (o.settle_s - o.cart.ramp_s / 2)) /
-                        o.cart.speed_mps * o.fps));
+  const double end_x = setup.end_station;
+  // Recording ends where the vehicle passes end_x, or once a profile ending at rest has
+  // stood for a second.
+  const double t_end = std::min(setup.profile.timeAtDistance(end_x - setup.start_station), setup.profile.stopTime() + 1.0);
+  const int expected = static_cast<int>(std::max(0.0, (t_end - o.settle_s) * o.fps));
   std::vector<int> observed_frames(world.defects.size(), 0);
   // The cart's streams, each at its own rate, written as the cart reaches their sample times:
   // the true pose, the IMU, the wheel encoders.
@@ -114,11 +120,11 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
                                  "true cart pose in world (simulation), " + std::to_string(o.truth_rate_hz) + " Hz");
   AtomicOfstream imu_file(dataset_dir + "/cart/imu.txt"), odometry_file(dataset_dir + "/cart/odometry.txt");
   imu_file.stream() << "# IMU (simulated MEMS), " << o.imu.rate_hz << " Hz; frame: cart axes (x forward, y left, "
-                    << "z up), " << kImuHeight_m << " m above the cart origin\n"
+                    << "z up), " << cart.imuHeight() << " m above the cart origin\n"
                     << "# timestamp gx gy gz (rad/s) ax ay az (specific force, m/s^2)\n";
-  odometry_file.stream() << "# rear wheel encoders, " << o.odometry.counts_per_rev << " counts/rev, "
+  odometry_file.stream() << "# wheel encoders (left, right), " << o.odometry.counts_per_rev << " counts/rev, "
                          << o.odometry.rate_hz << " Hz; distance_m = mean counts / counts_per_rev x 2 pi x "
-                         << "assumed wheel radius " << o.cart.wheel_radius_m * (1 + o.odometry.wheel_radius_error)
+                         << "assumed wheel radius " << cart.wheelRadius() * (1 + o.odometry.wheel_radius_error)
                          << " m\n# timestamp left_counts right_counts distance_m\n";
   ImuModel imu(o.imu, o.noise_seed);
   struct Stream {
@@ -138,10 +144,10 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
                     a.x(), a.y(), a.z());
       imu_file.stream() << line;
     } else {
-      const std::int64_t left = encoderCounts(cart.rearAxleAngle(0), o.odometry);
-      const std::int64_t right = encoderCounts(cart.rearAxleAngle(1), o.odometry);
-      const double distance = 0.5 * (odometryDistance(left, o.cart.wheel_radius_m, o.odometry) +
-                                     odometryDistance(right, o.cart.wheel_radius_m, o.odometry));
+      const std::int64_t left = encoderCounts(cart.encoderWheelAngle(0), o.odometry);
+      const std::int64_t right = encoderCounts(cart.encoderWheelAngle(1), o.odometry);
+      const double distance = 0.5 * (odometryDistance(left, cart.wheelRadius(), o.odometry) +
+                                     odometryDistance(right, cart.wheelRadius(), o.odometry));
       std::snprintf(line, sizeof line, "%.6f %lld %lld %.6f\n", cart.time(), static_cast<long long>(left),
                     static_cast<long long>(right), distance);
       odometry_file.stream() << line;
@@ -186,8 +192,8 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
       cart.advanceTo(std::max(t_capture, cart.time()));
       *pose = cart.T_world_cart();
     }
-    const double station = world.rail.alignment.station(T_world_cart_at[0][0].translation());
-    if (station > end_x) break;
+    const double station = setup.station(T_world_cart_at[0][0].translation());
+    if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
     window.moveTo(station);
     const RayCaster& caster = window.caster();
     RigFrame rig;
@@ -235,8 +241,8 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
     if (progress) progress(stats.rig_frames, expected);
   }
   if (stats.rig_frames == 0)
-    throw std::invalid_argument("the cart never reaches its recording window: track too short "
-                                "for start_x_m, settle time and end margin");
+    throw std::invalid_argument("the vehicle never reaches its recording window: " + world.type +
+                                " too short for start_x_m, settle time and end margin");
   const auto t_write = Clock::now();
   writer.finish();
   cart_truth.commit();
@@ -249,6 +255,55 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   stats.bytes_written = writer.bytesWritten();
   stats.world_triangles = window.trianglesBuilt();
   return stats;
+}
+
+
+}  // namespace
+
+SimulationStats simulateRailRun(const RailWorldOptions& world_options, const SimulationOptions& o,
+                                const std::string& dataset_dir, const SimProgress& progress,
+                                const WorldWindowOptions& window_options) {
+  std::string error;
+  if (!o.IsValid(&error) || !o.cart.IsValid(&error) || !o.rig.IsValid(&error)) throw std::invalid_argument(error);
+  WorldWindow window = WorldWindow::rail(world_options, window_options);
+  const RailGeometry& rail = window.world().rail;
+  RailCart cart(rail, o.cart);
+  RunSetup setup{window, cart, {}, [&rail](const Eigen::Vector3d& p) { return rail.alignment.station(p); },
+                 o.cart.profile(), o.cart.start_x_m, rail.length_m - o.end_margin_m};
+  setup.calibration.cameras = railRigCameras(rail, o.rig, o.sensor.intrinsics);
+  return recordRun(setup, o, dataset_dir, progress);
+}
+
+SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const SimulationOptions& o,
+                                const std::string& dataset_dir, const SimProgress& progress,
+                                const WorldWindowOptions& window_options) {
+  std::string error;
+  if (!o.IsValid(&error) || !o.trailer.IsValid(&error) || !o.road_rig.IsValid(&error))
+    throw std::invalid_argument(error);
+  const SpeedProfile profile = o.trailer.profile();
+  // The geometry in reach must hold the trailer's height field (to 9 m ahead of the axle)
+  // after the vehicle's travel between two frames.
+  if (!(profile.maxSpeed() / o.fps <= window_options.reach_m - 10.0))
+    throw std::invalid_argument("road run: " + std::to_string(profile.maxSpeed() / o.fps) +
+                                " m between frames is more than the world window holds ahead (" +
+                                std::to_string(window_options.reach_m - 10.0) + " m): raise the frame rate");
+  WorldWindow window = WorldWindow::road(world_options, window_options);
+  window.moveTo(o.trailer.start_x_m);
+  const double length = world_options.length_m, half_width = world_options.width_m / 2 - 1e-3;
+  // The trailer's tyres and the tow vehicle's ride the world's own surface, ray-cast straight
+  // down; past the road's ends and edges it carries on as at them.
+  const RoadHeight height = [&window, length, half_width](double x, double y) {
+    const Eigen::Vector3f from(float(std::clamp(x, 1e-3, length - 1e-3)), float(std::clamp(y, -half_width, half_width)), 5.0f);
+    const float t = window.caster().castRay(from, Eigen::Vector3f(0, 0, -1), 10.0f);
+    if (!(t > 0))
+      throw std::runtime_error("road run: no road surface under (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+    return 5.0 - double(t);
+  };
+  RoadTrailer trailer(o.trailer, height);
+  RunSetup setup{window, trailer, {}, [](const Eigen::Vector3d& p) { return p.x(); },
+                 profile, o.trailer.start_x_m, length - o.end_margin_m};
+  setup.calibration.cameras = roadRigCameras(o.road_rig, o.sensor.intrinsics);
+  return recordRun(setup, o, dataset_dir, progress);
 }
 
 }  // namespace scanbench

@@ -1,6 +1,6 @@
 #pragma once
-/// Simulates one run of the rail rig over a world and records it as a dataset (DESIGN.md
-/// "Files"): the cart moves in MuJoCo, each camera renders at its frame times.
+/// Simulates one run of the rail rig or the road rig over a world and records it as a dataset
+/// (DESIGN.md "Files"): the vehicle moves in MuJoCo, each camera renders at its frame times.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -8,17 +8,21 @@
 #include "core/TumDataset.hpp"
 #include "scenes/World.hpp"
 #include "sim/CartSensors.hpp"
-#include "sim/RailWorldWindow.hpp"
 #include "sim/KinectV2Model.hpp"
 #include "sim/RailCart.hpp"
 #include "sim/RailRig.hpp"
+#include "sim/RoadRig.hpp"
+#include "sim/RoadTrailer.hpp"
+#include "sim/WorldWindow.hpp"
 
 namespace scanbench {
 
 struct SimulationOptions {
   KinectV2Options sensor;
-  RailCartOptions cart;
+  RailCartOptions cart;            ///< rail runs
   RailRigOptions rig;
+  RoadTrailerOptions trailer;      ///< road runs
+  RoadRigOptions road_rig;
   double fps = 2.0;                ///< every camera's frame rate
   /// Cameras are not triggered together: camera c captures c x capture_offset_s after camera
   /// 0, its clock reads c x clock_offset_s ahead of the cart's (the rig's computers are
@@ -33,6 +37,7 @@ struct SimulationOptions {
   DatasetWriteOptions output;      ///< color format, EXR
   ImuOptions imu;                  ///< cart/imu.txt
   OdometryOptions odometry;        ///< cart/odometry.txt
+  /// The options every run shares (the vehicle's and the mount's are checked by each run).
   bool IsValid(std::string* error) const;
 };
 
@@ -47,10 +52,20 @@ struct SimulationStats {
 
 using SimProgress = std::function<void(int frame, int expected_frames)>;
 
-/// Records a run over the world of `world_options` into `dataset_dir` (created), building the
-/// world tile by tile around the cart (RailWorldWindow). Throws on I/O or simulation failure.
+/// Records a run of the rail cart over the world of `world_options` into `dataset_dir`
+/// (created), building the world tile by tile around the cart (WorldWindow). Throws
+/// std::invalid_argument on bad options, std::runtime_error on I/O or simulation failure.
 SimulationStats simulateRailRun(const RailWorldOptions& world_options, const SimulationOptions& options,
                                 const std::string& dataset_dir, const SimProgress& progress = {},
-                                const RailWorldWindowOptions& window = {});
+                                const WorldWindowOptions& window = {});
+
+/// The geometry kept around the road rig: the trailer's height field reaches 9 m ahead of
+/// the axle, and the vehicle moves up to 5 m between frames.
+inline WorldWindowOptions roadWindowOptions() { return {20.0, 15.0}; }
+
+/// Records a run of the road trailer (options.trailer, options.road_rig) over a road world.
+SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const SimulationOptions& options,
+                                const std::string& dataset_dir, const SimProgress& progress = {},
+                                const WorldWindowOptions& window = roadWindowOptions());
 
 }  // namespace scanbench

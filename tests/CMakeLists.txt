@@ -11,7 +11,7 @@ add_executable(scanbench_tests
   PeerRegistrationTest.cpp
   RailCartTest.cpp
   RailWorldTest.cpp
-  RailWorldWindowTest.cpp
+  WorldWindowTest.cpp
   RoadTrailerTest.cpp
   RegistrationTest.cpp
   RoadWorldTest.cpp

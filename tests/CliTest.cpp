@@ -148,8 +148,54 @@ defects:
   const auto defects = nlohmann::json::parse(std::ifstream(dir + "/truth/defects.json"));
   ASSERT_EQ(defects["defects"].size(), 1u);
   EXPECT_EQ(defects["defects"][0]["type"], "pothole");
-  // The road rig is not simulated yet: a run is refused as bad input.
-  expectCleanFailure(runCli("run " + path + " --out " + dir + "/run"), dir + "/run", {path, "world.type"});
+}
+
+TEST(Cli, SimulatesTheRoadTrailerThroughASpeedProfile) {
+  const std::string dir = testing::tempDir("cli_road_sim");
+  // Accelerate, cruise, brake to a stop: recording ends a second after the stop.
+  const std::string path = writeScenario(dir, "road.yaml", R"(seed: 4
+world: {type: road, length_m: 8, iso_class: C}
+vehicle: {speed_profile: [[0, 0], [1, 0.4], [5, 0.4], [6, 0]]}
+cameras: {fps: 5}
+sensor: {color: false}
+)");
+  const Outcome o = runCli("simulate " + path + " --out " + dir + "/data --run survey");
+  ASSERT_EQ(o.code, 0) << o.output;
+  TumDatasetReader reader(dir + "/data");
+  // Frames from the settle time (2 s) to a second after the stop (7 s), at 5 FPS.
+  EXPECT_EQ(reader.size(), 26u);
+  ASSERT_EQ(reader.calibration().cameras.size(), 2u);
+  for (const auto& cam : reader.calibration().cameras) {
+    EXPECT_NEAR(cam.T_cart_cam.linear().col(2).z(), -1.0, 1e-9);  // looking straight down
+    EXPECT_NEAR(cam.T_cart_cam.translation().z(), 0.75, 1e-9);
+    EXPECT_NEAR(std::abs(cam.T_cart_cam.translation().y()), 0.9, 1e-9);  // over the wheel paths
+  }
+  // The road fills the view about 0.75 m below the camera.
+  const RigFrame f = reader.read(10);
+  std::vector<float> depths;
+  for (int v = 0; v < f.frames[0].depth_m.rows; v += 8)
+    for (int u = 0; u < f.frames[0].depth_m.cols; u += 8)
+      if (float d = f.frames[0].depth_m.at<float>(v, u); d > 0) depths.push_back(d);
+  ASSERT_GT(depths.size(), 3000u);
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  EXPECT_NEAR(depths[depths.size() / 2], 0.75, 0.02);
+  // The profile covers 2 m, 1.4 m of them after the first frame (t = 2 s): the camera's path,
+  // and the encoders over the whole (0.5 % radius error).
+  const Trajectory truth = reader.groundTruth(0);
+  ASSERT_EQ(truth.size(), 26u);
+  const double moved = (truth.back().T.translation() - truth.front().T.translation()).norm();
+  EXPECT_NEAR(moved, 1.4, 0.02);
+  EXPECT_LT((truth.back().T.translation() - truth[truth.size() - 3].T.translation()).norm(), 1e-3);  // stood still
+  const WheelOdometry odo = WheelOdometry::read(dir + "/data/cart/odometry.txt");
+  EXPECT_NEAR(odo.distance_m.back(), 2.0 * 1.005, 0.02);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/data/truth/road_profile.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/data/cart/imu.txt"));
+  // A profile that does not start at t = 0 is bad input naming the key.
+  const std::string bad = writeScenario(dir, "bad.yaml", R"(world: {type: road, length_m: 8}
+vehicle: {speed_profile: [[1, 0.2], [3, 0.4]]}
+)");
+  expectCleanFailure(runCli("simulate " + bad + " --out " + dir + "/bad"), dir + "/bad",
+                     {bad, "vehicle.speed_profile", "t = 0"});
 }
 
 TEST(Cli, SimulatedDatasetCarriesClocksColorAndExr) {

@@ -1,4 +1,4 @@
-#include "sim/RailWorldWindow.hpp"
+#include "sim/WorldWindow.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 namespace scanbench {
 
-bool RailWorldWindowOptions::IsValid(std::string* error) const {
+bool WorldWindowOptions::IsValid(std::string* error) const {
   if (!(tile_m >= 1 && tile_m == std::round(tile_m)) || !(reach_m > 0)) {
     if (error) *error = "window: tile_m must be whole metres >= 1 and reach_m > 0";
     return false;
@@ -17,7 +17,7 @@ bool RailWorldWindowOptions::IsValid(std::string* error) const {
 
 namespace {
 
-const RailWorldWindowOptions& checked(const RailWorldWindowOptions& options) {
+const WorldWindowOptions& checked(const WorldWindowOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   return options;
@@ -25,14 +25,26 @@ const RailWorldWindowOptions& checked(const RailWorldWindowOptions& options) {
 
 }  // namespace
 
-RailWorldWindow::RailWorldWindow(const RailWorldOptions& world, const RailWorldWindowOptions& options)
-    : world_options_(world),
-      options_(checked(options)),
-      tiling_(world.length_m, options_.tile_m, kRailWorldMargin_m) {
+WorldWindow::WorldWindow(TileBuilder build, double length_m, double margin_m, const WorldWindowOptions& options)
+    : build_(std::move(build)), options_(checked(options)), tiling_(length_m, options_.tile_m, margin_m) {
   moveTo(0.0);
 }
 
-void RailWorldWindow::moveTo(double station) {
+WorldWindow WorldWindow::rail(const RailWorldOptions& world, const WorldWindowOptions& options) {
+  std::string error;
+  if (!world.IsValid(&error)) throw std::invalid_argument(error);
+  return WorldWindow([world](int, double x0, double x1) { return buildRailWorldTile(world, x0, x1); },
+                     world.length_m, kRailWorldMargin_m, options);
+}
+
+WorldWindow WorldWindow::road(const RoadWorldOptions& world, const WorldWindowOptions& options) {
+  std::string error;
+  if (!world.IsValid(&error)) throw std::invalid_argument(error);
+  return WorldWindow([world](int k, double x0, double x1) { return buildRoadWorldTile(world, x0, x1, k == 0); },
+                     world.length_m, 0.0, options);
+}
+
+void WorldWindow::moveTo(double station) {
   std::vector<int> wanted;
   for (int k = tiling_.tileOf(station - options_.reach_m); k <= tiling_.tileOf(station + options_.reach_m); ++k)
     wanted.push_back(k);
@@ -45,7 +57,7 @@ void RailWorldWindow::moveTo(double station) {
   for (int k : wanted) {
     if (tiles_.count(k)) continue;
     const auto [x0, x1] = tiling_.bounds(k);
-    World tile = buildRailWorldTile(world_options_, x0, x1);
+    World tile = build_(k, x0, x1);
     triangles_built_ += tile.mesh.triangles.size();
     if (info_.type.empty()) {
       info_ = tile;

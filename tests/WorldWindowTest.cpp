@@ -2,12 +2,12 @@
 #include <gtest/gtest.h>
 
 #include "scenes/RailWorld.hpp"
-#include "sim/RailWorldWindow.hpp"
+#include "sim/WorldWindow.hpp"
 
 namespace scanbench {
 namespace {
 
-TEST(RailWorldWindow, HoldsTheTilesInReachAndCastsLikeTheWholeWorld) {
+TEST(WorldWindow, HoldsTheTilesInReachAndCastsLikeTheWholeWorld) {
   RailWorldOptions o;
   o.length_m = 50.0;
   o.seed = 21;
@@ -15,7 +15,7 @@ TEST(RailWorldWindow, HoldsTheTilesInReachAndCastsLikeTheWholeWorld) {
   o.alignment.curves = {{10.0, 5.0, 10.0, 80.0, 30.0}};
   const World whole = buildRailWorld(o);
   const RayCaster all(whole.mesh);
-  RailWorldWindow window(o);  // 20 m tiles, 8 m reach
+  WorldWindow window = WorldWindow::rail(o);  // 20 m tiles, 8 m reach
   EXPECT_EQ(window.world().defects.size(), whole.defects.size());
   EXPECT_TRUE(window.world().mesh.triangles.empty());
   std::size_t built = 0;
@@ -44,16 +44,16 @@ TEST(RailWorldWindow, HoldsTheTilesInReachAndCastsLikeTheWholeWorld) {
   EXPECT_LT(window.trianglesBuilt(), whole.mesh.triangles.size() + 2000);
 }
 
-TEST(RailWorldWindow, ShortTrackIsOneTile) {
+TEST(WorldWindow, ShortTrackIsOneTile) {
   RailWorldOptions o;
   o.length_m = 6.0;
-  RailWorldWindow window(o);
+  WorldWindow window = WorldWindow::rail(o);
   window.moveTo(3.0);
   EXPECT_EQ(window.tiles(), 1u);
   EXPECT_EQ(window.trianglesBuilt(), buildRailWorld(o).mesh.triangles.size());
-  RailWorldWindowOptions bad;
+  WorldWindowOptions bad;
   bad.tile_m = 12.5;
-  EXPECT_THROW(RailWorldWindow(o, bad), std::invalid_argument);
+  EXPECT_THROW(WorldWindow::rail(o, bad), std::invalid_argument);
 }
 
 }  // namespace
