@@ -1,6 +1,8 @@
-# The thesis's road run (ch. 6): 100 m of coarse concrete, 0.4 m/s, 5 FPS (25 cm between
-# frames), two cameras looking straight down. The road rig is not simulated yet: this preset
-# builds with `scanbench scene scenes/road_100m.yaml --export road.ply --truth truth/`.
+# The thesis's road run (ch. 6): 100 m of coarse concrete, 0.4 m/s, 5 FPS (8 cm between
+# frames), two cameras looking straight down from a trailer (0.75 m above the road, one over
+# each wheel path), towed at constant throttle. `scanbench simulate scenes/road_100m.yaml --out
+# DIR` records it; `scanbench scene scenes/road_100m.yaml --export road.ply --truth truth/`
+# exports the world alone.
 seed: 61
 world:
   type: road

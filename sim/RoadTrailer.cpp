@@ -261,12 +261,18 @@ void RoadTrailer::advanceTo(double t) {
     const double axle_x = data_->qpos[0];
     if (axle_x - window_x0_ < kBehind_m || window_x0_ + (ncol_ - 1) * options_.hfield_cell_m - axle_x < ahead)
       fillWindow(axle_x);
-    placeHitch(data_->time + model_->opt.timestep);
+    // The hitch where the tow vehicle holds it at the state's own time: the step and the
+    // sensors below see the same constraint (a hitch one step ahead reads as a steady pull
+    // of 15 m/s^2 in the accelerometer).
+    placeHitch(data_->time);
     mj_step(model_, data_);
     stepped = true;
   }
   // After mj_step, poses and sensors belong to the state before integration (NOTES).
-  if (stepped) mj_forward(model_, data_);
+  if (stepped) {
+    placeHitch(data_->time);
+    mj_forward(model_, data_);
+  }
 }
 
 Eigen::Isometry3d RoadTrailer::T_world_cart() const {

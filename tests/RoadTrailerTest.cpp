@@ -58,6 +58,8 @@ TEST(RoadTrailer, FollowsTheSpeedProfileInItsLane) {
   RoadTrailer trailer(o, std::cref(road));
   const SpeedProfile profile = o.profile();
   double max_lateral = 0, max_yaw = 0;
+  Eigen::Vector3d steady_force = Eigen::Vector3d::Zero();
+  int steady_samples = 0;
   Eigen::Vector3d p_before = trailer.T_world_cart().translation();
   for (double t = 0.5; t <= 34.0; t += 0.5) {
     trailer.advanceTo(t);
@@ -71,6 +73,8 @@ TEST(RoadTrailer, FollowsTheSpeedProfileInItsLane) {
     const bool steady = profile.speedAt(t) == profile.speedAt(t - 1.0) && t > 4.0;
     if (steady) {
       EXPECT_NEAR(moved, expected, std::max(0.02 * expected, 5e-4)) << "t = " << t;
+      steady_force += trailer.specificForce();
+      ++steady_samples;
     }
     EXPECT_NEAR(T.translation().x() - o.start_x_m, profile.distanceAt(t), 0.02) << "t = " << t;
     p_before = T.translation();
@@ -81,6 +85,11 @@ TEST(RoadTrailer, FollowsTheSpeedProfileInItsLane) {
   EXPECT_LT(max_lateral, 0.02);
   EXPECT_LT(max_yaw, 0.01);
   EXPECT_GT(trailer.windowsFilled(), 3);  // the height field followed it
+  // The IMU at constant speed: gravity only, on average (the hitch pulls as the tyres roll).
+  steady_force /= steady_samples;
+  EXPECT_NEAR(steady_force.x(), 0.0, 0.05);
+  EXPECT_NEAR(steady_force.y(), 0.0, 0.05);
+  EXPECT_NEAR(steady_force.z(), 9.81, 0.05);
   // Wheel encoders: the left wheel turned through the distance covered.
   const double travelled = trailer.T_world_cart().translation().x() - o.start_x_m;
   EXPECT_NEAR(trailer.encoderWheelAngle(0) * o.wheel_radius_m, travelled, 0.01 * travelled);
