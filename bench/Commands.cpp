@@ -80,10 +80,12 @@ json readJson(const std::string& path) {
 /// Simulates the scenario's survey or inspection run into `dir`: the rail cart over the track
 /// (the inspection run's with its defects), or the road trailer over the road (the same road
 /// in both runs).
-SimulationStats simulateOne(const Scenario& sc, bool survey, const std::string& dir, const std::string& label) {
+SimulationStats simulateOne(const Scenario& sc, bool survey, const std::string& dir, const std::string& label,
+                            bool vehicle_only = false) {
   Progress progress("simulate " + label);
   const auto report = [&](int k, int n) { progress(k, std::max(k, n)); };
-  const SimulationOptions sim = survey ? sc.surveySimulation() : sc.inspectionSimulation();
+  SimulationOptions sim = survey ? sc.surveySimulation() : sc.inspectionSimulation();
+  sim.vehicle_only = vehicle_only;
   try {
     if (sc.world_type == "road") return simulateRoadRun(sc.road, sim, dir, report);
     return simulateRailRun(survey ? sc.world : sc.inspectionWorld(), sim, dir, report);
@@ -324,8 +326,15 @@ int commandSimulate(const SimulateArgs& args) {
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
   StagedDirectory out(args.out, kDatasetMarker);
-  const SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run);
+  const SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run, args.vehicle_only);
   out.commit();
+  if (args.vehicle_only) {
+    std::printf("%s: %.1f s of %s vehicle motion in %.2f s (%.1f x real time, %.0f steps/s)\n", args.out.c_str(),
+                st.motion_s, sc.world_type.c_str(), st.simulate_s, st.motion_s / st.simulate_s,
+                st.motion_s / (sc.world_type == "road" ? sc.simulation.trailer.timestep_s : sc.simulation.cart.timestep_s) /
+                    st.simulate_s);
+    return 0;
+  }
   std::printf("%s: %d rig frames (%d camera frames), %.1f simulated frames/s, %.1f MB\n",
               args.out.c_str(), st.rig_frames, st.camera_frames, st.camera_frames / st.simulate_s,
               st.bytes_written / 1e6);

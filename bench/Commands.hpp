@@ -16,6 +16,7 @@ struct SimulateArgs {
   std::string out;
   std::vector<std::string> sets;
   std::string run = "inspection";  ///< survey | inspection
+  bool vehicle_only = false;       ///< cart/ streams and truth only
 };
 struct ProcessArgs {
   std::string dataset;

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   c_sim->add_option("--set", sim.sets, "override a scenario key: key=value");
   c_sim->add_option("--run", sim.run, "which run: survey (no defects) or inspection")
       ->check(CLI::IsMember({"survey", "inspection"}));
+  c_sim->add_flag("--vehicle-only", sim.vehicle_only,
+                  "simulate the vehicle alone: cart/ streams (truth, IMU, encoders) and truth/, no camera frames");
 
   ProcessArgs proc;
   auto* c_proc = app.add_subcommand("process", "run the core on a dataset (simulated or real)");

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "core/AtomicFile.hpp"
@@ -104,7 +105,10 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       cam.color = ColorCameraCalibration{o.sensor.color.intrinsics, o.sensor.color.T_depth_color()};
     cam.clock_offset_s = double(c) * o.clock_offset_s;
   }
-  TumDatasetWriter writer(dataset_dir, calibration, o.output);
+  // Vehicle-only runs write the vehicle's streams and the truth, no camera frames.
+  std::optional<TumDatasetWriter> writer;
+  if (!o.vehicle_only) writer.emplace(dataset_dir, calibration, o.output);
+  else std::filesystem::create_directories(dataset_dir);
   double write_s = 0;
 
   const double end_x = setup.end_station;
@@ -195,6 +199,11 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     const double station = setup.station(T_world_cart_at[0][0].translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
     window.moveTo(station);
+    if (o.vehicle_only) {
+      ++stats.rig_frames;
+      if (progress) progress(stats.rig_frames, expected);
+      continue;
+    }
     const RayCaster& caster = window.caster();
     RigFrame rig;
     rig.index = k;
@@ -234,7 +243,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       observed_frames[i] += seen;
     }
     const auto t_write = Clock::now();
-    writer.write(rig, &T_world_cam);
+    writer->write(rig, &T_world_cam);
     write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
     ++stats.rig_frames;
     stats.camera_frames += static_cast<int>(rig.frames.size());
@@ -244,15 +253,16 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     throw std::invalid_argument("the vehicle never reaches its recording window: " + world.type +
                                 " too short for start_x_m, settle time and end margin");
   const auto t_write = Clock::now();
-  writer.finish();
+  if (writer) writer->finish();
   cart_truth.commit();
   imu_file.commit();
   odometry_file.commit();
-  writeWorldTruth(world, dataset_dir + "/truth", &observed_frames);
+  writeWorldTruth(world, dataset_dir + "/truth", o.vehicle_only ? nullptr : &observed_frames);
   write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
   stats.write_s = write_s;
   stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;
-  stats.bytes_written = writer.bytesWritten();
+  stats.bytes_written = writer ? writer->bytesWritten() : 0;
+  stats.motion_s = cart.time();
   stats.world_triangles = window.trianglesBuilt();
   return stats;
 }

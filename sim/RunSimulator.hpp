@@ -37,6 +37,8 @@ struct SimulationOptions {
   DatasetWriteOptions output;      ///< color format, EXR
   ImuOptions imu;                  ///< cart/imu.txt
   OdometryOptions odometry;        ///< cart/odometry.txt
+  /// Only the vehicle: cart/ streams and truth/, no camera frames (vehicle dynamics studies).
+  bool vehicle_only = false;
   /// The options every run shares (the vehicle's and the mount's are checked by each run).
   bool IsValid(std::string* error) const;
 };
@@ -48,6 +50,7 @@ struct SimulationStats {
   double write_s = 0.0;            ///< wall time of encoding and writing
   std::size_t bytes_written = 0;
   std::size_t world_triangles = 0; ///< built over the run, all tiles
+  double motion_s = 0.0;           ///< simulated time the vehicle moved through
 };
 
 using SimProgress = std::function<void(int frame, int expected_frames)>;

@@ -190,6 +190,19 @@ sensor: {color: false}
   EXPECT_NEAR(odo.distance_m.back(), 2.0 * 1.005, 0.02);
   EXPECT_TRUE(std::filesystem::exists(dir + "/data/truth/road_profile.csv"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/data/cart/imu.txt"));
+  // The vehicle alone: its streams and the truth, the same motion, no camera frames.
+  const Outcome v = runCli("simulate " + path + " --out " + dir + "/vehicle --run survey --vehicle-only");
+  ASSERT_EQ(v.code, 0) << v.output;
+  EXPECT_NE(v.output.find("s of road vehicle motion"), std::string::npos) << v.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/vehicle/cam0"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/vehicle/truth/road_profile.csv"));
+  const auto lastLine = [](const std::string& file) {
+    std::ifstream in(file);
+    std::string line, last;
+    while (std::getline(in, line)) last = line;
+    return last;
+  };
+  EXPECT_EQ(lastLine(dir + "/vehicle/cart/groundtruth.txt"), lastLine(dir + "/data/cart/groundtruth.txt"));
   // A profile that does not start at t = 0 is bad input naming the key.
   const std::string bad = writeScenario(dir, "bad.yaml", R"(world: {type: road, length_m: 8}
 vehicle: {speed_profile: [[1, 0.2], [3, 0.4]]}
