@@ -242,6 +242,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   w.first_joint_x_m = r.number("world.first_joint_x_m", w.first_joint_x_m, 0.0, 2000.0);
   w.joint_bars = r.get<bool>("world.joint_bars", w.joint_bars);
   w.joint_bar_in = r.integer("world.joint_bar_in", w.joint_bar_in, 24, 36);
+  w.joint_dip_m = r.number("world.joint_dip_mm", w.joint_dip_m * 1e3, 0.0, 10.0) * 1e-3;
+  w.joint_dip_length_m = r.number("world.joint_dip_length_m", w.joint_dip_length_m, 0.1, 2.0);
   if (w.joint_bar_in != 24 && w.joint_bar_in != 36)
     r.fail("world.joint_bar_in", "expected 24 (4 bolts) or 36 (6 bolts)");
   w.rail_cant_n = r.number("world.rail_cant_n", w.rail_cant_n, 0.0, 100.0);

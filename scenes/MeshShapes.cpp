@@ -56,12 +56,13 @@ std::vector<Eigen::Vector3i> triangulatePolygon(const std::vector<Eigen::Vector2
 
 void addExtrusion(TriangleMesh& mesh, const std::vector<Eigen::Vector2d>& polygon, double x0,
                   double x1, double y0, double z0, const std::vector<std::uint16_t>& edge_material,
-                  std::uint16_t cap_material) {
+                  std::uint16_t cap_material, std::optional<double> z1) {
   const std::size_t n = polygon.size();
+  const double z_end = z1.value_or(z0);
   std::vector<std::size_t> a(n), b(n);
   for (std::size_t i = 0; i < n; ++i) {
     a[i] = mesh.addVertex({x0, y0 + polygon[i].x(), z0 + polygon[i].y()});
-    b[i] = mesh.addVertex({x1, y0 + polygon[i].x(), z0 + polygon[i].y()});
+    b[i] = mesh.addVertex({x1, y0 + polygon[i].x(), z_end + polygon[i].y()});
   }
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t j = (i + 1) % n;

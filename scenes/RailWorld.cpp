@@ -69,6 +69,9 @@ bool RailWorldOptions::IsValid(std::string* error) const {
   if (!(stone_min_m > 0 && stone_max_m >= stone_min_m)) return fail("stone sizes: 0 < min <= max");
   if (ballast_stones_per_m2 < 0) return fail("ballast_stones_per_m2 must be >= 0");
   if (joint_bar_in != 24 && joint_bar_in != 36) return fail("joint_bar_in must be 24 or 36");
+  if (!(joint_dip_m >= 0 && joint_dip_m <= 0.01)) return fail("joint_dip_m must be in [0, 0.01]");
+  if (!(joint_dip_length_m >= 0.1 && joint_dip_length_m <= 2.0 && joint_dip_length_m < rail_length_m))
+    return fail("joint_dip_length_m must be in [0.1, 2] and shorter than a rail");
   if (!(rail_cant_n == 0 || (rail_cant_n >= 10 && rail_cant_n <= 100)))
     return fail("rail_cant_n must be 0 (upright) or in [10, 100] (1:N)");
   std::string alignment_error;
@@ -320,6 +323,8 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
     g.rail_top_z_m = top;
   }
   g.joint_gap_m = o.joint_gap_m;
+  g.joint_dip_m = o.joint_dip_m;
+  g.joint_dip_length_m = o.joint_dip_length_m;
   g.joint_x_m = railJointPositions(o);
   g.tie_x_m = railTiePositions(o);
   g.alignment = TrackAlignment(o.alignment, o.length_m);
@@ -354,13 +359,21 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
           if (gw.rail == r && mid > gw.x_m && mid < gw.x_m + gw.length_m) shift = gw.widening_mm * 1e-3;
         const double a = std::max(splits[s], x0), b = std::min(splits[s + 1], x1);
         if (!(b > a)) continue;
-        // Pieces end on a grid of stations common to every tile.
+        // Pieces end on a grid of stations common to every tile; through a joint's dip on
+        // a 5 cm grid, each piece sloped between the sag at its ends.
         std::vector<double> ends = {a};
         for (double x = (std::floor(a / max_piece_m) + 1) * max_piece_m; x < b; x += max_piece_m) ends.push_back(x);
+        if (g.joint_dip_m > 0)
+          for (double j : g.joint_x_m)
+            for (double x = std::ceil((j - g.joint_dip_length_m / 2) / 0.05) * 0.05; x < j + g.joint_dip_length_m / 2;
+                 x += 0.05)
+              if (x > a && x < b) ends.push_back(x);
         ends.push_back(b);
+        std::sort(ends.begin(), ends.end());
+        ends.erase(std::unique(ends.begin(), ends.end(), [](double u, double v) { return v - u < 1e-6; }), ends.end());
         for (std::size_t p = 0; p + 1 < ends.size(); ++p)
-          addExtrusion(mesh, sections[r], ends[p], ends[p + 1], seats[r].base_y + outwards * shift, seats[r].z0,
-                       edge_material, kRailWeb);
+          addExtrusion(mesh, sections[r], ends[p], ends[p + 1], seats[r].base_y + outwards * shift,
+                       seats[r].z0 + g.railDip(ends[p]), edge_material, kRailWeb, seats[r].z0 + g.railDip(ends[p + 1]));
       }
     }
   }
@@ -515,7 +528,7 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
       world.defects.push_back(d);
     };
     for (const auto& obj : o.railhead_objects)
-      place(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m, obj.size_mm, obj.rail, "railhead");
+      place(obj.x_m, g.rail_center_y_m[obj.rail], g.rail_top_z_m + g.railDip(obj.x_m), obj.size_mm, obj.rail, "railhead");
     for (const auto& obj : o.gauge_objects) {
       bool on_tie = false;
       for (double tx : g.tie_x_m) on_tie |= std::abs(tx - obj.x_m) < kTieWidth / 2;

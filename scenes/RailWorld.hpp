@@ -74,6 +74,11 @@ struct RailWorldOptions {
   double rail_length_m = 11.887;        ///< 39 ft between joints
   double first_joint_x_m = 4.0;
   double joint_gap_m = 0.006;
+  /// Dipped joints: each railhead sags by `joint_dip_m` at its joints, over a raised-cosine
+  /// `joint_dip_length_m` long (an in-service joint: 1 mm over 0.6 m, 10 mrad in all); the
+  /// vehicle's wheels ride the same sag. 0: straight through the joint.
+  double joint_dip_m = 0.001;
+  double joint_dip_length_m = 0.6;
   double ballast_stones_per_m2 = 1500.0;  ///< covers the cribs (seen in `scanbench scene`)
   double stone_min_m = 0.019;           ///< gradation 3/4 in ...
   double stone_max_m = 0.0635;          ///< ... 2.5 in

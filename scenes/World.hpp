@@ -50,6 +50,10 @@ struct RailGeometry {
   double rail_center_y_m[2] = {0.0, 0.0};    ///< left (+y), right (-y)
   std::vector<double> joint_x_m;             ///< stations of the rail-joint gaps
   double joint_gap_m = 0.0;
+  double joint_dip_m = 0.0;                  ///< railhead sag at each joint (raised cosine) ...
+  double joint_dip_length_m = 0.0;           ///< ... over this length
+  /// The railhead's vertical offset at `station` from the joints' sag (<= 0).
+  double railDip(double station) const;
   std::vector<double> tie_x_m;               ///< stations of the tie centres
 };
 

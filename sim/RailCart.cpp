@@ -10,37 +10,16 @@
 
 namespace scanbench {
 
-RailChords railChords(const RailGeometry& g, int rail) {
+RailPad railPad(const RailGeometry& g, int rail, double station) {
   const TrackAlignment& A = g.alignment;
-  const double rail_box_half_h = 0.02;
-  double min_radius = 1e9;
-  for (const auto& c : A.options().curves) min_radius = std::min(min_radius, std::abs(c.radius_m));
-  const double chord = std::clamp(std::sqrt(8 * 1e-4 * min_radius), 0.2, 2.0);
-  RailChords chords;
-  chords.station0 = -2.0;
-  const double s1 = g.length_m + 2.0;
-  const int n = static_cast<int>(std::ceil((s1 - chords.station0) / chord));
-  chords.step = (s1 - chords.station0) / n;
-  for (int k = 0; k < n; ++k) {
-    const double a = chords.station0 + chords.step * k, b = a + chords.step;
-    const Eigen::Vector3d pa = A.toWorld({a, g.rail_center_y_m[rail], g.rail_top_z_m});
-    const Eigen::Vector3d pb = A.toWorld({b, g.rail_center_y_m[rail], g.rail_top_z_m});
-    const Eigen::Isometry3d T_mid = A.T_world_track((a + b) / 2);
-    const Eigen::Vector3d ex = (pb - pa).normalized();
-    const Eigen::Vector3d ez = (T_mid.linear().col(2) - T_mid.linear().col(2).dot(ex) * ex).normalized();
-    Eigen::Matrix3d R;
-    R << ex, ez.cross(ex), ez;
-    chords.rotation.emplace_back(R);
-    chords.centre.push_back((pa + pb) / 2 - rail_box_half_h * ez);
-    chords.half_length = std::max(chords.half_length, (pb - pa).norm() / 2 + 0.005);
-  }
-  return chords;
-}
-
-int firstChord(const RailChords& chords, double station) {
-  const int n = static_cast<int>(chords.centre.size());
-  const int k = static_cast<int>(std::floor((station - chords.station0) / chords.step)) - chords.slots() / 2;
-  return std::clamp(k, 0, n - chords.slots());
+  const double y = g.rail_center_y_m[rail];
+  const auto surface = [&](double s) { return A.toWorld({s, y, g.rail_top_z_m + g.railDip(s)}); };
+  const Eigen::Vector3d ex = (surface(station + 0.01) - surface(station - 0.01)).normalized();
+  const Eigen::Vector3d up = A.T_world_track(station).linear().col(2);
+  const Eigen::Vector3d ez = (up - up.dot(ex) * ex).normalized();
+  Eigen::Matrix3d R;
+  R << ex, ez.cross(ex), ez;
+  return {surface(station) - kRailPadHalfHeight_m * ez, Eigen::Quaterniond(R)};
 }
 
 bool RailCartOptions::IsValid(std::string* error) const {
@@ -73,40 +52,27 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
   std::ostringstream x;
   x.precision(9);
   const double R = o.wheel_radius_m;
-  const double head_half = g.head_width_m / 2, rail_box_half_h = 0.02;
+  const double head_half = g.head_width_m / 2;
   // MuJoCo takes the larger of two geoms' friction: treads (default 0.8) grip the railhead
   // with 0.8, flanges (flange_friction) rub its gauge face with flange_friction.
   x << "<mujoco model=\"rail_cart\">\n"
     << "  <option timestep=\"" << o.timestep_s << "\" integrator=\"implicit\" gravity=\"0 0 -9.81\"/>\n"
-    << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
+    << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"" << std::max(0.004, 3 * o.timestep_s)
+    << " 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
     << "  <worldbody>\n";
-  // Railheads as continuous boxes. Box ends at joint gaps made the convex collider push the
-  // wheels backwards and derail them (seen with 6 mm gaps), so joints are not modelled here yet.
-  // On a curve or grade each rail is a chain of chords, overlapping by a centimetre so that
-  // no box end faces a wheel; chords are short enough that their sagitta stays under 0.1 mm.
+  // One pad per wheel (fl, fr, rl, rr), each colliding with its own wheel only (a bit of
+  // its own in contype/conaffinity).
   const TrackAlignment& A = g.alignment;
-  for (int r = 0; r < 2; ++r) {
-    if (A.identity()) {
-      x << "    <geom name=\"rail" << r << "\" type=\"box\" pos=\"" << g.length_m / 2 << " "
-        << g.rail_center_y_m[r] << " " << g.rail_top_z_m - rail_box_half_h << "\" size=\""
-        << g.length_m / 2 + 2.0 << " " << head_half << " " << rail_box_half_h << "\" friction=\""
-        << o.flange_friction << " 0.005 0.0001\"/>\n";
-      continue;
-    }
-    // Only a window of chords around the cart exists in the model, as mocap bodies that the
-    // cart moves ahead as it goes (RailCart::advanceTo): collision cost stays that of a few
-    // boxes whatever the track's length.
-    const RailChords chords = railChords(g, r);
-    const int first = firstChord(chords, o.start_x_m);
-    for (int k = first; k < first + chords.slots(); ++k) {
-      const int slot = k % chords.slots();  // chord k always sits in slot k mod slots
-      const Eigen::Vector3d& c = chords.centre[k];
-      const Eigen::Quaterniond& q = chords.rotation[k];
-      x << "    <body name=\"chord" << r << "_" << slot << "\" mocap=\"true\" pos=\"" << c.x() << " " << c.y() << " "
-        << c.z() << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << "\"><geom type=\"box\" size=\""
-        << chords.half_length << " " << head_half << " " << rail_box_half_h << "\" friction=\"" << o.flange_friction
-        << " 0.005 0.0001\"/></body>\n";
-    }
+  for (int w = 0; w < 4; ++w) {
+    const int r = w % 2;
+    const double station = o.start_x_m + (w < 2 ? 0.5 : -0.5) * o.wheelbase_m;
+    const RailPad pad = railPad(g, r, station);
+    const Eigen::Vector3d& c = pad.centre;
+    const Eigen::Quaterniond& q = pad.rotation;
+    x << "    <body name=\"pad" << w << "\" mocap=\"true\" pos=\"" << c.x() << " " << c.y() << " " << c.z()
+      << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << "\"><geom type=\"box\" size=\""
+      << kRailPadHalfLength_m << " " << head_half << " " << kRailPadHalfHeight_m << "\" contype=\"" << (2 << w)
+      << "\" conaffinity=\"0\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/></body>\n";
   }
   const Eigen::Isometry3d T_start = A.T_world_track(o.start_x_m);
   const Eigen::Vector3d start = T_start * Eigen::Vector3d(0, 0, g.rail_top_z_m);
@@ -130,9 +96,11 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
       x << "      <body name=\"wheel_" << names[a][r] << "\" pos=\"" << ax << " " << y << " " << R
         << "\">\n"
         << "        <joint name=\"axle_" << names[a][r] << "\" type=\"hinge\" axis=\"0 1 0\" damping=\"0.01\"/>\n"
-        << "        <geom type=\"cylinder\" size=\"" << R << " 0.03\" zaxis=\"0 1 0\" mass=\"1.5\"/>\n"
-        << "        <geom type=\"cylinder\" size=\"" << R + o.flange_height_m
-        << " 0.005\" pos=\"0 " << flange_y << " 0\" zaxis=\"0 1 0\" mass=\"0.3\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/>\n"
+        << "        <geom type=\"cylinder\" size=\"" << R << " 0.03\" zaxis=\"0 1 0\" mass=\"1.5\" contype=\"0\" conaffinity=\""
+        << (2 << (2 * a + r)) << "\"/>\n"
+        << "        <geom type=\"cylinder\" size=\"" << R + o.flange_height_m << " 0.005\" pos=\"0 " << flange_y
+        << " 0\" zaxis=\"0 1 0\" mass=\"0.3\" contype=\"0\" conaffinity=\"" << (2 << (2 * a + r)) << "\" friction=\""
+        << o.flange_friction << " 0.005 0.0001\"/>\n"
         << "      </body>\n";
     }
   }
@@ -160,25 +128,14 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
   for (int r = 0; r < 2; ++r)
     rear_axle_qpos_[r] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
-  if (!track.alignment.identity()) {
-    // The chord window must reach past the wheels, with the travel between two of its moves.
-    const RailChords probe = railChords(track, 0);
-    const double reach = (probe.slots() / 2 - 1) * probe.step;
-    const double needed = options_.wheelbase_m / 2 + options_.wheel_radius_m + 20 * profile_.maxSpeed() * options_.timestep_s;
-    if (probe.slots() == kChordSlots && needed > reach)
-      throw std::invalid_argument("vehicle: wheelbase, wheel radius and speed x timestep reach " +
-                                  std::to_string(needed) + " m from the cart centre, beyond the rail window's " +
-                                  std::to_string(reach) + " m");
-    alignment_ = track.alignment;
-    for (int r = 0; r < 2; ++r) {
-      chords_[r] = railChords(track, r);
-      chord_first_[r] = firstChord(chords_[r], options_.start_x_m);
-      for (int slot = 0; slot < chords_[r].slots(); ++slot) {
-        const std::string name = "chord" + std::to_string(r) + "_" + std::to_string(slot);
-        chord_mocap_[r].push_back(model_->body_mocapid[mj_name2id(model_, mjOBJ_BODY, name.c_str())]);
-      }
-    }
+  track_ = track;
+  const char* wheels[4] = {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"};
+  for (int w = 0; w < 4; ++w) {
+    wheel_body_[w] = mujoco_->id(mjOBJ_BODY, wheels[w]);
+    pad_mocap_[w] = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, ("pad" + std::to_string(w)).c_str())];
   }
+  mj_forward(model_, data_);
+  movePads(true);
   mj_forward(model_, data_);
 }
 
@@ -189,38 +146,35 @@ double RailCart::time() const { return data_->time; }
 void RailCart::advanceTo(double t) {
   const double R = options_.wheel_radius_m;
   bool stepped = false;
-  while (data_->time < t - 0.5 * model_->opt.timestep) {
+  while (data_->time < t - 1e-9) {
     const double setpoint = profile_.speedAt(data_->time) / R;
     for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = setpoint;
-    if (alignment_ && ++steps_since_window_ >= 20) moveChordWindow();
+    movePads(false);
     mj_step(model_, data_);
     stepped = true;
   }
-  // After mj_step, poses and sensors belong to the state before integration (NOTES):
-  // recompute them (once: an unmoved state stays computed).
-  if (stepped) mj_forward(model_, data_);
+  // After mj_step, poses and sensors belong to the state before integration (NOTES): that
+  // pose is the one before the last step; recompute the current one (once: an unmoved state
+  // stays computed).
+  if (stepped) {
+    previous_T_ = T_world_cart();
+    previous_t_ = data_->time - model_->opt.timestep;
+    mj_forward(model_, data_);
+  }
 }
 
-void RailCart::moveChordWindow() {
-  steps_since_window_ = 0;
-  const mjtNum* p = data_->xpos + 3 * body_;
-  const double station = alignment_->station(Eigen::Vector3d(p[0], p[1], p[2]));
-  for (int r = 0; r < 2; ++r) {
-    const RailChords& chords = chords_[r];
-    const int first = firstChord(chords, station);
-    if (first == chord_first_[r]) continue;
-    // Chords leaving the window hand their slots to those entering (chord k in slot k mod n).
-    for (int k = first; k < first + chords.slots(); ++k) {
-      if (k >= chord_first_[r] && k < chord_first_[r] + chords.slots()) continue;  // already in place
-      const int mocap = chord_mocap_[r][k % chords.slots()];
-      for (int i = 0; i < 3; ++i) data_->mocap_pos[3 * mocap + i] = chords.centre[k][i];
-      const Eigen::Quaterniond& q = chords.rotation[k];
-      data_->mocap_quat[4 * mocap] = q.w();
-      data_->mocap_quat[4 * mocap + 1] = q.x();
-      data_->mocap_quat[4 * mocap + 2] = q.y();
-      data_->mocap_quat[4 * mocap + 3] = q.z();
-    }
-    chord_first_[r] = first;
+void RailCart::movePads(bool force) {
+  for (int w = 0; w < 4; ++w) {
+    const mjtNum* p = data_->xpos + 3 * wheel_body_[w];
+    const Eigen::Vector3d at(p[0], p[1], p[2]);
+    if (!force && (at - pad_at_[w]).squaredNorm() < 1e-6) continue;  // within 1 mm of where it was placed
+    pad_at_[w] = at;
+    const RailPad pad = railPad(track_, w % 2, track_.alignment.station(at));
+    for (int i = 0; i < 3; ++i) data_->mocap_pos[3 * pad_mocap_[w] + i] = pad.centre[i];
+    data_->mocap_quat[4 * pad_mocap_[w]] = pad.rotation.w();
+    data_->mocap_quat[4 * pad_mocap_[w] + 1] = pad.rotation.x();
+    data_->mocap_quat[4 * pad_mocap_[w] + 2] = pad.rotation.y();
+    data_->mocap_quat[4 * pad_mocap_[w] + 3] = pad.rotation.z();
   }
 }
 

@@ -4,7 +4,6 @@
 #include <Eigen/Geometry>
 #include <memory>
 #include <algorithm>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,25 +31,26 @@ struct RailCartOptions {
   /// flange in contact on a curve brakes the cart by several per cent.
   double flange_friction = 0.2;
   double servo_gain = 20.0;        ///< velocity servo kv (N m s / rad)
-  double timestep_s = 0.001;
+  /// MuJoCo's default step: contacts (4 ms time constant) stay at two steps, and the 100 m
+  /// run's 1000 s of motion take half the steps of 1 ms.
+  double timestep_s = 0.002;
   bool IsValid(std::string* error) const;
   /// The setpoint over time: `speed_profile`, or the ramp to the cruise speed.
   SpeedProfile profile() const;
 };
 
-/// A rail on a curve or grade as a chain of straight boxes ("chords"), overlapping by a
-/// centimetre so that no box end faces a wheel, short enough that their sagitta stays under
-/// 0.1 mm. Only kChordSlots of them, around the cart, are in the MuJoCo model at a time.
-constexpr int kChordSlots = 8;
-struct RailChords {
-  double station0 = 0, step = 0, half_length = 0;
-  std::vector<Eigen::Vector3d> centre;         ///< box centre (world)
-  std::vector<Eigen::Quaterniond> rotation;    ///< box axes: x along the chord, z up
-  int slots() const { return std::min<int>(kChordSlots, int(centre.size())); }
+/// Each wheel runs on its own short box of railhead (a "pad", a MuJoCo mocap body) that the
+/// cart keeps under it as it goes: placed at the rail's surface under the wheel and turned to
+/// the rail's tangent there, through curves, cant, grade and the joints' dips alike. Collision
+/// cost stays that of four boxes whatever the track.
+struct RailPad {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< box centre (world)
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  ///< x along the rail, z normal to its top
 };
-RailChords railChords(const RailGeometry& track, int rail);
-/// The first chord of the window around `station`.
-int firstChord(const RailChords& chords, double station);
+constexpr double kRailPadHalfLength_m = 0.15;
+constexpr double kRailPadHalfHeight_m = 0.02;
+/// The pad of `rail` (0 left, 1 right) at track station `station`.
+RailPad railPad(const RailGeometry& track, int rail, double station);
 
 /// The cart frame: origin on the track centreline at railhead-top height, midway between the
 /// axles; x forward, y left, z up.
@@ -60,7 +60,6 @@ class RailCart : public Vehicle {
   RailCart(const RailGeometry& track, const RailCartOptions& options);
   ~RailCart() override;
 
-  /// Advances the simulation to time t (a multiple of the timestep; never backwards).
   void advanceTo(double t) override;
   double time() const override;
   Eigen::Isometry3d T_world_cart() const override;
@@ -86,13 +85,12 @@ class RailCart : public Vehicle {
   mjData_* data_ = nullptr;
   int body_ = -1;
   int gyro_adr_ = 0, accel_adr_ = 0;
-  // The chord window (curved or graded track only).
-  void moveChordWindow();
-  std::optional<TrackAlignment> alignment_;
-  RailChords chords_[2];
-  int chord_first_[2] = {0, 0};
-  std::vector<int> chord_mocap_[2];
-  int steps_since_window_ = 0;
+  // The pads under the wheels (fl, fr, rl, rr), moved when their wheel has moved 1 mm.
+  void movePads(bool force);
+  RailGeometry track_;
+  int wheel_body_[4] = {0, 0, 0, 0};
+  int pad_mocap_[4] = {0, 0, 0, 0};
+  Eigen::Vector3d pad_at_[4];
   int rear_axle_qpos_[2] = {0, 0};
 };
 

@@ -257,7 +257,7 @@ void RoadTrailer::placeHitch(double t) {
 void RoadTrailer::advanceTo(double t) {
   bool stepped = false;
   const double ahead = aheadNeeded(options_);
-  while (data_->time < t - 0.5 * model_->opt.timestep) {
+  while (data_->time < t - 1e-9) {
     const double axle_x = data_->qpos[0];
     if (axle_x - window_x0_ < kBehind_m || window_x0_ + (ncol_ - 1) * options_.hfield_cell_m - axle_x < ahead)
       fillWindow(axle_x);
@@ -268,8 +268,11 @@ void RoadTrailer::advanceTo(double t) {
     mj_step(model_, data_);
     stepped = true;
   }
-  // After mj_step, poses and sensors belong to the state before integration (NOTES).
+  // After mj_step, poses and sensors belong to the state before integration (NOTES): that
+  // pose is the one before the last step.
   if (stepped) {
+    previous_T_ = T_world_cart();
+    previous_t_ = data_->time - model_->opt.timestep;
     placeHitch(data_->time);
     mj_forward(model_, data_);
   }

@@ -87,6 +87,7 @@ struct RunSetup {
   std::function<double(const Eigen::Vector3d&)> station;
   SpeedProfile profile;
   double start_station = 0, end_station = 0;
+  bool vehicle_rides_world = false;  ///< the vehicle samples the window's geometry (road)
 };
 
 SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std::string& dataset_dir,
@@ -137,10 +138,12 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   };
   std::array<Stream, 3> streams = {Stream{1.0 / o.truth_rate_hz, 0}, Stream{1.0 / o.imu.rate_hz, 0},
                                    Stream{1.0 / o.odometry.rate_hz, 0}};
-  const auto record = [&](int stream) {
+  // The truth at its sample time (interpolated between steps); the IMU and the encoders read
+  // the state, stamped with the state's own time (within a step after the sample's).
+  const auto record = [&](int stream, double t_sample) {
     char line[256];
     if (stream == 0) {
-      cart_truth.add(cart.time(), cart.T_world_cart());
+      cart_truth.add(t_sample, cart.T_world_cart_at(t_sample));
     } else if (stream == 1) {
       Eigen::Vector3d g, a;
       imu.measure(cart.gyro(), cart.specificForce(), &g, &a);
@@ -165,8 +168,8 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
         if (streams[i].k * streams[i].dt < streams[next].k * streams[next].dt) next = i;
       const double t_next = streams[next].k * streams[next].dt;
       if (t_next > t + 1e-9) return;
-      cart.advanceTo(std::max(t_next, cart.time()));
-      record(next);
+      cart.advanceTo(t_next);
+      record(next, t_next);
       ++streams[next].k;
     }
   };
@@ -193,12 +196,12 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
                      [](const auto& a, const auto& b) { return a.first < b.first; });
     for (const auto& [t_capture, pose] : instants) {
       sampleUpTo(t_capture);
-      cart.advanceTo(std::max(t_capture, cart.time()));
-      *pose = cart.T_world_cart();
+      cart.advanceTo(t_capture);
+      *pose = cart.T_world_cart_at(t_capture);
     }
     const double station = setup.station(T_world_cart_at[0][0].translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
-    window.moveTo(station);
+    if (!o.vehicle_only || setup.vehicle_rides_world) window.moveTo(station);
     if (o.vehicle_only) {
       ++stats.rig_frames;
       if (progress) progress(stats.rig_frames, expected);
@@ -313,6 +316,7 @@ SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const Sim
   RunSetup setup{window, trailer, {}, [](const Eigen::Vector3d& p) { return p.x(); },
                  profile, o.trailer.start_x_m, length - o.end_margin_m};
   setup.calibration.cameras = roadRigCameras(o.road_rig, o.sensor.intrinsics);
+  setup.vehicle_rides_world = true;
   return recordRun(setup, o, dataset_dir, progress);
 }
 

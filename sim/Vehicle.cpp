@@ -72,4 +72,15 @@ double SpeedProfile::stopTime() const {
   return knots_.back()[1] > 0 ? std::numeric_limits<double>::infinity() : knots_.back()[0];
 }
 
+Eigen::Isometry3d Vehicle::T_world_cart_at(double t) const {
+  const Eigen::Isometry3d now = T_world_cart();
+  const double t_now = time();
+  if (!(previous_t_ >= 0 && t < t_now && t >= previous_t_ && t_now > previous_t_)) return now;
+  const double u = (t - previous_t_) / (t_now - previous_t_);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(previous_T_.linear()).slerp(u, Eigen::Quaterniond(now.linear())).toRotationMatrix();
+  T.translation() = (1 - u) * previous_T_.translation() + u * now.translation();
+  return T;
+}
+
 }  // namespace scanbench

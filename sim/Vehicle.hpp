@@ -41,11 +41,16 @@ class SpeedProfile {
 class Vehicle {
  public:
   virtual ~Vehicle() = default;
-  /// Advances the simulation to time t (never backwards).
+  /// Steps the simulation until its time reaches t (it may pass t by less than a step; never
+  /// backwards).
   virtual void advanceTo(double t) = 0;
   virtual double time() const = 0;
   /// Pose of the cart frame in the world, consistent with the current state.
   virtual Eigen::Isometry3d T_world_cart() const = 0;
+  /// Pose of the cart frame at time t between the last two steps (interpolated: linear in
+  /// position, slerp in rotation), so that instants off the step grid get their own pose; the
+  /// current pose outside them.
+  Eigen::Isometry3d T_world_cart_at(double t) const;
   /// The IMU's true readings in cart axes: angular velocity (rad/s) and specific force (m/s^2).
   virtual Eigen::Vector3d gyro() const = 0;
   virtual Eigen::Vector3d specificForce() const = 0;
@@ -57,6 +62,11 @@ class Vehicle {
   virtual double wheelRadius() const = 0;
   /// Forward speed of the body (m/s).
   virtual double forwardSpeed() const = 0;
+
+ protected:
+  /// The pose before the last step and its time (set by advanceTo).
+  Eigen::Isometry3d previous_T_ = Eigen::Isometry3d::Identity();
+  double previous_t_ = -1.0;
 };
 
 }  // namespace scanbench

@@ -1,6 +1,8 @@
 // The MuJoCo rail cart: stays on the rails, tracks its speed setpoint, reports bad parameters.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "TestWorlds.hpp"
 #include "sim/RailCart.hpp"
 
@@ -58,6 +60,45 @@ TEST(RailCart, FollowsACurveWithCantOnAGrade) {
   EXPECT_LT(max_offset, co.flange_clearance_m);
   EXPECT_LT(max_height_error, 0.002);
   EXPECT_GT(A.station(cart.T_world_cart().translation()), 50.0);  // through the whole curve
+}
+
+TEST(RailCart, DippedJointsGiveVerticalBumps) {
+  RailWorldOptions o = testing::tinyTrack(20.0);
+  o.ballast_stones_per_m2 = 0;
+  o.first_joint_x_m = 8.0;  // one joint on the way (the next is 11.9 m on)
+  o.joint_dip_m = 0.002;
+  const World world = buildRailWorld(o);
+  RailCartOptions co;
+  co.speed_mps = 0.5;
+  RailCart cart(world.rail, co);
+  cart.advanceTo(3.0);
+  // The cart origin (midway between the axles) against its station: level away from the
+  // joint, half the dip under it when one axle is at the joint, all of it never.
+  double level_max = 0, deepest = 0, deepest_at = 0;
+  double accel_near = 0, accel_far = 0;
+  int near = 0, far = 0;
+  const double z0 = cart.T_world_cart().translation().z();
+  for (double t = 3.0; t < 3.0 + 12.0 / co.speed_mps; t += 0.01) {
+    cart.advanceTo(t);
+    const Eigen::Vector3d p = cart.T_world_cart().translation();
+    const double dz = p.z() - z0, from_joint = std::abs(p.x() - 8.0);
+    const double a = std::abs(cart.specificForce().z() - 9.81);
+    if (from_joint > co.wheelbase_m / 2 + 0.4) {
+      level_max = std::max(level_max, std::abs(dz));
+      accel_far = std::max(accel_far, a), ++far;
+    } else {
+      if (dz < deepest) deepest = dz, deepest_at = p.x();
+      accel_near = std::max(accel_near, a), ++near;
+    }
+  }
+  ASSERT_GT(near, 100);
+  ASSERT_GT(far, 100);
+  std::printf("2 mm dipped joint at 0.5 m/s: cart origin %.3f mm deepest, %.3f m from the joint; |a_z| %.4f m/s^2 "
+              "near it, %.4f away\n", deepest * 1e3, std::abs(deepest_at - 8.0), accel_near, accel_far);
+  EXPECT_LT(level_max, 0.1e-3);
+  EXPECT_NEAR(deepest, -0.5 * o.joint_dip_m, 0.3e-3);
+  EXPECT_NEAR(std::abs(deepest_at - 8.0), co.wheelbase_m / 2, 0.1);  // an axle over the joint
+  EXPECT_GT(accel_near, 3 * accel_far);  // the bump shows in the accelerometer
 }
 
 TEST(RailCart, BadParametersAreErrors) {
