@@ -52,9 +52,12 @@ def main():
     # True vertical acceleration by central differences of the height (the truth's rate).
     dt = np.diff(t).mean()
     az_true = np.gradient(np.gradient(p[:, 2], dt), dt)
+    # The first half second is the vehicle settling onto its wheels (it starts in contact
+    # with no load on them): left out of the acceleration panel and the figures.
+    imu = imu[imu[:, 0] >= 0.5]
     s_imu = np.interp(imu[:, 0], t, s)
     az_imu = imu[:, 6] - 9.81
-    moving = np.gradient(s, dt) > 0.01
+    moving = (np.gradient(s, dt) > 0.01) & (t >= 0.5)
 
     fig, ax = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
     ax[0].plot(s, lateral * 1e3, lw=0.8)
@@ -66,7 +69,7 @@ def main():
     ax[2].set_ylabel("attitude [mrad]")
     ax[2].legend(loc="upper right", fontsize=8)
     ax[3].plot(s_imu, az_imu, lw=0.4, alpha=0.6, label="IMU z (specific force - g)")
-    ax[3].plot(s, az_true, lw=0.6, label="truth d2z/dt2")
+    ax[3].plot(s[t >= 0.5], az_true[t >= 0.5], lw=0.6, label="truth d2z/dt2")
     ax[3].set_ylabel("vertical accel. [m/s^2]")
     ax[3].set_xlabel("distance covered [m]")
     ax[3].legend(loc="upper right", fontsize=8)

@@ -26,6 +26,14 @@ void installHandlers() {
 
 }  // namespace
 
+void checkMujocoState(const mjModel_*, const mjData_* d) {
+  for (int w : {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC})
+    if (d->warning[w].number > 0)
+      throw std::runtime_error("MuJoCo: the simulation diverged (" +
+                               std::string(w == mjWARN_BADQPOS ? "position" : w == mjWARN_BADQVEL ? "velocity" : "acceleration") +
+                               " of dof " + std::to_string(d->warning[w].lastinfo) + "); check the vehicle's parameters");
+}
+
 MujocoModel::MujocoModel(const std::string& xml, const std::string& name) {
   installHandlers();
   auto vfs = std::make_unique<mjVFS>();

@@ -8,6 +8,10 @@ struct mjData_;
 
 namespace scanbench {
 
+/// Throws std::runtime_error when MuJoCo found the state diverged (bad position, velocity or
+/// acceleration: it then resets the simulation to its start, which would rewind time).
+void checkMujocoState(const mjModel_* model, const mjData_* data);
+
 class MujocoModel {
  public:
   /// Throws std::runtime_error("MuJoCo: <its message>") when the model does not load.

@@ -61,7 +61,8 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
     << " 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
     << "  <worldbody>\n";
   // One pad per wheel (fl, fr, rl, rr), each colliding with its own wheel only (a bit of
-  // its own in contype/conaffinity).
+  // its own in contype/conaffinity); the front ones frictionless (MuJoCo takes the larger
+  // condim of a pair: the guards keep theirs).
   const TrackAlignment& A = g.alignment;
   for (int w = 0; w < 4; ++w) {
     const int r = w % 2;
@@ -71,7 +72,8 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
     const Eigen::Quaterniond& q = pad.rotation;
     x << "    <body name=\"pad" << w << "\" mocap=\"true\" pos=\"" << c.x() << " " << c.y() << " " << c.z()
       << "\" quat=\"" << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << "\"><geom type=\"box\" size=\""
-      << kRailPadHalfLength_m << " " << head_half << " " << kRailPadHalfHeight_m << "\" contype=\"" << (2 << w)
+      << kRailPadHalfLength_m << " " << head_half << " " << kRailPadHalfHeight_m << "\" condim=\"" << (w < 2 ? 1 : 3)
+      << "\" contype=\"" << (2 << w)
       << "\" conaffinity=\"0\" friction=\"" << o.flange_friction << " 0.005 0.0001\"/></body>\n";
   }
   const Eigen::Isometry3d T_start = A.T_world_track(o.start_x_m);
@@ -84,23 +86,37 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
     << "      <geom name=\"enclosure\" type=\"box\" pos=\"0 0 " << R + 0.35 << "\" size=\"0.45 "
     << g.rail_center_y_m[0] + 0.1 << " 0.3\" mass=\"" << o.body_mass_kg
     << "\" contype=\"0\" conaffinity=\"0\"/>\n"
-    << "      <site name=\"imu\" pos=\"0 0 " << kImuHeight_m << "\"/>\n";
+    << "      <site name=\"imu\" pos=\"0 0 " << kImuHeight_m << "\"/>\n"
+    << "      <site name=\"origin\"/>\n";
   const char* names[2][2] = {{"fl", "fr"}, {"rl", "rr"}};
   for (int a = 0; a < 2; ++a) {
     const double ax = a == 0 ? o.wheelbase_m / 2 : -o.wheelbase_m / 2;
     for (int r = 0; r < 2; ++r) {
       const double y = g.rail_center_y_m[r];
-      // Flange on the gauge (inner) side of the railhead.
+      // The tread: a sphere on its pad (an analytic contact, where a cylinder on a box takes
+      // MuJoCo's general convex search, more than half of a step's time). The flange: the
+      // thesis's guard disc on the gauge side, as a short capsule on the body below the
+      // railhead's top, `flange_clearance_m` from its gauge face (sliding, as a guard does).
       const double inner = y > 0 ? -1.0 : 1.0;
-      const double flange_y = inner * (head_half + o.flange_clearance_m + 0.005);
-      x << "      <body name=\"wheel_" << names[a][r] << "\" pos=\"" << ax << " " << y << " " << R
-        << "\">\n"
+      const double guard_r = 0.005, guard_y = y + inner * (head_half + o.flange_clearance_m + guard_r);
+      const double guard_z = -std::min(o.flange_height_m, 2 * kRailPadHalfHeight_m) / 2;
+      const int bit = 2 << (2 * a + r);
+      x << "      <geom name=\"guard_" << names[a][r] << "\" type=\"capsule\" fromto=\"" << ax - 0.04 << " " << guard_y
+        << " " << guard_z << " " << ax + 0.04 << " " << guard_y << " " << guard_z << "\" size=\"" << guard_r
+        << "\" mass=\"0.3\" contype=\"0\" conaffinity=\"" << bit << "\" friction=\"" << o.flange_friction
+        << " 0.005 0.0001\"/>\n";
+      // The front wheels roll free: a frictionless sphere carries what a free wheel does (its
+      // load, no traction), with two fewer joints and friction rows in every step. The rear
+      // wheels are driven and turn the encoders.
+      if (a == 0) {
+        x << "      <geom name=\"tread_" << names[a][r] << "\" type=\"sphere\" pos=\"" << ax << " " << y << " " << R
+          << "\" size=\"" << R << "\" mass=\"1.5\" condim=\"1\" contype=\"0\" conaffinity=\"" << bit << "\"/>\n";
+        continue;
+      }
+      x << "      <body name=\"wheel_" << names[a][r] << "\" pos=\"" << ax << " " << y << " " << R << "\">\n"
         << "        <joint name=\"axle_" << names[a][r] << "\" type=\"hinge\" axis=\"0 1 0\" damping=\"0.01\"/>\n"
-        << "        <geom type=\"cylinder\" size=\"" << R << " 0.03\" zaxis=\"0 1 0\" mass=\"1.5\" contype=\"0\" conaffinity=\""
-        << (2 << (2 * a + r)) << "\"/>\n"
-        << "        <geom type=\"cylinder\" size=\"" << R + o.flange_height_m << " 0.005\" pos=\"0 " << flange_y
-        << " 0\" zaxis=\"0 1 0\" mass=\"0.3\" contype=\"0\" conaffinity=\"" << (2 << (2 * a + r)) << "\" friction=\""
-        << o.flange_friction << " 0.005 0.0001\"/>\n"
+        << "        <geom name=\"tread_" << names[a][r] << "\" type=\"sphere\" size=\"" << R << "\" mass=\"1.5\" contype=\"0\" conaffinity=\""
+        << bit << "\"/>\n"
         << "      </body>\n";
     }
   }
@@ -111,6 +127,9 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
   x << "  </actuator>\n  <sensor>\n"
     << "    <gyro name=\"gyro\" site=\"imu\"/>\n"
     << "    <accelerometer name=\"accelerometer\" site=\"imu\"/>\n"
+    << "    <velocimeter name=\"velocity\" site=\"origin\"/>\n"
+    << "    <jointpos name=\"encoder_rl\" joint=\"axle_rl\"/>\n"
+    << "    <jointpos name=\"encoder_rr\" joint=\"axle_rr\"/>\n"
     << "  </sensor>\n</mujoco>\n";
   return x.str();
 }
@@ -126,12 +145,13 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   body_ = mujoco_->id(mjOBJ_BODY, "cart");
   gyro_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "gyro")];
   accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
+  velocity_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "velocity")];
   for (int r = 0; r < 2; ++r)
-    rear_axle_qpos_[r] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, r == 0 ? "axle_rl" : "axle_rr")];
+    encoder_adr_[r] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, r == 0 ? "encoder_rl" : "encoder_rr")];
   track_ = track;
-  const char* wheels[4] = {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"};
+  const char* treads[4] = {"tread_fl", "tread_fr", "tread_rl", "tread_rr"};
   for (int w = 0; w < 4; ++w) {
-    wheel_body_[w] = mujoco_->id(mjOBJ_BODY, wheels[w]);
+    tread_geom_[w] = mujoco_->id(mjOBJ_GEOM, treads[w]);
     pad_mocap_[w] = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, ("pad" + std::to_string(w)).c_str())];
   }
   mj_forward(model_, data_);
@@ -141,31 +161,29 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
 
 RailCart::~RailCart() = default;
 
-double RailCart::time() const { return data_->time; }
+double RailCart::time() const { return stepped_ ? data_->time - model_->opt.timestep : data_->time; }
 
 void RailCart::advanceTo(double t) {
   const double R = options_.wheel_radius_m;
-  bool stepped = false;
-  while (data_->time < t - 1e-9) {
+  while (time() < t - 1e-9) {
+    previous_T_ = T_world_cart();
+    previous_t_ = time();
     const double setpoint = profile_.speedAt(data_->time) / R;
     for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = setpoint;
     movePads(false);
+    // Sensors (the IMU's acceleration needs a pass of its own over the bodies) only on the
+    // step whose pre-step state is the one read at t.
+    if (data_->time >= t - 1e-9) model_->opt.disableflags &= ~mjDSBL_SENSOR;
+    else model_->opt.disableflags |= mjDSBL_SENSOR;
     mj_step(model_, data_);
-    stepped = true;
-  }
-  // After mj_step, poses and sensors belong to the state before integration (NOTES): that
-  // pose is the one before the last step; recompute the current one (once: an unmoved state
-  // stays computed).
-  if (stepped) {
-    previous_T_ = T_world_cart();
-    previous_t_ = data_->time - model_->opt.timestep;
-    mj_forward(model_, data_);
+    checkMujocoState(model_, data_);
+    stepped_ = true;
   }
 }
 
 void RailCart::movePads(bool force) {
   for (int w = 0; w < 4; ++w) {
-    const mjtNum* p = data_->xpos + 3 * wheel_body_[w];
+    const mjtNum* p = data_->geom_xpos + 3 * tread_geom_[w];
     const Eigen::Vector3d at(p[0], p[1], p[2]);
     if (!force && (at - pad_at_[w]).squaredNorm() < 1e-6) continue;  // within 1 mm of where it was placed
     pad_at_[w] = at;
@@ -195,12 +213,8 @@ Eigen::Vector3d RailCart::specificForce() const {
   return {data_->sensordata[accel_adr_], data_->sensordata[accel_adr_ + 1], data_->sensordata[accel_adr_ + 2]};
 }
 
-double RailCart::rearAxleAngle(int rail) const { return data_->qpos[rear_axle_qpos_[rail]]; }
+double RailCart::rearAxleAngle(int rail) const { return data_->sensordata[encoder_adr_[rail]]; }
 
-double RailCart::forwardSpeed() const {
-  // Free joint velocity: linear part in world coordinates (qvel[0..2]).
-  const Eigen::Vector3d v(data_->qvel[0], data_->qvel[1], data_->qvel[2]);
-  return T_world_cart().linear().col(0).dot(v);
-}
+double RailCart::forwardSpeed() const { return data_->sensordata[velocity_adr_]; }
 
 }  // namespace scanbench

@@ -88,10 +88,11 @@ class RailCart : public Vehicle {
   // The pads under the wheels (fl, fr, rl, rr), moved when their wheel has moved 1 mm.
   void movePads(bool force);
   RailGeometry track_;
-  int wheel_body_[4] = {0, 0, 0, 0};
+  int tread_geom_[4] = {0, 0, 0, 0};
   int pad_mocap_[4] = {0, 0, 0, 0};
   Eigen::Vector3d pad_at_[4];
-  int rear_axle_qpos_[2] = {0, 0};
+  int velocity_adr_ = 0, encoder_adr_[2] = {0, 0};
+  bool stepped_ = false;
 };
 
 /// The MJCF of a cart on `track` (also used by tests).

@@ -104,7 +104,8 @@ std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m) {
     << o.track_m / 2 + 0.2 << " 0.45\" mass=\"" << s.enclosure_kg << "\" contype=\"0\" conaffinity=\"0\"/>\n"
     << "      <geom name=\"tongue\" type=\"capsule\" fromto=\"0.6 0 " << hitch_z << " " << o.hitch_length_m << " 0 "
     << hitch_z << "\" size=\"0.03\" mass=\"" << s.tongue_kg << "\" contype=\"0\" conaffinity=\"0\"/>\n"
-    << "      <site name=\"imu\" pos=\"0 0 " << RoadTrailer::kImuHeight_m - R << "\"/>\n";
+    << "      <site name=\"imu\" pos=\"0 0 " << RoadTrailer::kImuHeight_m - R << "\"/>\n"
+    << "      <site name=\"origin\" pos=\"0 0 " << -R << "\"/>\n";
   const char* sides[2] = {"l", "r"};
   for (int k = 0; k < 2; ++k) {
     const double y = k == 0 ? o.track_m / 2 : -o.track_m / 2;
@@ -128,7 +129,11 @@ std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m) {
     << "  <sensor>\n"
     << "    <gyro name=\"gyro\" site=\"imu\"/>\n"
     << "    <accelerometer name=\"accelerometer\" site=\"imu\"/>\n"
-    << "  </sensor>\n</mujoco>\n";
+    << "    <velocimeter name=\"velocity\" site=\"origin\"/>\n";
+  for (int k = 0; k < 2; ++k)
+    x << "    <jointpos name=\"encoder_" << sides[k] << "\" joint=\"axle_" << sides[k] << "\"/>\n"
+      << "    <jointpos name=\"travel_" << sides[k] << "\" joint=\"spring_" << sides[k] << "\"/>\n";
+  x << "  </sensor>\n</mujoco>\n";
   return x.str();
 }
 
@@ -157,9 +162,14 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height)
   accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
   const char* axles[2] = {"axle_l", "axle_r"};
   const char* springs[2] = {"spring_l", "spring_r"};
+  const char* encoders[2] = {"encoder_l", "encoder_r"};
+  const char* travels[2] = {"travel_l", "travel_r"};
+  velocity_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "velocity")];
   for (int k = 0; k < 2; ++k) {
     axle_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, axles[k])];
     spring_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, springs[k])];
+    encoder_adr_[k] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, encoders[k])];
+    spring_adr_[k] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, travels[k])];
   }
   fillWindow(o.start_x_m);
   const double z_axle = z_wheels + R;
@@ -192,7 +202,7 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height)
 
 RoadTrailer::~RoadTrailer() = default;
 
-double RoadTrailer::time() const { return data_->time; }
+double RoadTrailer::time() const { return stepped_ ? data_->time - model_->opt.timestep : data_->time; }
 
 void RoadTrailer::fillWindow(double axle_x) {
   const RoadTrailerOptions& o = options_;
@@ -255,26 +265,24 @@ void RoadTrailer::placeHitch(double t) {
 }
 
 void RoadTrailer::advanceTo(double t) {
-  bool stepped = false;
   const double ahead = aheadNeeded(options_);
-  while (data_->time < t - 1e-9) {
+  while (time() < t - 1e-9) {
+    previous_T_ = T_world_cart();
+    previous_t_ = time();
     const double axle_x = data_->qpos[0];
     if (axle_x - window_x0_ < kBehind_m || window_x0_ + (ncol_ - 1) * options_.hfield_cell_m - axle_x < ahead)
       fillWindow(axle_x);
-    // The hitch where the tow vehicle holds it at the state's own time: the step and the
-    // sensors below see the same constraint (a hitch one step ahead reads as a steady pull
-    // of 15 m/s^2 in the accelerometer).
+    // The hitch where the tow vehicle holds it at the integrator's time: the step's constraint
+    // and the sensors it leaves behind agree (a hitch one step ahead read as a steady pull of
+    // 15 m/s^2 in the accelerometer).
     placeHitch(data_->time);
+    // Sensors (the IMU's acceleration needs a pass of its own over the bodies) only on the
+    // step whose pre-step state is the one read at t.
+    if (data_->time >= t - 1e-9) model_->opt.disableflags &= ~mjDSBL_SENSOR;
+    else model_->opt.disableflags |= mjDSBL_SENSOR;
     mj_step(model_, data_);
-    stepped = true;
-  }
-  // After mj_step, poses and sensors belong to the state before integration (NOTES): that
-  // pose is the one before the last step.
-  if (stepped) {
-    previous_T_ = T_world_cart();
-    previous_t_ = data_->time - model_->opt.timestep;
-    placeHitch(data_->time);
-    mj_forward(model_, data_);
+    checkMujocoState(model_, data_);
+    stepped_ = true;
   }
 }
 
@@ -295,18 +303,15 @@ Eigen::Vector3d RoadTrailer::specificForce() const {
   return {data_->sensordata[accel_adr_], data_->sensordata[accel_adr_ + 1], data_->sensordata[accel_adr_ + 2]};
 }
 
-double RoadTrailer::encoderWheelAngle(int side) const { return data_->qpos[axle_qpos_[side]]; }
+double RoadTrailer::encoderWheelAngle(int side) const { return data_->sensordata[encoder_adr_[side]]; }
 
-double RoadTrailer::suspensionTravel(int side) const { return data_->qpos[spring_qpos_[side]]; }
+double RoadTrailer::suspensionTravel(int side) const { return data_->sensordata[spring_adr_[side]]; }
 
 Eigen::Vector3d RoadTrailer::hitch() const {
   const mjtNum* p = data_->mocap_pos + 3 * tow_mocap_;
   return {p[0], p[1], p[2]};
 }
 
-double RoadTrailer::forwardSpeed() const {
-  const Eigen::Vector3d v(data_->qvel[0], data_->qvel[1], data_->qvel[2]);
-  return T_world_cart().linear().col(0).dot(v);
-}
+double RoadTrailer::forwardSpeed() const { return data_->sensordata[velocity_adr_]; }
 
 }  // namespace scanbench

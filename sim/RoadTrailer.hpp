@@ -94,6 +94,8 @@ class RoadTrailer : public Vehicle {
   int body_ = -1, ground_mocap_ = -1, tow_mocap_ = -1, hfield_ = -1;
   int gyro_adr_ = 0, accel_adr_ = 0;
   int axle_qpos_[2] = {0, 0}, spring_qpos_[2] = {0, 0};
+  int velocity_adr_ = 0, encoder_adr_[2] = {0, 0}, spring_adr_[2] = {0, 0};
+  bool stepped_ = false;
   int ncol_ = 0, nrow_ = 0;
   double window_x0_ = 0, window_y0_ = 0, window_base_ = 0;
   std::vector<double> window_z_;  ///< nrow x ncol, world heights

@@ -81,13 +81,13 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
 /// What a run needs of its world and vehicle: the window of geometry, the vehicle, the
 /// cameras on it, where along the world a position is, and where the recording ends.
 struct RunSetup {
-  WorldWindow& window;
+  WorldWindow* window;               ///< null: a vehicle-only run that needs no geometry
+  const World& world;                ///< the world's truth and track geometry
   Vehicle& vehicle;
   RigCalibration calibration;
   std::function<double(const Eigen::Vector3d&)> station;
   SpeedProfile profile;
   double start_station = 0, end_station = 0;
-  bool vehicle_rides_world = false;  ///< the vehicle samples the window's geometry (road)
 };
 
 SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std::string& dataset_dir,
@@ -95,8 +95,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   using Clock = std::chrono::steady_clock;
   SimulationStats stats;
   const auto t_start = Clock::now();
-  WorldWindow& window = setup.window;
-  const World& world = window.world();
+  const World& world = setup.world;
   Vehicle& cart = setup.vehicle;
   KinectV2Model sensor(o.sensor);
   RigCalibration& calibration = setup.calibration;
@@ -201,13 +200,13 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     }
     const double station = setup.station(T_world_cart_at[0][0].translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
-    if (!o.vehicle_only || setup.vehicle_rides_world) window.moveTo(station);
+    if (setup.window) setup.window->moveTo(station);
     if (o.vehicle_only) {
       ++stats.rig_frames;
       if (progress) progress(stats.rig_frames, expected);
       continue;
     }
-    const RayCaster& caster = window.caster();
+    const RayCaster& caster = setup.window->caster();
     RigFrame rig;
     rig.index = k;
     std::vector<Eigen::Isometry3d> T_world_cam;
@@ -266,7 +265,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;
   stats.bytes_written = writer ? writer->bytesWritten() : 0;
   stats.motion_s = cart.time();
-  stats.world_triangles = window.trianglesBuilt();
+  stats.world_triangles = setup.window ? setup.window->trianglesBuilt() : 0;
   return stats;
 }
 
@@ -278,10 +277,21 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
                                 const WorldWindowOptions& window_options) {
   std::string error;
   if (!o.IsValid(&error) || !o.cart.IsValid(&error) || !o.rig.IsValid(&error)) throw std::invalid_argument(error);
-  WorldWindow window = WorldWindow::rail(world_options, window_options);
-  const RailGeometry& rail = window.world().rail;
+  // The cart runs on the track's geometry alone: a vehicle-only run builds no world but the
+  // first metre (which carries the truth of every defect).
+  std::optional<WorldWindow> window;
+  World info;
+  if (o.vehicle_only) {
+    info = buildRailWorldTile(world_options, 0.0, 1.0);
+    info.mesh = TriangleMesh{};
+  } else {
+    window.emplace(WorldWindow::rail(world_options, window_options));
+  }
+  const World& world = window ? window->world() : info;
+  const RailGeometry& rail = world.rail;
   RailCart cart(rail, o.cart);
-  RunSetup setup{window, cart, {}, [&rail](const Eigen::Vector3d& p) { return rail.alignment.station(p); },
+  RunSetup setup{window ? &*window : nullptr, world, cart, {},
+                 [&rail](const Eigen::Vector3d& p) { return rail.alignment.station(p); },
                  o.cart.profile(), o.cart.start_x_m, rail.length_m - o.end_margin_m};
   setup.calibration.cameras = railRigCameras(rail, o.rig, o.sensor.intrinsics);
   return recordRun(setup, o, dataset_dir, progress);
@@ -313,10 +323,9 @@ SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const Sim
     return 5.0 - double(t);
   };
   RoadTrailer trailer(o.trailer, height);
-  RunSetup setup{window, trailer, {}, [](const Eigen::Vector3d& p) { return p.x(); },
+  RunSetup setup{&window, window.world(), trailer, {}, [](const Eigen::Vector3d& p) { return p.x(); },
                  profile, o.trailer.start_x_m, length - o.end_margin_m};
   setup.calibration.cameras = roadRigCameras(o.road_rig, o.sensor.intrinsics);
-  setup.vehicle_rides_world = true;
   return recordRun(setup, o, dataset_dir, progress);
 }
 

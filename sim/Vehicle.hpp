@@ -44,6 +44,9 @@ class Vehicle {
   /// Steps the simulation until its time reaches t (it may pass t by less than a step; never
   /// backwards).
   virtual void advanceTo(double t) = 0;
+  /// The time the pose and readings below belong to. MuJoCo's mj_step leaves the poses and
+  /// sensors of the state it integrated from (NOTES): they are read from there, a step behind
+  /// the integrator, so that no extra forward pass is spent on a reading.
   virtual double time() const = 0;
   /// Pose of the cart frame in the world, consistent with the current state.
   virtual Eigen::Isometry3d T_world_cart() const = 0;

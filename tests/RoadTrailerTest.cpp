@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include <mujoco/mujoco.h>
+
 #include "scenes/RoadWorld.hpp"
 #include "sim/RoadTrailer.hpp"
 
@@ -138,6 +140,20 @@ TEST(RoadTrailer, BadParametersAreErrors) {
   // A road that rises more than the height field's range within its window.
   o = RoadTrailerOptions{};
   EXPECT_THROW(RoadTrailer(o, [](double x, double) { return 0.5 * x; }), std::runtime_error);
+  // A model that diverges (an explicit step on a stiff spring) is an error, not a silent
+  // reset to its start.
+  MujocoModel stiff(R"(<mujoco><option integrator="Euler" timestep="0.01"/><worldbody><body>
+      <joint type="slide" stiffness="1e9"/><geom type="sphere" size="0.1" mass="1"/></body></worldbody></mujoco>)",
+                    "stiff.xml");
+  stiff.data()->qpos[0] = 0.1;
+  EXPECT_THROW(
+      {
+        for (int i = 0; i < 10000; ++i) {
+          mj_step(stiff.model(), stiff.data());
+          checkMujocoState(stiff.model(), stiff.data());
+        }
+      },
+      std::runtime_error);
   // MuJoCo's own message comes through for a model it rejects.
   try {
     MujocoModel bad("<mujoco><worldbody><geom type=\"sphere\"/></worldbody></mujoco>", "bad.xml");
