@@ -332,6 +332,13 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sim.rig.layout = r.choice("cameras.layout", "per_rail", {"per_rail", "both_sides"}) == "per_rail"
                        ? RailRigLayout::kPerRail
                        : RailRigLayout::kBothSides;
+  // Camera mounts: rigid, or compliant (each camera on sprung, damped hinges).
+  MountOptions mount;
+  mount.compliant = r.get<bool>("cameras.mount_compliant", mount.compliant);
+  mount.frequency_hz = r.number("cameras.mount_frequency_hz", mount.frequency_hz, 2.0, 200.0);
+  mount.damping_ratio = r.number("cameras.mount_damping_ratio", mount.damping_ratio, 0.0, 2.0, true);
+  mount.camera_mass_kg = r.number("cameras.mass_kg", mount.camera_mass_kg, 0.0, 20.0, true);
+  sim.cart.mount = sim.trailer.mount = mount;
   // The road rig: two cameras looking straight down, one over each wheel path.
   sim.road_rig.height_m = r.number("cameras.height_m", sim.road_rig.height_m, 0.5, 3.0);
   sim.road_rig.spacing_m = r.number("cameras.spacing_m", road.wheel_track_m, 0.0, 3.0);

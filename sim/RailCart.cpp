@@ -35,6 +35,7 @@ bool RailCartOptions::IsValid(std::string* error) const {
   if (!(flange_friction >= 0 && flange_friction <= 1)) return fail("flange_friction must be in [0, 1]");
   if (!(timestep_s > 0 && timestep_s <= 0.01)) return fail("timestep_s must be in (0, 0.01]");
   if (ramp_s < 0) return fail("ramp_s must be >= 0");
+  if (std::string e; !mount.IsValid(&e)) return fail(e.c_str());
   if (!speed_profile.empty()) try {
       SpeedProfile check(speed_profile);
     } catch (const std::invalid_argument& e) {
@@ -48,7 +49,7 @@ SpeedProfile RailCartOptions::profile() const {
   return speed_profile.empty() ? SpeedProfile::cruise(speed_mps, ramp_s) : SpeedProfile(speed_profile);
 }
 
-std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
+std::string railCartXml(const RailGeometry& g, const RailCartOptions& o, const std::vector<Eigen::Isometry3d>& T_cart_cam) {
   std::ostringstream x;
   x.precision(9);
   const double R = o.wheel_radius_m;
@@ -120,6 +121,7 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
         << "      </body>\n";
     }
   }
+  x << compliantMountsXml(o.mount, T_cart_cam);
   x << "    </body>\n  </worldbody>\n  <actuator>\n";
   for (int r = 0; r < 2; ++r)
     x << "    <velocity name=\"drive_" << names[1][r] << "\" joint=\"axle_" << names[1][r]
@@ -134,11 +136,12 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o) {
   return x.str();
 }
 
-RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : options_(options) {
+RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options, const std::vector<Eigen::Isometry3d>& T_cart_cam)
+    : options_(options) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("vehicle: " + error);
   profile_ = options_.profile();
-  xml_ = railCartXml(track, options_);
+  xml_ = railCartXml(track, options_, T_cart_cam);
   mujoco_ = std::make_unique<MujocoModel>(xml_, "rail_cart.xml");
   model_ = mujoco_->model();
   data_ = mujoco_->data();
@@ -156,6 +159,7 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options) : 
   }
   mj_forward(model_, data_);
   movePads(true);
+  setUpMounts(options_.mount, static_cast<int>(T_cart_cam.size()), model_, data_, body_);
   mj_forward(model_, data_);
 }
 

@@ -21,6 +21,7 @@ struct RailCartOptions {
   double ramp_s = 1.0;             ///< time to reach the setpoint from rest
   /// Knots (t_s, speed_mps) of a speed profile in place of the cruise (SpeedProfile).
   SpeedKnots speed_profile;
+  MountOptions mount;              ///< the cameras' mounts: rigid or compliant
   double start_x_m = 0.6;          ///< cart origin along the track at t = 0
   double wheel_radius_m = 0.075;
   double wheelbase_m = 0.6;
@@ -57,7 +58,8 @@ RailPad railPad(const RailGeometry& track, int rail, double station);
 class RailCart : public Vehicle {
  public:
   /// Builds and loads the model; throws std::runtime_error with MuJoCo's message on failure.
-  RailCart(const RailGeometry& track, const RailCartOptions& options);
+  /// `T_cart_cam`: the cameras' poses (their mounts, when compliant).
+  RailCart(const RailGeometry& track, const RailCartOptions& options, const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
   ~RailCart() override;
 
   void advanceTo(double t) override;
@@ -96,6 +98,7 @@ class RailCart : public Vehicle {
 };
 
 /// The MJCF of a cart on `track` (also used by tests).
-std::string railCartXml(const RailGeometry& track, const RailCartOptions& options);
+std::string railCartXml(const RailGeometry& track, const RailCartOptions& options,
+                        const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
 
 }  // namespace scanbench

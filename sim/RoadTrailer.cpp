@@ -52,6 +52,7 @@ bool RoadTrailerOptions::IsValid(std::string* error) const {
                 std::to_string(kBehind_m + aheadNeeded(*this) + 1.0) + " m)");
   if (!(hfield_width_m >= track_m + 2 * wheel_radius_m)) return fail("hfield_width_m must cover both wheels");
   if (!(hfield_range_m > 0)) return fail("hfield_range_m must be > 0");
+  if (std::string e; !mount.IsValid(&e)) return fail(e);
   return true;
 }
 
@@ -76,7 +77,7 @@ SprungMass sprungMass(const RoadTrailerOptions& o) {
 
 }  // namespace
 
-std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m) {
+std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m, const std::vector<Eigen::Isometry3d>& T_cart_cam) {
   std::ostringstream x;
   x.precision(9);
   const double R = o.wheel_radius_m;
@@ -123,6 +124,10 @@ std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m) {
       << "        </body>\n"
       << "      </body>\n";
   }
+  // The body frame sits at the axle, R above the cart frame.
+  std::vector<Eigen::Isometry3d> T_body_cam;
+  for (const auto& T : T_cart_cam) T_body_cam.push_back(Eigen::Translation3d(0, 0, -R) * T);
+  x << compliantMountsXml(o.mount, T_body_cam);
   x << "    </body>\n  </worldbody>\n"
     << "  <equality><connect name=\"hitch\" body1=\"trailer\" body2=\"tow\" anchor=\"" << o.hitch_length_m << " 0 "
     << hitch_z << "\" solref=\"0.005 1\"/></equality>\n"
@@ -137,7 +142,8 @@ std::string roadTrailerXml(const RoadTrailerOptions& o, double start_z_m) {
   return x.str();
 }
 
-RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height)
+RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height,
+                         const std::vector<Eigen::Isometry3d>& T_cart_cam)
     : options_(options), height_(std::move(height)) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("vehicle: " + error);
@@ -150,7 +156,7 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height)
   // The road under the wheels at the start, then the body's pitch that puts the hitch ball
   // where the tow vehicle holds it (solved by Newton on -L sin p + a cos p = dz).
   const double z_wheels = 0.5 * (height_(o.start_x_m, o.lateral_y_m + half) + height_(o.start_x_m, o.lateral_y_m - half));
-  xml_ = roadTrailerXml(o, z_wheels);
+  xml_ = roadTrailerXml(o, z_wheels, T_cart_cam);
   mujoco_ = std::make_unique<MujocoModel>(xml_, "road_trailer.xml");
   model_ = mujoco_->model();
   data_ = mujoco_->data();
@@ -197,6 +203,7 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height)
   for (int k = 0; k < 2; ++k)
     data_->qpos[spring_qpos_[k]] = height_(o.start_x_m, o.lateral_y_m + (k == 0 ? half : -half)) - z_wheels;
   placeHitch(0.0);
+  setUpMounts(o.mount, static_cast<int>(T_cart_cam.size()), model_, data_, body_);
   mj_forward(model_, data_);
 }
 

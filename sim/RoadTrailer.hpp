@@ -18,6 +18,7 @@ struct RoadTrailerOptions {
   double speed_mps = 0.4;            ///< cruise speed of the tow vehicle
   double ramp_s = 2.0;               ///< time to reach it from rest
   SpeedKnots speed_profile;  ///< knots (t_s, speed_mps) in place of the cruise
+  MountOptions mount;                ///< the cameras' mounts: rigid or compliant
   double start_x_m = 1.0;            ///< axle centre along the road at t = 0
   double lateral_y_m = 0.0;          ///< the tow's path across the lane (0: lane centre)
   double track_m = 1.8;              ///< wheel spacing: on the road's wheel paths
@@ -56,7 +57,7 @@ class RoadTrailer : public Vehicle {
  public:
   /// Builds and loads the model; throws std::invalid_argument on bad options and
   /// std::runtime_error with MuJoCo's message when the model does not load.
-  RoadTrailer(const RoadTrailerOptions& options, RoadHeight height);
+  RoadTrailer(const RoadTrailerOptions& options, RoadHeight height, const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
   ~RoadTrailer() override;
 
   void advanceTo(double t) override;
@@ -104,6 +105,7 @@ class RoadTrailer : public Vehicle {
 };
 
 /// The MJCF of the trailer (the height field's data is written after loading).
-std::string roadTrailerXml(const RoadTrailerOptions& options, double start_z_m);
+std::string roadTrailerXml(const RoadTrailerOptions& options, double start_z_m,
+                           const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
 
 }  // namespace scanbench

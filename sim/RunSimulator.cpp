@@ -180,23 +180,31 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     // its ground truth at its fixed rate up to then (time only moves forward, so the instants
     // are visited in order).
     const std::size_t cameras = calibration.cameras.size();
-    std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cart_at(cameras);
-    std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cart_color(cameras);
-    std::vector<std::pair<double, Eigen::Isometry3d*>> instants;
+    // Each camera's own pose: the cart's, the mount, and the mount's deflection then.
+    std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cart_at(cameras), T_world_cam_at(cameras);
+    std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cam_color(cameras);
+    struct Instant {
+      double t;
+      std::size_t camera;
+      Eigen::Isometry3d* cart;  ///< may be null
+      Eigen::Isometry3d* cam;
+    };
+    std::vector<Instant> instants;
     const auto offsets = sensor.captureOffsets();
     const auto exposure = sensor.colorExposure();
     for (std::size_t c = 0; c < cameras; ++c) {
       const double t_c = t_frame + double(c) * o.capture_offset_s;
-      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], &T_world_cart_at[c][f]});
+      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], c, &T_world_cart_at[c][f], &T_world_cam_at[c][f]});
       if (o.sensor.color.enabled)
-        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], &T_world_cart_color[c][e]});
+        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], c, nullptr, &T_world_cam_color[c][e]});
     }
-    std::stable_sort(instants.begin(), instants.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [t_capture, pose] : instants) {
-      sampleUpTo(t_capture);
-      cart.advanceTo(t_capture);
-      *pose = cart.T_world_cart_at(t_capture);
+    std::stable_sort(instants.begin(), instants.end(), [](const Instant& a, const Instant& b) { return a.t < b.t; });
+    for (const Instant& i : instants) {
+      sampleUpTo(i.t);
+      cart.advanceTo(i.t);
+      const Eigen::Isometry3d T = cart.T_world_cart_at(i.t);
+      if (i.cart) *i.cart = T;
+      *i.cam = T * calibration.cameras[i.camera].T_cart_cam * cart.mountDeflection(static_cast<int>(i.camera));
     }
     const double station = setup.station(T_world_cart_at[0][0].translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
@@ -212,10 +220,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     std::vector<Eigen::Isometry3d> T_world_cam;
     for (std::size_t c = 0; c < cameras; ++c) {
       const auto& cam = calibration.cameras[c];
-      const auto& at = T_world_cart_at[c];
-      T_world_cam.push_back(at[0] * cam.T_cart_cam);
-      const std::array<Eigen::Isometry3d, 3> T_world_cam_at = {at[0] * cam.T_cart_cam, at[1] * cam.T_cart_cam,
-                                                               at[2] * cam.T_cart_cam};
+      T_world_cam.push_back(T_world_cam_at[c][0]);
       const std::uint64_t key = (std::uint64_t(k) << 8) | c;
       // The camera's time stamp: its capture time on its own clock, with the host's jitter.
       const double t_capture = t_frame + double(c) * o.capture_offset_s;
@@ -223,16 +228,15 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       std::vector<Eigen::Vector3d> others;  // the other units' emitters, for interference
       if (o.sensor.interference)
         for (std::size_t c2 = 0; c2 < cameras; ++c2)
-          if (c2 != c) others.push_back((T_world_cart_at[c2][0] * calibration.cameras[c2].T_cart_cam).translation());
+          if (c2 != c) others.push_back(T_world_cam_at[c2][0].translation());
       // The sensor's physics runs on true time (warm-up drift); the frame carries its stamp.
       rig.frames.push_back(
-          sensor.render(caster, world, T_world_cam_at, t_capture, static_cast<int>(c), o.noise_seed, key, others));
+          sensor.render(caster, world, T_world_cam_at[c], t_capture, static_cast<int>(c), o.noise_seed, key, others));
       rig.frames.back().t = std::max(stamp, last_depth_stamp[c] + 1e-6);  // jitter never reorders frames
       last_depth_stamp[c] = rig.frames.back().t;
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
-        f.color = sensor.renderColor(caster, world, T_world_cart_color[c][0] * cam.T_cart_cam,
-                                     T_world_cart_color[c][1] * cam.T_cart_cam, o.noise_seed, key);
+        f.color = sensor.renderColor(caster, world, T_world_cam_color[c][0], T_world_cam_color[c][1], o.noise_seed, key);
         f.t_color = std::max(t_capture + cam.clock_offset_s + o.sensor.color.delay_ms * 1e-3 +
                                  o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key),
                              last_color_stamp[c] + 1e-6);
@@ -289,11 +293,14 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
   }
   const World& world = window ? window->world() : info;
   const RailGeometry& rail = world.rail;
-  RailCart cart(rail, o.cart);
+  std::vector<CameraCalibration> cameras = railRigCameras(rail, o.rig, o.sensor.intrinsics);
+  std::vector<Eigen::Isometry3d> mounts;
+  for (const auto& c : cameras) mounts.push_back(c.T_cart_cam);
+  RailCart cart(rail, o.cart, mounts);
   RunSetup setup{window ? &*window : nullptr, world, cart, {},
                  [&rail](const Eigen::Vector3d& p) { return rail.alignment.station(p); },
                  o.cart.profile(), o.cart.start_x_m, rail.length_m - o.end_margin_m};
-  setup.calibration.cameras = railRigCameras(rail, o.rig, o.sensor.intrinsics);
+  setup.calibration.cameras = cameras;
   return recordRun(setup, o, dataset_dir, progress);
 }
 
@@ -322,10 +329,13 @@ SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const Sim
       throw std::runtime_error("road run: no road surface under (" + std::to_string(x) + ", " + std::to_string(y) + ")");
     return 5.0 - double(t);
   };
-  RoadTrailer trailer(o.trailer, height);
+  std::vector<CameraCalibration> cameras = roadRigCameras(o.road_rig, o.sensor.intrinsics);
+  std::vector<Eigen::Isometry3d> mounts;
+  for (const auto& c : cameras) mounts.push_back(c.T_cart_cam);
+  RoadTrailer trailer(o.trailer, height, mounts);
   RunSetup setup{&window, window.world(), trailer, {}, [](const Eigen::Vector3d& p) { return p.x(); },
                  profile, o.trailer.start_x_m, length - o.end_margin_m};
-  setup.calibration.cameras = roadRigCameras(o.road_rig, o.sensor.intrinsics);
+  setup.calibration.cameras = cameras;
   return recordRun(setup, o, dataset_dir, progress);
 }
 

@@ -1,8 +1,11 @@
 #include "sim/Vehicle.hpp"
 
+#include <mujoco/mujoco.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 namespace scanbench {
@@ -81,6 +84,77 @@ Eigen::Isometry3d Vehicle::T_world_cart_at(double t) const {
   T.linear() = Eigen::Quaterniond(previous_T_.linear()).slerp(u, Eigen::Quaterniond(now.linear())).toRotationMatrix();
   T.translation() = (1 - u) * previous_T_.translation() + u * now.translation();
   return T;
+}
+
+bool MountOptions::IsValid(std::string* error) const {
+  if (!(frequency_hz >= 2 && frequency_hz <= 200) || !(damping_ratio > 0 && damping_ratio <= 2) ||
+      !(camera_mass_kg > 0 && camera_mass_kg <= 20)) {
+    if (error) *error = "mount: frequency_hz must be in [2, 200], damping_ratio in (0, 2], camera_mass_kg in (0, 20]";
+    return false;
+  }
+  return true;
+}
+
+std::string compliantMountsXml(const MountOptions& o, const std::vector<Eigen::Isometry3d>& T_body_cam) {
+  std::ostringstream x;
+  x.precision(9);
+  if (!o.compliant) return "";
+  for (std::size_t c = 0; c < T_body_cam.size(); ++c) {
+    const Eigen::Vector3d p = T_body_cam[c].translation();
+    const Eigen::Quaterniond q(T_body_cam[c].linear());
+    // The camera's housing (24.9 x 6.6 x 6.7 cm) behind its optical centre, the pivot.
+    x << "      <body name=\"mount" << c << "\" pos=\"" << p.x() << " " << p.y() << " " << p.z() << "\" quat=\"" << q.w()
+      << " " << q.x() << " " << q.y() << " " << q.z() << "\">\n";
+    for (const char* axis : {"x", "y", "z"})
+      x << "        <joint name=\"mount" << c << "_" << axis << "\" type=\"hinge\" axis=\"" << (axis[0] == 'x' ? "1 0 0" : axis[0] == 'y' ? "0 1 0" : "0 0 1")
+        << "\"/>\n";
+    x << "        <geom type=\"box\" size=\"0.125 0.033 0.034\" pos=\"0 0 -0.04\" mass=\"" << o.camera_mass_kg
+      << "\" contype=\"0\" conaffinity=\"0\"/>\n"
+      << "      </body>\n";
+  }
+  return x.str();
+}
+
+void Vehicle::setUpMounts(const MountOptions& o, int cameras, mjModel_* m, mjData_* d, int body) {
+  if (!o.compliant) return;
+  mount_data_ = d;
+  mount_parent_ = body;
+  mj_forward(m, d);
+  const double w = 2 * M_PI * o.frequency_hz;
+  for (int c = 0; c < cameras; ++c) {
+    const std::string name = "mount" + std::to_string(c);
+    const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    if (b < 0) throw std::runtime_error("MuJoCo: the model has no '" + name + "'");
+    mount_body_.push_back(b);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond(m->body_quat[4 * b], m->body_quat[4 * b + 1], m->body_quat[4 * b + 2],
+                                    m->body_quat[4 * b + 3]).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(m->body_pos[3 * b], m->body_pos[3 * b + 1], m->body_pos[3 * b + 2]);
+    T_parent_mount_.push_back(T);
+    // Each hinge's stiffness and damping from its own inertia (the diagonal of the joint-space
+    // inertia matrix at rest): I w^2 and 2 zeta I w.
+    for (const char* axis : {"_x", "_y", "_z"}) {
+      const int j = mj_name2id(m, mjOBJ_JOINT, (name + axis).c_str());
+      const int dof = m->jnt_dofadr[j];
+      const double inertia = d->qM[m->dof_Madr[dof]];
+      m->jnt_stiffness[j] = inertia * w * w;
+      m->dof_damping[dof] = 2 * o.damping_ratio * inertia * w;
+    }
+  }
+}
+
+Eigen::Isometry3d Vehicle::mountDeflection(int camera) const {
+  if (mount_body_.empty()) return Eigen::Isometry3d::Identity();
+  const auto pose = [&](int b) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const double* q = mount_data_->xquat + 4 * b;
+    const double* p = mount_data_->xpos + 3 * b;
+    T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+    T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+    return T;
+  };
+  const Eigen::Isometry3d rest = pose(mount_parent_) * T_parent_mount_.at(camera);
+  return rest.inverse() * pose(mount_body_.at(camera));
 }
 
 }  // namespace scanbench

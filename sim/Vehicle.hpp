@@ -6,6 +6,9 @@
 #include <string>
 #include <vector>
 
+struct mjModel_;
+struct mjData_;
+
 namespace scanbench {
 
 /// Knots (t_s, speed_mps) of a speed profile.
@@ -37,6 +40,21 @@ class SpeedProfile {
   SpeedKnots knots_ = {{0.0, 0.0}, {1.0, 0.1}};
 };
 
+/// The cameras' mounts. Rigid, or compliant: each camera a body of its own on three sprung,
+/// damped hinges about its optical centre, tuned to `frequency_hz` (a bracket's first mode),
+/// shaken by what the vehicle goes through and shaking it back.
+struct MountOptions {
+  bool compliant = false;
+  double frequency_hz = 25.0;
+  double damping_ratio = 0.05;
+  double camera_mass_kg = 1.4;      ///< a Kinect v2
+  bool IsValid(std::string* error) const;
+};
+
+/// The MJCF bodies of compliant mounts inside a vehicle's body: camera c's body at
+/// `T_body_cam[c]` with hinges mount<c>_x, _y, _z (stiffness set once loaded).
+std::string compliantMountsXml(const MountOptions& options, const std::vector<Eigen::Isometry3d>& T_body_cam);
+
 /// A vehicle in MuJoCo with the cameras on its body ("cart frame": x forward, y left, z up).
 class Vehicle {
  public:
@@ -65,11 +83,23 @@ class Vehicle {
   virtual double wheelRadius() const = 0;
   /// Forward speed of the body (m/s).
   virtual double forwardSpeed() const = 0;
+  /// How far camera c's compliant mount has turned it from its rest pose, in the camera's
+  /// frame (identity on rigid mounts).
+  Eigen::Isometry3d mountDeflection(int camera) const;
 
  protected:
+  /// Finds the compliant mounts' bodies and tunes their hinges to the wanted frequency and
+  /// damping from the loaded model's inertia (call once loaded, at rest).
+  void setUpMounts(const MountOptions& options, int cameras, mjModel_* model, mjData_* data, int body);
   /// The pose before the last step and its time (set by advanceTo).
   Eigen::Isometry3d previous_T_ = Eigen::Isometry3d::Identity();
   double previous_t_ = -1.0;
+
+ private:
+  const mjData_* mount_data_ = nullptr;
+  int mount_parent_ = -1;
+  std::vector<int> mount_body_;
+  std::vector<Eigen::Isometry3d> T_parent_mount_;  ///< rest poses
 };
 
 }  // namespace scanbench

@@ -6,6 +6,8 @@
 
 #include <mujoco/mujoco.h>
 
+#include <opencv2/core.hpp>
+
 #include "scenes/RoadWorld.hpp"
 #include "sim/RoadTrailer.hpp"
 
@@ -121,6 +123,49 @@ TEST(RoadTrailer, RougherRoadsShakeTheBodyMore) {
   EXPECT_GT(c, 2.0 * a);
   EXPECT_GT(e, 2.0 * c);
   EXPECT_GT(a, 0.0);
+}
+
+TEST(RoadTrailer, CompliantMountsShakeTheCamerasAtTheirOwnFrequency) {
+  const GridRoad road("C", 40.0, 9);
+  RoadTrailerOptions o;
+  o.speed_mps = 1.0;
+  const std::vector<Eigen::Isometry3d> cams = {Eigen::Translation3d(0.8, 0.9, 0.75) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())};
+  RoadTrailer rigid(o, std::cref(road), cams);
+  o.mount.compliant = true;
+  RoadTrailer compliant(o, std::cref(road), cams);
+  rigid.advanceTo(4.0);
+  compliant.advanceTo(4.0);
+  // The camera's tilt about its image y axis (pitch) over 10.24 s at 1 kHz.
+  const int n = 10240;
+  cv::Mat pitch(1, n, CV_64F);
+  double sum2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double t = 4.0 + i * 0.001;
+    rigid.advanceTo(t);
+    compliant.advanceTo(t);
+    EXPECT_TRUE(rigid.mountDeflection(0).isApprox(Eigen::Isometry3d::Identity()));
+    const Eigen::Matrix3d R = compliant.mountDeflection(0).linear();
+    pitch.at<double>(i) = std::atan2(R(0, 2), R(2, 2));
+    sum2 += pitch.at<double>(i) * pitch.at<double>(i);
+  }
+  const double rms = std::sqrt(sum2 / n);
+  // Its spectrum peaks at the mount's mode (above the body's own few hertz).
+  cv::Mat spectrum;
+  cv::dft(pitch, spectrum, cv::DFT_COMPLEX_OUTPUT);
+  double best = 0, peak_hz = 0;
+  for (int k = 1; k < n / 2; ++k) {
+    const double hz = k / (n * 0.001);
+    const cv::Vec2d c = spectrum.at<cv::Vec2d>(k);
+    const double power = c[0] * c[0] + c[1] * c[1];
+    if (hz > 8.0 && power > best) best = power, peak_hz = hz;
+  }
+  std::printf("compliant mount (25 Hz, zeta 0.05) on class C at 1 m/s: pitch rms %.1f urad, spectrum peak %.1f Hz\n",
+              rms * 1e6, peak_hz);
+  EXPECT_GT(rms, 1e-6);   // shaken ...
+  EXPECT_LT(rms, 5e-3);   // ... not flung about
+  EXPECT_NEAR(peak_hz, o.mount.frequency_hz, 0.1 * o.mount.frequency_hz);  // ringing at its mode
+  // The body's motion is the same but for the mounts' reaction: the two bodies stay close.
+  EXPECT_LT((rigid.T_world_cart().translation() - compliant.T_world_cart().translation()).norm(), 0.01);
 }
 
 TEST(RoadTrailer, BadParametersAreErrors) {

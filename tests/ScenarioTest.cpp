@@ -34,6 +34,31 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
 
+TEST(Scenario, VehicleKeysReachBothVehicles) {
+  const std::string path = scenarioFile("vehicle", "seed: 3\nworld: {type: road, length_m: 12}\n");
+  const Scenario road = loadScenario(path, {"vehicle.speed_profile=[[0, 0], [2, 0.8], [9, 0]]", "cameras.mount_compliant=true",
+                                            "cameras.mount_frequency_hz=40", "vehicle.spring_n_per_m=12000",
+                                            "cameras.height_m=1.2", "world.joint_dip_mm=2"});
+  const SimulationOptions& s = road.simulation;
+  EXPECT_DOUBLE_EQ(s.trailer.speed_mps, 0.8);  // the profile's top speed
+  ASSERT_EQ(s.trailer.speed_profile.size(), 3u);
+  EXPECT_DOUBLE_EQ(s.trailer.speed_profile[2][0], 9.0);
+  EXPECT_EQ(s.cart.speed_profile, s.trailer.speed_profile);
+  EXPECT_TRUE(s.trailer.mount.compliant && s.cart.mount.compliant);
+  EXPECT_DOUBLE_EQ(s.trailer.mount.frequency_hz, 40.0);
+  EXPECT_DOUBLE_EQ(s.trailer.spring_n_per_m, 12000.0);
+  EXPECT_DOUBLE_EQ(s.road_rig.height_m, 1.2);
+  EXPECT_DOUBLE_EQ(s.road_rig.spacing_m, 1.8);  // over the wheel paths
+  EXPECT_DOUBLE_EQ(s.trailer.wheel_radius_m, RoadTrailerOptions{}.wheel_radius_m);  // the road vehicle's defaults
+  EXPECT_DOUBLE_EQ(road.world.joint_dip_m, 0.002);
+  EXPECT_THROW(loadScenario(path, {"vehicle.speed_profile=[[0, 0], [2]]"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"vehicle.speed_profile=[[0, 0], [2, 9]]"}), InputError);  // over 5 m/s
+  EXPECT_THROW(loadScenario(path, {"cameras.mount_frequency_hz=500"}), InputError);
+  const Scenario rail = loadScenario(scenarioFile("vehicle_rail", "seed: 3\n"));
+  EXPECT_DOUBLE_EQ(rail.simulation.cart.wheel_radius_m, RailCartOptions{}.wheel_radius_m);
+  EXPECT_FALSE(rail.simulation.cart.mount.compliant);
+}
+
 TEST(Scenario, SensorLensColorAndEffectKeys) {
   const std::string path = scenarioFile("sensor", "seed: 3\n");
   const Scenario d = loadScenario(path);
