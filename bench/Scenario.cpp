@@ -309,6 +309,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   tr.hitch_length_m = r.number("vehicle.hitch_length_m", tr.hitch_length_m, 0.5, 5.0);
   tr.hitch_height_m = r.number("vehicle.hitch_height_m", tr.hitch_height_m, 0.15, 1.4);
   tr.tyre_timeconst_s = r.number("vehicle.tyre_timeconst_s", tr.tyre_timeconst_s, 0.002, 0.1);
+  sim.cart.contact_timeconst_s = r.number("vehicle.contact_timeconst_s", sim.cart.contact_timeconst_s, 0.004, 0.1);
+  sim.cart.servo_gain = r.number("vehicle.servo_gain", sim.cart.servo_gain, 0.0, 1000.0, true);
   tr.tyre_dampratio = r.number("vehicle.tyre_dampratio", tr.tyre_dampratio, 0.0, 2.0, true);
   tr.hfield_cell_m = r.number("vehicle.hfield_cell_m", tr.hfield_cell_m, 0.005, 0.2);
   if (std::string e; road_run && !tr.IsValid(&e)) r.fail("vehicle", e);

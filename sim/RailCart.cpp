@@ -34,6 +34,9 @@ bool RailCartOptions::IsValid(std::string* error) const {
   if (!(flange_height_m > 0 && flange_clearance_m >= 0)) return fail("flange height > 0, clearance >= 0");
   if (!(flange_friction >= 0 && flange_friction <= 1)) return fail("flange_friction must be in [0, 1]");
   if (!(timestep_s > 0 && timestep_s <= 0.01)) return fail("timestep_s must be in (0, 0.01]");
+  // MuJoCo needs a contact time constant of at least two steps (it silently stiffens less).
+  if (!(contact_timeconst_s >= 2 * timestep_s && contact_timeconst_s <= 0.1))
+    return fail("contact_timeconst_s must be in [2 timesteps, 0.1]");
   if (ramp_s < 0) return fail("ramp_s must be >= 0");
   if (std::string e; !mount.IsValid(&e)) return fail(e.c_str());
   if (!speed_profile.empty()) try {
@@ -58,7 +61,7 @@ std::string railCartXml(const RailGeometry& g, const RailCartOptions& o, const s
   // with 0.8, flanges (flange_friction) rub its gauge face with flange_friction.
   x << "<mujoco model=\"rail_cart\">\n"
     << "  <option timestep=\"" << o.timestep_s << "\" integrator=\"implicit\" gravity=\"0 0 -9.81\"/>\n"
-    << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"" << std::max(0.004, 3 * o.timestep_s)
+    << "  <default><geom friction=\"0.8 0.005 0.0001\" solref=\"" << o.contact_timeconst_s
     << " 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
     << "  <worldbody>\n";
   // One pad per wheel (fl, fr, rl, rr), each colliding with its own wheel only (a bit of

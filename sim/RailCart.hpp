@@ -35,6 +35,9 @@ struct RailCartOptions {
   /// MuJoCo's default step: contacts (4 ms time constant) stay at two steps, and the 100 m
   /// run's 1000 s of motion take half the steps of 1 ms.
   double timestep_s = 0.002;
+  /// Wheel-rail contact time constant (MuJoCo solref, critically damped): three steps; at 6 ms
+  /// a wheel sinks about 0.3 mm into its rail under the cart's weight.
+  double contact_timeconst_s = 0.006;
   bool IsValid(std::string* error) const;
   /// The setpoint over time: `speed_profile`, or the ramp to the cruise speed.
   SpeedProfile profile() const;

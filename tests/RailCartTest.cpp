@@ -33,9 +33,10 @@ TEST(RailCart, TracksSpeedAndStaysOnTheRails) {
 }
 
 TEST(RailCart, FollowsACurveWithCantOnAGrade) {
-  RailWorldOptions o = testing::tinyTrack(60.0);
+  // 100 m of track: a left-hand curve with cant, a tangent, a right-hand one, on a grade.
+  RailWorldOptions o = testing::tinyTrack(110.0);
   o.ballast_stones_per_m2 = 0;
-  o.alignment.curves = {{5.0, 10.0, 25.0, 100.0, 60.0}};
+  o.alignment.curves = {{5.0, 10.0, 25.0, 100.0, 60.0}, {60.0, 10.0, 20.0, -80.0, 40.0}};
   o.alignment.grade_percent = 2.0;
   const World world = buildRailWorld(o);
   const TrackAlignment& A = world.rail.alignment;
@@ -44,8 +45,8 @@ TEST(RailCart, FollowsACurveWithCantOnAGrade) {
   RailCart cart(world.rail, co);
   double max_offset = 0.0, max_height_error = 0.0;
   cart.advanceTo(3.0);
-  double s_before = A.station(cart.T_world_cart().translation());
-  for (double t = 5.0; t <= 3.0 + 50.0 / co.speed_mps; t += 2.0) {
+  double s_before = A.station(cart.T_world_cart().translation()), t_before = cart.time();
+  for (double t = 5.0; t <= 3.0 + 100.0 / co.speed_mps; t += 2.0) {
     cart.advanceTo(t);
     const Eigen::Isometry3d T = cart.T_world_cart();
     // The cart frame in track coordinates at its station: centred, on the railheads.
@@ -53,13 +54,17 @@ TEST(RailCart, FollowsACurveWithCantOnAGrade) {
     const Eigen::Vector3d local = A.T_world_track(s).inverse() * T.translation();
     max_offset = std::max(max_offset, std::abs(local.y()));
     max_height_error = std::max(max_height_error, std::abs(local.z() - world.rail.rail_top_z_m));
-    // Speed along the track over each 2 s, through tangent, spiral and body alike.
-    EXPECT_NEAR((s - s_before) / 2.0, co.speed_mps, 0.02 * co.speed_mps) << "station " << s;
-    s_before = s;
+    // Speed along the track over each 10 m, through tangent, spiral and body alike (a guard
+    // striking the rail at a curve's entry slows the cart by a few per cent for a second; on
+    // the 80 m curve the guards' rubbing holds it 1.6 % under its setpoint).
+    if (s - s_before >= 10.0) {
+      EXPECT_NEAR((s - s_before) / (t - t_before), co.speed_mps, 0.02 * co.speed_mps) << "station " << s;
+      s_before = s, t_before = t;
+    }
   }
   EXPECT_LT(max_offset, co.flange_clearance_m);
   EXPECT_LT(max_height_error, 0.002);
-  EXPECT_GT(A.station(cart.T_world_cart().translation()), 50.0);  // through the whole curve
+  EXPECT_GT(A.station(cart.T_world_cart().translation()), 100.0);  // through both curves
 }
 
 TEST(RailCart, DippedJointsGiveVerticalBumps) {

@@ -54,8 +54,9 @@ TEST(Scenario, VehicleKeysReachBothVehicles) {
   EXPECT_THROW(loadScenario(path, {"vehicle.speed_profile=[[0, 0], [2]]"}), InputError);
   EXPECT_THROW(loadScenario(path, {"vehicle.speed_profile=[[0, 0], [2, 9]]"}), InputError);  // over 5 m/s
   EXPECT_THROW(loadScenario(path, {"cameras.mount_frequency_hz=500"}), InputError);
-  const Scenario rail = loadScenario(scenarioFile("vehicle_rail", "seed: 3\n"));
+  const Scenario rail = loadScenario(scenarioFile("vehicle_rail", "seed: 3\n"), {"vehicle.contact_timeconst_s=0.008"});
   EXPECT_DOUBLE_EQ(rail.simulation.cart.wheel_radius_m, RailCartOptions{}.wheel_radius_m);
+  EXPECT_DOUBLE_EQ(rail.simulation.cart.contact_timeconst_s, 0.008);
   EXPECT_FALSE(rail.simulation.cart.mount.compliant);
 }
 
