@@ -149,9 +149,7 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options, co
   model_ = mujoco_->model();
   data_ = mujoco_->data();
   body_ = mujoco_->id(mjOBJ_BODY, "cart");
-  gyro_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "gyro")];
-  accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
-  velocity_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "velocity")];
+  bindSensors(model_, data_);
   for (int r = 0; r < 2; ++r)
     encoder_adr_[r] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, r == 0 ? "encoder_rl" : "encoder_rr")];
   track_ = track;
@@ -203,25 +201,9 @@ void RailCart::movePads(bool force) {
   }
 }
 
-Eigen::Isometry3d RailCart::T_world_cart() const {
-  const mjtNum* p = data_->xpos + 3 * body_;
-  const mjtNum* q = data_->xquat + 4 * body_;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
-  return T;
-}
-
-Eigen::Vector3d RailCart::gyro() const {
-  return {data_->sensordata[gyro_adr_], data_->sensordata[gyro_adr_ + 1], data_->sensordata[gyro_adr_ + 2]};
-}
-
-Eigen::Vector3d RailCart::specificForce() const {
-  return {data_->sensordata[accel_adr_], data_->sensordata[accel_adr_ + 1], data_->sensordata[accel_adr_ + 2]};
-}
+Eigen::Isometry3d RailCart::T_world_cart() const { return bodyPose(body_); }
 
 double RailCart::rearAxleAngle(int rail) const { return data_->sensordata[encoder_adr_[rail]]; }
 
-double RailCart::forwardSpeed() const { return data_->sensordata[velocity_adr_]; }
 
 }  // namespace scanbench

@@ -68,16 +68,12 @@ class RailCart : public Vehicle {
   void advanceTo(double t) override;
   double time() const override;
   Eigen::Isometry3d T_world_cart() const override;
-  /// The IMU's true readings (at kImuHeight_m above the cart origin, cart axes): angular
-  /// velocity (rad/s) and specific force (acceleration minus gravity, m/s^2).
-  Eigen::Vector3d gyro() const override;
-  Eigen::Vector3d specificForce() const override;
+  /// The IMU sits kImuHeight_m above the cart origin.
   double imuHeight() const override { return kImuHeight_m; }
   /// Rotation of a rear wheel about its axle (rad; rail 0 left, 1 right).
   double rearAxleAngle(int rail) const;
   double encoderWheelAngle(int side) const override { return rearAxleAngle(side); }
   double wheelRadius() const override { return options_.wheel_radius_m; }
-  double forwardSpeed() const override;
   /// The MJCF text the model was built from.
   const std::string& xml() const { return xml_; }
 
@@ -89,14 +85,13 @@ class RailCart : public Vehicle {
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   int body_ = -1;
-  int gyro_adr_ = 0, accel_adr_ = 0;
   // The pads under the wheels (fl, fr, rl, rr), moved when their wheel has moved 1 mm.
   void movePads(bool force);
   RailGeometry track_;
   int tread_geom_[4] = {0, 0, 0, 0};
   int pad_mocap_[4] = {0, 0, 0, 0};
   Eigen::Vector3d pad_at_[4];
-  int velocity_adr_ = 0, encoder_adr_[2] = {0, 0};
+  int encoder_adr_[2] = {0, 0};
   bool stepped_ = false;
 };
 

@@ -164,13 +164,11 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height,
   ground_mocap_ = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, "ground")];
   tow_mocap_ = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, "tow")];
   hfield_ = mujoco_->id(mjOBJ_HFIELD, "road");
-  gyro_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "gyro")];
-  accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
+  bindSensors(model_, data_);
   const char* axles[2] = {"axle_l", "axle_r"};
   const char* springs[2] = {"spring_l", "spring_r"};
   const char* encoders[2] = {"encoder_l", "encoder_r"};
   const char* travels[2] = {"travel_l", "travel_r"};
-  velocity_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "velocity")];
   for (int k = 0; k < 2; ++k) {
     axle_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, axles[k])];
     spring_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, springs[k])];
@@ -294,20 +292,9 @@ void RoadTrailer::advanceTo(double t) {
 }
 
 Eigen::Isometry3d RoadTrailer::T_world_cart() const {
-  const mjtNum* p = data_->xpos + 3 * body_;
-  const mjtNum* q = data_->xquat + 4 * body_;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p[0], p[1], p[2]) - options_.wheel_radius_m * T.linear().col(2);
+  Eigen::Isometry3d T = bodyPose(body_);
+  T.translation() -= options_.wheel_radius_m * T.linear().col(2);
   return T;
-}
-
-Eigen::Vector3d RoadTrailer::gyro() const {
-  return {data_->sensordata[gyro_adr_], data_->sensordata[gyro_adr_ + 1], data_->sensordata[gyro_adr_ + 2]};
-}
-
-Eigen::Vector3d RoadTrailer::specificForce() const {
-  return {data_->sensordata[accel_adr_], data_->sensordata[accel_adr_ + 1], data_->sensordata[accel_adr_ + 2]};
 }
 
 double RoadTrailer::encoderWheelAngle(int side) const { return data_->sensordata[encoder_adr_[side]]; }
@@ -319,6 +306,5 @@ Eigen::Vector3d RoadTrailer::hitch() const {
   return {p[0], p[1], p[2]};
 }
 
-double RoadTrailer::forwardSpeed() const { return data_->sensordata[velocity_adr_]; }
 
 }  // namespace scanbench

@@ -63,12 +63,9 @@ class RoadTrailer : public Vehicle {
   void advanceTo(double t) override;
   double time() const override;
   Eigen::Isometry3d T_world_cart() const override;
-  Eigen::Vector3d gyro() const override;
-  Eigen::Vector3d specificForce() const override;
   double imuHeight() const override { return kImuHeight_m; }
   double encoderWheelAngle(int side) const override;
   double wheelRadius() const override { return options_.wheel_radius_m; }
-  double forwardSpeed() const override;
   /// Compression of a wheel's spring from its static position (m; side 0 left, 1 right).
   double suspensionTravel(int side) const;
   /// Where the tow vehicle holds the hitch ball now (world).
@@ -93,9 +90,8 @@ class RoadTrailer : public Vehicle {
   mjModel_* model_ = nullptr;
   mjData_* data_ = nullptr;
   int body_ = -1, ground_mocap_ = -1, tow_mocap_ = -1, hfield_ = -1;
-  int gyro_adr_ = 0, accel_adr_ = 0;
   int axle_qpos_[2] = {0, 0}, spring_qpos_[2] = {0, 0};
-  int velocity_adr_ = 0, encoder_adr_[2] = {0, 0}, spring_adr_[2] = {0, 0};
+  int encoder_adr_[2] = {0, 0}, spring_adr_[2] = {0, 0};
   bool stepped_ = false;
   int ncol_ = 0, nrow_ = 0;
   double window_x0_ = 0, window_y0_ = 0, window_base_ = 0;

@@ -115,9 +115,36 @@ std::string compliantMountsXml(const MountOptions& o, const std::vector<Eigen::I
   return x.str();
 }
 
+void Vehicle::bindSensors(const mjModel_* m, const mjData_* d) {
+  data_ = d;
+  const auto address = [&](const char* name) {
+    const int i = mj_name2id(m, mjOBJ_SENSOR, name);
+    if (i < 0) throw std::runtime_error(std::string("MuJoCo: the model has no sensor '") + name + "'");
+    return m->sensor_adr[i];
+  };
+  gyro_adr_ = address("gyro");
+  accel_adr_ = address("accelerometer");
+  velocity_adr_ = address("velocity");
+}
+
+Eigen::Vector3d Vehicle::gyro() const { return Eigen::Map<const Eigen::Vector3d>(data_->sensordata + gyro_adr_); }
+
+Eigen::Vector3d Vehicle::specificForce() const {
+  return Eigen::Map<const Eigen::Vector3d>(data_->sensordata + accel_adr_);
+}
+
+double Vehicle::forwardSpeed() const { return data_->sensordata[velocity_adr_]; }
+
+Eigen::Isometry3d Vehicle::bodyPose(int b) const {
+  const double* q = data_->xquat + 4 * b;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  T.translation() = Eigen::Map<const Eigen::Vector3d>(data_->xpos + 3 * b);
+  return T;
+}
+
 void Vehicle::setUpMounts(const MountOptions& o, int cameras, mjModel_* m, mjData_* d, int body) {
   if (!o.compliant) return;
-  mount_data_ = d;
   mount_parent_ = body;
   mj_forward(m, d);
   const double w = 2 * M_PI * o.frequency_hz;
@@ -145,16 +172,8 @@ void Vehicle::setUpMounts(const MountOptions& o, int cameras, mjModel_* m, mjDat
 
 Eigen::Isometry3d Vehicle::mountDeflection(int camera) const {
   if (mount_body_.empty()) return Eigen::Isometry3d::Identity();
-  const auto pose = [&](int b) {
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    const double* q = mount_data_->xquat + 4 * b;
-    const double* p = mount_data_->xpos + 3 * b;
-    T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-    T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
-    return T;
-  };
-  const Eigen::Isometry3d rest = pose(mount_parent_) * T_parent_mount_.at(camera);
-  return rest.inverse() * pose(mount_body_.at(camera));
+  const Eigen::Isometry3d rest = bodyPose(mount_parent_) * T_parent_mount_.at(camera);
+  return rest.inverse() * bodyPose(mount_body_.at(camera));
 }
 
 }  // namespace scanbench

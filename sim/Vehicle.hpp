@@ -73,8 +73,8 @@ class Vehicle {
   /// current pose outside them.
   Eigen::Isometry3d T_world_cart_at(double t) const;
   /// The IMU's true readings in cart axes: angular velocity (rad/s) and specific force (m/s^2).
-  virtual Eigen::Vector3d gyro() const = 0;
-  virtual Eigen::Vector3d specificForce() const = 0;
+  Eigen::Vector3d gyro() const;
+  Eigen::Vector3d specificForce() const;
   /// Height of the IMU above the cart origin.
   virtual double imuHeight() const = 0;
   /// Rotation of the encoder wheel on side 0 (left) or 1 (right) about its axle (rad), and its
@@ -82,7 +82,7 @@ class Vehicle {
   virtual double encoderWheelAngle(int side) const = 0;
   virtual double wheelRadius() const = 0;
   /// Forward speed of the body (m/s).
-  virtual double forwardSpeed() const = 0;
+  double forwardSpeed() const;
   /// How far camera c's compliant mount has turned it from its rest pose, in the camera's
   /// frame (identity on rigid mounts).
   Eigen::Isometry3d mountDeflection(int camera) const;
@@ -91,12 +91,18 @@ class Vehicle {
   /// Finds the compliant mounts' bodies and tunes their hinges to the wanted frequency and
   /// damping from the loaded model's inertia (call once loaded, at rest).
   void setUpMounts(const MountOptions& options, int cameras, mjModel_* model, mjData_* data, int body);
+  /// Finds the sensors every vehicle's model has: "gyro" and "accelerometer" at its IMU site,
+  /// "velocity" (a velocimeter at the cart frame's origin); throws naming one that is absent.
+  void bindSensors(const mjModel_* model, const mjData_* data);
+  /// A body's pose in the state MuJoCo left (xpos, xquat).
+  Eigen::Isometry3d bodyPose(int body) const;
   /// The pose before the last step and its time (set by advanceTo).
   Eigen::Isometry3d previous_T_ = Eigen::Isometry3d::Identity();
   double previous_t_ = -1.0;
 
  private:
-  const mjData_* mount_data_ = nullptr;
+  const mjData_* data_ = nullptr;
+  int gyro_adr_ = 0, accel_adr_ = 0, velocity_adr_ = 0;
   int mount_parent_ = -1;
   std::vector<int> mount_body_;
   std::vector<Eigen::Isometry3d> T_parent_mount_;  ///< rest poses
