@@ -44,23 +44,12 @@ void BM_CartStraight(benchmark::State& state) { simulate(state, false); }
 void BM_CartCurve(benchmark::State& state) { simulate(state, true); }
 void BM_Trailer(benchmark::State& state) {
   // The road as a world is sampled: a grid looked up bilinearly.
-  const RoadSurface surface = iso8608Surface("B", 0.01, 10.0, 45.0, 7);
-  const double x0 = -2, dx = 0.02, y0 = -1.5;
-  std::vector<double> ys;
-  for (double y = y0; y <= 1.5 + 1e-9; y += dx) ys.push_back(y);
-  const int nx = 1300;
-  const Eigen::MatrixXd z = surface.evaluate(x0, dx, nx, ys);
-  const auto height = [&](double x, double y) {
-    const double u = std::clamp((x - x0) / dx, 0.0, nx - 1.001), v = std::clamp((y - y0) / dx, 0.0, ys.size() - 1.001);
-    const int i = int(u), j = int(v);
-    const double fu = u - i, fv = v - j;
-    return (1 - fu) * ((1 - fv) * z(i, j) + fv * z(i, j + 1)) + fu * ((1 - fv) * z(i + 1, j) + fv * z(i + 1, j + 1));
-  };
+  const SampledRoadSurface height(iso8608Surface("B", 0.01, 10.0, 45.0, 7), -2.0, 23.98, -1.5, 1.5, 0.02);
   RoadTrailerOptions o;
   o.hfield_cell_m = state.range(0) * 1e-3;
   double simulated = 0;
   for (auto _ : state) {
-    RoadTrailer trailer(o, height);
+    RoadTrailer trailer(o, std::cref(height));
     trailer.advanceTo(20.0);
     simulated += trailer.time();
     benchmark::DoNotOptimize(trailer.T_world_cart());

@@ -165,6 +165,22 @@ Eigen::MatrixXd RoadSurface::evaluate(double x0, double dx, int nx, const std::v
   return z;
 }
 
+SampledRoadSurface::SampledRoadSurface(const RoadSurface& surface, double x0, double x1, double y0, double y1,
+                                       double step_m)
+    : x0_(x0), y0_(y0), step_(step_m) {
+  std::vector<double> ys;
+  for (double y = y0; y <= y1 + 1e-9; y += step_m) ys.push_back(y);
+  z_ = surface.evaluate(x0, step_m, static_cast<int>(std::lround((x1 - x0) / step_m)) + 1, ys);
+}
+
+double SampledRoadSurface::operator()(double x, double y) const {
+  const double u = std::clamp((x - x0_) / step_, 0.0, z_.rows() - 1.001);
+  const double v = std::clamp((y - y0_) / step_, 0.0, z_.cols() - 1.001);
+  const int i = static_cast<int>(u), j = static_cast<int>(v);
+  const double fu = u - i, fv = v - j;
+  return (1 - fu) * ((1 - fv) * z_(i, j) + fv * z_(i, j + 1)) + fu * ((1 - fv) * z_(i + 1, j) + fv * z_(i + 1, j + 1));
+}
+
 namespace {
 
 struct Segment {

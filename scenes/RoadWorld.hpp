@@ -90,6 +90,18 @@ struct RoadSurface {
 RoadSurface iso8608Surface(const std::string& iso_class, double min_frequency, double max_frequency,
                            double spread_deg, std::uint64_t seed);
 
+/// A surface sampled once on a square grid from (x0, y0) to (x1, y1), looked up bilinearly
+/// (clamped at the grid's edges): a road's height without a world, for vehicle studies.
+class SampledRoadSurface {
+ public:
+  SampledRoadSurface(const RoadSurface& surface, double x0, double x1, double y0, double y1, double step_m);
+  double operator()(double x, double y) const;
+
+ private:
+  double x0_, y0_, step_;
+  Eigen::MatrixXd z_;  ///< along x by across y
+};
+
 /// Builds the world; throws std::invalid_argument on invalid options.
 World buildRoadWorld(const RoadWorldOptions& options);
 

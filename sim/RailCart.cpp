@@ -145,11 +145,8 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options, co
   if (!options_.IsValid(&error)) throw std::invalid_argument("vehicle: " + error);
   profile_ = options_.profile();
   xml_ = railCartXml(track, options_, T_cart_cam);
-  mujoco_ = std::make_unique<MujocoModel>(xml_, "rail_cart.xml");
-  model_ = mujoco_->model();
-  data_ = mujoco_->data();
+  load(xml_, "rail_cart.xml");
   body_ = mujoco_->id(mjOBJ_BODY, "cart");
-  bindSensors(model_, data_);
   for (int r = 0; r < 2; ++r)
     encoder_adr_[r] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, r == 0 ? "encoder_rl" : "encoder_rr")];
   track_ = track;
@@ -160,30 +157,16 @@ RailCart::RailCart(const RailGeometry& track, const RailCartOptions& options, co
   }
   mj_forward(model_, data_);
   movePads(true);
-  setUpMounts(options_.mount, static_cast<int>(T_cart_cam.size()), model_, data_, body_);
+  setUpMounts(options_.mount, static_cast<int>(T_cart_cam.size()), body_);
   mj_forward(model_, data_);
 }
 
 RailCart::~RailCart() = default;
 
-double RailCart::time() const { return stepped_ ? data_->time - model_->opt.timestep : data_->time; }
-
-void RailCart::advanceTo(double t) {
-  const double R = options_.wheel_radius_m;
-  while (time() < t - 1e-9) {
-    previous_T_ = T_world_cart();
-    previous_t_ = time();
-    const double setpoint = profile_.speedAt(data_->time) / R;
-    for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = setpoint;
-    movePads(false);
-    // Sensors (the IMU's acceleration needs a pass of its own over the bodies) only on the
-    // step whose pre-step state is the one read at t.
-    if (data_->time >= t - 1e-9) model_->opt.disableflags &= ~mjDSBL_SENSOR;
-    else model_->opt.disableflags |= mjDSBL_SENSOR;
-    mj_step(model_, data_);
-    checkMujocoState(model_, data_);
-    stepped_ = true;
-  }
+void RailCart::beforeStep() {
+  const double setpoint = profile_.speedAt(data_->time) / options_.wheel_radius_m;
+  for (int i = 0; i < model_->nu; ++i) data_->ctrl[i] = setpoint;
+  movePads(false);
 }
 
 void RailCart::movePads(bool force) {

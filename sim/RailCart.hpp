@@ -65,8 +65,6 @@ class RailCart : public Vehicle {
   RailCart(const RailGeometry& track, const RailCartOptions& options, const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
   ~RailCart() override;
 
-  void advanceTo(double t) override;
-  double time() const override;
   Eigen::Isometry3d T_world_cart() const override;
   /// The IMU sits kImuHeight_m above the cart origin.
   double imuHeight() const override { return kImuHeight_m; }
@@ -81,10 +79,9 @@ class RailCart : public Vehicle {
   RailCartOptions options_;
   SpeedProfile profile_;
   std::string xml_;
-  std::unique_ptr<MujocoModel> mujoco_;
-  mjModel_* model_ = nullptr;
-  mjData_* data_ = nullptr;
   int body_ = -1;
+  /// The rear axles' setpoint, and the pads moved under the wheels.
+  void beforeStep() override;
   // The pads under the wheels (fl, fr, rl, rr), moved when their wheel has moved 1 mm.
   void movePads(bool force);
   RailGeometry track_;
@@ -92,7 +89,6 @@ class RailCart : public Vehicle {
   int pad_mocap_[4] = {0, 0, 0, 0};
   Eigen::Vector3d pad_at_[4];
   int encoder_adr_[2] = {0, 0};
-  bool stepped_ = false;
 };
 
 /// The MJCF of a cart on `track` (also used by tests).

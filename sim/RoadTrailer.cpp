@@ -56,6 +56,8 @@ bool RoadTrailerOptions::IsValid(std::string* error) const {
   return true;
 }
 
+double RoadTrailerOptions::heightFieldAhead_m() const { return hfield_length_m - kBehind_m; }
+
 SpeedProfile RoadTrailerOptions::profile() const {
   return speed_profile.empty() ? SpeedProfile::cruise(speed_mps, ramp_s) : SpeedProfile(speed_profile);
 }
@@ -157,20 +159,15 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height,
   // where the tow vehicle holds it (solved by Newton on -L sin p + a cos p = dz).
   const double z_wheels = 0.5 * (height_(o.start_x_m, o.lateral_y_m + half) + height_(o.start_x_m, o.lateral_y_m - half));
   xml_ = roadTrailerXml(o, z_wheels, T_cart_cam);
-  mujoco_ = std::make_unique<MujocoModel>(xml_, "road_trailer.xml");
-  model_ = mujoco_->model();
-  data_ = mujoco_->data();
+  load(xml_, "road_trailer.xml");
   body_ = mujoco_->id(mjOBJ_BODY, "trailer");
   ground_mocap_ = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, "ground")];
   tow_mocap_ = model_->body_mocapid[mujoco_->id(mjOBJ_BODY, "tow")];
   hfield_ = mujoco_->id(mjOBJ_HFIELD, "road");
-  bindSensors(model_, data_);
-  const char* axles[2] = {"axle_l", "axle_r"};
   const char* springs[2] = {"spring_l", "spring_r"};
   const char* encoders[2] = {"encoder_l", "encoder_r"};
   const char* travels[2] = {"travel_l", "travel_r"};
   for (int k = 0; k < 2; ++k) {
-    axle_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, axles[k])];
     spring_qpos_[k] = model_->jnt_qposadr[mujoco_->id(mjOBJ_JOINT, springs[k])];
     encoder_adr_[k] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, encoders[k])];
     spring_adr_[k] = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, travels[k])];
@@ -201,13 +198,12 @@ RoadTrailer::RoadTrailer(const RoadTrailerOptions& options, RoadHeight height,
   for (int k = 0; k < 2; ++k)
     data_->qpos[spring_qpos_[k]] = height_(o.start_x_m, o.lateral_y_m + (k == 0 ? half : -half)) - z_wheels;
   placeHitch(0.0);
-  setUpMounts(o.mount, static_cast<int>(T_cart_cam.size()), model_, data_, body_);
+  setUpMounts(o.mount, static_cast<int>(T_cart_cam.size()), body_);
   mj_forward(model_, data_);
 }
 
 RoadTrailer::~RoadTrailer() = default;
 
-double RoadTrailer::time() const { return stepped_ ? data_->time - model_->opt.timestep : data_->time; }
 
 void RoadTrailer::fillWindow(double axle_x) {
   const RoadTrailerOptions& o = options_;
@@ -269,26 +265,15 @@ void RoadTrailer::placeHitch(double t) {
   p[2] = towHeight(x);
 }
 
-void RoadTrailer::advanceTo(double t) {
-  const double ahead = aheadNeeded(options_);
-  while (time() < t - 1e-9) {
-    previous_T_ = T_world_cart();
-    previous_t_ = time();
-    const double axle_x = data_->qpos[0];
-    if (axle_x - window_x0_ < kBehind_m || window_x0_ + (ncol_ - 1) * options_.hfield_cell_m - axle_x < ahead)
-      fillWindow(axle_x);
-    // The hitch where the tow vehicle holds it at the integrator's time: the step's constraint
-    // and the sensors it leaves behind agree (a hitch one step ahead read as a steady pull of
-    // 15 m/s^2 in the accelerometer).
-    placeHitch(data_->time);
-    // Sensors (the IMU's acceleration needs a pass of its own over the bodies) only on the
-    // step whose pre-step state is the one read at t.
-    if (data_->time >= t - 1e-9) model_->opt.disableflags &= ~mjDSBL_SENSOR;
-    else model_->opt.disableflags |= mjDSBL_SENSOR;
-    mj_step(model_, data_);
-    checkMujocoState(model_, data_);
-    stepped_ = true;
-  }
+void RoadTrailer::beforeStep() {
+  const double axle_x = data_->qpos[0];
+  if (axle_x - window_x0_ < kBehind_m ||
+      window_x0_ + (ncol_ - 1) * options_.hfield_cell_m - axle_x < aheadNeeded(options_))
+    fillWindow(axle_x);
+  // The hitch where the tow vehicle holds it at the integrator's time: the step's constraint
+  // and the sensors it leaves behind agree (a hitch one step ahead read as a steady pull of
+  // 15 m/s^2 in the accelerometer).
+  placeHitch(data_->time);
 }
 
 Eigen::Isometry3d RoadTrailer::T_world_cart() const {

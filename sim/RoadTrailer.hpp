@@ -46,6 +46,8 @@ struct RoadTrailerOptions {
   double hfield_range_m = 1.0;       ///< elevation span one window may hold
   bool IsValid(std::string* error) const;
   SpeedProfile profile() const;
+  /// How far ahead of the axle the height field reaches (the road it samples must be there).
+  double heightFieldAhead_m() const;
 };
 
 /// Road surface height z at (x, y), world coordinates; called for every cell of a window.
@@ -60,8 +62,6 @@ class RoadTrailer : public Vehicle {
   RoadTrailer(const RoadTrailerOptions& options, RoadHeight height, const std::vector<Eigen::Isometry3d>& T_cart_cam = {});
   ~RoadTrailer() override;
 
-  void advanceTo(double t) override;
-  double time() const override;
   Eigen::Isometry3d T_world_cart() const override;
   double imuHeight() const override { return kImuHeight_m; }
   double encoderWheelAngle(int side) const override;
@@ -81,18 +81,16 @@ class RoadTrailer : public Vehicle {
   double windowHeight(double x, double y) const;  ///< bilinear in the window's grid
   double towHeight(double axle_x) const;           ///< the tow vehicle's rear and front axles
   void placeHitch(double t);
+  /// The height field refilled when the trailer nears its ends, the hitch placed.
+  void beforeStep() override;
 
   RoadTrailerOptions options_;
   SpeedProfile profile_;
   RoadHeight height_;
   std::string xml_;
-  std::unique_ptr<MujocoModel> mujoco_;
-  mjModel_* model_ = nullptr;
-  mjData_* data_ = nullptr;
   int body_ = -1, ground_mocap_ = -1, tow_mocap_ = -1, hfield_ = -1;
-  int axle_qpos_[2] = {0, 0}, spring_qpos_[2] = {0, 0};
+  int spring_qpos_[2] = {0, 0};
   int encoder_adr_[2] = {0, 0}, spring_adr_[2] = {0, 0};
-  bool stepped_ = false;
   int ncol_ = 0, nrow_ = 0;
   double window_x0_ = 0, window_y0_ = 0, window_base_ = 0;
   std::vector<double> window_z_;  ///< nrow x ncol, world heights

@@ -180,13 +180,14 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     // its ground truth at its fixed rate up to then (time only moves forward, so the instants
     // are visited in order).
     const std::size_t cameras = calibration.cameras.size();
-    // Each camera's own pose: the cart's, the mount, and the mount's deflection then.
-    std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cart_at(cameras), T_world_cam_at(cameras);
+    // Each camera's own pose: the cart's, the mount, and the mount's deflection then; and
+    // the cart's at camera 0's first capture, where the frame is along the world.
+    std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cam_at(cameras);
     std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cam_color(cameras);
+    Eigen::Isometry3d T_world_cart_first = Eigen::Isometry3d::Identity();
     struct Instant {
       double t;
       std::size_t camera;
-      Eigen::Isometry3d* cart;  ///< may be null
       Eigen::Isometry3d* cam;
     };
     std::vector<Instant> instants;
@@ -194,19 +195,19 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     const auto exposure = sensor.colorExposure();
     for (std::size_t c = 0; c < cameras; ++c) {
       const double t_c = t_frame + double(c) * o.capture_offset_s;
-      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], c, &T_world_cart_at[c][f], &T_world_cam_at[c][f]});
+      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], c, &T_world_cam_at[c][f]});
       if (o.sensor.color.enabled)
-        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], c, nullptr, &T_world_cam_color[c][e]});
+        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], c, &T_world_cam_color[c][e]});
     }
     std::stable_sort(instants.begin(), instants.end(), [](const Instant& a, const Instant& b) { return a.t < b.t; });
     for (const Instant& i : instants) {
       sampleUpTo(i.t);
       cart.advanceTo(i.t);
       const Eigen::Isometry3d T = cart.T_world_cart_at(i.t);
-      if (i.cart) *i.cart = T;
+      if (i.cam == &T_world_cam_at[0][0]) T_world_cart_first = T;
       *i.cam = T * calibration.cameras[i.camera].T_cart_cam * cart.mountDeflection(static_cast<int>(i.camera));
     }
-    const double station = setup.station(T_world_cart_at[0][0].translation());
+    const double station = setup.station(T_world_cart_first.translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
     if (setup.window) setup.window->moveTo(station);
     if (o.vehicle_only) {
@@ -311,12 +312,13 @@ SimulationStats simulateRoadRun(const RoadWorldOptions& world_options, const Sim
   if (!o.IsValid(&error) || !o.trailer.IsValid(&error) || !o.road_rig.IsValid(&error))
     throw std::invalid_argument(error);
   const SpeedProfile profile = o.trailer.profile();
-  // The geometry in reach must hold the trailer's height field (to 9 m ahead of the axle)
-  // after the vehicle's travel between two frames.
-  if (!(profile.maxSpeed() / o.fps <= window_options.reach_m - 10.0))
+  // The geometry in reach must hold the trailer's height field after the vehicle's travel
+  // between two frames (the window moves once a frame), with a metre to spare.
+  const double slack = window_options.reach_m - o.trailer.heightFieldAhead_m() - 1.0;
+  if (!(profile.maxSpeed() / o.fps <= slack))
     throw std::invalid_argument("road run: " + std::to_string(profile.maxSpeed() / o.fps) +
                                 " m between frames is more than the world window holds ahead (" +
-                                std::to_string(window_options.reach_m - 10.0) + " m): raise the frame rate");
+                                std::to_string(slack) + " m): raise the frame rate");
   WorldWindow window = WorldWindow::road(world_options, window_options);
   window.moveTo(o.trailer.start_x_m);
   const double length = world_options.length_m, half_width = world_options.width_m / 2 - 1e-3;

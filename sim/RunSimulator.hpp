@@ -63,7 +63,7 @@ SimulationStats simulateRailRun(const RailWorldOptions& world_options, const Sim
                                 const WorldWindowOptions& window = {});
 
 /// The geometry kept around the road rig: the trailer's height field reaches 9 m ahead of
-/// the axle, and the vehicle moves up to 5 m between frames.
+/// the axle (by default), and the vehicle moves up to 5 m between frames.
 inline WorldWindowOptions roadWindowOptions() { return {20.0, 15.0}; }
 
 /// Records a run of the road trailer (options.trailer, options.road_rig) over a road world.

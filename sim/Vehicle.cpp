@@ -115,16 +115,30 @@ std::string compliantMountsXml(const MountOptions& o, const std::vector<Eigen::I
   return x.str();
 }
 
-void Vehicle::bindSensors(const mjModel_* m, const mjData_* d) {
-  data_ = d;
-  const auto address = [&](const char* name) {
-    const int i = mj_name2id(m, mjOBJ_SENSOR, name);
-    if (i < 0) throw std::runtime_error(std::string("MuJoCo: the model has no sensor '") + name + "'");
-    return m->sensor_adr[i];
-  };
-  gyro_adr_ = address("gyro");
-  accel_adr_ = address("accelerometer");
-  velocity_adr_ = address("velocity");
+void Vehicle::load(const std::string& xml, const std::string& name) {
+  mujoco_ = std::make_unique<MujocoModel>(xml, name);
+  model_ = mujoco_->model();
+  data_ = mujoco_->data();
+  gyro_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "gyro")];
+  accel_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "accelerometer")];
+  velocity_adr_ = model_->sensor_adr[mujoco_->id(mjOBJ_SENSOR, "velocity")];
+}
+
+double Vehicle::time() const { return stepped_ ? data_->time - model_->opt.timestep : data_->time; }
+
+void Vehicle::advanceTo(double t) {
+  while (time() < t - 1e-9) {
+    previous_T_ = T_world_cart();
+    previous_t_ = time();
+    beforeStep();
+    // Sensors (the IMU's acceleration needs a pass of its own over the bodies) only on the
+    // step whose pre-step state is the one read at t.
+    if (data_->time >= t - 1e-9) model_->opt.disableflags &= ~mjDSBL_SENSOR;
+    else model_->opt.disableflags |= mjDSBL_SENSOR;
+    mj_step(model_, data_);
+    checkMujocoState(model_, data_);
+    stepped_ = true;
+  }
 }
 
 Eigen::Vector3d Vehicle::gyro() const { return Eigen::Map<const Eigen::Vector3d>(data_->sensordata + gyro_adr_); }
@@ -143,8 +157,10 @@ Eigen::Isometry3d Vehicle::bodyPose(int b) const {
   return T;
 }
 
-void Vehicle::setUpMounts(const MountOptions& o, int cameras, mjModel_* m, mjData_* d, int body) {
+void Vehicle::setUpMounts(const MountOptions& o, int cameras, int body) {
   if (!o.compliant) return;
+  mjModel_* m = model_;
+  mjData_* d = data_;
   mount_parent_ = body;
   mj_forward(m, d);
   const double w = 2 * M_PI * o.frequency_hz;

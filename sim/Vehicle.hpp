@@ -3,11 +3,11 @@
 /// trailer), and the speed profile both are driven by.
 #include <Eigen/Geometry>
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
-struct mjModel_;
-struct mjData_;
+#include "sim/MujocoModel.hpp"
 
 namespace scanbench {
 
@@ -60,12 +60,12 @@ class Vehicle {
  public:
   virtual ~Vehicle() = default;
   /// Steps the simulation until its time reaches t (it may pass t by less than a step; never
-  /// backwards).
-  virtual void advanceTo(double t) = 0;
+  /// backwards). Throws std::runtime_error when the simulation diverges.
+  void advanceTo(double t);
   /// The time the pose and readings below belong to. MuJoCo's mj_step leaves the poses and
   /// sensors of the state it integrated from (NOTES): they are read from there, a step behind
   /// the integrator, so that no extra forward pass is spent on a reading.
-  virtual double time() const = 0;
+  double time() const;
   /// Pose of the cart frame in the world, consistent with the current state.
   virtual Eigen::Isometry3d T_world_cart() const = 0;
   /// Pose of the cart frame at time t between the last two steps (interpolated: linear in
@@ -88,20 +88,28 @@ class Vehicle {
   Eigen::Isometry3d mountDeflection(int camera) const;
 
  protected:
+  /// Loads the model from MJCF text and finds the sensors every vehicle's model has: "gyro"
+  /// and "accelerometer" at its IMU site, "velocity" (a velocimeter at the cart frame's
+  /// origin); throws with MuJoCo's message, or naming a sensor that is absent.
+  void load(const std::string& xml, const std::string& name);
+  /// Called before every step, at the integrator's time (data_->time): the vehicle sets its
+  /// controls and moves what it keeps around it.
+  virtual void beforeStep() = 0;
   /// Finds the compliant mounts' bodies and tunes their hinges to the wanted frequency and
-  /// damping from the loaded model's inertia (call once loaded, at rest).
-  void setUpMounts(const MountOptions& options, int cameras, mjModel_* model, mjData_* data, int body);
-  /// Finds the sensors every vehicle's model has: "gyro" and "accelerometer" at its IMU site,
-  /// "velocity" (a velocimeter at the cart frame's origin); throws naming one that is absent.
-  void bindSensors(const mjModel_* model, const mjData_* data);
+  /// damping from the loaded model's inertia (call once loaded, at rest; `body`: the one the
+  /// mounts are on).
+  void setUpMounts(const MountOptions& options, int cameras, int body);
   /// A body's pose in the state MuJoCo left (xpos, xquat).
   Eigen::Isometry3d bodyPose(int body) const;
   /// The pose before the last step and its time (set by advanceTo).
   Eigen::Isometry3d previous_T_ = Eigen::Isometry3d::Identity();
   double previous_t_ = -1.0;
+  std::unique_ptr<MujocoModel> mujoco_;
+  mjModel_* model_ = nullptr;
+  mjData_* data_ = nullptr;
 
  private:
-  const mjData_* data_ = nullptr;
+  bool stepped_ = false;
   int gyro_adr_ = 0, accel_adr_ = 0, velocity_adr_ = 0;
   int mount_parent_ = -1;
   std::vector<int> mount_body_;

@@ -14,26 +14,10 @@
 namespace scanbench {
 namespace {
 
-/// An ISO 8608 surface sampled once on a grid, looked up bilinearly (as a world would be).
-struct GridRoad {
-  double x0 = -2, dx = 0.02, y0 = -1.5;
-  int nx = 0, ny = 0;
-  Eigen::MatrixXd z;
-  GridRoad(const std::string& iso_class, double length_m, std::uint64_t seed) {
-    const RoadSurface s = iso8608Surface(iso_class, 0.01, 10.0, 45.0, seed);
-    nx = int(std::lround((length_m - x0) / dx)) + 1;
-    std::vector<double> ys;
-    for (double y = y0; y <= 1.5 + 1e-9; y += dx) ys.push_back(y);
-    ny = int(ys.size());
-    z = s.evaluate(x0, dx, nx, ys);
-  }
-  double operator()(double x, double y) const {
-    const double u = std::clamp((x - x0) / dx, 0.0, nx - 1.001), v = std::clamp((y - y0) / dx, 0.0, ny - 1.001);
-    const int i = int(u), j = int(v);
-    const double fu = u - i, fv = v - j;
-    return (1 - fu) * ((1 - fv) * z(i, j) + fv * z(i, j + 1)) + fu * ((1 - fv) * z(i + 1, j) + fv * z(i + 1, j + 1));
-  }
-};
+/// An ISO 8608 road of `iso_class` from 2 m before x = 0 to `length_m`, 1.5 m either side.
+SampledRoadSurface gridRoad(const std::string& iso_class, double length_m, std::uint64_t seed) {
+  return SampledRoadSurface(iso8608Surface(iso_class, 0.01, 10.0, 45.0, seed), -2.0, length_m, -1.5, 1.5, 0.02);
+}
 
 TEST(SpeedProfile, IntegratesItsKnots) {
   const SpeedProfile p(SpeedKnots{{0, 0}, {2, 0.4}, {10, 0.4}, {12, 0}, {15, 0}, {17, 0.4}});
@@ -55,7 +39,7 @@ TEST(SpeedProfile, IntegratesItsKnots) {
 }
 
 TEST(RoadTrailer, FollowsTheSpeedProfileInItsLane) {
-  const GridRoad road("B", 40.0, 3);
+  const SampledRoadSurface road = gridRoad("B", 40.0, 3);
   RoadTrailerOptions o;
   // Accelerate, cruise, brake to a stop, stand, go on faster.
   o.speed_profile = SpeedKnots{{0, 0}, {2, 0.4}, {20, 0.4}, {22, 0}, {25, 0}, {28, 1.0}};
@@ -101,7 +85,7 @@ TEST(RoadTrailer, FollowsTheSpeedProfileInItsLane) {
 
 /// Std of the body's vertical specific force over 16 s at 1 m/s on a road of `iso_class`.
 double verticalAccelerationStd(const std::string& iso_class) {
-  const GridRoad road(iso_class, 40.0, 5);
+  const SampledRoadSurface road = gridRoad(iso_class, 40.0, 5);
   RoadTrailerOptions o;
   o.speed_mps = 1.0;
   RoadTrailer trailer(o, std::cref(road));
@@ -126,7 +110,7 @@ TEST(RoadTrailer, RougherRoadsShakeTheBodyMore) {
 }
 
 TEST(RoadTrailer, CompliantMountsShakeTheCamerasAtTheirOwnFrequency) {
-  const GridRoad road("C", 40.0, 9);
+  const SampledRoadSurface road = gridRoad("C", 40.0, 9);
   RoadTrailerOptions o;
   o.speed_mps = 1.0;
   const std::vector<Eigen::Isometry3d> cams = {Eigen::Translation3d(0.8, 0.9, 0.75) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())};
