@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
 #include "core/Metrics.hpp"
+#include "core/RoadProfile.hpp"
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
@@ -94,16 +96,53 @@ SimulationStats simulateOne(const Scenario& sc, bool survey, const std::string& 
   }
 }
 
+json roadProfilesJson(const RoadProfiles& rp) {
+  json paths = json::array();
+  for (const auto& w : rp.paths)
+    paths.push_back({{"camera", w.camera}, {"lateral_m", w.lateral_m}, {"coverage", w.coverage},
+                     {"iri_m_per_km", w.iri_m_per_km}, {"segment_iri_m_per_km", w.segment_iri_m_per_km}});
+  const Eigen::Vector3d& first = rp.centre_map.front();
+  const Eigen::Vector3d& last = rp.centre_map.back();
+  return {{"plane", {{"a", rp.plane(0)}, {"b", rp.plane(1)}, {"c", rp.plane(2)}}},
+          {"station0_m", rp.station0_m}, {"sample_m", rp.sample_m}, {"stations", rp.centre_map.size()},
+          {"centre_first_map", {first.x(), first.y(), first.z()}},
+          {"centre_last_map", {last.x(), last.y(), last.z()}},
+          {"paths", paths}};
+}
+
+/// The measured profiles with the truth's header (x_m: the station, along the rig's path).
+void writeRoadProfileCsv(const std::string& path, const RoadProfiles& rp) {
+  AtomicOfstream f(path);
+  f.stream() << "x_m";
+  const char* names[] = {"z_left_m", "z_right_m"};
+  for (std::size_t p = 0; p < rp.paths.size(); ++p)
+    f.stream() << "," << (rp.paths.size() == 2 ? names[p] : ("z_" + rp.paths[p].camera + "_m").c_str());
+  f.stream() << "\n";
+  char b[48];
+  for (std::size_t i = 0; i < rp.centre_map.size(); ++i) {
+    std::snprintf(b, sizeof b, "%.4f", rp.station0_m + i * rp.sample_m);
+    f.stream() << b;
+    for (const auto& w : rp.paths) {
+      std::snprintf(b, sizeof b, ",%.7f", w.z_m[i]);
+      f.stream() << b;
+    }
+    f.stream() << "\n";
+  }
+  f.commit();
+}
+
 struct ProcessOutput {
   RunResult result;
   std::size_t frames = 0;
 };
 
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
-/// detections.json into `out`, and the run's map to `map_path`.
+/// detections.json into `out`, and the run's map to `map_path`. With `road`: the wheel-path
+/// profiles into `out`/road_profile.csv and their IRI into process.json.
 ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
                              const PointMap* prior, const std::string& out,
-                             const std::string& map_path, const std::string& label) {
+                             const std::string& map_path, const std::string& label,
+                             const RoadProfileOptions* road = nullptr) {
   TumDatasetReader reader(dataset);
   ProcessOutput o;
   o.frames = reader.size();
@@ -150,8 +189,20 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                           {"new_voxel_points", cs.new_voxel_points},
                           {"changed_points", cs.changed_points}}}});
   }
-  writeJson(out + "/" + kProcessMarker,
-            {{"dataset", dataset},
+  json roughness;
+  if (road) {
+    std::vector<std::string> names;
+    for (const auto& c : calib.cameras) names.push_back(c.name);
+    RoadProfiles rp;
+    try {
+      rp = measureRoadProfiles(r.map, r.cameras, names, *road);
+    } catch (const InputError& e) {
+      throw InputError(dataset + ": " + e.what());
+    }
+    roughness = roadProfilesJson(rp);
+    writeRoadProfileCsv(out + "/road_profile.csv", rp);
+  }
+  json process = {{"dataset", dataset},
              {"frames", frames},
              {"failed_frames", r.failed_frames},
              {"map_points", r.map.size()},
@@ -169,7 +220,9 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                           {"converged", r.graph.converged},
                                           {"solve_ms", r.graph.solve_ms}}}}},
              {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
-                         {"registration_ms_median", r.registration_ms_median}}}});
+                         {"registration_ms_median", r.registration_ms_median}}}};
+  if (road) process["roughness"] = roughness;
+  writeJson(out + "/" + kProcessMarker, process);
   return o;
 }
 
@@ -192,6 +245,104 @@ json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
           {"rpe_1m_trans_rmse_m", m.rpe_1m_trans_rmse_m},
           {"rpe_1m_rot_rmse_deg", m.rpe_1m_rot_rmse_rad * 180 / M_PI},
           {"poses", m.poses},                   {"failed_frames", failed_frames}};
+}
+
+/// A numeric CSV with a header row: the header's names and the rows. InputError naming the file
+/// and line on a malformed row.
+std::pair<std::vector<std::string>, std::vector<std::vector<double>>> readNumericCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": not found");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path + ": empty (expected a header row)");
+  std::vector<std::string> header;
+  {
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) header.push_back(c);
+  }
+  std::vector<std::vector<double>> rows;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    std::vector<double> row;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) {
+      char* end = nullptr;
+      row.push_back(std::strtod(c.c_str(), &end));
+      if (end == c.c_str() || *end != '\0') throw InputError(path + ":" + std::to_string(number) + ": '" + c + "' is not a number");
+    }
+    if (row.size() != header.size())
+      throw InputError(path + ":" + std::to_string(number) + ": " + std::to_string(row.size()) + " columns, expected " +
+                       std::to_string(header.size()));
+    rows.push_back(std::move(row));
+  }
+  return {header, rows};
+}
+
+/// Road roughness against the truth: the measured profiles' stations placed in the world by the
+/// trajectory alignment (the road runs along the world's x), the true profiles interpolated at
+/// them, the IRI of both over the same stretch, and per true 10 m segment inside it.
+json scoreRoughness(const json& measured, const std::string& profile_csv, const std::string& truth_dir,
+                    const Eigen::Isometry3d& T_world_map) {
+  const json world = readJson(truth_dir + "/world.json");
+  const auto [truth_header, truth_rows] = readNumericCsv(truth_dir + "/road_profile.csv");
+  const auto [header, rows] = readNumericCsv(profile_csv);
+  if (truth_rows.size() < 2 || truth_header.size() != 3) throw InputError(truth_dir + "/road_profile.csv: expected x_m,z_left_m,z_right_m");
+  if (rows.size() < 2 || header.size() != 3) throw InputError(profile_csv + ": expected x_m,z_left_m,z_right_m");
+  auto vec = [](const json& j) { return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>()); };
+  const double x_first = (T_world_map * vec(measured.at("centre_first_map"))).x();
+  const double x_last = (T_world_map * vec(measured.at("centre_last_map"))).x();
+  const std::size_t n = rows.size();
+  const double dx = measured.at("sample_m").get<double>();
+  const double truth_dx = truth_rows[1][0] - truth_rows[0][0];
+  auto truth_at = [&](double x, int path) {
+    const double u = std::clamp((x - truth_rows[0][0]) / truth_dx, 0.0, double(truth_rows.size() - 1));
+    const std::size_t i = std::min(std::size_t(u), truth_rows.size() - 2);
+    const double f = u - double(i);
+    return (1 - f) * truth_rows[i][1 + path] + f * truth_rows[i + 1][1 + path];
+  };
+  auto x_of = [&](std::size_t i) { return x_first + (x_last - x_first) * double(i) / double(n - 1); };
+  const char* side[] = {"left", "right"};
+  json out = {{"x_first_m", x_first}, {"x_last_m", x_last}};
+  for (int p = 0; p < 2; ++p) {
+    std::vector<double> z(n), t(n);
+    for (std::size_t i = 0; i < n; ++i) z[i] = rows[i][1 + p], t[i] = truth_at(x_of(i), p);
+    const double iri = internationalRoughnessIndex(z, dx), iri_truth = internationalRoughnessIndex(t, dx);
+    // Profile error after removing each one's own line (the datum and grade are arbitrary).
+    auto detrended = [&](const std::vector<double>& v) {
+      Eigen::MatrixXd A(n, 2);
+      Eigen::VectorXd b(n);
+      for (std::size_t i = 0; i < n; ++i) A(i, 0) = 1, A(i, 1) = double(i) * dx, b(i) = v[i];
+      const Eigen::Vector2d k = A.colPivHouseholderQr().solve(b);
+      return Eigen::VectorXd(b - A * k);
+    };
+    const double rms = std::sqrt((detrended(z) - detrended(t)).squaredNorm() / double(n));
+    const std::string s = side[p];
+    out["iri_" + s + "_m_per_km"] = iri;
+    out["truth_iri_" + s + "_m_per_km"] = iri_truth;
+    out["iri_" + s + "_error_percent"] = iri_truth > 0 ? 100.0 * (iri / iri_truth - 1.0) : 0.0;
+    out["truth_road_iri_" + s + "_m_per_km"] = world.at("iri_m_per_km").at(s);
+    out["profile_" + s + "_rms_error_mm"] = rms * 1e3;
+    out["coverage_" + s] = measured.at("paths").at(p).at("coverage");
+  }
+  // The truth's own segments that lie inside the measured stretch.
+  const double segment = world.at("segment_iri_m_per_km").at("segment_m").get<double>();
+  const auto& truth_left = world["segment_iri_m_per_km"]["left"];
+  const auto& truth_right = world["segment_iri_m_per_km"]["right"];
+  const long per = std::lround(segment / dx);
+  json segments = json::array();
+  for (std::size_t k = 0; k < truth_left.size(); ++k) {
+    const double x0 = double(k) * segment;
+    const long i0 = long(std::ceil((x0 - x_first) / ((x_last - x_first) / double(n - 1)) - 1e-9));
+    if (i0 < 0 || i0 + per >= long(n)) continue;
+    json row = {{"x0_m", x0}, {"truth_left_m_per_km", truth_left[k]}, {"truth_right_m_per_km", truth_right[k]}};
+    for (int p = 0; p < 2; ++p) {
+      std::vector<double> z(per + 1);
+      for (long i = 0; i <= per; ++i) z[i] = rows[i0 + i][1 + p];
+      row[std::string(side[p]) + "_m_per_km"] = internationalRoughnessIndex(z, dx);
+    }
+    segments.push_back(row);
+  }
+  out["segments"] = segments;
+  return out;
 }
 
 /// Scores the process output in `dir` against the truth of `truth_dataset`.
@@ -267,6 +418,9 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
                        {"observable", observable},
                        {"recall_observable", observable > 0 ? double(observable_found) / observable : 1.0},
                        {"truth", truth_list}, {"detected", detected_list}};
+  if (process.contains("roughness"))
+    report["roughness"] = scoreRoughness(process["roughness"], dir + "/road_profile.csv", truth_dataset + "/truth",
+                                         m.T_truth_estimate_full);
   report["timing"] = process.value("timing", json::object());
   return report;
 }
@@ -313,6 +467,17 @@ void printTable(const json& report) {
   row("defects.recall_observable", num(d["recall_observable"], 3) + " (" + std::to_string(d["observable"].get<int>()) +
                                        " seen by a camera)");
   row("defects.f1", num(d["f1"], 3));
+  if (report.contains("roughness")) {
+    const auto& r = report["roughness"];
+    for (const char* s : {"left", "right"}) {
+      const std::string k = s;
+      row("roughness.iri_" + k + "_m_per_km",
+          num(r["iri_" + k + "_m_per_km"], 3) + " (truth " + num(r["truth_iri_" + k + "_m_per_km"], 3) + ", " +
+              (r["iri_" + k + "_error_percent"].get<double>() >= 0 ? "+" : "") + num(r["iri_" + k + "_error_percent"], 1) + " %)");
+    }
+    row("roughness.profile_rms_error_mm",
+        num(r["profile_left_rms_error_mm"], 2) + " left, " + num(r["profile_right_rms_error_mm"], 2) + " right");
+  }
   const auto& tm = report["timing"];
   if (tm.contains("sim_frames_per_s")) row("timing.sim_frames_per_s", num(tm["sim_frames_per_s"], 1));
   if (tm.contains("registration_ms_per_frame"))
@@ -350,8 +515,9 @@ int commandProcess(const ProcessArgs& args) {
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
   options.use_odometry = !args.no_odometry;
-  const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr,
-                                         out.path(), out.path() + "/map.ply", "");
+  const RoadProfileOptions road;
+  const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
+                                         out.path() + "/map.ply", "", args.road_profile ? &road : nullptr);
   out.commit();
   std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration\n",
               args.out.c_str(), o.frames, o.result.failed_frames, o.result.map.size(),
@@ -475,7 +641,8 @@ int commandRun(const RunArgs& args) {
   const ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
                                               d + "/survey_estimate", d + "/map.ply", "survey");
   const PointMap prior(survey.result.map);
-  processDataset(d + "/inspection", sc.pipeline, &prior, d, d + "/inspection_map.ply", "inspection");
+  processDataset(d + "/inspection", sc.pipeline, &prior, d, d + "/inspection_map.ply", "inspection",
+                 sc.world_type == "road" ? &sc.road_profile : nullptr);
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);

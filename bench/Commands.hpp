@@ -26,6 +26,7 @@ struct ProcessArgs {
   std::string mapping = "chain";    ///< chain | posegraph
   int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
   bool no_odometry = false;         ///< ignore cart/odometry.txt
+  bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
 };
 struct ScoreArgs {
   std::string dir;

@@ -673,6 +673,11 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   p.change.min_observations = static_cast<std::uint32_t>(
       r.integer("inspection.min_observations", static_cast<int>(p.change.min_observations), 1, 100000));
   sc.match_tolerance_m = r.number("scoring.match_tolerance_m", 0.05, 0.001, 1.0);
+  RoadProfileOptions& rp = sc.road_profile;
+  rp.sample_m = r.number("roughness.sample_mm", rp.sample_m * 1e3, 1.0, 100.0) * 1e-3;
+  rp.band_half_width_m = r.number("roughness.band_half_width_mm", rp.band_half_width_m * 1e3, 1.0, 200.0) * 1e-3;
+  rp.min_points = r.integer("roughness.min_points", rp.min_points, 1, 10000);
+  rp.segment_m = r.number("roughness.segment_m", rp.segment_m, 1.0, 1000.0);
 
   r.rejectUnknown();
   // What the keys allow one by one must also hold together (timing of a frame's captures).

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/Pipeline.hpp"
+#include "core/RoadProfile.hpp"
 #include "scenes/RailWorld.hpp"
 #include "scenes/RoadWorld.hpp"
 #include "sim/RunSimulator.hpp"
@@ -44,6 +45,7 @@ struct Scenario {
   std::string mapping_global = "chain";
   std::string inspection_method = "thesis";
   double match_tolerance_m = 0.05;
+  RoadProfileOptions road_profile;      ///< road worlds: the wheel-path profiles and IRI
 
   /// World of the inspection run: the same track with the defects injected.
   RailWorldOptions inspectionWorld() const;

@@ -190,6 +190,30 @@ sensor: {color: false}
   EXPECT_NEAR(odo.distance_m.back(), 2.0 * 1.005, 0.02);
   EXPECT_TRUE(std::filesystem::exists(dir + "/data/truth/road_profile.csv"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/data/cart/imu.txt"));
+  // The wheel-path profiles from the run's map, scored against the true profiles.
+  const Outcome p = runCli("process " + dir + "/data --out " + dir + "/proc --road-profile");
+  ASSERT_EQ(p.code, 0) << p.output;
+  const Outcome sc = runCli("score " + dir + "/proc --truth " + dir + "/data");
+  ASSERT_EQ(sc.code, 0) << sc.output;
+  EXPECT_NE(sc.output.find("roughness.iri_left_m_per_km"), std::string::npos) << sc.output;
+  {
+    std::ifstream csv(dir + "/proc/road_profile.csv");
+    std::string header;
+    std::getline(csv, header);
+    EXPECT_EQ(header, "x_m,z_left_m,z_right_m");
+    std::ifstream in(dir + "/proc/report.json");
+    const nlohmann::json r = nlohmann::json::parse(in)["roughness"];
+    for (const char* side : {"left", "right"}) {
+      const std::string s = side;
+      EXPECT_GT(r["truth_iri_" + s + "_m_per_km"].get<double>(), 1.0);
+      EXPECT_LT(std::abs(r["iri_" + s + "_error_percent"].get<double>()), 5.0) << s;  // the target
+      EXPECT_LT(r["profile_" + s + "_rms_error_mm"].get<double>(), 1.0) << s;
+      EXPECT_GT(r["coverage_" + s].get<double>(), 0.99) << s;
+    }
+    // The stretch measured: the 1.4 m travelled and the 1.06 m the 70.6 deg field spans along
+    // the road from 0.75 m.
+    EXPECT_NEAR(r["x_last_m"].get<double>() - r["x_first_m"].get<double>(), 1.4 + 1.06, 0.08);
+  }
   // The vehicle alone: its streams and the truth, the same motion, no camera frames.
   const Outcome v = runCli("simulate " + path + " --out " + dir + "/vehicle --run survey --vehicle-only");
   ASSERT_EQ(v.code, 0) << v.output;

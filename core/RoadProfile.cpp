@@ -1,0 +1,259 @@
+#include "core/RoadProfile.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+
+#include "core/Error.hpp"
+
+namespace scanbench {
+
+bool RoadProfileOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!(sample_m > 0 && sample_m <= 0.1)) e = "sample_m must be in (0, 0.1]";
+  else if (!(band_half_width_m > 0 && band_half_width_m <= 0.2)) e = "band_half_width_m must be in (0, 0.2]";
+  else if (min_points < 1) e = "min_points must be >= 1";
+  else if (!(segment_m > 0)) e = "segment_m must be > 0";
+  else if (!iri.IsValid(&e)) e = "iri: " + e;
+  if (!e.empty() && error) *error = e;
+  return e.empty();
+}
+
+std::vector<double> segmentIri(const std::vector<double>& z, double dx, double segment_m, const IriOptions& options) {
+  std::vector<double> out;
+  const std::size_t per = static_cast<std::size_t>(std::lround(segment_m / dx));
+  for (std::size_t s = 0; per > 0 && s + per < z.size(); s += per)
+    out.push_back(internationalRoughnessIndex(std::vector<double>(z.begin() + s, z.begin() + s + per + 1), dx, options));
+  return out;
+}
+
+namespace {
+
+constexpr double kPathStep_m = 0.1;        ///< centre path vertex spacing
+constexpr double kPathSmoothing_m = 0.5;   ///< ... each the mean of the path within this
+
+/// Least-squares plane z = a + b x + c y through the map (about the centroid, for conditioning).
+Eigen::Vector3d fitPlane(const std::vector<MapPoint>& map) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : map) mean += p.position.cast<double>();
+  mean /= double(map.size());
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& p : map) {
+    const Eigen::Vector3d q = p.position.cast<double>() - mean;
+    const Eigen::Vector3d row(1.0, q.x(), q.y());
+    A += row * row.transpose();
+    b += row * q.z();
+  }
+  const Eigen::Vector3d k = A.ldlt().solve(b);  // about the centroid
+  return {mean.z() + k(0) - k(1) * mean.x() - k(2) * mean.y(), k(1), k(2)};
+}
+
+/// The rig's centre path on the plane as a polyline with arc length, extended 1 m straight at
+/// both ends so that ground seen before the first frame and after the last has a station.
+struct CentrePath {
+  std::vector<Eigen::Vector2d> xy;
+  std::vector<double> s;  ///< arc length at each vertex (0 at the first frame)
+
+  Eigen::Vector2d at(double station) const {
+    const auto it = std::upper_bound(s.begin(), s.end(), station);
+    const std::size_t k = std::clamp<std::size_t>(std::size_t(it - s.begin()), 1, s.size() - 1) - 1;
+    const double u = (station - s[k]) / (s[k + 1] - s[k]);
+    return xy[k] + u * (xy[k + 1] - xy[k]);
+  }
+  Eigen::Vector2d left(std::size_t segment) const {
+    const Eigen::Vector2d t = (xy[segment + 1] - xy[segment]).normalized();
+    return {-t.y(), t.x()};
+  }
+};
+
+double median(std::vector<float>& v) {
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + h, v.end());
+  double m = v[h];
+  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + h));
+  return m;
+}
+
+}  // namespace
+
+RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::vector<Trajectory>& camera_paths,
+                                 const std::vector<std::string>& camera_names, const RoadProfileOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("road profile: " + error);
+  if (camera_paths.empty() || camera_paths.size() != camera_names.size())
+    throw std::invalid_argument("road profile: one name per camera path");
+  if (map.size() < 3) throw InputError("road profile: the map has fewer than 3 points");
+  const std::size_t frames = camera_paths[0].size();
+  for (const auto& p : camera_paths)
+    if (p.size() != frames) throw InputError("road profile: the cameras' trajectories differ in length");
+
+  RoadProfiles out;
+  out.plane = fitPlane(map);
+  out.sample_m = options.sample_m;
+  const double a = out.plane(0), b = out.plane(1), c = out.plane(2);
+  auto residual = [&](const Eigen::Vector3f& p) { return p.z() - (a + b * p.x() + c * p.y()); };
+
+  // Centre path: the mean of the cameras' positions, smoothed over a metre of travel and
+  // resampled every 10 cm (a point a metre to the side of a path's kink would otherwise find no
+  // station, or two, as the segments' normals fan out at the kink).
+  std::vector<Eigen::Vector2d> raw_xy;
+  std::vector<double> raw_s;
+  double max_offset = 0.0;
+  for (std::size_t k = 0; k < frames; ++k) {
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    for (const auto& p : camera_paths) m += p[k].T.translation().head<2>();
+    m /= double(camera_paths.size());
+    for (const auto& p : camera_paths) max_offset = std::max(max_offset, (p[k].T.translation().head<2>() - m).norm());
+    if (raw_xy.empty() || (m - raw_xy.back()).norm() >= 1e-3) {
+      raw_s.push_back(raw_xy.empty() ? 0.0 : raw_s.back() + (m - raw_xy.back()).norm());
+      raw_xy.push_back(m);
+    }
+  }
+  if (raw_xy.size() < 2 || raw_s.back() < 2 * kPathStep_m)
+    throw InputError("road profile: the rig moved " + std::to_string(raw_s.back()) + " m, too little for a profile");
+  CentrePath path;
+  {
+    const int steps = int(std::ceil(raw_s.back() / kPathStep_m));
+    std::size_t lo = 0, hi = 0;
+    for (int j = 0; j <= steps; ++j) {
+      const double sj = std::min(raw_s.back(), j * kPathStep_m);
+      // A window symmetric about the vertex, narrowed at the ends (a one-sided mean would
+      // move the path's ends inwards).
+      const double half = std::min({kPathSmoothing_m, sj, raw_s.back() - sj});
+      while (raw_s[lo] < sj - half - 1e-12) ++lo;
+      while (hi + 1 < raw_s.size() && raw_s[hi + 1] <= sj + half + 1e-12) ++hi;
+      while (hi > lo && raw_s[hi] > sj + half + 1e-12) --hi;
+      Eigen::Vector2d m = Eigen::Vector2d::Zero();
+      for (std::size_t i = lo; i <= hi; ++i) m += raw_xy[i];
+      m /= double(hi - lo + 1);
+      if (!path.xy.empty() && (m - path.xy.back()).norm() < 1e-6) continue;
+      path.s.push_back(path.xy.empty() ? 0.0 : path.s.back() + (m - path.xy.back()).norm());
+      path.xy.push_back(m);
+    }
+    if (path.xy.size() < 2) throw InputError("road profile: the rig's path has no length");
+    const std::size_t n = path.xy.size();
+    const Eigen::Vector2d t0 = (path.xy[1] - path.xy[0]).normalized();
+    const Eigen::Vector2d t1 = (path.xy[n - 1] - path.xy[n - 2]).normalized();
+    path.xy.insert(path.xy.begin(), path.xy.front() - t0);
+    path.s.insert(path.s.begin(), -1.0);
+    path.xy.push_back(path.xy.back() + t1);
+    path.s.push_back(path.s.back() + 1.0);
+  }
+  const std::size_t segments = path.xy.size() - 1;
+  const double reach = max_offset + kPathSmoothing_m + options.band_half_width_m;
+
+  // Segments hashed into square cells, each under every cell its reach touches.
+  const double cell = 0.5;
+  auto key = [](long i, long j) { return (std::uint64_t(std::uint32_t(i)) << 32) | std::uint32_t(j); };
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> grid;
+  for (std::size_t k = 0; k < segments; ++k) {
+    const Eigen::Vector2d lo = path.xy[k].cwiseMin(path.xy[k + 1]).array() - reach;
+    const Eigen::Vector2d hi = path.xy[k].cwiseMax(path.xy[k + 1]).array() + reach;
+    for (long i = long(std::floor(lo.x() / cell)); i <= long(std::floor(hi.x() / cell)); ++i)
+      for (long j = long(std::floor(lo.y() / cell)); j <= long(std::floor(hi.y() / cell)); ++j)
+        grid[key(i, j)].push_back(std::uint32_t(k));
+  }
+  // A point's station and signed offset (left positive) from the nearest segment.
+  auto project = [&](const Eigen::Vector2d& q, double* s, double* d) {
+    const auto it = grid.find(key(long(std::floor(q.x() / cell)), long(std::floor(q.y() / cell))));
+    if (it == grid.end()) return false;
+    double best = std::numeric_limits<double>::infinity();
+    for (const std::uint32_t k : it->second) {
+      const Eigen::Vector2d e = path.xy[k + 1] - path.xy[k];
+      const double len = path.s[k + 1] - path.s[k];
+      const double u = std::clamp((q - path.xy[k]).dot(e) / (len * len), 0.0, 1.0);
+      const double dist = (q - path.xy[k] - u * e).norm();
+      if (dist < best) {
+        best = dist;
+        *s = path.s[k] + u * len;
+        *d = (q - path.xy[k]).dot(path.left(k));
+      }
+    }
+    return true;
+  };
+
+  // Each camera's wheel path: its mean offset from the centre path.
+  std::vector<double> lateral(camera_paths.size(), 0.0);
+  for (std::size_t cam = 0; cam < camera_paths.size(); ++cam) {
+    int counted = 0;
+    for (const auto& pose : camera_paths[cam]) {
+      double s = 0, d = 0;
+      if (project(pose.T.translation().head<2>(), &s, &d)) lateral[cam] += d, ++counted;
+    }
+    lateral[cam] /= std::max(1, counted);
+  }
+
+  // Every map point near a wheel path: its station and elevation above the plane.
+  struct Sample {
+    double s;
+    float z;
+  };
+  std::vector<std::vector<Sample>> near(camera_paths.size());
+  for (const auto& p : map) {
+    double s = 0, d = 0;
+    if (!project(p.position.head<2>().cast<double>(), &s, &d)) continue;
+    for (std::size_t cam = 0; cam < lateral.size(); ++cam)
+      if (std::abs(d - lateral[cam]) <= options.band_half_width_m)
+        near[cam].push_back({s, static_cast<float>(residual(p.position))});
+  }
+
+  // Stations: every sample_m over the span all wheel paths saw.
+  double s_lo = std::numeric_limits<double>::infinity(), s_hi = -s_lo;
+  for (const auto& v : near) {
+    if (v.empty()) throw InputError("road profile: no map point under a wheel path");
+    for (const auto& x : v) s_lo = std::min(s_lo, x.s), s_hi = std::max(s_hi, x.s);
+  }
+  const double dx = options.sample_m;
+  const long i0 = long(std::floor(s_lo / dx)), n = long(std::floor(s_hi / dx)) - i0 + 1;
+  std::vector<std::vector<double>> z(lateral.size(), std::vector<double>(n, std::nan("")));
+  for (std::size_t cam = 0; cam < lateral.size(); ++cam) {
+    std::vector<std::vector<float>> bins(n);
+    for (const auto& x : near[cam]) bins[std::min(n - 1, long(std::floor(x.s / dx)) - i0)].push_back(x.z);
+    for (long i = 0; i < n; ++i)
+      if (int(bins[i].size()) >= options.min_points) z[cam][i] = median(bins[i]);
+  }
+  // Keep the stations from the first every path measured to the last every path measured.
+  long first = 0, last = n - 1;
+  auto all_measured = [&](long i) {
+    for (const auto& v : z)
+      if (std::isnan(v[i])) return false;
+    return true;
+  };
+  while (first < n && !all_measured(first)) ++first;
+  while (last > first && !all_measured(last)) --last;
+  if (first >= last || (last - first) * dx < options.iri.smoothing_m + 2 * dx)
+    throw InputError("road profile: the wheel paths share too short a measured stretch");
+
+  out.station0_m = (i0 + first) * dx;
+  for (long i = first; i <= last; ++i) {
+    const Eigen::Vector2d xy = path.at((i0 + i) * dx);
+    out.centre_map.emplace_back(xy.x(), xy.y(), a + b * xy.x() + c * xy.y());
+  }
+  for (std::size_t cam = 0; cam < lateral.size(); ++cam) {
+    WheelPathProfile w;
+    w.camera = camera_names[cam];
+    w.lateral_m = lateral[cam];
+    w.z_m.assign(z[cam].begin() + first, z[cam].begin() + last + 1);
+    // Interpolate the stations with too few points between their measured neighbours.
+    std::size_t measured = 0;
+    for (std::size_t i = 0, prev = 0; i < w.z_m.size(); ++i) {
+      if (std::isnan(w.z_m[i])) continue;
+      ++measured;
+      for (std::size_t j = prev + 1; j < i; ++j)
+        w.z_m[j] = w.z_m[prev] + (w.z_m[i] - w.z_m[prev]) * double(j - prev) / double(i - prev);
+      prev = i;
+    }
+    w.coverage = double(measured) / double(w.z_m.size());
+    w.iri_m_per_km = internationalRoughnessIndex(w.z_m, dx, options.iri);
+    w.segment_iri_m_per_km = segmentIri(w.z_m, dx, options.segment_m, options.iri);
+    out.paths.push_back(std::move(w));
+  }
+  std::stable_sort(out.paths.begin(), out.paths.end(),
+                   [](const WheelPathProfile& l, const WheelPathProfile& r) { return l.lateral_m > r.lateral_m; });
+  return out;
+}
+
+}  // namespace scanbench
