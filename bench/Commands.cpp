@@ -21,6 +21,7 @@
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
 #include "core/Metrics.hpp"
+#include "core/RoadDistress.hpp"
 #include "core/RoadProfile.hpp"
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
@@ -162,33 +163,6 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                        "estimated camera pose in the map frame (" + std::string(prior ? "prior map" : "first cart pose") + ")");
   }
   writePly(map_path, r.map);
-  json frames = json::array();
-  for (const auto& f : r.frames) {
-    json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
-              {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
-              {"registration_ms", f.registration_ms}};
-    if (!f.ok) {
-      j["failure"] = f.failure;
-      std::cerr << "warning: " << dataset << ": frame " << f.index << " (t=" << formatTimestamp(f.t)
-                << "): registration failed: " << f.failure << "; pose taken from the motion prior\n";
-    }
-    frames.push_back(j);
-  }
-  if (prior) {
-    json dets = json::array();
-    for (const auto& d : r.detections)
-      dets.push_back({{"type", d.type}, {"x", d.position.x()}, {"y", d.position.y()},
-                      {"z", d.position.z()}, {"height_mm", d.height_m * 1e3},
-                      {"extent_m", {d.extent.x(), d.extent.y(), d.extent.z()}}, {"points", d.points}});
-    const ChangeDetectorStats& cs = r.change_stats;
-    writeJson(out + "/detections.json",
-              {{"frame", "map"},
-               {"detections", dets},
-               {"stats", {{"median_observations", cs.median_observations},
-                          {"min_observations_used", cs.min_observations_used},
-                          {"new_voxel_points", cs.new_voxel_points},
-                          {"changed_points", cs.changed_points}}}});
-  }
   json roughness;
   if (road) {
     std::vector<std::string> names;
@@ -201,6 +175,41 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     }
     roughness = roadProfilesJson(rp);
     writeRoadProfileCsv(out + "/road_profile.csv", rp);
+    RoadDistressStats ds;
+    o.result.detections = detectRoadDistress(r.map, rp.plane, RoadDistressOptions{}, &ds);
+    roughness["distress"] = {{"cells", ds.cells}, {"sunk_cells", ds.sunk_cells}, {"raised_cells", ds.raised_cells},
+                             {"residual_rms_mm", ds.residual_rms_m * 1e3}};
+  }
+  json frames = json::array();
+  for (const auto& f : r.frames) {
+    json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
+              {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
+              {"registration_ms", f.registration_ms}};
+    if (!f.ok) {
+      j["failure"] = f.failure;
+      std::cerr << "warning: " << dataset << ": frame " << f.index << " (t=" << formatTimestamp(f.t)
+                << "): registration failed: " << f.failure << "; pose taken from the motion prior\n";
+    }
+    frames.push_back(j);
+  }
+  if (prior || road) {
+    json dets = json::array();
+    for (const auto& d : r.detections) {
+      json j = {{"type", d.type}, {"x", d.position.x()}, {"y", d.position.y()},
+                {"z", d.position.z()}, {"height_mm", d.height_m * 1e3},
+                {"extent_m", {d.extent.x(), d.extent.y(), d.extent.z()}}, {"points", d.points}};
+      if (!d.kind.empty()) j["kind"] = d.kind;
+      if (d.area_m2 > 0) j["area_m2"] = d.area_m2;
+      dets.push_back(j);
+    }
+    const ChangeDetectorStats& cs = r.change_stats;
+    writeJson(out + "/detections.json",
+              {{"frame", "map"},
+               {"detections", dets},
+               {"stats", {{"median_observations", cs.median_observations},
+                          {"min_observations_used", cs.min_observations_used},
+                          {"new_voxel_points", cs.new_voxel_points},
+                          {"changed_points", cs.changed_points}}}});
   }
   json process = {{"dataset", dataset},
              {"frames", frames},
@@ -377,17 +386,24 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
   json truth_list = json::array(), detected_list = json::array();
   const std::string defects_path = truth_dataset + "/truth/defects.json";
   const json truth_json = fs::exists(defects_path) ? readJson(defects_path) : json{{"defects", json::array()}};
-  for (const auto& d : truth_json.at("defects"))
-    truth_defects.push_back({d.at("type").get<std::string>(),
-                             Eigen::Vector3d(d.at("x").get<double>(), d.at("y").get<double>(),
-                                             d.at("z").get<double>())});
+  for (const auto& d : truth_json.at("defects")) {
+    DefectPoint t{d.at("type").get<std::string>(),
+                  Eigen::Vector3d(d.at("x").get<double>(), d.at("y").get<double>(), d.at("z").get<double>())};
+    // Extended defects match over their footprint; heights signed (sunk negative).
+    if (d.contains("diameter_m")) t.radius_m = d["diameter_m"].get<double>() / 2;
+    else if (d.contains("length_m")) t.radius_m = d["length_m"].get<double>() / 2;
+    if (d.contains("depth_mm")) t.height_mm = -d["depth_mm"].get<double>();
+    else if (d.contains("height_mm")) t.height_mm = d["height_mm"].get<double>();
+    else if (d.contains("largest_stone_mm")) t.height_mm = d["largest_stone_mm"].get<double>();
+    truth_defects.push_back(t);
+  }
   const std::string det_path = dir + "/detections.json";
   json dets = fs::exists(det_path) ? readJson(det_path).at("detections") : json::array();
   for (auto& d : dets) {
     const Eigen::Vector3d p = m.T_truth_estimate_full * Eigen::Vector3d(d.at("x").get<double>(),
                                                                    d.at("y").get<double>(),
                                                                    d.at("z").get<double>());
-    detected.push_back({d.at("type").get<std::string>(), p});
+    detected.push_back({d.at("type").get<std::string>(), p, 0.0, d.at("height_mm").get<double>()});
   }
   const DefectMatch match = matchDefects(detected, truth_defects, tolerance_m);
   int observable = 0, observable_found = 0;
@@ -399,6 +415,8 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
               {"y", detected[i].position.y()}, {"z", detected[i].position.z()},
               {"height_mm", dets[i].at("height_mm")}, {"truth_id", t >= 0 ? json(truth_json["defects"][t]["id"]) : json(nullptr)}};
     if (t >= 0) j["error_m"] = (detected[i].position - truth_defects[t].position).norm();
+    if (match.fragment_of[i] >= 0) j["fragment_of"] = truth_json["defects"][match.fragment_of[i]]["id"];
+    if (dets[i].contains("kind")) j["kind"] = dets[i]["kind"];
     detected_list.push_back(j);
   }
   for (std::size_t t = 0; t < truth_defects.size(); ++t) {
@@ -410,10 +428,21 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
     }
     truth_list.push_back(j);
   }
+  json by_type = json::object();
+  auto number = [](double v) { return std::isnan(v) ? json(nullptr) : json(v); };
+  for (const TypeScore& ts : scoreDefectTypes(detected, truth_defects, match))
+    by_type[ts.type] = {{"truth", ts.truth}, {"detected", ts.detected}, {"found", ts.found}, {"typed", ts.typed},
+                        {"precision", ts.precision}, {"recall", ts.recall}, {"f1", ts.f1},
+                        {"found_recall", ts.found_recall},
+                        {"position_error_mean_m", number(ts.position_error_mean_m)},
+                        {"height_error_mean_mm", number(ts.height_error_mean_mm)},
+                        {"height_error_rms_mm", number(ts.height_error_rms_mm)}};
   report["defects"] = {{"precision", match.precision}, {"recall", match.recall}, {"f1", match.f1},
                        {"true_positives", match.true_positives},
                        {"false_positives", match.false_positives},
                        {"false_negatives", match.false_negatives},
+                       {"fragments", match.fragments},
+                       {"by_type", by_type},
                        {"match_tolerance_m", tolerance_m},
                        {"observable", observable},
                        {"recall_observable", observable > 0 ? double(observable_found) / observable : 1.0},
@@ -467,6 +496,12 @@ void printTable(const json& report) {
   row("defects.recall_observable", num(d["recall_observable"], 3) + " (" + std::to_string(d["observable"].get<int>()) +
                                        " seen by a camera)");
   row("defects.f1", num(d["f1"], 3));
+  if (d.contains("by_type"))
+    for (const auto& [type, ts] : d["by_type"].items())
+      row("defects." + type, "P " + num(ts["precision"], 2) + " R " + num(ts["recall"], 2) + " F1 " + num(ts["f1"], 2) +
+                                 " (" + std::to_string(ts["typed"].get<int>()) + " of " + std::to_string(ts["truth"].get<int>()) +
+                                 " typed, " + std::to_string(ts["found"].get<int>()) + " found, " +
+                                 std::to_string(ts["detected"].get<int>()) + " detected)");
   if (report.contains("roughness")) {
     const auto& r = report["roughness"];
     for (const char* s : {"left", "right"}) {
@@ -641,7 +676,10 @@ int commandRun(const RunArgs& args) {
   const ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
                                               d + "/survey_estimate", d + "/map.ply", "survey");
   const PointMap prior(survey.result.map);
-  processDataset(d + "/inspection", sc.pipeline, &prior, d, d + "/inspection_map.ply", "inspection",
+  // A road's distresses are in the survey too: they come from the inspection map itself.
+  PipelineOptions inspection = sc.pipeline;
+  inspection.detect_changes = sc.world_type != "road";
+  processDataset(d + "/inspection", inspection, &prior, d, d + "/inspection_map.ply", "inspection",
                  sc.world_type == "road" ? &sc.road_profile : nullptr);
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);

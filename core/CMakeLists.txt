@@ -14,6 +14,7 @@ add_library(scanbench_core
   PoseGraph.cpp
   Pose.cpp
   Registration.cpp
+  RoadDistress.cpp
   RoadProfile.cpp
   Roughness.cpp
   TumDataset.cpp

@@ -28,9 +28,11 @@ struct ChangeDetectorOptions {
 /// A change found by the detector, in map coordinates.
 struct Detection {
   std::string type;                   ///< defect type name (shared/DESIGN.md)
+  std::string kind;                   ///< subtype where the type has them (cracks)
   Eigen::Vector3d position;           ///< centroid of the changed points
   Eigen::Vector3d extent;             ///< axis-aligned size of the cluster
   double height_m = 0.0;              ///< largest distance of a changed point off the map
+  double area_m2 = 0.0;               ///< road distresses: the area sunk
   int points = 0;
 };
 

@@ -133,29 +133,79 @@ TrajectoryMetrics evaluateTrajectory(const Trajectory& estimate, const Trajector
 
 DefectMatch matchDefects(const std::vector<DefectPoint>& detected,
                          const std::vector<DefectPoint>& truth, double tolerance_m) {
-  std::vector<std::tuple<double, int, int>> candidates;
+  // Distance to a footprint: to its disc, horizontally, and in height.
+  auto outside = [](const DefectPoint& d, const DefectPoint& t) {
+    const Eigen::Vector3d e = d.position - t.position;
+    const double horizontal = std::max(0.0, e.head<2>().norm() - t.radius_m);
+    return std::hypot(horizontal, e.z());
+  };
+  std::vector<std::tuple<double, double, int, int>> candidates;
   for (int d = 0; d < int(detected.size()); ++d)
-    for (int t = 0; t < int(truth.size()); ++t) {
-      const double dist = (detected[d].position - truth[t].position).norm();
-      if (dist <= tolerance_m) candidates.emplace_back(dist, d, t);
-    }
+    for (int t = 0; t < int(truth.size()); ++t)
+      if (const double out = outside(detected[d], truth[t]); out <= tolerance_m)
+        candidates.emplace_back(out, (detected[d].position - truth[t].position).norm(), d, t);
   std::sort(candidates.begin(), candidates.end());
   DefectMatch m;
   m.detection_to_truth.assign(detected.size(), -1);
+  m.fragment_of.assign(detected.size(), -1);
   std::vector<char> truth_used(truth.size(), 0);
-  for (const auto& [dist, d, t] : candidates) {
+  for (const auto& [out, dist, d, t] : candidates) {
     if (m.detection_to_truth[d] >= 0 || truth_used[t]) continue;
     m.detection_to_truth[d] = t;
     truth_used[t] = 1;
     ++m.true_positives;
   }
-  m.false_positives = int(detected.size()) - m.true_positives;
+  for (const auto& [out, dist, d, t] : candidates)
+    if (m.detection_to_truth[d] < 0 && m.fragment_of[d] < 0 && truth_used[t] && truth[t].radius_m > 0) {
+      m.fragment_of[d] = t;
+      ++m.fragments;
+    }
+  const int counted = int(detected.size()) - m.fragments;
+  m.false_positives = counted - m.true_positives;
   m.false_negatives = int(truth.size()) - m.true_positives;
-  m.precision = detected.empty() ? (truth.empty() ? 1.0 : 0.0)
-                                 : double(m.true_positives) / detected.size();
+  m.precision = counted == 0 ? (truth.empty() ? 1.0 : 0.0) : double(m.true_positives) / counted;
   m.recall = truth.empty() ? 1.0 : double(m.true_positives) / truth.size();
   m.f1 = m.precision + m.recall > 0 ? 2 * m.precision * m.recall / (m.precision + m.recall) : 0;
   return m;
+}
+
+std::vector<TypeScore> scoreDefectTypes(const std::vector<DefectPoint>& detected,
+                                        const std::vector<DefectPoint>& truth, const DefectMatch& match) {
+  std::vector<TypeScore> scores;
+  auto of = [&](const std::string& type) -> TypeScore& {
+    for (auto& s : scores)
+      if (s.type == type) return s;
+    scores.push_back({});
+    scores.back().type = type;
+    return scores.back();
+  };
+  for (const auto& t : truth) ++of(t.type).truth;
+  for (std::size_t d = 0; d < detected.size(); ++d)
+    if (match.fragment_of.empty() || match.fragment_of[d] < 0) ++of(detected[d].type).detected;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (auto& s : scores) {
+    double position = 0, height = 0, height_sq = 0;
+    int heights = 0;
+    for (std::size_t d = 0; d < detected.size(); ++d) {
+      const int t = match.detection_to_truth[d];
+      if (t < 0 || truth[t].type != s.type) continue;
+      ++s.found;
+      s.typed += detected[d].type == s.type;
+      position += (detected[d].position - truth[t].position).norm();
+      if (!std::isnan(truth[t].height_mm) && !std::isnan(detected[d].height_mm)) {
+        const double e = detected[d].height_mm - truth[t].height_mm;
+        height += e, height_sq += e * e, ++heights;
+      }
+    }
+    s.precision = s.detected > 0 ? double(s.typed) / s.detected : (s.truth == 0 ? 1.0 : 0.0);
+    s.recall = s.truth > 0 ? double(s.typed) / s.truth : 1.0;
+    s.found_recall = s.truth > 0 ? double(s.found) / s.truth : 1.0;
+    s.f1 = s.precision + s.recall > 0 ? 2 * s.precision * s.recall / (s.precision + s.recall) : 0.0;
+    s.position_error_mean_m = s.found > 0 ? position / s.found : nan;
+    s.height_error_mean_mm = heights > 0 ? height / heights : nan;
+    s.height_error_rms_mm = heights > 0 ? std::sqrt(height_sq / heights) : nan;
+  }
+  return scores;
 }
 
 }  // namespace scanbench

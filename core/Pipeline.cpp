@@ -270,7 +270,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     }
   }
   result.map = map.points();
-  if (prior) result.detections = detectChanges(result.map, *prior, options.change, &result.change_stats);
+  if (prior && options.detect_changes) result.detections = detectChanges(result.map, *prior, options.change, &result.change_stats);
   return result;
 }
 

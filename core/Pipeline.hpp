@@ -59,6 +59,7 @@ struct PipelineOptions {
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;
+  bool detect_changes = true;    ///< with a prior map: compare the run with it (else localise only)
   bool IsValid(std::string* error) const;
 };
 

@@ -456,7 +456,9 @@ World buildRoadWorldTile(const RoadWorldOptions& o, double x0, double x1, bool p
     const auto& lines = crack_lines[c];
     const Eigen::Vector2d mid = o.cracks[c].type == "alligator" ? Eigen::Vector2d(o.cracks[c].x_m, o.cracks[c].y_m)
                                                                  : lines[lines.size() / 2].a;
-    add_defect("crack", o.cracks[c].type, {mid.x(), mid.y(), surface_at(mid.x(), mid.y()) - o.cracks[c].depth_mm * 1e-3},
+    // A network's centre need not lie on one of its cracks: its position is on the surface.
+    const double z = surface_at(mid.x(), mid.y()) - (o.cracks[c].type == "alligator" ? 0.0 : o.cracks[c].depth_mm * 1e-3);
+    add_defect("crack", o.cracks[c].type, {mid.x(), mid.y(), z},
                -o.cracks[c].depth_mm, o.cracks[c].length_m);
     world.defects.back().width_mm = o.cracks[c].width_mm;
   }

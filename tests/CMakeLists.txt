@@ -15,6 +15,7 @@ add_executable(scanbench_tests
   RoadTrailerTest.cpp
   RegistrationTest.cpp
   RoadWorldTest.cpp
+  RoadDistressTest.cpp
   RoadProfileTest.cpp
   RoughnessTest.cpp
   ScenarioTest.cpp

@@ -108,5 +108,44 @@ TEST(Metrics, MatchDefectsOneToOneWithinTolerance) {
   EXPECT_EQ(m.detection_to_truth[1], -1);
 }
 
+TEST(Metrics, ExtendedDefectsMatchOverTheirFootprintAndScoreByType) {
+  // A 2 m crack (footprint radius 1 m), a pothole 0.4 m across, a spike.
+  std::vector<DefectPoint> truth = {{"crack", {10, 0, 0}, 1.0, -20}, {"pothole", {20, 1, 0}, 0.2, -50},
+                                    {"raised_spike", {30, 0, 0}, 0.0, 15}};
+  const std::vector<DefectPoint> detected = {
+      {"crack", {9.4, 0.02, 0}, 0.0, -12},     // a piece of the crack, 0.6 m from its middle
+      {"crack", {10.7, 0.0, 0}, 0.0, -18},     // another: a fragment, neither true nor false
+      {"crack", {20.1, 1.0, 0}, 0.0, -44},     // the pothole, mistyped
+      {"raised_spike", {30.2, 0, 0}, 0.0, 14}, // 0.2 m off a point defect: false
+  };
+  const DefectMatch m = matchDefects(detected, truth, 0.05);
+  EXPECT_EQ(m.true_positives, 2);
+  EXPECT_EQ(m.fragments, 1);
+  EXPECT_EQ(m.false_positives, 1);
+  EXPECT_EQ(m.false_negatives, 1);
+  EXPECT_EQ(m.detection_to_truth[0], 0);  // the nearer piece is the match ...
+  EXPECT_EQ(m.fragment_of[1], 0);         // ... the other a fragment of it
+  EXPECT_EQ(m.detection_to_truth[2], 1);
+  EXPECT_EQ(m.detection_to_truth[3], -1);
+  EXPECT_DOUBLE_EQ(m.precision, 2.0 / 3.0);
+  const std::vector<TypeScore> scores = scoreDefectTypes(detected, truth, m);
+  ASSERT_EQ(scores.size(), 3u);
+  EXPECT_EQ(scores[0].type, "crack");
+  EXPECT_EQ(scores[0].detected, 2);  // the fragment not counted
+  EXPECT_EQ(scores[0].typed, 1);
+  EXPECT_DOUBLE_EQ(scores[0].precision, 0.5);  // one of its two detections was the pothole
+  EXPECT_DOUBLE_EQ(scores[0].recall, 1.0);
+  EXPECT_NEAR(scores[0].height_error_mean_mm, 8.0, 1e-12);
+  EXPECT_EQ(scores[1].type, "pothole");
+  EXPECT_EQ(scores[1].found, 1);
+  EXPECT_EQ(scores[1].typed, 0);
+  EXPECT_DOUBLE_EQ(scores[1].found_recall, 1.0);
+  EXPECT_DOUBLE_EQ(scores[1].recall, 0.0);
+  EXPECT_EQ(scores[2].type, "raised_spike");
+  EXPECT_DOUBLE_EQ(scores[2].recall, 0.0);
+  EXPECT_DOUBLE_EQ(scores[2].precision, 0.0);
+  EXPECT_TRUE(std::isnan(scores[2].position_error_mean_m));
+}
+
 }  // namespace
 }  // namespace scanbench
