@@ -203,13 +203,19 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
       dets.push_back(j);
     }
     const ChangeDetectorStats& cs = r.change_stats;
-    writeJson(out + "/detections.json",
-              {{"frame", "map"},
-               {"detections", dets},
-               {"stats", {{"median_observations", cs.median_observations},
-                          {"min_observations_used", cs.min_observations_used},
-                          {"new_voxel_points", cs.new_voxel_points},
-                          {"changed_points", cs.changed_points}}}});
+    const LodChangeStats& ms = r.lod_stats;
+    json stats;
+    if (road) stats = roughness["distress"];
+    else if (options.change_method == "ours")
+      stats = {{"method", "ours"}, {"compared_new", ms.compared_new}, {"compared_map", ms.compared_map},
+               {"noise_mm", ms.noise_m * 1e3}, {"distance_spread_mm", ms.distance_spread_m * 1e3},
+               {"median_lod_mm", ms.median_lod_m * 1e3}, {"raised_points", ms.raised_points},
+               {"missing_points", ms.missing_points}};
+    else
+      stats = {{"method", "thesis"}, {"median_observations", cs.median_observations},
+               {"min_observations_used", cs.min_observations_used}, {"new_voxel_points", cs.new_voxel_points},
+               {"changed_points", cs.changed_points}};
+    writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}, {"stats", stats}});
   }
   json process = {{"dataset", dataset},
              {"frames", frames},
@@ -550,6 +556,7 @@ int commandProcess(const ProcessArgs& args) {
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
   options.use_odometry = !args.no_odometry;
+  options.change_method = args.inspection;
   const RoadProfileOptions road;
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
                                          out.path() + "/map.ply", "", args.road_profile ? &road : nullptr);

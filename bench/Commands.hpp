@@ -27,6 +27,7 @@ struct ProcessArgs {
   int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
+  std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
 };
 struct ScoreArgs {
   std::string dir;

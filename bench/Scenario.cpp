@@ -662,8 +662,12 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.mapping_global = r.choice("mapping.global", "chain", {"chain", "posegraph"});
   sc.pipeline.pose_graph = sc.mapping_global == "posegraph";
   sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 32);
-  sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis"});
+  sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis", "ours"});
   PipelineOptions& p = sc.pipeline;
+  p.change_method = sc.inspection_method;
+  p.lod.registration_sigma_m =
+      r.number("inspection.registration_sigma_mm", p.lod.registration_sigma_m * 1e3, 0.0, 50.0) * 1e-3;
+  p.lod.min_change_m = r.number("inspection.min_lod_mm", p.lod.min_change_m * 1e3, 0.0, 100.0) * 1e-3;
   p.map_voxel_m = r.number("mapping.voxel_mm", 5.0, 1.0, 50.0) * 1e-3;
   p.change.octree_resolution_m = r.number("inspection.octree_resolution_mm", 10.0, 2.0, 100.0) * 1e-3;
   p.change.min_distance_m = r.number("inspection.min_change_mm", 6.0, 1.0, 100.0) * 1e-3;

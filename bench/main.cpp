@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   c_proc->add_option("--posegraph-span", proc.posegraph_span, "pose graph: skip edges to 2 .. N frames back")
       ->check(CLI::Range(1, 32));
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
+  c_proc->add_option("--inspection", proc.inspection, "change detection against the prior map")
+      ->check(CLI::IsMember({"thesis", "ours"}));
   c_proc->add_flag("--road-profile", proc.road_profile,
                    "road: the wheel-path profiles under the down-looking cameras (road_profile.csv) and their IRI");
 

@@ -13,8 +13,12 @@ namespace scanbench {
 
 bool PipelineOptions::IsValid(std::string* error) const {
   if (!odometry.IsValid(error) || !localisation.IsValid(error) || !change.IsValid(error) ||
-      !peer.IsValid(error) || !graph.IsValid(error))
+      !lod.IsValid(error) || !peer.IsValid(error) || !graph.IsValid(error))
     return false;
+  if (change_method != "thesis" && change_method != "ours") {
+    if (error) *error = "change_method must be thesis or ours";
+    return false;
+  }
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
       !(initial_search_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
@@ -270,7 +274,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     }
   }
   result.map = map.points();
-  if (prior && options.detect_changes) result.detections = detectChanges(result.map, *prior, options.change, &result.change_stats);
+  if (prior && options.detect_changes)
+    result.detections = options.change_method == "ours"
+                            ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats)
+                            : detectChanges(result.map, *prior, options.change, &result.change_stats);
   return result;
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/ChangeDetector.hpp"
+#include "core/LodChangeDetector.hpp"
 #include "core/FrameSource.hpp"
 #include "core/PeerRegistration.hpp"
 #include "core/PointMap.hpp"
@@ -58,7 +59,9 @@ struct PipelineOptions {
   double odometry_sigma_floor_m = 5e-4;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
-  ChangeDetectorOptions change;
+  ChangeDetectorOptions change;  ///< `thesis`: octree cells the map lacks
+  LodChangeOptions lod;              ///< `ours`: distances beyond the level of detection
+  std::string change_method = "thesis";  ///< thesis | ours
   bool detect_changes = true;    ///< with a prior map: compare the run with it (else localise only)
   bool IsValid(std::string* error) const;
 };
@@ -81,7 +84,8 @@ struct RunResult {
   std::vector<FrameRegistration> frames;
   std::vector<MapPoint> map;                 ///< the run's voxel map
   std::vector<Detection> detections;         ///< changes against the prior (if any)
-  ChangeDetectorStats change_stats;
+  ChangeDetectorStats change_stats;          ///< thesis change detection
+  LodChangeStats lod_stats;                      ///< ours
   int failed_frames = 0;
   PoseGraphSummary graph;                    ///< pose graph only
   int skip_edges = 0;                        ///< pose graph: skip registrations used

@@ -41,6 +41,9 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
       const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
       Sum& s = voxels_[voxelKey(p, inv)];
       s.position += p;
+      const Eigen::Vector3f q = (p - (p * inv).array().floor().matrix() * voxel_m_).cast<float>();
+      s.moments[0] += q.x() * q.x(), s.moments[1] += q.x() * q.y(), s.moments[2] += q.x() * q.z();
+      s.moments[3] += q.y() * q.y(), s.moments[4] += q.y() * q.z(), s.moments[5] += q.z() * q.z();
       s.normal += T_map_cam.linear() * cloud.normals[i].cast<double>();
       if (!cloud.bgr.empty()) {
         const cv::Vec3b c = cloud.bgr.at<cv::Vec3b>(v, u);
@@ -69,6 +72,16 @@ std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) c
     for (int k = 0; k < 3; ++k)
       p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
     p.observations = s->count;
+    {
+      const Eigen::Vector3d mean = s->position / s->count;
+      const Eigen::Vector3d m = mean - (mean / voxel_m_).array().floor().matrix() * voxel_m_;
+      const auto& k = s->moments;
+      Eigen::Matrix3d C;
+      C << k[0], k[1], k[2], k[1], k[3], k[4], k[2], k[4], k[5];
+      C = C / s->count - m * m.transpose();
+      const Eigen::Vector3d n = p.normal.cast<double>();
+      p.spread_m = float(std::sqrt(std::max(0.0, n.dot(C * n))));
+    }
     out.push_back(p);
   }
   return out;
@@ -121,6 +134,18 @@ bool PointMap::nearest(const Eigen::Vector3d& query, double max_distance_m, std:
   return true;
 }
 
+void PointMap::within(const Eigen::Vector3d& query, double radius_m, std::vector<std::size_t>* out) const {
+  out->clear();
+  if (points_.empty()) return;
+  const float q[3] = {float(query.x()), float(query.y()), float(query.z())};
+  std::vector<std::pair<std::size_t, float>> found;
+  nanoflann::SearchParams params;
+  params.sorted = false;
+  index_->tree.radiusSearch(q, float(radius_m * radius_m), found, params);
+  out->reserve(found.size());
+  for (const auto& f : found) out->push_back(f.first);
+}
+
 void writePly(const std::string& path, const std::vector<MapPoint>& points) {
   AtomicOfstream file(path, true);
   auto& out = file.stream();
@@ -128,15 +153,20 @@ void writePly(const std::string& path, const std::vector<MapPoint>& points) {
       << "element vertex " << points.size() << "\n"
       << "property float x\nproperty float y\nproperty float z\n"
       << "property float nx\nproperty float ny\nproperty float nz\n"
-      << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+      << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+      << "property uint observations\nproperty float spread\nend_header\n";
   std::vector<char> buf;
-  buf.reserve(points.size() * 27);
+  buf.reserve(points.size() * 35);
   for (const auto& p : points) {
     const float f[6] = {p.position.x(), p.position.y(), p.position.z(),
                         p.normal.x(),   p.normal.y(),   p.normal.z()};
     const char* fb = reinterpret_cast<const char*>(f);
     buf.insert(buf.end(), fb, fb + sizeof f);
     buf.insert(buf.end(), p.rgb.begin(), p.rgb.end());
+    const char* ob = reinterpret_cast<const char*>(&p.observations);
+    buf.insert(buf.end(), ob, ob + 4);
+    const char* sb = reinterpret_cast<const char*>(&p.spread_m);
+    buf.insert(buf.end(), sb, sb + 4);
   }
   out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   file.commit();
@@ -225,6 +255,7 @@ std::vector<MapPoint> readPly(const std::string& path) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(path + ": PLY vertices lack x, y, z");
   const int inx = find("nx"), iny = find("ny"), inz = find("nz");
   const int ir = find("red"), ig = find("green"), ib = find("blue");
+  const int iobs = find("observations"), ispread = find("spread");
   std::vector<MapPoint> points(vertex_count);
   std::vector<double> values(props.size());
   if (format == "binary_little_endian") {
@@ -247,7 +278,8 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
       if (ir >= 0 && ig >= 0 && ib >= 0)
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = 1;
+      p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
+      if (ispread >= 0) p.spread_m = float(values[ispread]);
     }
   } else if (format == "ascii") {
     for (std::size_t n = 0; n < vertex_count; ++n) {
@@ -259,7 +291,8 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
       if (ir >= 0 && ig >= 0 && ib >= 0)
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = 1;
+      p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
+      if (ispread >= 0) p.spread_m = float(values[ispread]);
     }
   } else {
     throw InputError(path + ": unsupported PLY format '" + format + "'");

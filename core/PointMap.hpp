@@ -19,6 +19,7 @@ struct MapPoint {
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();
   std::array<std::uint8_t, 3> rgb{{0, 0, 0}};
   std::uint32_t observations = 0;  ///< points averaged into this one
+  float spread_m = 0.0f;           ///< std of those points along the normal (0: unknown)
 };
 
 /// Averages registered points into voxels (position, normal, color, count).
@@ -37,6 +38,9 @@ class VoxelAccumulator {
     Eigen::Vector3d position = Eigen::Vector3d::Zero();
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     Eigen::Vector3d rgb = Eigen::Vector3d::Zero();
+    /// Second moments of the positions about the voxel's corner (xx xy xz yy yz zz), for the
+    /// spread along the final normal.
+    std::array<float, 6> moments{};
     std::uint32_t count = 0;
   };
   double voxel_m_;
@@ -54,6 +58,9 @@ class PointMap {
   /// Nearest map point within `max_distance_m`; false if none.
   bool nearest(const Eigen::Vector3d& query, double max_distance_m, std::size_t* index,
                double* squared_distance) const;
+  /// Indices of the map points within `radius_m` of `query`, appended to `out` (cleared first)
+  /// in the tree's own order (the same for the same map and query).
+  void within(const Eigen::Vector3d& query, double radius_m, std::vector<std::size_t>* out) const;
   std::size_t size() const { return points_.size(); }
   Eigen::Vector3d point(std::size_t i) const { return points_[i].position.cast<double>(); }
   Eigen::Vector3d normal(std::size_t i) const { return points_[i].normal.cast<double>(); }
@@ -65,10 +72,11 @@ class PointMap {
   std::unique_ptr<Index> index_;
 };
 
-/// Binary little-endian PLY: x y z nx ny nz (float), red green blue (uchar), written atomically.
+/// Binary little-endian PLY: x y z nx ny nz (float), red green blue (uchar), observations
+/// (uint) and spread (float, metres: scalar fields in CloudCompare), written atomically.
 void writePly(const std::string& path, const std::vector<MapPoint>& points);
-/// Reads a PLY with at least x y z (float or double, binary or ASCII); normals and colors when
-/// present. Throws InputError naming the file on malformed input.
+/// Reads a PLY with at least x y z (float or double, binary or ASCII); normals, colors,
+/// observations and spread when present. Throws InputError naming the file on malformed input.
 std::vector<MapPoint> readPly(const std::string& path);
 
 }  // namespace scanbench

@@ -414,11 +414,12 @@ World buildRailWorldTile(const RailWorldOptions& o, double x0, double x1) {
             const Eigen::Isometry3d at = seat.frame(j + bolt_x[b] * kIn, outer, (z0 + z1) / 2);
             if (!missing) {
               addHexAlongY(part, at, field ? 1.5 * kIn : 1.25 * kIn, field ? 0.016 : 0.022, kJointBar);
-            } else if (field) {  // one truth entry per bolt, at its head's place
+            } else if (field) {  // one truth entry per bolt: its axis in the web, head to nut
               TrueDefect d;
               d.id = static_cast<int>(world.defects.size());
               d.type = "missing_bolt";
-              d.position = at.translation();
+              d.position = seat.frame(j + bolt_x[b] * kIn, 0.0, (z0 + z1) / 2).translation();
+              d.size_m = 2 * std::abs(outer) + 0.016 + 0.022;
               d.rail = r;
               world.defects.push_back(d);
             }

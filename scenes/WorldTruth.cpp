@@ -41,6 +41,8 @@ void writeWorldTruth(const World& world, const std::string& dir,
     } else if (d.type == "patch") {
       j["height_mm"] = d.height_mm;
       j["length_m"] = d.size_m;
+    } else if (d.type == "missing_bolt") {
+      j["length_m"] = d.size_m;  // head to nut
     } else if (d.type == "gauge_widening") {
       j["widening_mm"] = d.height_mm;
       j["length_m"] = d.size_m;

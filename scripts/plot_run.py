@@ -28,10 +28,14 @@ def quat_to_matrix(q):
 
 
 def read_ply_xyz_rgb(path, every=3):
-    """Binary little-endian PLY as written by scanbench: x y z nx ny nz (float) r g b (uchar)."""
+    """Binary little-endian PLY as written by scanbench: x y z nx ny nz (float) r g b (uchar)
+    [observations (uint) spread (float)]."""
     data = Path(path).read_bytes()
     end = data.index(b"end_header\n") + len(b"end_header\n")
-    dtype = np.dtype([("p", "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)])
+    fields = [("p", "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)]
+    if b"property uint observations" in data[:end]:
+        fields += [("obs", "<u4"), ("spread", "<f4")]
+    dtype = np.dtype(fields)
     v = np.frombuffer(data[end:], dtype=dtype)[::every]
     return v["p"].astype(float), v["c"]
 

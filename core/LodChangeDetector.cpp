@@ -1,0 +1,269 @@
+#include "core/LodChangeDetector.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace scanbench {
+
+bool LodChangeOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!(max_distance_m > 0 && registration_sigma_m >= 0 && confidence_z > 0 && min_change_m >= 0))
+    e = "max_distance_m and confidence_z must be > 0, registration_sigma_m and min_change_m >= 0";
+  else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1)) e = "min_observation_fraction must be in [0, 1]";
+  else if (!(coverage_cell_m > 0 && coverage_margin_cells >= 0)) e = "coverage cell must be > 0, margin >= 0";
+  else if (!(min_missing_height_m >= 0 && displacement_link_m >= 0 && top_surface_radius_m > 0 && top_surface_tolerance_m >= 0))
+    e = "missing height, displacement link and top surface limits out of range";
+  else if (!(cluster_link_m > 0 && min_cluster_points >= 1 && spike_max_extent_m > 0)) e = "cluster link, size and spike extent must be > 0";
+  if (!e.empty() && error) *error = e;
+  return e.empty();
+}
+
+namespace {
+
+std::uint32_t minObservations(const std::vector<MapPoint>& points, const LodChangeOptions& o) {
+  std::vector<std::uint32_t> counts;
+  counts.reserve(points.size());
+  for (const auto& m : points) counts.push_back(m.observations);
+  if (counts.empty()) return o.min_observations;
+  std::nth_element(counts.begin(), counts.begin() + counts.size() / 2, counts.end());
+  return std::max(o.min_observations, std::uint32_t(std::lround(o.min_observation_fraction * counts[counts.size() / 2])));
+}
+
+/// The (x, y) cells a cloud covers, with the margin test of the thesis detector.
+class Coverage {
+ public:
+  Coverage(const std::vector<MapPoint>& points, double cell, int margin) : inv_(1.0 / cell), margin_(margin) {
+    for (const auto& m : points) cells_.insert(key(std::floor(m.position.x() * inv_), std::floor(m.position.y() * inv_)));
+  }
+  bool covers(const Eigen::Vector3d& p) const {
+    const double x = std::floor(p.x() * inv_), y = std::floor(p.y() * inv_);
+    for (int dx = -margin_; dx <= margin_; ++dx)
+      for (int dy = -margin_; dy <= margin_; ++dy)
+        if (!cells_.count(key(x + dx, y + dy))) return false;
+    return true;
+  }
+
+ private:
+  static std::uint64_t key(double x, double y) {
+    return (std::uint64_t(std::uint32_t(std::int32_t(x))) << 32) | std::uint32_t(std::int32_t(y));
+  }
+  double inv_;
+  int margin_;
+  std::unordered_set<std::uint64_t> cells_;
+};
+
+/// Distance of each `from` point to the surface of `to`: signed along the nearest point's normal
+/// (outside positive) and no longer than the distance to that point (at edges the tangent
+/// plane is a poor model); NaN where `to` has no point within max_distance or does not cover.
+struct Distances {
+  std::vector<double> d;          ///< per `from` point
+  std::vector<double> inv_n;      ///< 1/n_from + 1/n_to, per `from` point
+  std::vector<float> spread_from, spread_to;   ///< the two voxels' own spreads (0: unknown)
+  std::vector<std::uint32_t> n_from, n_to;
+};
+Distances distancesTo(const std::vector<MapPoint>& from, std::uint32_t min_from, const PointMap& to,
+                      const Coverage& to_coverage, double max_distance) {
+  Distances out;
+  out.d.assign(from.size(), std::nan(""));
+  out.inv_n.assign(from.size(), 0.0);
+  out.spread_from.assign(from.size(), 0.f);
+  out.spread_to.assign(from.size(), 0.f);
+  out.n_from.assign(from.size(), 1);
+  out.n_to.assign(from.size(), 1);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, from.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      if (from[i].observations < min_from) continue;
+      const Eigen::Vector3d p = from[i].position.cast<double>();
+      std::size_t q;
+      double d2;
+      if (!to.nearest(p, max_distance, &q, &d2) || !to_coverage.covers(p)) continue;
+      const double along = to.normal(q).dot(p - to.point(q));
+      out.d[i] = std::copysign(std::min(std::sqrt(d2), std::abs(along)), along);
+      const MapPoint& t = to.points()[q];
+      out.inv_n[i] = 1.0 / from[i].observations + 1.0 / std::max<std::uint32_t>(1, t.observations);
+      out.spread_from[i] = from[i].spread_m, out.spread_to[i] = t.spread_m;
+      out.n_from[i] = std::max<std::uint32_t>(1, from[i].observations), out.n_to[i] = std::max<std::uint32_t>(1, t.observations);
+    }
+  });
+  return out;
+}
+
+struct DisjointSets {
+  std::vector<int> parent;
+  explicit DisjointSets(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int find(int i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  }
+  void unite(int a, int b) {
+    a = find(a), b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+/// Single-linkage clusters of points (a hash grid of the link size, 27 neighbouring cells).
+std::vector<std::vector<int>> clusters(const std::vector<Eigen::Vector3d>& p, double link) {
+  const int n = int(p.size());
+  DisjointSets sets(n);
+  const double inv = 1.0 / link;
+  auto key = [&](const Eigen::Vector3d& x, int dx, int dy, int dz) {
+    auto k = [&](double v, int o) { return std::uint64_t(std::int64_t(std::floor(v * inv)) + o + (1 << 20)) & 0x1FFFFF; };
+    return (k(x.x(), dx) << 42) | (k(x.y(), dy) << 21) | k(x.z(), dz);
+  };
+  std::unordered_map<std::uint64_t, std::vector<int>> grid;
+  for (int i = 0; i < n; ++i) grid[key(p[i], 0, 0, 0)].push_back(i);
+  for (int i = 0; i < n; ++i)
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = grid.find(key(p[i], dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (int j : it->second)
+            if (j > i && (p[i] - p[j]).squaredNorm() <= link * link) sets.unite(i, j);
+        }
+  std::vector<std::vector<int>> out;
+  std::vector<int> of(n, -1);
+  for (int i = 0; i < n; ++i) {
+    const int root = sets.find(i);
+    if (of[root] < 0) of[root] = int(out.size()), out.emplace_back();
+    out[of[root]].push_back(i);
+  }
+  return out;
+}
+
+double robustSpread(std::vector<double> v) {  // 1.4826 x median absolute value
+  if (v.empty()) return 0.0;
+  for (double& x : v) x = std::abs(x);
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return 1.4826 * v[v.size() / 2];
+}
+
+}  // namespace
+
+std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, const PointMap& prior,
+                                        const LodChangeOptions& o, LodChangeStats* stats) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument("change detection: " + error);
+  LodChangeStats st;
+  std::vector<Detection> detections;
+  if (new_run.empty() || prior.size() == 0) {
+    if (stats) *stats = st;
+    return detections;
+  }
+  const std::uint32_t min_new = minObservations(new_run, o), min_map = minObservations(prior.points(), o);
+  const PointMap fresh(new_run);
+  const Coverage map_coverage(prior.points(), o.coverage_cell_m, o.coverage_margin_cells);
+  const Coverage new_coverage(new_run, o.coverage_cell_m, o.coverage_margin_cells);
+  const Distances added = distancesTo(new_run, min_new, prior, map_coverage, o.max_distance_m);
+  const Distances gone = distancesTo(prior.points(), min_map, fresh, new_coverage, o.max_distance_m);
+
+  // One measurement's noise from the run itself: the spread of the distances over both
+  // directions is s0 sqrt(mean(1/n_new + 1/n_map)).
+  {
+    std::vector<double> all;
+    double inv_sum = 0;
+    for (const Distances* ds : {&added, &gone})
+      for (std::size_t i = 0; i < ds->d.size(); ++i)
+        if (!std::isnan(ds->d[i])) all.push_back(ds->d[i]), inv_sum += ds->inv_n[i];
+    st.compared_new = std::count_if(added.d.begin(), added.d.end(), [](double v) { return !std::isnan(v); });
+    st.compared_map = all.size() - st.compared_new;
+    st.distance_spread_m = robustSpread(all);
+    st.noise_m = all.empty() ? 0.0 : st.distance_spread_m / std::sqrt(inv_sum / double(all.size()));
+  }
+  // Each voxel's own spread where it has one (flying pixels at an edge widen it), never less
+  // than half the calibrated noise; Lague et al. 2013, eq. 1.
+  auto lod = [&](const Distances& ds, std::size_t i) {
+    auto sigma = [&](float spread, std::uint32_t n) {
+      return std::max(n >= 2 && spread > 0 ? double(spread) : st.noise_m, 0.5 * st.noise_m);
+    };
+    const double a = sigma(ds.spread_from[i], ds.n_from[i]), b = sigma(ds.spread_to[i], ds.n_to[i]);
+    return std::max(o.min_change_m,
+                    o.confidence_z * (std::sqrt(a * a / ds.n_from[i] + b * b / ds.n_to[i]) + o.registration_sigma_m));
+  };
+  {
+    std::vector<double> lods;
+    for (std::size_t i = 0; i < added.d.size(); ++i)
+      if (!std::isnan(added.d[i])) lods.push_back(lod(added, i));
+    if (!lods.empty()) {
+      std::nth_element(lods.begin(), lods.begin() + lods.size() / 2, lods.end());
+      st.median_lod_m = lods[lods.size() / 2];
+    }
+  }
+
+  // Beyond the LoD, outside the other surface: material added (new run) or gone (map).
+  for (int sign : {+1, -1}) {
+    const Distances& ds = sign > 0 ? added : gone;
+    const std::vector<MapPoint>& pts = sign > 0 ? new_run : prior.points();
+    std::vector<Eigen::Vector3d> p;
+    std::vector<int> index;
+    for (std::size_t i = 0; i < ds.d.size(); ++i)
+      if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i)) p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
+    (sign > 0 ? st.raised_points : st.missing_points) = p.size();
+    for (const auto& members : clusters(p, o.cluster_link_m)) {
+      if (int(members.size()) < o.min_cluster_points) continue;
+      Detection d;
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo, sum = Eigen::Vector3d::Zero(), rgb = Eigen::Vector3d::Zero();
+      double height = 0;
+      int colored = 0;
+      for (int m : members) {
+        const MapPoint& mp = pts[index[m]];
+        sum += p[m];
+        lo = lo.cwiseMin(p[m]), hi = hi.cwiseMax(p[m]);
+        height = std::max(height, ds.d[index[m]]);
+        if (mp.rgb[0] || mp.rgb[1] || mp.rgb[2]) rgb += Eigen::Vector3d(mp.rgb[0], mp.rgb[1], mp.rgb[2]), ++colored;
+      }
+      d.position = sum / double(members.size());
+      d.extent = hi - lo;
+      d.points = int(members.size());
+      d.height_m = sign * height;
+      if (sign < 0 && height < o.min_missing_height_m) continue;
+      if (sign > 0) {
+        if (colored > 0) rgb /= colored;
+        const bool green = colored > 0 && rgb.y() > 1.15 * rgb.x() && rgb.y() > 1.15 * rgb.z();
+        d.type = green ? "vegetation" : d.extent.head<2>().maxCoeff() <= o.spike_max_extent_m ? "raised_spike" : "foreign_object";
+      } else {
+        d.type = "missing_spike";  // or a bolt: by its height, below
+      }
+      detections.push_back(d);
+    }
+  }
+  // A part that moved (a spike pulled up) leaves its old place empty: material gone where
+  // material was added is the same change, not a second one.
+  {
+    std::vector<Detection> kept;
+    for (const auto& d : detections) {
+      bool displaced = false;
+      if (d.height_m < 0)
+        for (const auto& r : detections)
+          if (r.height_m > 0 && (r.position - d.position).head<2>().norm() <= o.displacement_link_m) displaced = true;
+      if (!displaced) kept.push_back(d);
+    }
+    detections.swap(kept);
+  }
+  // Where a change sits between the lowest and the highest map surface around: raised material
+  // on the highest (the railhead) is an object, whatever its size; material gone from half way
+  // up (the rail's web) is a joint bolt, from low down (the tie plate) a spike's head.
+  for (auto& d : detections) {
+    std::vector<std::size_t> near;
+    prior.within(d.position, o.top_surface_radius_m, &near);
+    double top = -1e300, bottom = 1e300;
+    for (std::size_t i : near) top = std::max(top, prior.point(i).z()), bottom = std::min(bottom, prior.point(i).z());
+    if (d.type == "raised_spike" && d.position.z() - d.height_m >= top - o.top_surface_tolerance_m)
+      d.type = "foreign_object";
+    if (d.height_m < 0 && top > bottom)
+      d.type = (d.position.z() - bottom) / (top - bottom) > 0.55 ? "missing_bolt" : "missing_spike";
+  }
+  std::sort(detections.begin(), detections.end(), [](const Detection& a, const Detection& b) {
+    return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
+  });
+  if (stats) *stats = st;
+  return detections;
+}
+
+}  // namespace scanbench

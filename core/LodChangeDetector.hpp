@@ -1,0 +1,58 @@
+#pragma once
+/// Change detection against a level of detection (in the spirit of M3C2's LoD95, Lague et al.
+/// 2013): every well-observed voxel of the new run gets its signed distance to the prior map's
+/// surface (along the nearest map point's normal, never more than the distance to that point),
+/// and every voxel of the map its distance to the new run's surface. A distance is a change only
+/// where it exceeds LoD = z (s0 sqrt(1/n_new + 1/n_map) + reg): s0 is one measurement's noise,
+/// calibrated from the run itself (the robust spread of all distances, most of which are
+/// unchanged surface), n the points each voxel averaged, reg the localisation error. Material
+/// added shows in the first direction, material gone in the second.
+#include <string>
+#include <vector>
+
+#include "core/ChangeDetector.hpp"
+#include "core/PointMap.hpp"
+
+namespace scanbench {
+
+struct LodChangeOptions {
+  double max_distance_m = 0.15;          ///< farther off: the other cloud did not see the place
+  double registration_sigma_m = 0.001;   ///< the run's localisation error in the map
+  double confidence_z = 1.96;            ///< LoD95
+  double min_change_m = 0.003;           ///< never smaller, whatever the LoD
+  /// Voxels averaged from fewer than this fraction of their cloud's median points (and never
+  /// fewer than min_observations) are not compared: seen in too few frames.
+  double min_observation_fraction = 0.25;
+  std::uint32_t min_observations = 2;
+  double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
+  int coverage_margin_cells = 2;         ///< ... every (x, y) cell within this many cells
+  double cluster_link_m = 0.012;         ///< changed voxels this close join one detection
+  int min_cluster_points = 8;
+  /// Material gone must be at least this deep: where the other run saw a surface from a
+  /// slightly different place, a thin sliver of the map can look gone (occlusion), a part not.
+  double min_missing_height_m = 0.006;
+  double spike_max_extent_m = 0.08;      ///< raised and no wider: a spike; wider: an object
+  double displacement_link_m = 0.04;     ///< material gone this near material added: one change
+  /// Raised material whose base is within the tolerance of the highest map surface within the
+  /// radius (the railhead) is an object on it, not a spike.
+  double top_surface_radius_m = 0.3;
+  double top_surface_tolerance_m = 0.02;
+  bool IsValid(std::string* error) const;
+};
+
+struct LodChangeStats {
+  std::size_t compared_new = 0, compared_map = 0;  ///< voxels with a distance
+  double noise_m = 0.0;                  ///< s0: one measurement's calibrated noise
+  double distance_spread_m = 0.0;        ///< robust std of the new run's distances
+  double median_lod_m = 0.0;
+  std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
+};
+
+/// Detections in map coordinates; height_m is signed (material gone: negative). Types from
+/// sign, size, place and color: raised_spike, foreign_object (wide, or on the highest surface:
+/// the railhead), vegetation (green); missing_spike (gone from low down: the tie plate),
+/// missing_bolt (from half way up: the rail's web). Deterministic.
+std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, const PointMap& prior,
+                                        const LodChangeOptions& options, LodChangeStats* stats = nullptr);
+
+}  // namespace scanbench
