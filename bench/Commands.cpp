@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <unordered_set>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -132,6 +133,33 @@ void writeRoadProfileCsv(const std::string& path, const RoadProfiles& rp) {
   f.commit();
 }
 
+/// The run's map with its changed points in red and the points of material gone (from the
+/// prior map) added in blue: CloudCompare and MeshLab show the changes over the track.
+void writeChangesPly(const std::string& path, const std::vector<MapPoint>& map, const std::vector<Detection>& detections) {
+  auto key = [](const Eigen::Vector3f& p) {
+    auto k = [](float v) { return std::uint64_t(std::int64_t(std::lround(v * 1e4)) & 0x1FFFFF); };
+    return (k(p.x()) << 42) | (k(p.y()) << 21) | k(p.z());
+  };
+  std::unordered_set<std::uint64_t> added;
+  std::vector<MapPoint> out = map;
+  for (const auto& d : detections)
+    for (const auto& m : d.members) {
+      if (d.height_m >= 0) {
+        added.insert(key(m));
+        continue;
+      }
+      MapPoint p;
+      p.position = m;
+      p.normal = Eigen::Vector3f::UnitZ();
+      p.rgb = {0, 64, 255};
+      p.observations = 1;
+      out.push_back(p);
+    }
+  for (std::size_t i = 0; i < map.size(); ++i)
+    if (added.count(key(map[i].position))) out[i].rgb = {255, 0, 0};
+  writePly(path, out);
+}
+
 struct ProcessOutput {
   RunResult result;
   std::size_t frames = 0;
@@ -216,6 +244,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                {"min_observations_used", cs.min_observations_used}, {"new_voxel_points", cs.new_voxel_points},
                {"changed_points", cs.changed_points}};
     writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}, {"stats", stats}});
+    if (!road) writeChangesPly(out + "/changes.ply", r.map, r.detections);
   }
   json process = {{"dataset", dataset},
              {"frames", frames},

@@ -170,6 +170,7 @@ std::vector<Detection> detectChanges(const std::vector<MapPoint>& new_run, const
     d.position = sum / members.size();
     d.extent = hi - lo;
     d.points = static_cast<int>(members.size());
+    for (int i : members) d.members.push_back(changed[i].p.cast<float>());
     // A small raised part of the fastening is a raised spike; anything larger is an object.
     d.type = d.extent.head<2>().maxCoeff() <= 0.08 ? "raised_spike" : "foreign_object";
     detections.push_back(d);

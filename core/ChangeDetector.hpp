@@ -34,6 +34,9 @@ struct Detection {
   double height_m = 0.0;              ///< largest distance of a changed point off the map
   double area_m2 = 0.0;               ///< road distresses: the area sunk
   int points = 0;
+  /// The changed points themselves (map frame): material added lies in the new run, material
+  /// gone in the prior map.
+  std::vector<Eigen::Vector3f> members;
 };
 
 struct ChangeDetectorStats {

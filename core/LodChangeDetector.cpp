@@ -221,6 +221,7 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
       d.position = sum / double(members.size());
       d.extent = hi - lo;
       d.points = int(members.size());
+      for (int m : members) d.members.push_back(p[m].cast<float>());
       d.height_m = sign * height;
       if (sign < 0 && height < o.min_missing_height_m) continue;
       if (sign > 0) {
