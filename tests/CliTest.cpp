@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 
 #include "TestWorlds.hpp"
+#include "core/PointMap.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/MeshShapes.hpp"
 
@@ -385,6 +386,29 @@ defects:
   EXPECT_EQ(report["defects"]["truth"].size(), 1u);
   EXPECT_DOUBLE_EQ(report["defects"]["recall"].get<double>(), 1.0);
   EXPECT_DOUBLE_EQ(report["defects"]["precision"].get<double>(), 1.0);
+
+  // Ours on the same inspection run against the same prior map: the spike found and typed,
+  // nothing else, the changed points red in changes.ply; the same detections bit for bit again.
+  std::string ours_detections[2];
+  for (int k = 0; k < 2; ++k) {
+    const std::string proc = dir + "/ours" + std::to_string(k);
+    const Outcome p = runCli("process " + out + "/inspection --prior-map " + out + "/map.ply --inspection ours --out " + proc);
+    ASSERT_EQ(p.code, 0) << p.output;
+    ASSERT_EQ(runCli("score " + proc + " --truth " + out + "/inspection").code, 0);
+    const auto r = nlohmann::json::parse(std::ifstream(proc + "/report.json"));
+    EXPECT_DOUBLE_EQ(r["defects"]["recall"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(r["defects"]["precision"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(r["defects"]["by_type"]["raised_spike"]["recall"].get<double>(), 1.0);
+    EXPECT_EQ(r["defects"]["detected"][0]["type"], "raised_spike");
+    EXPECT_NEAR(r["defects"]["detected"][0]["height_mm"].get<double>(), 18.0, 4.0);
+    std::ifstream d(proc + "/detections.json");
+    ours_detections[k].assign(std::istreambuf_iterator<char>(d), {});
+    const std::vector<MapPoint> changes = readPly(proc + "/changes.ply");
+    EXPECT_GE(std::count_if(changes.begin(), changes.end(),
+                            [](const MapPoint& m) { return m.rgb[0] == 255 && m.rgb[1] == 0 && m.rgb[2] == 0; }),
+              8);
+  }
+  EXPECT_EQ(ours_detections[0], ours_detections[1]);
 
   // score re-scores the same directory to the same figures.
   const Outcome s = runCli("score " + out + " --truth " + out + "/inspection");
