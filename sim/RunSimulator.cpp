@@ -64,7 +64,7 @@ double standardNormal(std::uint64_t seed, std::uint64_t key) {
 
 /// Whether the point is in the camera's image and working range and not occluded.
 bool observes(const RayCaster& caster, const KinectV2Options& sensor,
-              const Eigen::Isometry3d& T_world_cam, const Eigen::Vector3d& p_world) {
+              const Eigen::Isometry3d& T_world_cam, const Eigen::Vector3d& p_world, bool gone) {
   const Eigen::Vector3d p = T_world_cam.inverse() * p_world;
   if (p.z() < sensor.min_range_m || p.z() > sensor.max_range_m) return false;
   const Eigen::Vector2d px = sensor.intrinsics.project(p);
@@ -75,7 +75,9 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
   const double distance = ray.norm();
   const float hit = caster.castRay(T_world_cam.translation().cast<float>(),
                                    (ray / distance).cast<float>(), float(distance + 0.01));
-  return hit > 0 && hit > distance - 0.003;  // the first surface hit is the point itself
+  // The first surface hit is the point itself; for a part that is gone, nothing before its place.
+  if (gone) return hit <= 0 || hit > distance - 0.003;
+  return hit > 0 && hit > distance - 0.003;
 }
 
 /// What a run needs of its world and vehicle: the window of geometry, the vehicle, the
@@ -246,7 +248,17 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     }
     for (std::size_t i = 0; i < world.defects.size(); ++i) {
       bool seen = false;
-      for (const auto& T : T_world_cam) seen |= observes(caster, o.sensor, T, world.defects[i].position);
+      const TrueDefect& d = world.defects[i];
+      const bool gone = d.type == "missing_spike" || d.type == "missing_bolt";
+      // A bolt's truth is its axis inside the web: its place is seen where its head's or its
+      // nut's is (across the track, about world y).
+      std::vector<Eigen::Vector3d> places = {d.position};
+      if (d.type == "missing_bolt") {
+        const Eigen::Vector3d end(0.0, d.size_m / 2 - 0.01, 0.0);
+        places = {d.position + end, d.position - end};
+      }
+      for (const auto& T : T_world_cam)
+        for (const auto& p : places) seen |= observes(caster, o.sensor, T, p, gone);
       observed_frames[i] += seen;
     }
     const auto t_write = Clock::now();

@@ -357,6 +357,32 @@ output: {exr: true}
   }
 }
 
+TEST(Cli, MissingPartsCountAsObservedWhereTheirPlaceIsSeen) {
+  // The rig looks at each rail from the gauge side: a gauge-side spike's place and a joint
+  // bolt's nut are in view, a field-side spike's place is behind the railhead.
+  const std::string dir = testing::tempDir("cli_observed");
+  const std::string path = writeScenario(dir, "o.yaml", R"(seed: 2
+world: {type: rail, length_m: 3, first_joint_x_m: 1.5}
+vehicle: {speed_mps: 0.2}
+sensor: {color: false, model: gaussian}
+defects:
+  missing_spikes:
+    - {tie: 3, rail: left, spike: gauge}
+    - {tie: 4, rail: left, spike: field}
+  missing_bolts:
+    - {joint: 0, rail: left, bolt: 1}
+)");
+  ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/d").code, 0);
+  const auto truth = nlohmann::json::parse(std::ifstream(dir + "/d/truth/defects.json"))["defects"];
+  ASSERT_EQ(truth.size(), 3u);
+  for (const auto& d : truth) {
+    const bool field = d.value("spike", 0) == 1;
+    if (field) EXPECT_EQ(d["observed_frames"].get<int>(), 0) << d;
+    else EXPECT_GT(d["observed_frames"].get<int>(), 3) << d;
+    if (d["type"] == "missing_bolt") EXPECT_GT(d["length_m"].get<double>(), 0.05);
+  }
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
