@@ -1,7 +1,7 @@
 add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp Scenario.cpp)
 target_link_libraries(scanbench_cli
   PUBLIC scanbench_sim scanbench_scenes scanbench_core
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
 scanbench_target_options(scanbench_cli)
 
 add_executable(scanbench main.cpp)

@@ -12,10 +12,12 @@
 #include <sstream>
 #include <unordered_set>
 #include <functional>
+#include <map>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <tbb/parallel_for.h>
 
 #include "bench/OutputDir.hpp"
 #include "bench/Scenario.hpp"
@@ -27,6 +29,9 @@
 #include "core/MeshIo.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
+#include "scenes/TrackAlignment.hpp"
+#include "scenes/WorldTiling.hpp"
+#include "sim/RayCaster.hpp"
 #include "sim/WorldWindow.hpp"
 #include "sim/TopView.hpp"
 
@@ -389,6 +394,63 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   return out;
 }
 
+/// The map against the true world surface: each map point, taken to the world by the
+/// trajectory alignment, ray-cast along its normal (from 2 cm outside to 2 cm inside) into the
+/// world's tiles about it; the signed distance (outside positive) of those that hit.
+json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map, const Scenario& sc,
+                 bool survey) {
+  const bool road = sc.world_type == "road";
+  const RailWorldOptions rail = survey ? sc.world : sc.inspectionWorld();
+  const double length = road ? sc.road.length_m : rail.length_m;
+  const TrackAlignment alignment(rail.alignment, rail.length_m);
+  const WorldTiling tiling(length, WorldWindowOptions{}.tile_m, road ? 0.0 : kRailWorldMargin_m);
+  std::vector<std::vector<std::size_t>> in_tile(tiling.count());
+  std::vector<Eigen::Vector3f> p_world(map.size()), n_world(map.size());
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const Eigen::Vector3d p = T_world_map * map[i].position.cast<double>();
+    p_world[i] = p.cast<float>();
+    n_world[i] = (T_world_map.linear() * map[i].normal.cast<double>()).normalized().cast<float>();
+    in_tile[tiling.tileOf(road ? p.x() : alignment.station(p))].push_back(i);
+  }
+  auto build = [&](int k) {
+    const auto [x0, x1] = tiling.bounds(k);
+    return std::make_unique<World>(road ? buildRoadWorldTile(sc.road, x0, x1, false) : buildRailWorldTile(rail, x0, x1));
+  };
+  std::vector<double> d;
+  std::map<int, std::unique_ptr<World>> tiles;  // the tile and its neighbours
+  for (int k = 0; k < tiling.count(); ++k) {
+    if (in_tile[k].empty()) continue;
+    for (auto it = tiles.begin(); it != tiles.end();) it = it->first < k - 1 ? tiles.erase(it) : std::next(it);
+    for (int j = std::max(0, k - 1); j <= std::min(tiling.count() - 1, k + 1); ++j)
+      if (!tiles.count(j)) tiles[j] = build(j);
+    std::vector<const TriangleMesh*> meshes;
+    for (const auto& [j, w] : tiles) meshes.push_back(&w->mesh);
+    const RayCaster caster(meshes);
+    const std::size_t base = d.size();
+    d.resize(base + in_tile[k].size(), std::nan(""));
+    tbb::parallel_for(std::size_t(0), in_tile[k].size(), [&](std::size_t m) {
+      const std::size_t i = in_tile[k][m];
+      const float range = caster.castRay(p_world[i] + 0.02f * n_world[i], -n_world[i], 0.04f);
+      if (range > 0) d[base + m] = 0.02 - range;
+    });
+  }
+  std::vector<double> hit;
+  for (double v : d)
+    if (!std::isnan(v)) hit.push_back(v);
+  json out = {{"points", map.size()}, {"within_20mm", hit.size()}};
+  if (hit.empty()) return out;
+  double sq = 0, mean = 0;
+  for (double v : hit) sq += v * v, mean += v;
+  std::vector<double> a;
+  for (double v : hit) a.push_back(std::abs(v));
+  std::sort(a.begin(), a.end());
+  out["rms_mm"] = std::sqrt(sq / hit.size()) * 1e3;
+  out["mean_mm"] = mean / hit.size() * 1e3;
+  out["median_abs_mm"] = a[a.size() / 2] * 1e3;
+  out["p95_abs_mm"] = a[a.size() * 95 / 100] * 1e3;
+  return out;
+}
+
 /// Scores the process output in `dir` against the truth of `truth_dataset`.
 json scoreDirectory(const std::string& dir, const std::string& truth_dataset, double tolerance_m) {
   const json process = readJson(dir + "/" + kProcessMarker);
@@ -548,6 +610,10 @@ void printTable(const json& report) {
     row("roughness.profile_rms_error_mm",
         num(r["profile_left_rms_error_mm"], 2) + " left, " + num(r["profile_right_rms_error_mm"], 2) + " right");
   }
+  if (report.contains("map") && report["map"].contains("rms_mm"))
+    row("map.accuracy_rms_mm", num(report["map"]["rms_mm"], 3) + " (median |d| " + num(report["map"]["median_abs_mm"], 3) +
+                                   ", " + std::to_string(report["map"]["within_20mm"].get<std::size_t>()) + " of " +
+                                   std::to_string(report["map"]["points"].get<std::size_t>()) + " points)");
   const auto& tm = report["timing"];
   if (tm.contains("sim_frames_per_s")) row("timing.sim_frames_per_s", num(tm["sim_frames_per_s"], 1));
   if (tm.contains("registration_ms_per_frame"))
@@ -720,6 +786,13 @@ int commandRun(const RunArgs& args) {
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
+  {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const auto& rows = survey_score["trajectory"]["T_world_map"];
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
+    report["map"] = mapAccuracy(survey.result.map, T, sc, true);
+  }
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
                       {"map_points", survey.result.map.size()},
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};
