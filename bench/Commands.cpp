@@ -23,6 +23,7 @@
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
+#include "core/HeightFieldMesh.hpp"
 #include "core/Metrics.hpp"
 #include "core/RoadDistress.hpp"
 #include "core/RoadProfile.hpp"
@@ -451,6 +452,33 @@ json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_wo
   return out;
 }
 
+/// The thesis's height-field meshes of the prior map: 50 cm over all of it, 1 cm over its first
+/// 10 m, and over 1 m in its middle the finest the map holds (1 mm with mapping.voxel_mm 1).
+json writeMapMeshes(const std::vector<MapPoint>& map, double voxel_m, const std::string& dir) {
+  if (map.empty()) return json::array();
+  float x_lo = map[0].position.x(), x_hi = x_lo;
+  for (const auto& p : map) x_lo = std::min(x_lo, p.position.x()), x_hi = std::max(x_hi, p.position.x());
+  const double fine = std::max(0.001, voxel_m), mid = 0.5 * (x_lo + x_hi);
+  struct Spec {
+    double cell, x0, x1;
+  };
+  const Spec specs[] = {{0.5, -1e300, 1e300}, {0.01, x_lo, x_lo + 10.0}, {fine, mid - 0.5, mid + 0.5}};
+  json out = json::array();
+  const auto palette = heightFieldPalette();
+  for (const Spec& sp : specs) {
+    HeightFieldOptions o;
+    o.cell_m = sp.cell, o.x0_m = sp.x0, o.x1_m = sp.x1;
+    const TriangleMesh mesh = heightFieldMesh(map, o);
+    char name[64];
+    std::snprintf(name, sizeof name, "mesh_%gmm.ply", sp.cell * 1e3);
+    writeMeshPly(dir + "/" + name, mesh, palette);
+    out.push_back({{"file", name}, {"cell_m", sp.cell}, {"x0_m", std::max(double(x_lo), sp.x0)},
+                   {"x1_m", std::min(double(x_hi), sp.x1)}, {"vertices", mesh.vertices.size()},
+                   {"triangles", mesh.triangles.size()}});
+  }
+  return out;
+}
+
 /// Scores the process output in `dir` against the truth of `truth_dataset`.
 json scoreDirectory(const std::string& dir, const std::string& truth_dataset, double tolerance_m) {
   const json process = readJson(dir + "/" + kProcessMarker);
@@ -793,6 +821,7 @@ int commandRun(const RunArgs& args) {
       for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
     report["map"] = mapAccuracy(survey.result.map, T, sc, true);
   }
+  report["meshes"] = writeMapMeshes(survey.result.map, sc.pipeline.map_voxel_m, d);
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
                       {"map_points", survey.result.map.size()},
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};

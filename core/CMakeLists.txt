@@ -5,6 +5,7 @@ add_library(scanbench_core
   ColorRegistration.cpp
   DepthExr.cpp
   ChangeDetector.cpp
+  HeightFieldMesh.cpp
   LodChangeDetector.cpp
   MeshIo.cpp
   Metrics.cpp

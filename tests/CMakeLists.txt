@@ -6,6 +6,7 @@ add_executable(scanbench_tests
   CliTest.cpp
   DatasetTest.cpp
   ColorCameraTest.cpp
+  HeightFieldMeshTest.cpp
   KinectV2ModelTest.cpp
   MetricsTest.cpp
   PeerRegistrationTest.cpp
