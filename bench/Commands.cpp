@@ -17,6 +17,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
 #include "bench/OutputDir.hpp"
@@ -70,6 +71,12 @@ class Progress {
   bool shown_ = false;
   std::size_t quarter_ = 0;
 };
+
+void writeText(const std::string& path, const std::string& text) {
+  AtomicOfstream f(path);
+  f.stream() << text;
+  f.commit();
+}
 
 void writeJson(const std::string& path, const json& j) {
   AtomicOfstream f(path);
@@ -395,21 +402,28 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   return out;
 }
 
-/// The map against the true world surface: each map point, taken to the world by the
-/// trajectory alignment, ray-cast along its normal (from 2 cm outside to 2 cm inside) into the
-/// world's tiles about it; the signed distance (outside positive) of those that hit.
-json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map, const Scenario& sc,
-                 bool survey) {
+/// Each map point's signed distance (outside positive) to the true world surface: the point,
+/// taken to the world by the trajectory alignment, ray-cast along its normal (from 2 cm outside
+/// to 2 cm inside) into the world's tiles about it; NaN where nothing is hit.
+struct SurfaceDeviations {
+  std::vector<Eigen::Vector3f> p_world;
+  std::vector<double> d;
+};
+SurfaceDeviations surfaceDeviations(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map,
+                                    const Scenario& sc, bool survey) {
   const bool road = sc.world_type == "road";
   const RailWorldOptions rail = survey ? sc.world : sc.inspectionWorld();
   const double length = road ? sc.road.length_m : rail.length_m;
   const TrackAlignment alignment(rail.alignment, rail.length_m);
   const WorldTiling tiling(length, WorldWindowOptions{}.tile_m, road ? 0.0 : kRailWorldMargin_m);
   std::vector<std::vector<std::size_t>> in_tile(tiling.count());
-  std::vector<Eigen::Vector3f> p_world(map.size()), n_world(map.size());
+  SurfaceDeviations out;
+  out.p_world.resize(map.size());
+  out.d.assign(map.size(), std::nan(""));
+  std::vector<Eigen::Vector3f> n_world(map.size());
   for (std::size_t i = 0; i < map.size(); ++i) {
     const Eigen::Vector3d p = T_world_map * map[i].position.cast<double>();
-    p_world[i] = p.cast<float>();
+    out.p_world[i] = p.cast<float>();
     n_world[i] = (T_world_map.linear() * map[i].normal.cast<double>()).normalized().cast<float>();
     in_tile[tiling.tileOf(road ? p.x() : alignment.station(p))].push_back(i);
   }
@@ -417,7 +431,6 @@ json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_wo
     const auto [x0, x1] = tiling.bounds(k);
     return std::make_unique<World>(road ? buildRoadWorldTile(sc.road, x0, x1, false) : buildRailWorldTile(rail, x0, x1));
   };
-  std::vector<double> d;
   std::map<int, std::unique_ptr<World>> tiles;  // the tile and its neighbours
   for (int k = 0; k < tiling.count(); ++k) {
     if (in_tile[k].empty()) continue;
@@ -427,16 +440,21 @@ json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_wo
     std::vector<const TriangleMesh*> meshes;
     for (const auto& [j, w] : tiles) meshes.push_back(&w->mesh);
     const RayCaster caster(meshes);
-    const std::size_t base = d.size();
-    d.resize(base + in_tile[k].size(), std::nan(""));
     tbb::parallel_for(std::size_t(0), in_tile[k].size(), [&](std::size_t m) {
       const std::size_t i = in_tile[k][m];
-      const float range = caster.castRay(p_world[i] + 0.02f * n_world[i], -n_world[i], 0.04f);
-      if (range > 0) d[base + m] = 0.02 - range;
+      const float range = caster.castRay(out.p_world[i] + 0.02f * n_world[i], -n_world[i], 0.04f);
+      if (range > 0) out.d[i] = 0.02 - range;
     });
   }
+  return out;
+}
+
+/// The map against the true world surface: rms, mean, median and p95 of the deviations.
+json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map, const Scenario& sc,
+                 bool survey) {
+  const SurfaceDeviations dev = surfaceDeviations(map, T_world_map, sc, survey);
   std::vector<double> hit;
-  for (double v : d)
+  for (double v : dev.d)
     if (!std::isnan(v)) hit.push_back(v);
   json out = {{"points", map.size()}, {"within_20mm", hit.size()}};
   if (hit.empty()) return out;
@@ -841,6 +859,127 @@ int commandRun(const RunArgs& args) {
   out.commit();
   printTable(report);
   std::printf("  (report: %s/report.json)\n", args.out.c_str());
+  return 0;
+}
+
+int commandRailheadReliability(const RailheadReliabilityArgs& args) {
+  if (args.runs < 2) throw InputError("--runs " + std::to_string(args.runs) + ": at least 2 runs");
+  if (!(args.segment_m > 0)) throw InputError("--segment: must be > 0");
+  StagedDirectory out(args.out, "railhead_reliability.csv");
+  const std::string d = out.path();
+  const char* sections[] = {"left", "centre", "right"};
+  std::string csv = "run,rail,section,x0_m,points,mean_mm,std_mm\n";
+  // (section 0-2, or 3: the whole railhead) x segment: the stds of every run and rail.
+  std::map<std::pair<int, int>, std::vector<double>> stds;
+  int segments = 0;
+  for (int k = 0; k < args.runs; ++k) {
+    std::vector<std::string> sets = args.sets;
+    sets.push_back("sensor.noise_seed=" + std::to_string(k + 1));
+    const Scenario sc = loadScenario(args.scenario, sets);
+    if (sc.world_type != "rail") throw InputError(sc.path + ": railhead-reliability needs a rail world");
+    if (!TrackAlignment(sc.world.alignment, sc.world.length_m).identity())
+      throw InputError(sc.path + ": railhead-reliability needs a straight track (world.curves, .grade)");
+    const std::string ds = d + "/run" + std::to_string(k);
+    const std::string label = "run " + std::to_string(k + 1) + "/" + std::to_string(args.runs);
+    simulateOne(sc, true, ds, label);
+    const ProcessOutput po = processDataset(ds, sc.pipeline, nullptr, ds + "_estimate", ds + "_map.ply", label);
+    const json score = scoreDirectory(ds + "_estimate", ds, sc.match_tolerance_m);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = score["trajectory"]["T_world_map"][r][c].get<double>();
+    const SurfaceDeviations dev = surfaceDeviations(po.result.map, T, sc, true);
+    const RailGeometry g = buildRailWorldTile(sc.world, 0.0, 1.0).rail;
+    segments = int(std::ceil(sc.world.length_m / args.segment_m));
+    struct Acc {
+      double n = 0, sum = 0, sq = 0;
+    };
+    std::map<std::tuple<int, int, int>, Acc> acc;  // rail, section (3: whole), segment
+    for (std::size_t i = 0; i < dev.d.size(); ++i) {
+      const Eigen::Vector3f& p = dev.p_world[i];
+      if (std::isnan(dev.d[i]) || p.x() < 0 || p.x() >= sc.world.length_m) continue;
+      if (p.z() < g.rail_top_z_m + g.railDip(p.x()) - 0.012) continue;  // the railhead's top only
+      for (int r = 0; r < 2; ++r) {
+        const double u = p.y() - g.rail_center_y_m[r];
+        if (std::abs(u) > g.head_width_m / 2) continue;
+        const int section = u > g.head_width_m / 6 ? 0 : u < -g.head_width_m / 6 ? 2 : 1;  // left: +y
+        const int seg = int(p.x() / args.segment_m);
+        for (int sct : {section, 3}) {
+          Acc& a = acc[{r, sct, seg}];
+          a.n += 1, a.sum += dev.d[i], a.sq += dev.d[i] * dev.d[i];
+        }
+      }
+    }
+    char line[160];
+    for (const auto& [key, a] : acc) {
+      const auto [r, sct, seg] = key;
+      if (a.n < 10) continue;
+      const double mean = a.sum / a.n, sd = std::sqrt(std::max(0.0, a.sq / a.n - mean * mean));
+      stds[{sct, seg}].push_back(sd * 1e3);
+      std::snprintf(line, sizeof line, "%d,%s,%s,%.1f,%d,%.4f,%.4f\n", k, r == 0 ? "left" : "right",
+                    sct == 3 ? "whole" : sections[sct], seg * args.segment_m, int(a.n), mean * 1e3, sd * 1e3);
+      csv += line;
+    }
+    fs::remove_all(ds);  // the frames: gigabytes over ten runs
+    fs::remove(ds + "_map.ply");
+  }
+  writeText(d + "/railhead_reliability.csv", csv);
+
+  // Summary: the mean of the stds per section (the thesis's table 5.2 beside it).
+  const char* names[] = {"left", "centre", "right", "whole"};
+  const double thesis[] = {3.12, 2.33, 3.01, 2.81};
+  json summary = {{"runs", args.runs}, {"segment_m", args.segment_m}, {"scenario", args.scenario}};
+  std::printf("railhead reliability over %d runs (%s): mean std of the deviations from the true railhead per %.0f m segment\n",
+              args.runs, args.scenario.c_str(), args.segment_m);
+  std::vector<std::vector<double>> curve(4, std::vector<double>(segments, std::nan("")));
+  for (int sct : {3, 0, 1, 2}) {
+    double sum = 0;
+    int n = 0;
+    for (int seg = 0; seg < segments; ++seg) {
+      const auto it = stds.find({sct, seg});
+      if (it == stds.end()) continue;
+      double m = 0;
+      for (double v : it->second) m += v, sum += v, ++n;
+      curve[sct][seg] = m / it->second.size();
+    }
+    const double mean = n ? sum / n : std::nan("");
+    summary[names[sct]] = {{"mean_std_mm", mean}, {"thesis_std_mm", thesis[sct]}};
+    std::printf("  %-6s %.3f mm (thesis %.2f mm)\n", names[sct], mean, thesis[sct]);
+  }
+  writeText(d + "/summary.json", summary.dump(2) + "\n");
+
+  // Plot: std against station per section, averaged over runs and rails.
+  const int W = 720, H = 420, L = 70, R = 20, Tp = 30, B = 50;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  double ymax = 0.5;
+  for (const auto& c : curve)
+    for (double v : c)
+      if (!std::isnan(v)) ymax = std::max(ymax, 1.2 * v);
+  auto px = [&](double x, double y) {
+    return cv::Point(int(L + x / (segments * args.segment_m) * (W - L - R)), int(H - B - y / ymax * (H - Tp - B)));
+  };
+  cv::rectangle(img, px(0, 0), px(segments * args.segment_m, ymax), cv::Scalar(0, 0, 0));
+  const cv::Scalar colors[] = {{200, 80, 0}, {0, 150, 0}, {0, 0, 200}, {60, 60, 60}};
+  for (int sct = 0; sct < 4; ++sct) {
+    for (int seg = 0; seg + 1 < segments; ++seg)
+      if (!std::isnan(curve[sct][seg]) && !std::isnan(curve[sct][seg + 1]))
+        cv::line(img, px((seg + 0.5) * args.segment_m, curve[sct][seg]), px((seg + 1.5) * args.segment_m, curve[sct][seg + 1]),
+                 colors[sct], 2, cv::LINE_AA);
+    cv::putText(img, names[sct], {W - R - 90, Tp + 20 + 18 * sct}, cv::FONT_HERSHEY_SIMPLEX, 0.5, colors[sct], 1, cv::LINE_AA);
+  }
+  char label[64];
+  for (int t = 0; t <= 4; ++t) {
+    std::snprintf(label, sizeof label, "%.2f", ymax * t / 4);
+    cv::putText(img, label, px(0, ymax * t / 4) + cv::Point(-55, 5), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  for (int seg = 0; seg <= segments; seg += std::max(1, segments / 10)) {
+    std::snprintf(label, sizeof label, "%g", seg * args.segment_m);
+    cv::putText(img, label, px(seg * args.segment_m, 0) + cv::Point(-8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  cv::putText(img, "station (m)", {W / 2 - 40, H - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, "std of the deviation from the true railhead (mm)", {L, Tp - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              {0, 0, 0}, 1, cv::LINE_AA);
+  if (!cv::imwrite(d + "/railhead_reliability.png", img)) throw std::runtime_error(args.out + ": cannot write the plot");
+  out.commit();
   return 0;
 }
 

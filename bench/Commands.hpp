@@ -44,6 +44,20 @@ struct SceneArgs {
   std::string run = "inspection";  ///< survey (no defects) | inspection
 };
 
+/// The thesis's map-reliability study (sec. 5.1.1): `runs` survey runs of one track with fresh
+/// sensor noise each (sensor.noise_seed 1..runs), each mapped with the scenario's pipeline; per
+/// run, rail, railhead section (left, centre, right third) and 2 m segment, the std of the map's
+/// deviations from the true railhead surface. Writes DIR/railhead_reliability.csv
+/// (run,rail,section,x0_m,points,mean_mm,std_mm), DIR/summary.json and DIR/railhead_reliability.png.
+struct RailheadReliabilityArgs {
+  std::string scenario = "scenes/rail_railhead_20m.yaml";
+  std::string out;
+  int runs = 10;
+  double segment_m = 2.0;
+  std::vector<std::string> sets;
+};
+int commandRailheadReliability(const RailheadReliabilityArgs& args);
+
 int commandRun(const RunArgs& args);
 int commandScene(const SceneArgs& args);
 int commandSimulate(const SimulateArgs& args);

@@ -198,13 +198,13 @@ RailWorldOptions Scenario::inspectionWorld() const {
 
 SimulationOptions Scenario::surveySimulation() const {
   SimulationOptions s = simulation;
-  s.noise_seed = seed * 2 + 1;
+  s.noise_seed = (noise_seed ? noise_seed : seed) * 2 + 1;
   return s;
 }
 
 SimulationOptions Scenario::inspectionSimulation() const {
   SimulationOptions s = simulation;
-  s.noise_seed = seed * 2 + 2;
+  s.noise_seed = (noise_seed ? noise_seed : seed) * 2 + 2;
   s.cart.start_x_m += inspection_start_offset_m;
   s.trailer.start_x_m += inspection_start_offset_m;
   return s;
@@ -352,6 +352,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   k.noise_a2_mm = r.number("sensor.noise_a2_mm", 0.3, -10.0, 10.0);
   k.noise_a3_mm = r.number("sensor.noise_a3_mm", 0.1, -10.0, 10.0);
   k.model = r.choice("sensor.model", k.model, {"tof", "gaussian"});
+  sc.noise_seed = r.get<std::uint64_t>("sensor.noise_seed", 0);
   k.edge_subrays = r.get<bool>("sensor.edge_subrays", k.edge_subrays);
   k.edge_filter = r.get<bool>("sensor.edge_filter", k.edge_filter);
   k.reference_nir = r.number("sensor.reference_nir", k.reference_nir, 0.0, 1.0, true);

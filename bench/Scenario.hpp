@@ -28,6 +28,7 @@ struct Scenario {
   std::string path;
   std::string name;                      ///< file stem
   std::uint64_t seed = 1;
+  std::uint64_t noise_seed = 0;          ///< sensor noise of both runs; 0: from `seed`
   std::string world_type = "rail";       ///< rail | road
   RailWorldOptions world;                ///< without defects (the survey's world)
   RoadWorldOptions road;                 ///< world.type road: with its potholes

@@ -80,6 +80,15 @@ int main(int argc, char** argv) {
   c_speed->add_option("--speeds", speed.speeds_mps, "camera speeds in m/s (0 0.1 0.25 0.5 1 1.5 2)");
   c_speed->add_option("--angle", speed.angle_deg, "plate turned this far from square to the camera (40)");
 
+  RailheadReliabilityArgs railhead;
+  auto* c_railhead = c_exp->add_subcommand(
+      "railhead-reliability", "the thesis's map reliability: railhead deviations over repeated runs (CSV + PNG)");
+  c_railhead->add_option("--out", railhead.out, "output directory")->required();
+  c_railhead->add_option("--scenario", railhead.scenario, "rail scenario (scenes/rail_railhead_20m.yaml)");
+  c_railhead->add_option("--runs", railhead.runs, "repeated runs (10)");
+  c_railhead->add_option("--segment", railhead.segment_m, "segment length in m (2)");
+  c_railhead->add_option("--set", railhead.sets, "override a scenario key: key=value");
+
   CalibrateNoiseArgs calibrate;
   auto* c_calibrate = app.add_subcommand(
       "calibrate-noise", "fit the axial-noise keys (sensor.noise_a0_mm..a3_mm) to a unit's measured std table");
@@ -101,6 +110,7 @@ int main(int argc, char** argv) {
     if (*c_precision) return commandDepthPrecision(precision);
     if (*c_calibrate) return commandCalibrateNoise(calibrate);
     if (*c_speed) return commandDepthSpeed(speed);
+    if (*c_railhead) return commandRailheadReliability(railhead);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

@@ -383,6 +383,28 @@ defects:
   }
 }
 
+TEST(Cli, RailheadReliabilityExperimentWritesItsTable) {
+  const std::string dir = testing::tempDir("cli_railhead");
+  const std::string path = writeScenario(dir, "t.yaml", R"(seed: 20
+world: {type: rail, length_m: 3, first_joint_x_m: 100}
+vehicle: {speed_mps: 0.2}
+sensor: {color: false, model: gaussian}
+)");
+  const Outcome o = runCli("experiment railhead-reliability --scenario " + path + " --out " + dir + "/out --runs 2");
+  ASSERT_EQ(o.code, 0) << o.output;
+  for (const char* f : {"railhead_reliability.csv", "railhead_reliability.png", "summary.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/out/" + f)) << f;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/out/run0"));  // the frames are not kept
+  const auto summary = nlohmann::json::parse(std::ifstream(dir + "/out/summary.json"));
+  for (const char* section : {"left", "centre", "right", "whole"}) {
+    // Millimetre-level: the map's deviations from the true railhead, not a failed alignment.
+    EXPECT_GT(summary[section]["mean_std_mm"].get<double>(), 0.1) << section;
+    EXPECT_LT(summary[section]["mean_std_mm"].get<double>(), 3.0) << section;
+  }
+  expectCleanFailure(runCli("experiment railhead-reliability --scenario " + path + " --out " + dir + "/bad --runs 1"),
+                     dir + "/bad", {"--runs"});
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
