@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <set>
 #include <unordered_set>
 #include <functional>
 #include <map>
@@ -149,11 +150,8 @@ void writeRoadProfileCsv(const std::string& path, const RoadProfiles& rp) {
 /// The run's map with its changed points in red and the points of material gone (from the
 /// prior map) added in blue: CloudCompare and MeshLab show the changes over the track.
 void writeChangesPly(const std::string& path, const std::vector<MapPoint>& map, const std::vector<Detection>& detections) {
-  auto key = [](const Eigen::Vector3f& p) {
-    auto k = [](float v) { return std::uint64_t(std::int64_t(std::lround(v * 1e4)) & 0x1FFFFF); };
-    return (k(p.x()) << 42) | (k(p.y()) << 21) | k(p.z());
-  };
-  std::unordered_set<std::uint64_t> added;
+  auto key = [](const Eigen::Vector3f& p) { return std::array<float, 3>{p.x(), p.y(), p.z()}; };
+  std::set<std::array<float, 3>> added;  // the points exactly: they are the map's own
   std::vector<MapPoint> out = map;
   for (const auto& d : detections)
     for (const auto& m : d.members) {
@@ -217,7 +215,10 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     roughness = roadProfilesJson(rp);
     writeRoadProfileCsv(out + "/road_profile.csv", rp);
     RoadDistressStats ds;
-    o.result.detections = detectRoadDistress(r.map, rp.plane, RoadDistressOptions{}, &ds);
+    RoadDistressOptions distress;
+    distress.cell_m = options.map_voxel_m;
+    const std::vector<Detection> found = detectRoadDistress(r.map, rp.plane, distress, &ds);
+    o.result.detections.insert(o.result.detections.end(), found.begin(), found.end());
     roughness["distress"] = {{"cells", ds.cells}, {"sunk_cells", ds.sunk_cells}, {"raised_cells", ds.raised_cells},
                              {"residual_rms_mm", ds.residual_rms_m * 1e3}};
   }
@@ -350,6 +351,7 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   const std::size_t n = rows.size();
   const double dx = measured.at("sample_m").get<double>();
   const double truth_dx = truth_rows[1][0] - truth_rows[0][0];
+  if (!(truth_dx > 0)) throw InputError(truth_dir + "/road_profile.csv: x_m must increase");
   auto truth_at = [&](double x, int path) {
     const double u = std::clamp((x - truth_rows[0][0]) / truth_dx, 0.0, double(truth_rows.size() - 1));
     const std::size_t i = std::min(std::size_t(u), truth_rows.size() - 2);
@@ -480,7 +482,8 @@ json writeMapMeshes(const std::vector<MapPoint>& map, double voxel_m, const std:
   struct Spec {
     double cell, x0, x1;
   };
-  const Spec specs[] = {{0.5, -1e300, 1e300}, {0.01, x_lo, x_lo + 10.0}, {fine, mid - 0.5, mid + 0.5}};
+  std::vector<Spec> specs = {{0.5, -1e300, 1e300}, {0.01, x_lo, x_lo + 10.0}};
+  if (fine < 0.01 - 1e-9) specs.push_back({fine, mid - 0.5, mid + 0.5});  // else the 1 cm mesh is the finest
   json out = json::array();
   const auto palette = heightFieldPalette();
   for (const Spec& sp : specs) {
@@ -590,9 +593,14 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
                        {"observable", observable},
                        {"recall_observable", observable > 0 ? double(observable_found) / observable : 1.0},
                        {"truth", truth_list}, {"detected", detected_list}};
-  if (process.contains("roughness"))
-    report["roughness"] = scoreRoughness(process["roughness"], dir + "/road_profile.csv", truth_dataset + "/truth",
-                                         m.T_truth_estimate_full);
+  if (process.contains("roughness")) {
+    try {
+      report["roughness"] = scoreRoughness(process["roughness"], dir + "/road_profile.csv", truth_dataset + "/truth",
+                                           m.T_truth_estimate_full);
+    } catch (const json::exception& e) {
+      throw InputError(dir + ": roughness: a file lacks a key (" + std::string(e.what()) + ")");
+    }
+  }
   report["timing"] = process.value("timing", json::object());
   return report;
 }

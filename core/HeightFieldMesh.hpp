@@ -2,6 +2,8 @@
 /// Height-field meshes of a map (thesis, sec. 5.x: 50 cm over 100 m, 1 cm over 10 m, 1 mm over
 /// 1 m): the map's top surface on a grid over its x-y plane, one vertex per cell that has
 /// points, two triangles per 2 x 2 block of such cells.
+#include <array>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>

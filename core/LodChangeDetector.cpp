@@ -15,7 +15,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
   std::string e;
   if (!(max_distance_m > 0 && registration_sigma_m >= 0 && confidence_z > 0 && min_change_m >= 0))
     e = "max_distance_m and confidence_z must be > 0, registration_sigma_m and min_change_m >= 0";
-  else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1)) e = "min_observation_fraction must be in [0, 1]";
+  else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1) || min_observations < 1)
+    e = "min_observation_fraction must be in [0, 1], min_observations >= 1";
   else if (!(coverage_cell_m > 0 && coverage_margin_cells >= 0)) e = "coverage cell must be > 0, margin >= 0";
   else if (!(min_missing_height_m >= 0 && displacement_link_m >= 0 && top_surface_radius_m > 0 && top_surface_tolerance_m >= 0))
     e = "missing height, displacement link and top surface limits out of range";
@@ -32,6 +33,8 @@ std::uint32_t minObservations(const std::vector<MapPoint>& points, const LodChan
   for (const auto& m : points) counts.push_back(m.observations);
   if (counts.empty()) return o.min_observations;
   std::nth_element(counts.begin(), counts.begin() + counts.size() / 2, counts.end());
+  // A map read from a PLY without the counts has 1 everywhere: nothing to filter by.
+  if (counts[counts.size() / 2] <= 1) return 1;
   return std::max(o.min_observations, std::uint32_t(std::lround(o.min_observation_fraction * counts[counts.size() / 2])));
 }
 
@@ -207,15 +210,16 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
     (sign > 0 ? st.raised_points : st.missing_points) = p.size();
     for (const auto& members : clusters(p, o.cluster_link_m)) {
       if (int(members.size()) < o.min_cluster_points) continue;
+      double height = 0;
+      for (int m : members) height = std::max(height, ds.d[index[m]]);
+      if (sign < 0 && height < o.min_missing_height_m) continue;
       Detection d;
       Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo, sum = Eigen::Vector3d::Zero(), rgb = Eigen::Vector3d::Zero();
-      double height = 0;
       int colored = 0;
       for (int m : members) {
         const MapPoint& mp = pts[index[m]];
         sum += p[m];
         lo = lo.cwiseMin(p[m]), hi = hi.cwiseMax(p[m]);
-        height = std::max(height, ds.d[index[m]]);
         if (mp.rgb[0] || mp.rgb[1] || mp.rgb[2]) rgb += Eigen::Vector3d(mp.rgb[0], mp.rgb[1], mp.rgb[2]), ++colored;
       }
       d.position = sum / double(members.size());
@@ -223,7 +227,6 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
       d.points = int(members.size());
       for (int m : members) d.members.push_back(p[m].cast<float>());
       d.height_m = sign * height;
-      if (sign < 0 && height < o.min_missing_height_m) continue;
       if (sign > 0) {
         if (colored > 0) rgb /= colored;
         const bool green = colored > 0 && rgb.y() > 1.15 * rgb.x() && rgb.y() > 1.15 * rgb.z();
@@ -253,6 +256,7 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
   for (auto& d : detections) {
     std::vector<std::size_t> near;
     prior.within(d.position, o.top_surface_radius_m, &near);
+    if (near.empty()) continue;
     double top = -1e300, bottom = 1e300;
     for (std::size_t i : near) top = std::max(top, prior.point(i).z()), bottom = std::min(bottom, prior.point(i).z());
     if (d.type == "raised_spike" && d.position.z() - d.height_m >= top - o.top_surface_tolerance_m)

@@ -3,10 +3,12 @@
 /// 2013): every well-observed voxel of the new run gets its signed distance to the prior map's
 /// surface (along the nearest map point's normal, never more than the distance to that point),
 /// and every voxel of the map its distance to the new run's surface. A distance is a change only
-/// where it exceeds LoD = z (s0 sqrt(1/n_new + 1/n_map) + reg): s0 is one measurement's noise,
+/// where it exceeds LoD = z (sqrt(s_new^2/n_new + s_map^2/n_map) + reg) (M3C2's LoD95): s each
+/// voxel's own spread along its normal, never below half of s0, one measurement's noise
 /// calibrated from the run itself (the robust spread of all distances, most of which are
-/// unchanged surface), n the points each voxel averaged, reg the localisation error. Material
-/// added shows in the first direction, material gone in the second.
+/// unchanged surface; it also stands in where a voxel has no spread); n the points each voxel
+/// averaged; reg the localisation error. Material added shows in the first direction, material
+/// gone in the second.
 #include <string>
 #include <vector>
 
@@ -43,7 +45,7 @@ struct LodChangeOptions {
 struct LodChangeStats {
   std::size_t compared_new = 0, compared_map = 0;  ///< voxels with a distance
   double noise_m = 0.0;                  ///< s0: one measurement's calibrated noise
-  double distance_spread_m = 0.0;        ///< robust std of the new run's distances
+  double distance_spread_m = 0.0;        ///< robust std of the distances, both directions
   double median_lod_m = 0.0;
   std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
 };

@@ -44,6 +44,7 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
       const Eigen::Vector3f q = (p - (p * inv).array().floor().matrix() * voxel_m_).cast<float>();
       s.moments[0] += q.x() * q.x(), s.moments[1] += q.x() * q.y(), s.moments[2] += q.x() * q.z();
       s.moments[3] += q.y() * q.y(), s.moments[4] += q.y() * q.z(), s.moments[5] += q.z() * q.z();
+      s.offsets[0] += q.x(), s.offsets[1] += q.y(), s.offsets[2] += q.z();
       s.normal += T_map_cam.linear() * cloud.normals[i].cast<double>();
       if (!cloud.bgr.empty()) {
         const cv::Vec3b c = cloud.bgr.at<cv::Vec3b>(v, u);
@@ -73,8 +74,8 @@ std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) c
       p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
     p.observations = s->count;
     {
-      const Eigen::Vector3d mean = s->position / s->count;
-      const Eigen::Vector3d m = mean - (mean / voxel_m_).array().floor().matrix() * voxel_m_;
+      // About the voxel's own corner, the one every point's offset was taken from.
+      const Eigen::Vector3d m = Eigen::Vector3d(s->offsets[0], s->offsets[1], s->offsets[2]) / s->count;
       const auto& k = s->moments;
       Eigen::Matrix3d C;
       C << k[0], k[1], k[2], k[1], k[3], k[4], k[2], k[4], k[5];

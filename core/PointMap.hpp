@@ -41,6 +41,7 @@ class VoxelAccumulator {
     /// Second moments of the positions about the voxel's corner (xx xy xz yy yz zz), for the
     /// spread along the final normal.
     std::array<float, 6> moments{};
+    std::array<float, 3> offsets{};  ///< sum of the positions about the corner
     std::uint32_t count = 0;
   };
   double voxel_m_;
@@ -58,8 +59,8 @@ class PointMap {
   /// Nearest map point within `max_distance_m`; false if none.
   bool nearest(const Eigen::Vector3d& query, double max_distance_m, std::size_t* index,
                double* squared_distance) const;
-  /// Indices of the map points within `radius_m` of `query`, appended to `out` (cleared first)
-  /// in the tree's own order (the same for the same map and query).
+  /// Indices of the map points within `radius_m` of `query`, in `out` (cleared first), in the
+  /// tree's own order (the same for the same map and query).
   void within(const Eigen::Vector3d& query, double radius_m, std::vector<std::size_t>* out) const;
   std::size_t size() const { return points_.size(); }
   Eigen::Vector3d point(std::size_t i) const { return points_[i].position.cast<double>(); }

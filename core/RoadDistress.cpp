@@ -17,7 +17,7 @@ bool RoadDistressOptions::IsValid(std::string* error) const {
   else if (reference_blocks < 1) e = "reference_blocks must be >= 1";
   else if (!(min_depth_m > 0 && min_raise_m > 0)) e = "min_depth_m and min_raise_m must be > 0";
   else if (!(link_m >= 0 && stone_link_m >= 0)) e = "link distances must be >= 0";
-  else if (min_cells < 1 || min_piece_cells < 1 || gravel_min_stones < 1) e = "min_cells and gravel_min_stones must be >= 1";
+  else if (min_cells < 1 || min_piece_cells < 1 || gravel_min_stones < 1) e = "min_cells, min_piece_cells and gravel_min_stones must be >= 1";
   else if (!(pothole_min_area_m2 >= 0 && pothole_min_fill >= 0 && pothole_max_elongation >= 1 && crack_min_length_m >= 0 &&
              crack_link_m >= 0 && alligator_min_width_m > 0 && min_observation_fraction >= 0 && min_observation_fraction <= 1))
     e = "pothole and crack shape limits out of range";
@@ -66,6 +66,7 @@ std::vector<Detection> detectRoadDistress(const std::vector<MapPoint>& map, cons
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument("road distress: " + error);
   std::vector<Detection> detections;
+  if (stats) *stats = {};
   if (map.empty()) return detections;
   const double a = plane(0), b = plane(1), c = plane(2);
 

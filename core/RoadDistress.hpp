@@ -43,7 +43,7 @@ struct RoadDistressStats {
   double residual_rms_m = 0.0;        ///< of the cells against the reference surface
 };
 
-/// Detections (type pothole, crack with kind longitudinal / transverse / alligator, or
+/// Detections (type pothole, crack with kind longitudinal / transverse / diagonal / alligator, or
 /// loose_gravel) in the map frame, whose x is along the road. `plane` = (a, b, c) of the map's
 /// reference plane z = a + b x + c y (RoadProfiles::plane). Deterministic.
 std::vector<Detection> detectRoadDistress(const std::vector<MapPoint>& map, const Eigen::Vector3d& plane,

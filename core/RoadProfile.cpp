@@ -87,6 +87,7 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
     throw std::invalid_argument("road profile: one name per camera path");
   if (map.size() < 3) throw InputError("road profile: the map has fewer than 3 points");
   const std::size_t frames = camera_paths[0].size();
+  if (frames < 2) throw InputError("road profile: fewer than 2 frames");
   for (const auto& p : camera_paths)
     if (p.size() != frames) throw InputError("road profile: the cameras' trajectories differ in length");
 
@@ -127,8 +128,15 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
       while (hi + 1 < raw_s.size() && raw_s[hi + 1] <= sj + half + 1e-12) ++hi;
       while (hi > lo && raw_s[hi] > sj + half + 1e-12) --hi;
       Eigen::Vector2d m = Eigen::Vector2d::Zero();
-      for (std::size_t i = lo; i <= hi; ++i) m += raw_xy[i];
-      m /= double(hi - lo + 1);
+      if (hi < lo) {  // frames farther apart than the window: between the two about it
+        const std::size_t k = std::min(lo, raw_s.size() - 1);
+        const std::size_t k0 = k == 0 ? 0 : k - 1;
+        const double u = raw_s[k] > raw_s[k0] ? (sj - raw_s[k0]) / (raw_s[k] - raw_s[k0]) : 0.0;
+        m = raw_xy[k0] + std::clamp(u, 0.0, 1.0) * (raw_xy[k] - raw_xy[k0]);
+      } else {
+        for (std::size_t i = lo; i <= hi; ++i) m += raw_xy[i];
+        m /= double(hi - lo + 1);
+      }
       if (!path.xy.empty() && (m - path.xy.back()).norm() < 1e-6) continue;
       path.s.push_back(path.xy.empty() ? 0.0 : path.s.back() + (m - path.xy.back()).norm());
       path.xy.push_back(m);
@@ -227,9 +235,10 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
   if (first >= last || (last - first) * dx < options.iri.smoothing_m + 2 * dx)
     throw InputError("road profile: the wheel paths share too short a measured stretch");
 
-  out.station0_m = (i0 + first) * dx;
+  // A sample is the median of its bin: it stands at the bin's centre.
+  out.station0_m = (i0 + first + 0.5) * dx;
   for (long i = first; i <= last; ++i) {
-    const Eigen::Vector2d xy = path.at((i0 + i) * dx);
+    const Eigen::Vector2d xy = path.at((i0 + i + 0.5) * dx);
     out.centre_map.emplace_back(xy.x(), xy.y(), a + b * xy.x() + c * xy.y());
   }
   for (std::size_t cam = 0; cam < lateral.size(); ++cam) {

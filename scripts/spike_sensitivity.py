@@ -7,7 +7,9 @@ heights cycling through --heights in a seeded order, is run once end to end with
 prior map by the thesis detector (`scanbench process --inspection thesis`). Writes
 OUT/spike_sensitivity.csv (method,height_mm,truth,found,typed,recall), OUT/summary.json (per
 method: precision, recall over spikes of 10 mm or more, and the smallest height from which every
-height's recall is 0.95 or more) and OUT/spike_sensitivity.png.
+height's recall is 0.95 or more) and OUT/spike_sensitivity.png. The --set keys shape the
+simulated runs, which both detectors then see alike. Steps already finished in OUT are reused:
+give a new OUT after changing --heights, --length or --seed.
 
     /usr/bin/python3 scripts/spike_sensitivity.py --out DIR [--length 20] [--heights 3,4,5,6,8,10,12,15,20]
 """

@@ -72,8 +72,11 @@ TEST(LodChangeDetector, FindsRaisedAndMissingSpikesAndNothingElse) {
                                  [&](const Detection& d) { return (d.position - truth.position).norm() < 0.03; });
     ASSERT_NE(it, detections.end()) << truth.type;
     EXPECT_EQ(it->type, truth.type);
-    if (truth.type == "raised_spike") EXPECT_NEAR(it->height_m, 0.010, 0.003);
-    else EXPECT_LT(it->height_m, -0.004);  // material gone: negative
+    if (truth.type == "raised_spike") {
+      EXPECT_NEAR(it->height_m, 0.010, 0.003);
+    } else {
+      EXPECT_LT(it->height_m, -0.004);  // material gone: negative
+    }
   }
   // The calibrated noise of one measurement and the level of detection it gives.
   EXPECT_GT(stats.noise_m, 1e-4);

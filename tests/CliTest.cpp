@@ -377,9 +377,14 @@ defects:
   ASSERT_EQ(truth.size(), 3u);
   for (const auto& d : truth) {
     const bool field = d.value("spike", 0) == 1;
-    if (field) EXPECT_EQ(d["observed_frames"].get<int>(), 0) << d;
-    else EXPECT_GT(d["observed_frames"].get<int>(), 3) << d;
-    if (d["type"] == "missing_bolt") EXPECT_GT(d["length_m"].get<double>(), 0.05);
+    if (field) {
+      EXPECT_EQ(d["observed_frames"].get<int>(), 0) << d;
+    } else {
+      EXPECT_GT(d["observed_frames"].get<int>(), 3) << d;
+    }
+    if (d["type"] == "missing_bolt") {
+      EXPECT_GT(d["length_m"].get<double>(), 0.05);
+    }
   }
 }
 
