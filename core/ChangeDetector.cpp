@@ -9,6 +9,8 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "core/DisjointSets.hpp"
+
 namespace scanbench {
 
 bool ChangeDetectorOptions::IsValid(std::string* error) const {
@@ -29,21 +31,6 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const std::vector<MapPoint>& points) {
   for (const auto& p : points) cloud->push_back({p.position.x(), p.position.y(), p.position.z()});
   return cloud;
 }
-
-/// Union-find over point indices.
-struct DisjointSets {
-  std::vector<int> parent;
-  explicit DisjointSets(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int find(int i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  }
-  void unite(int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-};
 
 }  // namespace
 

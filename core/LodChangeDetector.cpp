@@ -9,6 +9,8 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "core/DisjointSets.hpp"
+
 namespace scanbench {
 
 bool LodChangeOptions::IsValid(std::string* error) const {
@@ -96,19 +98,6 @@ Distances distancesTo(const std::vector<MapPoint>& from, std::uint32_t min_from,
   });
   return out;
 }
-
-struct DisjointSets {
-  std::vector<int> parent;
-  explicit DisjointSets(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int find(int i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  }
-  void unite(int a, int b) {
-    a = find(a), b = find(b);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-};
 
 /// Single-linkage clusters of points (a hash grid of the link size, 27 neighbouring cells).
 std::vector<std::vector<int>> clusters(const std::vector<Eigen::Vector3d>& p, double link) {

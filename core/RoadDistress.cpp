@@ -7,6 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "core/DisjointSets.hpp"
+
 namespace scanbench {
 
 bool RoadDistressOptions::IsValid(std::string* error) const {
@@ -241,24 +243,17 @@ std::vector<Detection> detectRoadDistress(const std::vector<MapPoint>& map, cons
   };
   std::vector<Footprint> gravel;
   {
-    std::vector<int> parent(stones.size());
-    for (std::size_t i = 0; i < stones.size(); ++i) parent[i] = int(i);
-    auto find = [&](int i) {
-      while (parent[i] != i) i = parent[i] = parent[parent[i]];
-      return i;
-    };
+    DisjointSets sets(int(stones.size()));
     // A sweep over x links the neighbours.
     std::vector<int> order(stones.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = int(i);
     std::sort(order.begin(), order.end(), [&](int l, int r) { return stones[l].x() < stones[r].x(); });
     for (std::size_t k = 0; k < order.size(); ++k)
       for (std::size_t m = k + 1; m < order.size() && stones[order[m]].x() - stones[order[k]].x() <= o.stone_link_m; ++m)
-        if ((stones[order[m]].head<2>() - stones[order[k]].head<2>()).norm() <= o.stone_link_m) {
-          const int p = find(order[k]), q = find(order[m]);
-          if (p != q) parent[std::max(p, q)] = std::min(p, q);
-        }
+        if ((stones[order[m]].head<2>() - stones[order[k]].head<2>()).norm() <= o.stone_link_m)
+          sets.unite(order[k], order[m]);
     std::vector<std::vector<int>> patches(stones.size());
-    for (std::size_t i = 0; i < stones.size(); ++i) patches[find(int(i))].push_back(int(i));
+    for (std::size_t i = 0; i < stones.size(); ++i) patches[sets.find(int(i))].push_back(int(i));
     for (const auto& members : patches) {
       if (int(members.size()) < o.gravel_min_stones) continue;
       std::vector<Eigen::Vector2d> xy;
