@@ -404,6 +404,15 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   return out;
 }
 
+/// The map frame in the world, as a report's trajectory alignment gives it.
+Eigen::Isometry3d worldFromMap(const json& report) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const auto& rows = report.at("trajectory").at("T_world_map");
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
+  return T;
+}
+
 /// Each map point's signed distance (outside positive) to the true world surface: the point,
 /// taken to the world by the trajectory alignment, ray-cast along its normal (from 2 cm outside
 /// to 2 cm inside) into the world's tiles about it; NaN where nothing is hit.
@@ -840,13 +849,7 @@ int commandRun(const RunArgs& args) {
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
-  {
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    const auto& rows = survey_score["trajectory"]["T_world_map"];
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
-    report["map"] = mapAccuracy(survey.result.map, T, sc, true);
-  }
+  report["map"] = mapAccuracy(survey.result.map, worldFromMap(survey_score), sc, true);
   report["meshes"] = writeMapMeshes(survey.result.map, sc.pipeline.map_voxel_m, d);
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
                       {"map_points", survey.result.map.size()},
@@ -892,10 +895,7 @@ int commandRailheadReliability(const RailheadReliabilityArgs& args) {
     simulateOne(sc, true, ds, label);
     const ProcessOutput po = processDataset(ds, sc.pipeline, nullptr, ds + "_estimate", ds + "_map.ply", label);
     const json score = scoreDirectory(ds + "_estimate", ds, sc.match_tolerance_m);
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = score["trajectory"]["T_world_map"][r][c].get<double>();
-    const SurfaceDeviations dev = surfaceDeviations(po.result.map, T, sc, true);
+    const SurfaceDeviations dev = surfaceDeviations(po.result.map, worldFromMap(score), sc, true);
     const RailGeometry g = buildRailWorldTile(sc.world, 0.0, 1.0).rail;
     segments = int(std::ceil(sc.world.length_m / args.segment_m));
     struct Acc {
