@@ -30,6 +30,7 @@
 #include "core/RoadDistress.hpp"
 #include "core/RoadProfile.hpp"
 #include "core/MeshIo.hpp"
+#include "core/Rosbag.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
 #include "scenes/TrackAlignment.hpp"
@@ -174,6 +175,7 @@ void writeChangesPly(const std::string& path, const std::vector<MapPoint>& map, 
 struct ProcessOutput {
   RunResult result;
   std::size_t frames = 0;
+  Trajectory truth;  ///< the recording's ground truth of camera 0, if it has one
 };
 
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
@@ -182,10 +184,12 @@ struct ProcessOutput {
 ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
                              const PointMap* prior, const std::string& out,
                              const std::string& map_path, const std::string& label,
-                             const RoadProfileOptions* road = nullptr) {
-  TumDatasetReader reader(dataset);
+                             const RoadProfileOptions* road = nullptr, const SourceOptions& source = {}) {
+  const std::unique_ptr<FrameSource> opened = openFrameSource(dataset, source);
+  const FrameSource& reader = *opened;
   ProcessOutput o;
   o.frames = reader.size();
+  o.truth = reader.groundTruth(0);
   {
     Progress progress("process " + label);
     try {
@@ -690,7 +694,30 @@ int commandSimulate(const SimulateArgs& args) {
   if (args.run != "survey" && args.run != "inspection")
     throw InputError("--run '" + args.run + "': expected survey or inspection");
   StagedDirectory out(args.out, kDatasetMarker);
-  const SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run, args.vehicle_only);
+  if (args.format != "tum" && args.format != "rosbag")
+    throw InputError("--format '" + args.format + "': expected tum or rosbag");
+  if (args.format == "rosbag" && args.vehicle_only) throw InputError("--format rosbag: needs camera frames (not --vehicle-only)");
+  RosbagWriteOptions bag_options;
+  bag_options.depth_encoding = args.depth_encoding;
+  if (bag_options.depth_encoding != "16UC1" && bag_options.depth_encoding != "32FC1")
+    throw InputError("--depth-encoding '" + args.depth_encoding + "': expected 16UC1 or 32FC1");
+  SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run, args.vehicle_only);
+  if (args.format == "rosbag") {
+    // The frames go into DIR/run.bag; the truth files (calibration.yaml, camN/groundtruth.txt,
+    // cart/, truth/) stay beside it for `score`.
+    const TumDatasetReader dataset(out.path());
+    {
+      Progress progress("rosbag");
+      writeRosbag(dataset, out.path() + "/run.bag", bag_options,
+                  [&](std::size_t k, std::size_t n) { progress(k, n); });
+    }
+    for (const auto& cam : dataset.calibration().cameras) {
+      const std::string dir = out.path() + "/" + cam.name;
+      for (const char* sub : {"depth", "rgb", "exr"}) fs::remove_all(dir + "/" + sub);
+      for (const char* index : {"depth.txt", "rgb.txt"}) fs::remove(dir + "/" + index);
+    }
+    st.bytes_written = fs::file_size(out.path() + "/run.bag");
+  }
   out.commit();
   if (args.vehicle_only) {
     std::printf("%s: %.1f s of %s vehicle motion in %.2f s (%.1f x real time, %.0f steps/s)\n", args.out.c_str(),
@@ -705,9 +732,26 @@ int commandSimulate(const SimulateArgs& args) {
   return 0;
 }
 
+namespace {
+SourceOptions sourceOptions(const std::string& calibration, const std::vector<double>& intrinsics, double depth_scale) {
+  SourceOptions o;
+  o.calibration_path = calibration;
+  if (!intrinsics.empty()) {
+    if (intrinsics.size() != 4) throw InputError("--intrinsics: expected fx,fy,cx,cy");
+    if (!calibration.empty()) throw InputError("--intrinsics and --calibration: give one of them");
+    o.intrinsics = std::array<double, 4>{intrinsics[0], intrinsics[1], intrinsics[2], intrinsics[3]};
+  }
+  if (depth_scale != 0) o.depth_scale = depth_scale;
+  return o;
+}
+}  // namespace
+
 int commandProcess(const ProcessArgs& args) {
   std::optional<PointMap> prior;
   if (!args.prior_map.empty()) prior.emplace(loadPriorMap(args.prior_map));
+  const SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
+  Trajectory truth;
+  if (!args.truth.empty()) truth = readTumTrajectory(args.truth);
   StagedDirectory out(args.out, kProcessMarker);
   PipelineOptions options;
   options.method = parseRegistrationMethod(args.method);
@@ -717,11 +761,58 @@ int commandProcess(const ProcessArgs& args) {
   options.change_method = args.inspection;
   const RoadProfileOptions road;
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
-                                         out.path() + "/map.ply", "", args.road_profile ? &road : nullptr);
+                                         out.path() + "/map.ply", "", args.road_profile ? &road : nullptr, source);
+  // Trajectory metrics where the recording (or --truth) has a ground truth.
+  if (truth.empty()) truth = o.truth;
+  std::optional<TrajectoryMetrics> m;
+  if (!truth.empty()) {
+    try {
+      m = evaluateTrajectory(o.result.cameras.at(0), truth);
+    } catch (const InputError& e) {
+      throw InputError((args.truth.empty() ? args.dataset + " (its ground truth)" : args.truth) + ": " + e.what());
+    }
+    json report;
+    report["trajectory"] = trajectoryJson(*m, o.result.failed_frames);
+    report["trajectory"]["truth"] = args.truth.empty() ? "the recording's own" : args.truth;
+    report["timing"] = {{"registration_ms_per_frame", o.result.registration_ms_per_frame},
+                        {"registration_ms_median", o.result.registration_ms_median}};
+    report["frames"] = o.frames;
+    writeJson(out.path() + "/report.json", report);
+  }
   out.commit();
-  std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration\n",
+  std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration (median %.1f)\n",
               args.out.c_str(), o.frames, o.result.failed_frames, o.result.map.size(),
-              o.result.detections.size(), o.result.registration_ms_per_frame);
+              o.result.detections.size(), o.result.registration_ms_per_frame, o.result.registration_ms_median);
+  if (m)
+    std::printf("%s: ATE %.2f mm RMSE over %d poses (%.2f m of path), RPE %.2f mm / %.3f deg per frame\n",
+                args.out.c_str(), m->ate_rmse_m * 1e3, m->poses, m->path_length_m, m->rpe_trans_rmse_m * 1e3,
+                m->rpe_rot_rmse_rad * 180 / M_PI);
+  return 0;
+}
+
+int commandConvert(const ConvertArgs& args) {
+  const SourceOptions source = sourceOptions(args.calibration, {}, args.depth_scale);
+  std::vector<std::string> bags;
+  if (fs::is_directory(args.input)) {
+    for (const auto& e : fs::directory_iterator(args.input))
+      if (e.is_regular_file() && e.path().extension() == ".bag") bags.push_back(e.path().string());
+    std::sort(bags.begin(), bags.end());
+    if (bags.empty()) throw InputError(args.input + ": no *.bag in this directory");
+  } else {
+    if (!fs::is_regular_file(args.input)) throw InputError(args.input + ": no such bag");
+    bags.push_back(args.input);
+  }
+  const RosbagReader bag(bags, source);
+  StagedDirectory out(args.out, kDatasetMarker);
+  std::size_t n = 0;
+  {
+    Progress progress("convert");
+    n = convertRosbag(bag, out.path(), [&](std::size_t k, std::size_t total) { progress(k, total); });
+  }
+  out.commit();
+  std::string topics;
+  for (const auto& t : bag.topics()) topics += " " + t.depth + (t.color.empty() ? "" : " + " + t.color);
+  std::printf("%s: %zu rig frames of %zu camera(s) from%s\n", args.out.c_str(), n, bag.topics().size(), topics.c_str());
   return 0;
 }
 

@@ -17,6 +17,14 @@ struct SimulateArgs {
   std::vector<std::string> sets;
   std::string run = "inspection";  ///< survey | inspection
   bool vehicle_only = false;       ///< cart/ streams and truth only
+  std::string format = "tum";      ///< tum | rosbag (DIR/run.bag beside the truth files)
+  std::string depth_encoding = "16UC1";  ///< rosbag: 16UC1 (mm) | 32FC1 (m)
+};
+struct ConvertArgs {
+  std::string input;               ///< a bag, or a directory of bags
+  std::string out;
+  std::string calibration;
+  double depth_scale = 0;          ///< 0: the bag's own (16UC1: mm)
 };
 struct ProcessArgs {
   std::string dataset;
@@ -28,6 +36,11 @@ struct ProcessArgs {
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
+  // A recording's own files may not say everything (a plain TUM directory, a bag):
+  std::string calibration;          ///< calibration.yaml, camera_info YAML or iai_kinect2 folder
+  std::vector<double> intrinsics;   ///< fx fy cx cy
+  double depth_scale = 0;           ///< 16-bit depth units per metre; 0: the recording's own
+  std::string truth;                ///< TUM trajectory of camera 0: trajectory metrics in report.json
 };
 struct ScoreArgs {
   std::string dir;
@@ -62,6 +75,7 @@ int commandRun(const RunArgs& args);
 int commandScene(const SceneArgs& args);
 int commandSimulate(const SimulateArgs& args);
 int commandProcess(const ProcessArgs& args);
+int commandConvert(const ConvertArgs& args);
 int commandScore(const ScoreArgs& args);
 
 }  // namespace scanbench

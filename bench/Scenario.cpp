@@ -368,6 +368,14 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   if (k.max_range_m <= k.min_range_m) r.fail("sensor.max_range_m", "must exceed sensor.min_range_m");
   // Lens models: the depth camera's factory intrinsics and Brown distortion by default.
   PinholeCamera& K = k.intrinsics;
+  // Another size models another depth camera (a 640x480 structured-light unit, say); the
+  // principal point defaults to the new image's centre.
+  const int width = r.integer("sensor.width", K.width, 64, 2048), height = r.integer("sensor.height", K.height, 64, 2048);
+  if (width != K.width || height != K.height) {
+    K.cx = K.cx * (width - 1.0) / (K.width - 1.0);
+    K.cy = K.cy * (height - 1.0) / (K.height - 1.0);
+    K.width = width, K.height = height;
+  }
   K.fx = r.number("sensor.fx", K.fx, 100.0, 2000.0);
   K.fy = r.number("sensor.fy", K.fy, 100.0, 2000.0);
   K.cx = r.number("sensor.cx", K.cx, 0.0, K.width - 1.0);
@@ -414,6 +422,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 2.0);
   sim.output.exr = r.get<bool>("output.exr", sim.output.exr);
   sim.output.color_format = r.choice("output.color_format", sim.output.color_format, {"jpg", "png"});
+  sim.output.depth_scale = r.number("output.depth_scale", sim.output.depth_scale, 100.0, 10000.0);
 
   // Defects: explicit lists and/or random ones.
   const int tie_count = static_cast<int>(railTiePositions(w).size());

@@ -28,10 +28,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"survey", "inspection"}));
   c_sim->add_flag("--vehicle-only", sim.vehicle_only,
                   "simulate the vehicle alone: cart/ streams (truth, IMU, encoders) and truth/, no camera frames");
+  c_sim->add_option("--format", sim.format, "frames as a TUM RGB-D dataset or a ROS bag (DIR/run.bag)")
+      ->check(CLI::IsMember({"tum", "rosbag"}));
+  c_sim->add_option("--depth-encoding", sim.depth_encoding, "rosbag depth: 16UC1 (mm, as kinect2_bridge) or 32FC1 (m)")
+      ->check(CLI::IsMember({"16UC1", "32FC1"}));
 
   ProcessArgs proc;
   auto* c_proc = app.add_subcommand("process", "run the core on a dataset (simulated or real)");
-  c_proc->add_option("dataset", proc.dataset, "dataset directory (TUM RGB-D layout)")->required();
+  c_proc->add_option("dataset", proc.dataset,
+                     "recording: dataset directory (this project's or plain TUM RGB-D), ROS bag, or directory of bags")
+      ->required();
   c_proc->add_option("--out", proc.out, "output directory")->required();
   c_proc->add_option("--prior-map", proc.prior_map, "prior map (PLY with normals) to localise in and compare with");
   c_proc->add_option("--method", proc.method, "registration method")
@@ -45,6 +51,22 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"thesis", "ours"}));
   c_proc->add_flag("--road-profile", proc.road_profile,
                    "road: the wheel-path profiles under the down-looking cameras (road_profile.csv) and their IRI");
+  c_proc->add_option("--calibration", proc.calibration,
+                     "calibration.yaml, a ROS camera_info YAML, or an iai_kinect2 calibration folder");
+  c_proc->add_option("--intrinsics", proc.intrinsics, "depth camera fx,fy,cx,cy (pinhole; size from the frames)")
+      ->delimiter(',')->expected(4);
+  c_proc->add_option("--depth-scale", proc.depth_scale, "16-bit depth units per metre (TUM 5000, mm 1000)")
+      ->check(CLI::PositiveNumber);
+  c_proc->add_option("--truth", proc.truth, "ground truth of camera 0 (TUM trajectory): metrics in report.json");
+
+  ConvertArgs conv;
+  auto* c_conv = app.add_subcommand("convert", "turn a ROS bag (or a directory of bags) into a TUM RGB-D dataset");
+  c_conv->add_option("bag", conv.input, "bag file or directory of bags")->required();
+  c_conv->add_option("--out", conv.out, "dataset directory")->required();
+  c_conv->add_option("--calibration", conv.calibration,
+                     "calibration.yaml, a ROS camera_info YAML, or an iai_kinect2 calibration folder");
+  c_conv->add_option("--depth-scale", conv.depth_scale, "16UC1 depth units per metre (default: mm, 1000)")
+      ->check(CLI::PositiveNumber);
 
   SceneArgs scene;
   auto* c_scene = app.add_subcommand("scene", "build a scenario's world and export it (PLY + top view PNG)");
@@ -106,6 +128,7 @@ int main(int argc, char** argv) {
     if (*c_sim) return commandSimulate(sim);
     if (*c_proc) return commandProcess(proc);
     if (*c_score) return commandScore(score);
+    if (*c_conv) return commandConvert(conv);
     if (*c_scene) return commandScene(scene);
     if (*c_precision) return commandDepthPrecision(precision);
     if (*c_calibrate) return commandCalibrateNoise(calibrate);

@@ -1,6 +1,7 @@
 #include "core/Calibration.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -24,24 +25,31 @@ cv::Mat toCv(const Eigen::Isometry3d& T) {
 
 }  // namespace
 
+std::string formatCalibration(const RigCalibration& calibration) {
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  fs << "depth_scale" << calibration.depth_scale;
+  fs << "cameras" << "[";
+  for (const auto& c : calibration.cameras) {
+    fs << "{" << "name" << c.name;
+    writeIntrinsics(fs, c.intrinsics);
+    fs << "T_cart_cam" << toCv(c.T_cart_cam) << "clock_offset_s" << c.clock_offset_s;
+    if (c.color) {
+      fs << "color" << "{";
+      writeIntrinsics(fs, c.color->intrinsics);
+      fs << "T_depth_color" << toCv(c.color->T_depth_color) << "}";
+    }
+    fs << "}";
+  }
+  fs << "]";
+  return fs.releaseAndGetString();
+}
+
 void writeCalibration(const std::string& path, const RigCalibration& calibration) {
   const std::string tmp = path + ".partial.yaml";
   {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
-    fs << "depth_scale" << calibration.depth_scale;
-    fs << "cameras" << "[";
-    for (const auto& c : calibration.cameras) {
-      fs << "{" << "name" << c.name;
-      writeIntrinsics(fs, c.intrinsics);
-      fs << "T_cart_cam" << toCv(c.T_cart_cam) << "clock_offset_s" << c.clock_offset_s;
-      if (c.color) {
-        fs << "color" << "{";
-        writeIntrinsics(fs, c.color->intrinsics);
-        fs << "T_depth_color" << toCv(c.color->T_depth_color) << "}";
-      }
-      fs << "}";
-    }
-    fs << "]";
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << formatCalibration(calibration);
+    if (!out) throw std::runtime_error(tmp + ": cannot write");
   }
   std::filesystem::rename(tmp, path);
 }
@@ -98,16 +106,7 @@ Eigen::Isometry3d readPose(const cv::FileNode& node, const char* key, const std:
   return orthonormalized(pose);
 }
 
-}  // namespace
-
-RigCalibration readCalibration(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw InputError(path + ": calibration file not found");
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path + ": cannot be read");
-  } catch (const cv::Exception& e) {
-    throw InputError(path + ": not a valid calibration file (" + e.err + ")");
-  }
+RigCalibration parse(const cv::FileStorage& fs, const std::string& path) {
   RigCalibration calibration;
   calibration.depth_scale = required<double>(fs.root(), "depth_scale", path);
   if (!(calibration.depth_scale > 0)) throw InputError(path + ": depth_scale must be > 0");
@@ -132,6 +131,29 @@ RigCalibration readCalibration(const std::string& path) {
     calibration.cameras.push_back(c);
   }
   return calibration;
+}
+
+}  // namespace
+
+RigCalibration readCalibration(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError(path + ": calibration file not found");
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path + ": cannot be read");
+  } catch (const cv::Exception& e) {
+    throw InputError(path + ": not a valid calibration file (" + e.err + ")");
+  }
+  return parse(fs, path);
+}
+
+RigCalibration parseCalibration(const std::string& text, const std::string& where) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY)) throw InputError(where + ": cannot be read");
+  } catch (const cv::Exception& e) {
+    throw InputError(where + ": not a valid calibration (" + e.err + ")");
+  }
+  return parse(fs, where);
 }
 
 }  // namespace scanbench

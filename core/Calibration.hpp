@@ -33,5 +33,9 @@ struct RigCalibration {
 void writeCalibration(const std::string& path, const RigCalibration& calibration);
 /// Reads calibration.yaml; throws InputError naming the file and field when malformed.
 RigCalibration readCalibration(const std::string& path);
+/// calibration.yaml's text, and back (`where` names the source in errors): how a ROS bag
+/// carries the rig's calibration.
+std::string formatCalibration(const RigCalibration& calibration);
+RigCalibration parseCalibration(const std::string& text, const std::string& where);
 
 }  // namespace scanbench

@@ -10,6 +10,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/AtomicFile.hpp"
+#include "core/CalibrationFormats.hpp"
 #include "core/ColorRegistration.hpp"
 #include "core/DepthExr.hpp"
 #include "core/Error.hpp"
@@ -58,29 +59,51 @@ std::vector<IndexLine> readIndex(const std::string& path, bool required) {
 }  // namespace
 
 TumDatasetReader::TumDatasetReader(std::string directory, double association_tolerance_s)
+    : TumDatasetReader(std::move(directory), SourceOptions{association_tolerance_s, {}, {}, {}}) {}
+
+TumDatasetReader::TumDatasetReader(std::string directory, const SourceOptions& options)
     : directory_(std::move(directory)) {
   if (!fs::is_directory(directory_)) throw InputError(directory_ + ": not a dataset directory");
-  calibration_ = readCalibration(directory_ + "/calibration.yaml");
+  plain_ = !fs::exists(directory_ + "/calibration.yaml") && fs::exists(directory_ + "/depth.txt");
+  if (!options.calibration_path.empty()) {
+    calibration_ = loadCalibrationFile(options.calibration_path);
+    if (!plain_ && fs::exists(directory_ + "/calibration.yaml"))
+      calibration_.depth_scale = readCalibration(directory_ + "/calibration.yaml").depth_scale;
+  } else if (options.intrinsics) {
+    calibration_.cameras.resize(1);
+  } else if (plain_) {
+    throw InputError(directory_ + ": a plain TUM RGB-D directory has no calibration: give the depth camera's "
+                     "intrinsics (--intrinsics fx,fy,cx,cy or --calibration FILE)");
+  } else {
+    calibration_ = readCalibration(directory_ + "/calibration.yaml");
+  }
+  if (options.depth_scale) {
+    if (!(*options.depth_scale > 0)) throw InputError("depth scale must be > 0");
+    calibration_.depth_scale = *options.depth_scale;
+  }
+  if (plain_ && calibration_.cameras.size() != 1)
+    throw InputError(options.calibration_path + ": a plain TUM RGB-D directory has one camera, the calibration " +
+                     std::to_string(calibration_.cameras.size()));
   if (fs::exists(directory_ + "/cart/odometry.txt"))
     odometry_ = WheelOdometry::read(directory_ + "/cart/odometry.txt");
   size_ = SIZE_MAX;
   for (std::size_t c = 0; c < calibration_.cameras.size(); ++c) {
-    const std::string cam_dir = directory_ + "/" + calibration_.cameras[c].name;
     CameraFiles files;
-    for (const auto& l : readIndex(cam_dir + "/depth.txt", true))
-      files.depth.push_back({l.t, cam_dir + "/" + l.path});
-    const auto rgb = readIndex(cam_dir + "/rgb.txt", false);
+    files.dir = plain_ ? directory_ : directory_ + "/" + calibration_.cameras[c].name;
+    for (const auto& l : readIndex(files.dir + "/depth.txt", true))
+      files.depth.push_back({l.t, files.dir + "/" + l.path});
+    const auto rgb = readIndex(files.dir + "/rgb.txt", false);
     for (const auto& d : files.depth) {
       const auto it = std::lower_bound(rgb.begin(), rgb.end(), d.t,
                                        [](const IndexLine& l, double t) { return l.t < t; });
-      std::optional<std::string> best;
-      double best_dt = association_tolerance_s;
+      std::optional<Entry> best;
+      double best_dt = options.association_tolerance_s;
       for (auto cand : {it, it == rgb.begin() ? it : it - 1}) {
         if (cand == rgb.end()) continue;
         const double dt = std::abs(cand->t - d.t);
         if (dt <= best_dt) {
           best_dt = dt;
-          best = cam_dir + "/" + cand->path;
+          best = Entry{cand->t, files.dir + "/" + cand->path};
         }
       }
       files.rgb.push_back(best);
@@ -89,49 +112,64 @@ TumDatasetReader::TumDatasetReader(std::string directory, double association_tol
     cameras_.push_back(std::move(files));
   }
   if (size_ == 0 || size_ == SIZE_MAX) throw InputError(directory_ + ": dataset has no frames");
+  if (options.intrinsics) {
+    // The size is the recording's own: its first depth image's.
+    const std::string& first = cameras_[0].depth[0].path;
+    const cv::Mat probe = cv::imread(first, cv::IMREAD_UNCHANGED);
+    if (probe.empty()) throw InputError(first + ": missing or unreadable depth image");
+    PinholeCamera& k = calibration_.cameras[0].intrinsics;
+    k = PinholeCamera{};
+    k.width = probe.cols;
+    k.height = probe.rows;
+    const auto& [fx, fy, cx, cy] = *options.intrinsics;
+    k.fx = fx, k.fy = fy, k.cx = cx, k.cy = cy;
+    k.k1 = k.k2 = k.k3 = k.p1 = k.p2 = 0;
+    if (std::string e; !k.IsValid(&e)) throw InputError("--intrinsics: " + e);
+  }
+}
+
+TumDatasetReader::Files TumDatasetReader::files(std::size_t index, int camera) const {
+  const CameraFiles& c = cameras_.at(camera);
+  Files f;
+  f.t_depth = c.depth.at(index).t;
+  f.depth_path = c.depth[index].path;
+  if (const auto& rgb = c.rgb[index]) {
+    f.t_color = rgb->t;
+    f.color_path = rgb->path;
+  }
+  return f;
+}
+
+cv::Mat TumDatasetReader::readDepth(const std::string& path, int camera) const {
+  cv::Mat depth_m;
+  const bool exr = path.size() > 4 && path.compare(path.size() - 4, 4, ".exr") == 0;
+  if (exr) {
+    depth_m = readDepthExr(path);
+  } else {
+    const cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+    if (raw.empty()) throw InputError(path + ": missing or unreadable depth image");
+    if (raw.type() != CV_16UC1) throw InputError(path + ": depth image must be 16-bit single channel");
+    raw.convertTo(depth_m, CV_32F, 1.0 / calibration_.depth_scale);
+  }
+  checkDepthSize(depth_m, calibration_.cameras.at(camera).intrinsics, path);
+  return depth_m;
 }
 
 RigFrame TumDatasetReader::read(std::size_t index) const {
   RigFrame rig;
   rig.index = static_cast<int>(index);
   for (std::size_t c = 0; c < cameras_.size(); ++c) {
-    const auto& intr = calibration_.cameras[c].intrinsics;
     const auto& entry = cameras_[c].depth.at(index);
     Frame frame;
     frame.t = entry.t;
     frame.camera = static_cast<int>(c);
-    const bool exr = entry.path.size() > 4 && entry.path.compare(entry.path.size() - 4, 4, ".exr") == 0;
-    if (exr) {
-      frame.depth_m = readDepthExr(entry.path);
-    } else {
-      const cv::Mat raw = cv::imread(entry.path, cv::IMREAD_UNCHANGED);
-      if (raw.empty()) throw InputError(entry.path + ": missing or unreadable depth image");
-      if (raw.type() != CV_16UC1)
-        throw InputError(entry.path + ": depth image must be 16-bit single channel");
-      raw.convertTo(frame.depth_m, CV_32F, 1.0 / calibration_.depth_scale);
+    frame.depth_m = readDepth(entry.path, static_cast<int>(c));
+    cv::Mat color;
+    if (const auto& rgb = cameras_[c].rgb[index]) {
+      color = cv::imread(rgb->path, cv::IMREAD_COLOR);
+      if (color.empty()) throw InputError(rgb->path + ": missing or unreadable color image");
     }
-    if (frame.depth_m.cols != intr.width || frame.depth_m.rows != intr.height)
-      throw InputError(entry.path + ": depth image is " + std::to_string(frame.depth_m.cols) + "x" +
-                       std::to_string(frame.depth_m.rows) + ", calibration says " +
-                       std::to_string(intr.width) + "x" + std::to_string(intr.height));
-    if (const auto& rgb_path = cameras_[c].rgb[index]) {
-      const cv::Mat color = cv::imread(*rgb_path, cv::IMREAD_COLOR);
-      if (color.empty()) throw InputError(*rgb_path + ": missing or unreadable color image");
-      if (const auto& cc = calibration_.cameras[c].color) {
-        if (color.cols != cc->intrinsics.width || color.rows != cc->intrinsics.height)
-          throw InputError(*rgb_path + ": color image is " + std::to_string(color.cols) + "x" +
-                           std::to_string(color.rows) + ", calibration says " +
-                           std::to_string(cc->intrinsics.width) + "x" + std::to_string(cc->intrinsics.height));
-        frame.bgr = registerColorToDepth(frame.depth_m, intr, color, *cc);
-      } else {
-        if (color.size() != frame.depth_m.size())
-          throw InputError(*rgb_path + ": color image size differs from depth image (and the "
-                           "calibration has no color camera to register it with)");
-        frame.bgr = color;
-      }
-    } else {
-      frame.bgr = cv::Mat(frame.depth_m.size(), CV_8UC3, cv::Scalar(128, 128, 128));
-    }
+    attachColor(frame, color, calibration_.cameras[c], cameras_[c].rgb[index] ? cameras_[c].rgb[index]->path : "");
     rig.frames.push_back(std::move(frame));
   }
   return rig;
@@ -169,8 +207,7 @@ WheelOdometry WheelOdometry::read(const std::string& path) {
 }
 
 Trajectory TumDatasetReader::groundTruth(int camera) const {
-  const std::string path =
-      directory_ + "/" + calibration_.cameras.at(camera).name + "/groundtruth.txt";
+  const std::string path = cameras_.at(camera).dir + "/groundtruth.txt";
   if (!fs::exists(path)) return {};
   return readTumTrajectory(path);
 }
@@ -209,10 +246,6 @@ TumDatasetWriter::~TumDatasetWriter() = default;
 void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isometry3d>* T_world_cam) {
   // Encode every image of the rig frame in parallel (PNG encoding dominates writing), then
   // write them in camera order.
-  struct Encoded {
-    std::vector<uchar> depth_png, rgb;
-    std::vector<char> exr;
-  };
   std::vector<Encoded> encoded(rig.frames.size());
   for (const Frame& f : rig.frames)
     if (!f.color.empty() && !calibration_.cameras.at(f.camera).color)
@@ -231,38 +264,53 @@ void TumDatasetWriter::write(const RigFrame& rig, const std::vector<Eigen::Isome
       cv::imencode(".png", depth16, e.depth_png, png_params);
     } else if (job % jobs_per_frame == 1) {
       if (!f.color.empty() && options_.color_format == "jpg")
-        cv::imencode(".jpg", f.color, e.rgb, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
+        cv::imencode(".jpg", f.color, e.color, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
       else if (!f.color.empty() || !f.bgr.empty())
-        cv::imencode(".png", f.color.empty() ? f.bgr : f.color, e.rgb, png_params);
+        cv::imencode(".png", f.color.empty() ? f.bgr : f.color, e.color, png_params);
     } else {
       e.exr = encodeDepthExr(f);
     }
   });
   for (std::size_t k = 0; k < rig.frames.size(); ++k) {
     const Frame& f = rig.frames[k];
-    auto& s = *streams_.at(f.camera);
-    const std::string dir = directory_ + "/" + calibration_.cameras[f.camera].name;
-    const std::string stamp = formatTimestamp(f.t);
-    const std::string depth_rel = "depth/" + stamp + ".png";
+    Encoded& e = encoded[k];
+    e.camera = f.camera;
+    e.t_depth = f.t;
     const bool raw_color = !f.color.empty();
-    const std::string rgb_rel = "rgb/" + formatTimestamp(raw_color ? f.t_color : f.t) + "." +
-                                (raw_color ? options_.color_format : std::string("png"));
-    const std::string exr_rel = "exr/" + stamp + ".exr";
-    const auto put = [&](const std::string& rel, const char* data, std::size_t size) {
-      std::ofstream out(dir + "/" + rel, std::ios::binary | std::ios::trunc);
-      out.write(data, std::streamsize(size));
-      if (!out) throw std::runtime_error(dir + "/" + rel + ": cannot write frame");
-      bytes_ += size;
-    };
-    put(depth_rel, reinterpret_cast<const char*>(encoded[k].depth_png.data()), encoded[k].depth_png.size());
-    s.depth_txt.stream() << stamp << " " << depth_rel << "\n";
-    if (!encoded[k].rgb.empty()) {
-      put(rgb_rel, reinterpret_cast<const char*>(encoded[k].rgb.data()), encoded[k].rgb.size());
-      s.rgb_txt.stream() << formatTimestamp(raw_color ? f.t_color : f.t) << " " << rgb_rel << "\n";
-    }
-    if (options_.exr) put(exr_rel, encoded[k].exr.data(), encoded[k].exr.size());
-    if (T_world_cam) s.truth.push_back({f.t, T_world_cam->at(f.camera)});
+    e.t_color = raw_color ? f.t_color : f.t;
+    e.color_ext = raw_color ? options_.color_format : std::string("png");
+    writeEncoded(e);
+    if (T_world_cam) addGroundTruth(f.camera, f.t, T_world_cam->at(f.camera));
   }
+}
+
+void TumDatasetWriter::writeEncoded(const Encoded& e) {
+  auto& s = *streams_.at(e.camera);
+  const std::string dir = directory_ + "/" + calibration_.cameras[e.camera].name;
+  const std::string stamp = formatTimestamp(e.t_depth);
+  const std::string depth_rel = "depth/" + stamp + ".png";
+  const std::string rgb_rel = "rgb/" + formatTimestamp(e.t_color) + "." + e.color_ext;
+  const std::string exr_rel = "exr/" + stamp + ".exr";
+  const auto put = [&](const std::string& rel, const void* data, std::size_t size) {
+    std::ofstream out(dir + "/" + rel, std::ios::binary | std::ios::trunc);
+    out.write(static_cast<const char*>(data), std::streamsize(size));
+    if (!out) throw std::runtime_error(dir + "/" + rel + ": cannot write frame");
+    bytes_ += size;
+  };
+  put(depth_rel, e.depth_png.data(), e.depth_png.size());
+  s.depth_txt.stream() << stamp << " " << depth_rel << "\n";
+  if (!e.color.empty()) {
+    put(rgb_rel, e.color.data(), e.color.size());
+    s.rgb_txt.stream() << formatTimestamp(e.t_color) << " " << rgb_rel << "\n";
+  }
+  if (!e.exr.empty()) {
+    if (!options_.exr) throw std::invalid_argument("dataset writer: EXR given but not enabled");
+    put(exr_rel, e.exr.data(), e.exr.size());
+  }
+}
+
+void TumDatasetWriter::addGroundTruth(int camera, double t, const Eigen::Isometry3d& T_world_cam) {
+  streams_.at(camera)->truth.push_back({t, T_world_cam});
 }
 
 void TumDatasetWriter::finish() {

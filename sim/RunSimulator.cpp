@@ -101,6 +101,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   Vehicle& cart = setup.vehicle;
   KinectV2Model sensor(o.sensor);
   RigCalibration& calibration = setup.calibration;
+  calibration.depth_scale = o.output.depth_scale;
   for (std::size_t c = 0; c < calibration.cameras.size(); ++c) {
     auto& cam = calibration.cameras[c];
     if (o.sensor.color.enabled)

@@ -12,6 +12,7 @@ add_executable(scanbench_tests
   PeerRegistrationTest.cpp
   RailCartTest.cpp
   RailWorldTest.cpp
+  RealCaptureTest.cpp
   WorldWindowTest.cpp
   RoadTrailerTest.cpp
   RegistrationTest.cpp
@@ -23,7 +24,7 @@ add_executable(scanbench_tests
   TimeOfFlightTest.cpp
   TrackAlignmentTest.cpp
 )
-target_link_libraries(scanbench_tests PRIVATE scanbench_cli GTest::gtest_main TBB::tbb)
+target_link_libraries(scanbench_tests PRIVATE scanbench_cli scanbench_ros GTest::gtest_main TBB::tbb)
 target_compile_definitions(scanbench_tests PRIVATE
   SCANBENCH_EXE="$<TARGET_FILE:scanbench>"
   SCANBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

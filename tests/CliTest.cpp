@@ -13,6 +13,7 @@
 
 #include "TestWorlds.hpp"
 #include "core/PointMap.hpp"
+#include "core/Calibration.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/MeshShapes.hpp"
 
@@ -408,6 +409,94 @@ sensor: {color: false, model: gaussian}
   }
   expectCleanFailure(runCli("experiment railhead-reliability --scenario " + path + " --out " + dir + "/bad --runs 1"),
                      dir + "/bad", {"--runs"});
+}
+
+std::string fileText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(Cli, SimulatedBagProcessesLikeItsDatasetAndConvertsBack) {
+  // Millimetre depth (kinect2_bridge's 16UC1) in both, so that the two carry the same frames.
+  const std::string dir = testing::tempDir("cli_rosbag");
+  const std::string path = writeScenario(dir, "bag.yaml", R"(seed: 5
+world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+output: {depth_scale: 1000}
+)");
+  ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/tum").code, 0);
+  const Outcome b = runCli("simulate " + path + " --out " + dir + "/bag --format rosbag");
+  ASSERT_EQ(b.code, 0) << b.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/bag/run.bag"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/bag/cam0/depth"));  // the frames are in the bag
+  const Outcome pt = runCli("process " + dir + "/tum --out " + dir + "/p_tum");
+  ASSERT_EQ(pt.code, 0) << pt.output;
+  const Outcome pb = runCli("process " + dir + "/bag/run.bag --out " + dir + "/p_bag");
+  ASSERT_EQ(pb.code, 0) << pb.output;
+  for (const char* f : {"cam0/trajectory.txt", "cam1/trajectory.txt", "map.ply"})
+    EXPECT_EQ(fileText(dir + "/p_tum/" + f), fileText(dir + "/p_bag/" + f)) << f;
+  // The bag's ground truth gives trajectory metrics, as the dataset's does.
+  const auto report = nlohmann::json::parse(std::ifstream(dir + "/p_bag/report.json"));
+  EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 0.002);
+  // The truth files beside the bag score it.
+  const Outcome sc = runCli("score " + dir + "/p_bag --truth " + dir + "/bag");
+  EXPECT_EQ(sc.code, 0) << sc.output;
+  // Back to a dataset: the same frames, so the same trajectory.
+  const Outcome cv = runCli("convert " + dir + "/bag/run.bag --out " + dir + "/back");
+  ASSERT_EQ(cv.code, 0) << cv.output;
+  ASSERT_EQ(runCli("process " + dir + "/back --out " + dir + "/p_back").code, 0);
+  EXPECT_EQ(fileText(dir + "/p_tum/cam0/trajectory.txt"), fileText(dir + "/p_back/cam0/trajectory.txt"));
+  // Bad input: a bag that is not one, exit 2 naming it, nothing written.
+  std::ofstream(dir + "/broken.bag") << "#ROSBAG V2.0\ngarbage";
+  expectCleanFailure(runCli("process " + dir + "/broken.bag --out " + dir + "/p_broken"), dir + "/p_broken",
+                     {dir + "/broken.bag"});
+  expectCleanFailure(runCli("convert " + dir + "/broken.bag --out " + dir + "/c_broken"), dir + "/c_broken",
+                     {dir + "/broken.bag"});
+}
+
+TEST(Cli, ProcessesARecordingInTheRealTumLayout) {
+  // One 640x480 camera laid out as TUM's freiburg recordings are (rgb/, depth/, the index files
+  // and the ground truth at the top, no calibration file), depth in millimetres, the
+  // intrinsics in a ROS camera_info YAML.
+  const std::string dir = testing::tempDir("cli_realtum");
+  const std::string path = writeScenario(dir, "vga.yaml", R"(seed: 6
+world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+sensor: {width: 640, height: 480, fx: 460, fy: 460, color: false}
+output: {depth_scale: 1000}
+)");
+  ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/sim").code, 0);
+  namespace fs = std::filesystem;
+  const std::string rec = dir + "/freiburg";
+  fs::create_directories(rec);
+  for (const char* f : {"depth", "rgb", "depth.txt", "rgb.txt", "groundtruth.txt"})
+    fs::rename(dir + "/sim/cam0/" + f, rec + "/" + f);
+  const RigCalibration calib = readCalibration(dir + "/sim/calibration.yaml");
+  const PinholeCamera& k = calib.cameras[0].intrinsics;
+  ASSERT_EQ(k.width, 640);
+  std::ofstream(dir + "/depth_camera_info.yaml")
+      << "image_width: 640\nimage_height: 480\ncamera_matrix: {rows: 3, cols: 3, data: [" << k.fx << ", 0, " << k.cx
+      << ", 0, " << k.fy << ", " << k.cy << ", 0, 0, 1]}\ndistortion_model: plumb_bob\n"
+      << "distortion_coefficients: {rows: 1, cols: 5, data: [" << k.k1 << ", " << k.k2 << ", " << k.p1 << ", " << k.p2
+      << ", " << k.k3 << "]}\n";
+  // Without the calibration: a clear error; with it, the core runs and reports its ATE.
+  expectCleanFailure(runCli("process " + rec + " --out " + dir + "/p0"), dir + "/p0", {rec, "--intrinsics"});
+  const Outcome o = runCli("process " + rec + " --out " + dir + "/p --calibration " + dir +
+                           "/depth_camera_info.yaml --depth-scale 1000");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_NE(o.output.find("ATE"), std::string::npos) << o.output;
+  const auto report = nlohmann::json::parse(std::ifstream(dir + "/p/report.json"));
+  int frames = 0;
+  std::ifstream index(rec + "/depth.txt");
+  for (std::string line; std::getline(index, line);) frames += !line.empty() && line[0] != '#';
+  EXPECT_GE(frames, 8);
+  EXPECT_EQ(report["frames"].get<int>(), frames);
+  EXPECT_EQ(report["trajectory"]["poses"].get<int>(), frames);
+  EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 0.003);
+  // The wrong scale is caught by what it does to the trajectory, not silently accepted.
+  const Outcome wrong = runCli("process " + rec + " --out " + dir + "/p5000 --calibration " + dir +
+                               "/depth_camera_info.yaml --truth " + rec + "/groundtruth.txt");
+  ASSERT_EQ(wrong.code, 0) << wrong.output;
+  const auto r5000 = nlohmann::json::parse(std::ifstream(dir + "/p5000/report.json"));
+  EXPECT_GT(r5000["trajectory"]["ate_rmse_m"].get<double>(), 5 * report["trajectory"]["ate_rmse_m"].get<double>());
 }
 
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
