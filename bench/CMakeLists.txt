@@ -1,6 +1,6 @@
 add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp Scenario.cpp)
 target_link_libraries(scanbench_cli
-  PUBLIC scanbench_sim scanbench_scenes scanbench_core
+  PUBLIC scanbench_sim scanbench_scenes scanbench_core scanbench_capture
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
 scanbench_target_options(scanbench_cli)
 

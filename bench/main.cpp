@@ -1,10 +1,12 @@
 // scanbench: simulate, process and score RGB-D rail inspection runs (shared/DESIGN.md).
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <exception>
 #include <iostream>
 
 #include "bench/Commands.hpp"
 #include "bench/Experiments.hpp"
+#include "capture/Freenect2Recorder.hpp"
 #include "core/Error.hpp"
 #include "core/PeerRegistration.hpp"
 
@@ -78,6 +80,18 @@ int main(int argc, char** argv) {
   c_scene->add_option("--run", scene.run, "survey (no defects) or inspection (default)")
       ->check(CLI::IsMember({"survey", "inspection"}));
 
+  RecordOptions record;
+  auto* c_record = app.add_subcommand(
+      "record", std::string("record a live Kinect v2 as a dataset (libfreenect2") +
+                    (haveFreenect2() ? ")" : "; not in this build)"));
+  c_record->add_option("--out", record.out, "dataset directory")->required();
+  c_record->add_option("--serial", record.serial, "device serial (default: the first found)");
+  c_record->add_option("--pipeline", record.pipeline, "depth decoding: cpu, opengl, opencl, cuda")
+      ->check(CLI::IsMember({"cpu", "opengl", "opencl", "cuda"}));
+  c_record->add_option("--fps", record.fps, "frames kept per second (the device runs at 30)")->check(CLI::Range(0.1, 30.0));
+  c_record->add_option("--frames", record.max_frames, "stop after this many frames");
+  c_record->add_option("--seconds", record.max_seconds, "stop after this long")->check(CLI::NonNegativeNumber);
+
   ScoreArgs score;
   auto* c_score = app.add_subcommand("score", "score a process output against a dataset's truth");
   c_score->add_option("dir", score.dir, "output directory of process or run")->required();
@@ -129,6 +143,11 @@ int main(int argc, char** argv) {
     if (*c_proc) return commandProcess(proc);
     if (*c_score) return commandScore(score);
     if (*c_conv) return commandConvert(conv);
+    if (*c_record) {
+      const std::size_t n = recordFreenect2(record);
+      std::printf("%s: %zu frames recorded\n", record.out.c_str(), n);
+      return 0;
+    }
     if (*c_scene) return commandScene(scene);
     if (*c_precision) return commandDepthPrecision(precision);
     if (*c_calibrate) return commandCalibrateNoise(calibrate);

@@ -49,12 +49,9 @@ std::unique_ptr<FrameSource> openFrameSource(const std::string& path, const Sour
   if (!fs::is_directory(path)) throw InputError(path + ": no such dataset directory or bag");
   const bool own_layout = fs::exists(path + "/calibration.yaml") && !fs::exists(path + "/depth.txt");
   bool has_depth_index = fs::exists(path + "/depth.txt");
-  if (own_layout && options.calibration_path.empty()) {
+  if (own_layout)
     for (const auto& cam : readCalibration(path + "/calibration.yaml").cameras)
       has_depth_index = has_depth_index || fs::exists(path + "/" + cam.name + "/depth.txt");
-  } else if (own_layout) {
-    has_depth_index = true;  // the override names the cameras; the reader checks their files
-  }
   if (has_depth_index) return std::make_unique<TumDatasetReader>(path, options);
   std::vector<std::string> bags;
   for (const auto& e : fs::directory_iterator(path))

@@ -115,12 +115,10 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
   }
   // Topics and their types, over every bag.
   std::map<std::string, std::string> types;
-  std::map<std::string, std::string> topic_bag;
   for (std::size_t b = 0; b < I.bags.size(); ++b) {
     rosbag::View all(*I.bags[b]);
     for (const rosbag::ConnectionInfo* c : all.getConnections()) {
       types[c->topic] = c->datatype;
-      topic_bag.emplace(c->topic, I.paths[b]);
     }
   }
   const auto viewOf = [&](const std::string& topic) {

@@ -13,6 +13,7 @@
 
 #include "TestWorlds.hpp"
 #include "core/PointMap.hpp"
+#include "capture/Freenect2Recorder.hpp"
 #include "core/Calibration.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/MeshShapes.hpp"
@@ -437,6 +438,30 @@ output: {depth_scale: 1000}
   // The bag's ground truth gives trajectory metrics, as the dataset's does.
   const auto report = nlohmann::json::parse(std::ifstream(dir + "/p_bag/report.json"));
   EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 0.002);
+  // ROS's own reader (python3-rosbag) reads it: the topics, their types, the depth's encoding.
+  {
+    const std::string script = dir + "/read_bag.py";
+    std::ofstream(script) << "import sys, rosbag\n"
+                             "b = rosbag.Bag(sys.argv[1])\n"
+                             "for t, v in sorted(b.get_type_and_topic_info().topics.items()):\n"
+                             "    print(t, v.msg_type, v.message_count)\n"
+                             "for _, m, _ in b.read_messages(topics=['/cam1/sd/image_depth']):\n"
+                             "    print('depth', m.encoding, m.width, m.height, len(m.data))\n"
+                             "    break\n";
+    FILE* pipe = popen(("/usr/bin/python3 " + script + " " + dir + "/bag/run.bag 2>&1").c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf;
+    while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+    EXPECT_EQ(pclose(pipe), 0) << out;
+    const int frames = report["trajectory"]["poses"].get<int>();
+    for (const std::string& line :
+         {"/cam0/sd/image_depth sensor_msgs/Image " + std::to_string(frames),
+          "/cam1/hd/image_color/compressed sensor_msgs/CompressedImage " + std::to_string(frames),
+          "/cam0/sd/camera_info sensor_msgs/CameraInfo " + std::to_string(frames),
+          "/cam1/groundtruth geometry_msgs/PoseStamped " + std::to_string(frames),
+          std::string("/scanbench/calibration std_msgs/String 1"), std::string("depth 16UC1 512 424 434176")})
+      EXPECT_NE(out.find(line), std::string::npos) << line << "\n" << out;
+  }
   // The truth files beside the bag score it.
   const Outcome sc = runCli("score " + dir + "/p_bag --truth " + dir + "/bag");
   EXPECT_EQ(sc.code, 0) << sc.output;
@@ -451,6 +476,13 @@ output: {depth_scale: 1000}
                      {dir + "/broken.bag"});
   expectCleanFailure(runCli("convert " + dir + "/broken.bag --out " + dir + "/c_broken"), dir + "/c_broken",
                      {dir + "/broken.bag"});
+}
+
+TEST(Cli, RecordWithoutLibfreenect2SaysSoAndWritesNothing) {
+  if (haveFreenect2()) GTEST_SKIP() << "built with libfreenect2: recording needs a device";
+  const std::string dir = testing::tempDir("cli_record");
+  expectCleanFailure(runCli("record --out " + dir + "/rec --frames 3"), dir + "/rec",
+                     {"without libfreenect2", "SCANBENCH_WITH_FREENECT2"});
 }
 
 TEST(Cli, ProcessesARecordingInTheRealTumLayout) {
