@@ -1,11 +1,11 @@
-add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp Scenario.cpp)
+add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp Scenario.cpp Sweep.cpp)
 target_link_libraries(scanbench_cli
   PUBLIC scanbench_sim scanbench_scenes scanbench_core scanbench_capture
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
 scanbench_target_options(scanbench_cli)
 
 add_executable(scanbench main.cpp)
-target_link_libraries(scanbench PRIVATE scanbench_cli CLI11::CLI11)
+target_link_libraries(scanbench PRIVATE scanbench_cli CLI11::CLI11 TBB::tbb)
 scanbench_target_options(scanbench)
 
 # Benchmarks against peers in the same binary (Google Benchmark).

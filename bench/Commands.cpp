@@ -21,6 +21,7 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
+#include "bench/JsonFiles.hpp"
 #include "bench/OutputDir.hpp"
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
@@ -78,22 +79,6 @@ void writeText(const std::string& path, const std::string& text) {
   AtomicOfstream f(path);
   f.stream() << text;
   f.commit();
-}
-
-void writeJson(const std::string& path, const json& j) {
-  AtomicOfstream f(path);
-  f.stream() << j.dump(2) << "\n";
-  f.commit();
-}
-
-json readJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": not found");
-  try {
-    return json::parse(in);
-  } catch (const json::exception& e) {
-    throw InputError(path + ": malformed JSON (" + std::string(e.what()) + ")");
-  }
 }
 
 /// Simulates the scenario's survey or inspection run into `dir`: the rail cart over the track

@@ -1,11 +1,14 @@
 // scanbench: simulate, process and score RGB-D rail inspection runs (shared/DESIGN.md).
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
+#include <tbb/global_control.h>
 #include <exception>
 #include <iostream>
 
 #include "bench/Commands.hpp"
 #include "bench/Experiments.hpp"
+#include "bench/Sweep.hpp"
 #include "capture/Freenect2Recorder.hpp"
 #include "core/Error.hpp"
 #include "core/PeerRegistration.hpp"
@@ -14,6 +17,9 @@ int main(int argc, char** argv) {
   using namespace scanbench;
   CLI::App app{"scanbench: RGB-D rail and road inspection, simulated and scored"};
   app.require_subcommand(1);
+  int threads = 0;
+  app.add_option("--threads", threads, "worker threads (default: one per core); results do not depend on it")
+      ->check(CLI::Range(1, 1024));
 
   RunArgs run;
   auto* c_run = app.add_subcommand("run", "simulate a survey and an inspection run, process, score");
@@ -80,6 +86,16 @@ int main(int argc, char** argv) {
   c_scene->add_option("--run", scene.run, "survey (no defects) or inspection (default)")
       ->check(CLI::IsMember({"survey", "inspection"}));
 
+  SweepArgs sweep;
+  auto* c_sweep = app.add_subcommand("sweep", "run a scenario over a grid of keys' values: DIR/results.csv, one row per case");
+  c_sweep->add_option("sweep", sweep.sweep, "sweep YAML: base, set, axes")->required();
+  c_sweep->add_option("--out", sweep.out, "output directory (an interrupted sweep continues where it stopped)")->required();
+  c_sweep->add_option("--jobs", sweep.jobs, "cases at once (default: one per core)")->check(CLI::Range(1, 1024));
+  c_sweep->add_option("--case", sweep.case_index, "run only this case (0-based; what each Slurm array task does)")
+      ->check(CLI::NonNegativeNumber);
+  c_sweep->add_flag("--emit-slurm", sweep.emit_slurm, "write DIR/sweep.sbatch (one array task per case) and stop");
+  c_sweep->add_flag("--slurm", sweep.slurm, "submit DIR/sweep.sbatch with sbatch --wait, then assemble results.csv");
+
   RecordOptions record;
   auto* c_record = app.add_subcommand(
       "record", std::string("record a live Kinect v2 as a dataset (libfreenect2") +
@@ -137,12 +153,20 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
+  // Results are the same on any thread count; this bounds how many a command uses (a sweep
+  // runs several cases at once).
+  std::optional<tbb::global_control> thread_limit;
+  if (threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
   try {
     if (*c_run) return commandRun(run);
     if (*c_sim) return commandSimulate(sim);
     if (*c_proc) return commandProcess(proc);
     if (*c_score) return commandScore(score);
     if (*c_conv) return commandConvert(conv);
+    if (*c_sweep) {
+      sweep.threads = threads;
+      return commandSweep(sweep);
+    }
     if (*c_record) {
       const std::size_t n = recordFreenect2(record);
       std::printf("%s: %zu frames recorded\n", record.out.c_str(), n);

@@ -21,6 +21,7 @@ add_executable(scanbench_tests
   RoadProfileTest.cpp
   RoughnessTest.cpp
   ScenarioTest.cpp
+  SweepTest.cpp
   TimeOfFlightTest.cpp
   TrackAlignmentTest.cpp
 )

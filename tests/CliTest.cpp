@@ -531,6 +531,66 @@ output: {depth_scale: 1000}
   EXPECT_GT(r5000["trajectory"]["ate_rmse_m"].get<double>(), 5 * report["trajectory"]["ate_rmse_m"].get<double>());
 }
 
+TEST(Cli, SweepRunsItsGridResumesAndWritesTheSlurmArray) {
+  const std::string dir = testing::tempDir("cli_sweep");
+  writeScenario(dir, "base.yaml", R"(seed: 8
+world: {length_m: 2.5, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+defects:
+  raised_spikes:
+    - {tie: 2, rail: left, spike: gauge, height_mm: 15}
+)");
+  const std::string sweep = writeScenario(dir, "sweep.yaml", R"(base: base.yaml
+set: {cameras.fps: 3}
+axes:
+  vehicle.speed_mps: [0.2, 0.3]
+)");
+  const std::string out = dir + "/out";
+  // One case alone (what a Slurm array task runs), then the sweep: it runs only the other.
+  const Outcome one = runCli("sweep " + sweep + " --out " + out + " --case 1");
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_TRUE(std::filesystem::exists(out + "/cases/case_0001/report.json"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/cases/case_0000"));
+  const Outcome all = runCli("sweep " + sweep + " --out " + out);
+  ASSERT_EQ(all.code, 0) << all.output;
+  EXPECT_NE(all.output.find("1 done before, 1 to run"), std::string::npos) << all.output;
+  std::ifstream csv(out + "/results.csv");
+  std::string header, row0, row1;
+  std::getline(csv, header);
+  std::getline(csv, row0);
+  std::getline(csv, row1);
+  for (const char* column : {"case,status,vehicle.speed_mps,frames", ",ate_rmse_mm,", ",raised_spike_recall,",
+                             ",min_detected_spike_mm,", ",storage_gb_per_km,", ",bandwidth_eq41_mb_s,", ",runtime_s,"})
+    EXPECT_NE(header.find(column), std::string::npos) << column << " in " << header;
+  EXPECT_EQ(row0.rfind("case_0000,done,0.2,", 0), 0u) << row0;
+  EXPECT_EQ(row1.rfind("case_0001,done,0.3,", 0), 0u) << row1;
+  // Nothing left to run.
+  const Outcome again = runCli("sweep " + sweep + " --out " + out);
+  EXPECT_EQ(again.code, 0);
+  EXPECT_NE(again.output.find("2 of 2 cases done, 0 failed"), std::string::npos) << again.output;
+  // A case of the sweep (one thread, beside another case) is the same run as on its own with
+  // two threads, bit for bit.
+  const Outcome direct = runCli("--threads 2 run " + dir + "/base.yaml --out " + dir + "/direct --set cameras.fps=3 "
+                                "--set vehicle.speed_mps=0.2");
+  ASSERT_EQ(direct.code, 0) << direct.output;
+  for (const char* f : {"cam0/trajectory.txt", "map.ply", "detections.json"})
+    EXPECT_EQ(fileText(out + "/cases/case_0000/" + f), fileText(dir + "/direct/" + f)) << f;
+  // Another grid into the same directory, a bad value: exit 2 naming what, nothing run.
+  const std::string other = writeScenario(dir, "other.yaml", "base: base.yaml\naxes: {vehicle.speed_mps: [0.3]}\n");
+  const Outcome clash = runCli("sweep " + other + " --out " + out);
+  EXPECT_EQ(clash.code, 2) << clash.output;
+  EXPECT_NE(clash.output.find("another sweep"), std::string::npos) << clash.output;
+  const std::string bad = writeScenario(dir, "bad.yaml", "base: base.yaml\naxes: {vehicle.speed_mps: [0.2, 99]}\n");
+  expectCleanFailure(runCli("sweep " + bad + " --out " + dir + "/bad_out"), dir + "/bad_out",
+                     {"case_0001", "vehicle.speed_mps"});
+  // The Slurm array: one task per case, each running its case.
+  const Outcome emit = runCli("sweep " + sweep + " --out " + dir + "/slurm --emit-slurm");
+  ASSERT_EQ(emit.code, 0) << emit.output;
+  const std::string sbatch = fileText(dir + "/slurm/sweep.sbatch");
+  EXPECT_NE(sbatch.find("#SBATCH --array=0-1"), std::string::npos) << sbatch;
+  EXPECT_NE(sbatch.find("--case \"$SLURM_ARRAY_TASK_ID\""), std::string::npos) << sbatch;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/slurm/cases/case_0000/report.json"));
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
