@@ -21,8 +21,10 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
+#include "bench/HtmlReport.hpp"
 #include "bench/JsonFiles.hpp"
 #include "bench/OutputDir.hpp"
+#include "bench/ReportFiles.hpp"
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
@@ -294,36 +296,6 @@ json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
           {"poses", m.poses},                   {"failed_frames", failed_frames}};
 }
 
-/// A numeric CSV with a header row: the header's names and the rows. InputError naming the file
-/// and line on a malformed row.
-std::pair<std::vector<std::string>, std::vector<std::vector<double>>> readNumericCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": not found");
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(path + ": empty (expected a header row)");
-  std::vector<std::string> header;
-  {
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) header.push_back(c);
-  }
-  std::vector<std::vector<double>> rows;
-  for (int number = 2; std::getline(in, line); ++number) {
-    if (line.empty()) continue;
-    std::vector<double> row;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) {
-      char* end = nullptr;
-      row.push_back(std::strtod(c.c_str(), &end));
-      if (end == c.c_str() || *end != '\0') throw InputError(path + ":" + std::to_string(number) + ": '" + c + "' is not a number");
-    }
-    if (row.size() != header.size())
-      throw InputError(path + ":" + std::to_string(number) + ": " + std::to_string(row.size()) + " columns, expected " +
-                       std::to_string(header.size()));
-    rows.push_back(std::move(row));
-  }
-  return {header, rows};
-}
-
 /// Road roughness against the truth: the measured profiles' stations placed in the world by the
 /// trajectory alignment (the road runs along the world's x), the true profiles interpolated at
 /// them, the IRI of both over the same stretch, and per true 10 m segment inside it.
@@ -391,15 +363,6 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   }
   out["segments"] = segments;
   return out;
-}
-
-/// The map frame in the world, as a report's trajectory alignment gives it.
-Eigen::Isometry3d worldFromMap(const json& report) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  const auto& rows = report.at("trajectory").at("T_world_map");
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
-  return T;
 }
 
 /// Each map point's signed distance (outside positive) to the true world surface: the point,
@@ -813,6 +776,7 @@ int commandScore(const ScoreArgs& args) {
     if (old.contains("timing")) report["timing"].update(old["timing"]);
   }
   writeJson(path, report);
+  writeRunReportHtml(args.dir, args.truth);
   printTable(report);
   return 0;
 }
@@ -943,9 +907,10 @@ int commandRun(const RunArgs& args) {
   report["timing"]["dataset_bytes"] = s1.bytes_written + s2.bytes_written;
   report["timing"]["survey_registration_ms_per_frame"] = survey.result.registration_ms_per_frame;
   writeJson(d + "/" + kRunMarker, report);
+  writeRunReportHtml(d);
   out.commit();
   printTable(report);
-  std::printf("  (report: %s/report.json)\n", args.out.c_str());
+  std::printf("  (report: %s/report.json, report.html)\n", args.out.c_str());
   return 0;
 }
 

@@ -16,6 +16,7 @@
 #include <thread>
 #include <yaml-cpp/yaml.h>
 
+#include "bench/HtmlReport.hpp"
 #include "bench/JsonFiles.hpp"
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
@@ -394,9 +395,9 @@ std::string writeSbatch(const std::string& out, const SweepArgs& args, std::size
              << "#SBATCH --array=0-" << cases - 1 << "\n"
              << "#SBATCH --cpus-per-task=" << threads << "\n"
              << "#SBATCH --output=" << fs::absolute(out).string() << "/logs/slurm-%A_%a.out\n"
-             << "exec " << shellQuote(selfExe()) << " sweep " << shellQuote(fs::absolute(args.sweep).string())
-             << " --out " << shellQuote(fs::absolute(out).string())
-             << " --case \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-" << threads << "}\"\n";
+             << "exec " << shellQuote(selfExe()) << " --threads \"${SLURM_CPUS_PER_TASK:-" << threads << "}\" sweep "
+             << shellQuote(fs::absolute(args.sweep).string()) << " --out " << shellQuote(fs::absolute(out).string())
+             << " --case \"$SLURM_ARRAY_TASK_ID\"\n";
   f.commit();
   fs::permissions(path, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
   return path;
@@ -482,6 +483,8 @@ int commandSweep(const SweepArgs& args) {
   const auto t0 = Clock::now();
   std::map<pid_t, std::pair<const SweepCase*, Clock::time_point>> running;
   std::size_t next = 0, finished = 0;
+  double cost_all = 0, cost_done = 0;
+  for (const SweepCase* c : todo) cost_all += cost[c->index] + 1;
   int failures = 0;
   while (next < todo.size() || !running.empty()) {
     while (next < todo.size() && int(running.size()) < jobs) {
@@ -514,8 +517,10 @@ int commandSweep(const SweepArgs& args) {
     } else {
       line = "FAILED (exit " + std::to_string(code) + "): " + errorLine(out + "/logs/" + c->id + ".log");
     }
+    // What is left, by the cases' estimated frames (plus one each for their fixed costs).
+    cost_done += cost[c->index] + 1;
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double eta = elapsed / double(finished) * double(todo.size() - finished);
+    const double eta = elapsed / cost_done * std::max(0.0, cost_all - cost_done);
     std::fprintf(stderr, "sweep %zu/%zu %s (%s) in %s: %s%s\n", already + finished, cases.size(), c->id.c_str(),
                  values.c_str(), formatDuration(runtime).c_str(), line.c_str(),
                  finished < todo.size() ? (", about " + formatDuration(eta) + " left").c_str() : "");
@@ -527,8 +532,12 @@ int commandSweep(const SweepArgs& args) {
   if (args.case_index >= 0) return failures ? 1 : 0;
   int done = 0, failed = 0;
   assembleResults(out, spec, cases, &done, &failed);
-  std::printf("%s/results.csv: %d of %zu cases done, %d failed\n", out.c_str(), done, cases.size(), failed);
-  return failed ? 1 : 0;
+  writeSweepReportHtml(out);
+  std::printf("%s/results.csv, report.html: %d of %zu cases done, %d failed\n", out.c_str(), done, cases.size(), failed);
+  if (done + failed < int(cases.size()))
+    std::fprintf(stderr, "sweep: %zu cases did not run (see %s/logs/); run the sweep again to finish them\n",
+                 cases.size() - done - failed, out.c_str());
+  return done == int(cases.size()) ? 0 : 1;
 }
 
 }  // namespace scanbench

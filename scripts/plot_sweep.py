@@ -55,7 +55,14 @@ def main():
     if len(varied) < 2 and not (a.x and a.y):
         sys.exit(f"plot_sweep: {path}: needs two varied axes (has {varied})")
     x = a.x or ("vehicle.speed_mps" if "vehicle.speed_mps" in varied else varied[0])
-    y = a.y or next(k for k in varied if k != x)
+
+    def follows_x(k):  # varied together with x (an axis of several keys)
+        seen = {}
+        return all(seen.setdefault(r[x], r[k]) == r[k] for r in rows)
+
+    y = a.y or next((k for k in varied if k != x and not follows_x(k)), None)
+    if y is None:
+        sys.exit(f"plot_sweep: {path}: needs a second axis varied apart from {x}")
     recall = a.recall or ("raised_spike_recall" if "raised_spike_recall" in header else "defects_recall")
     for k in (x, y, recall):
         if k not in header:
@@ -72,12 +79,16 @@ def main():
             m[ys.index(yv), xs.index(xv)] = number(r.get(column))
         return m
 
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, column, title, cmap in ((axs[0], recall, f"{recall}", "RdYlGn"),
-                                    (axs[1], "ate_rmse_mm", "ATE RMSE (mm)", "viridis_r")):
+    precision = recall.replace("_recall", "_precision")
+    panels = [(recall, recall, "RdYlGn")]
+    if precision in header:
+        panels.append((precision, precision, "RdYlGn"))
+    panels.append(("ate_rmse_mm", "ATE RMSE (mm)", "viridis_r"))
+    fig, axs = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2))
+    for ax, (column, title, cmap) in zip(axs, panels):
         m = matrix(column)
-        im = ax.imshow(m, origin="lower", aspect="auto", cmap=cmap,
-                       vmin=0 if column == recall else None, vmax=1 if column == recall else None)
+        unit = column in (recall, precision)
+        im = ax.imshow(m, origin="lower", aspect="auto", cmap=cmap, vmin=0 if unit else None, vmax=1 if unit else None)
         ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
         ax.set_xlabel(x)
@@ -86,7 +97,7 @@ def main():
         for i in range(len(ys)):
             for j in range(len(xs)):
                 if np.isfinite(m[i, j]):
-                    ax.text(j, i, f"{m[i, j]:.2f}" if column == recall else f"{m[i, j]:.1f}",
+                    ax.text(j, i, f"{m[i, j]:.2f}" if unit else f"{m[i, j]:.1f}",
                             ha="center", va="center", fontsize=8)
         fig.colorbar(im, ax=ax)
     fig.tight_layout()

@@ -7,8 +7,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sys/wait.h>
 
 #include "TestWorlds.hpp"
@@ -591,6 +593,51 @@ axes:
   EXPECT_FALSE(std::filesystem::exists(dir + "/slurm/cases/case_0000/report.json"));
 }
 
+TEST(Cli, SweepRunsAsASlurmJobArrayOnASingleNodeSlurm) {
+  // A private Slurm on this machine (munged, slurmctld, slurmd under the test's directory).
+  const std::string dir = testing::tempDir("cli_slurm");
+  const std::string script = std::string(SCANBENCH_SOURCE_DIR) + "/scripts/slurm_localhost";
+  FILE* pipe = popen((script + " start " + dir + "/slurm 2>&1").c_str(), "r");
+  std::string started;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) started.append(buf.data(), n);
+  ASSERT_EQ(pclose(pipe), 0) << started;
+  struct Stop {
+    std::string cmd;
+    ~Stop() {
+      std::system(cmd.c_str());
+      unsetenv("SLURM_CONF");
+    }
+  } stop{script + " stop " + dir + "/slurm > /dev/null 2>&1"};
+  const auto at = started.find("SLURM_CONF=");
+  ASSERT_NE(at, std::string::npos) << started;
+  setenv("SLURM_CONF", started.substr(at + 11, started.find('\n', at) - at - 11).c_str(), 1);
+  writeScenario(dir, "base.yaml", R"(seed: 8
+world: {length_m: 2.5, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+defects:
+  raised_spikes:
+    - {tie: 2, rail: left, spike: gauge, height_mm: 15}
+)");
+  const std::string sweep = writeScenario(dir, "sweep.yaml", R"(base: base.yaml
+set: {cameras.fps: 3}
+axes:
+  vehicle.speed_mps: [0.3, 0.35]
+)");
+  const Outcome o = runCli("sweep " + sweep + " --out " + dir + "/out --slurm");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_NE(o.output.find("Submitted batch job"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("2 of 2 cases done, 0 failed"), std::string::npos) << o.output;
+  int slurm_logs = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/out/logs"))
+    slurm_logs += e.path().filename().string().rfind("slurm-", 0) == 0;
+  EXPECT_EQ(slurm_logs, 2);  // one per array task
+  std::ifstream csv(dir + "/out/results.csv");
+  std::string line;
+  int done = 0;
+  while (std::getline(csv, line)) done += line.find(",done,") != std::string::npos;
+  EXPECT_EQ(done, 2);
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
@@ -650,6 +697,39 @@ defects:
   const auto rescored = nlohmann::json::parse(std::ifstream(out + "/report.json"));
   EXPECT_EQ(rescored["trajectory"]["ate_rmse_m"], report["trajectory"]["ate_rmse_m"]);
   EXPECT_EQ(rescored["defects"]["f1"], report["defects"]["f1"]);
+
+  // report.html: self-contained (no script, nothing fetched), and headless Chromium renders
+  // its tables, plots and the changes' view.
+  const std::string html = fileText(out + "/report.html");
+  for (const char* part : {"<svg", "<table>", "data:image/png;base64,", "Trajectory", "Defects", "raised_spike"})
+    EXPECT_NE(html.find(part), std::string::npos) << part;
+  for (const char* absent : {"<script", "src=\"http", "href=\"http", "url(http", "<link"})
+    EXPECT_EQ(html.find(absent), std::string::npos) << absent;
+  const std::string shot = dir + "/report.png";
+  {
+    const std::string chromium = "chromium --headless --no-sandbox --disable-gpu --disable-dev-shm-usage "
+                                 "--user-data-dir=" + dir + "/chromium-profile ";
+    FILE* pipe = popen((chromium + "--dump-dom file://" + out + "/report.html 2>/dev/null").c_str(), "r");
+    std::string rendered;
+    std::array<char, 4096> buf;
+    while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) rendered.append(buf.data(), n);
+    ASSERT_EQ(pclose(pipe), 0) << "chromium --dump-dom failed";
+    EXPECT_NE(rendered.find("<svg"), std::string::npos);
+    EXPECT_NE(rendered.find("ATE RMSE (mm)"), std::string::npos);
+    ASSERT_EQ(std::system((chromium + "--window-size=1200,3000 --screenshot=" + shot + " file://" + out +
+                           "/report.html > /dev/null 2>&1").c_str()),
+              0);
+    const cv::Mat png = cv::imread(shot, cv::IMREAD_COLOR);
+    ASSERT_FALSE(png.empty());
+    // Not a blank page: the plots' lines and the changes' view leave many distinct colours.
+    std::set<int> colours;
+    for (int y = 0; y < png.rows; y += 3)
+      for (int x = 0; x < png.cols; x += 3) {
+        const cv::Vec3b c = png.at<cv::Vec3b>(y, x);
+        colours.insert(c[0] << 16 | c[1] << 8 | c[2]);
+      }
+    EXPECT_GT(colours.size(), 50u);
+  }
 
   // A second run with the same seed writes bit-identical trajectories and maps.
   const std::string again = dir + "/again";
