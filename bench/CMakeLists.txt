@@ -27,3 +27,7 @@ scanbench_target_options(sensor_benchmark)
 add_executable(cart_benchmark cart_benchmark.cpp)
 target_link_libraries(cart_benchmark PRIVATE scanbench_sim benchmark::benchmark)
 scanbench_target_options(cart_benchmark)
+
+add_executable(inspection_benchmark inspection_benchmark.cpp)
+target_link_libraries(inspection_benchmark PRIVATE scanbench_core benchmark::benchmark)
+scanbench_target_options(inspection_benchmark)
