@@ -914,6 +914,84 @@ int commandRun(const RunArgs& args) {
   return 0;
 }
 
+int commandErrorAccumulation(const ErrorAccumulationArgs& args) {
+  const Scenario sc = loadScenario(args.scenario, args.sets);
+  for (const auto& m : args.methods) {
+    try {
+      parseRegistrationMethod(m);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(std::string("--methods: ") + e.what());
+    }
+  }
+  StagedDirectory out(args.out, "error_accumulation.csv");
+  const std::string d = out.path();
+  simulateOne(sc, true, d + "/survey", "survey");
+  const Trajectory truth = TumDatasetReader(d + "/survey").groundTruth(0);
+  std::string csv = "method,mapping,frame,distance_m,pair_trans_mm,pair_rot_deg,accumulated_mm,accumulated_deg\n";
+  json summary = json::array();
+  std::vector<PlotSeries> lines;
+  const char* colors[] = {"#1f77b4", "#aec7e8", "#d62728", "#ff9896", "#2ca02c", "#98df8a", "#9467bd", "#c5b0d5"};
+  for (const auto& method : args.methods)
+    for (const char* mapping : {"chain", "posegraph"}) {
+      PipelineOptions po = sc.pipeline;
+      po.method = parseRegistrationMethod(method);
+      po.pose_graph = std::string(mapping) == "posegraph";
+      const std::string label = method + "/" + mapping;
+      const ProcessOutput o = processDataset(d + "/survey", po, nullptr, d + "/" + method + "_" + mapping,
+                                             d + "/" + method + "_" + mapping + "/map.ply", label);
+      const Trajectory& est = o.result.cameras.at(0);
+      if (est.size() != truth.size()) throw std::runtime_error(label + ": trajectory and truth differ in length");
+      // Each pair's error, and each pose's error relative to the first (no alignment: what
+      // accumulates from the start).
+      PlotSeries line{label, colors[lines.size() % 8], {}, {}};
+      double dist = 0, sum_t = 0, sum_r = 0;
+      for (std::size_t k = 1; k < est.size(); ++k) {
+        dist += (truth[k].T.translation() - truth[k - 1].T.translation()).norm();
+        const Eigen::Isometry3d de = est[k - 1].T.inverse() * est[k].T, dt = truth[k - 1].T.inverse() * truth[k].T;
+        const Eigen::Isometry3d pe = dt.inverse() * de;
+        const Eigen::Isometry3d ae = (truth[0].T.inverse() * truth[k].T).inverse() * (est[0].T.inverse() * est[k].T);
+        const double pt = pe.translation().norm() * 1e3, pr = Eigen::AngleAxisd(pe.linear()).angle() * 180 / M_PI;
+        const double at = ae.translation().norm() * 1e3, ar = Eigen::AngleAxisd(ae.linear()).angle() * 180 / M_PI;
+        sum_t += pt, sum_r += pr;
+        char row[256];
+        std::snprintf(row, sizeof row, "%s,%s,%zu,%.4f,%.4f,%.5f,%.4f,%.5f\n", method.c_str(), mapping, k, dist, pt, pr,
+                      at, ar);
+        csv += row;
+        line.x.push_back(dist), line.y.push_back(at);
+      }
+      const double n = double(est.size() - 1);
+      summary.push_back({{"method", method}, {"mapping", mapping}, {"pairs", int(n)},
+                         {"pair_trans_mean_mm", sum_t / n}, {"pair_rot_mean_deg", sum_r / n},
+                         {"final_accumulated_mm", line.y.empty() ? 0.0 : line.y.back()},
+                         {"max_accumulated_mm", line.y.empty() ? 0.0 : *std::max_element(line.y.begin(), line.y.end())},
+                         {"failed_frames", o.result.failed_frames}});
+      lines.push_back(line);
+    }
+  writeText(d + "/error_accumulation.csv", csv);
+  writeJson(d + "/error_accumulation.json",
+            {{"scenario", sc.path}, {"distance_m", lines.empty() || lines[0].x.empty() ? 0.0 : lines[0].x.back()},
+             {"thesis", {{"pair_trans_mean_mm", 6.9}, {"pair_rot_mean_deg", 2.2},
+                         {"note", "its pairwise errors after manual drift correction (sec. 5.1)"}}},
+             {"runs", summary}});
+  {
+    AtomicOfstream svg(d + "/error_accumulation.svg");
+    svg.stream() << svgLinePlot(lines, "distance travelled (m)", "position error from the start (mm)", 900, 420);
+    svg.commit();
+  }
+  fs::remove_all(d + "/survey");  // the frames; the trajectories and maps stay
+  out.commit();
+  std::printf("%-18s %6s %14s %14s %14s %8s\n", "method/mapping", "pairs", "pair err (mm)", "pair err (deg)",
+              "final (mm)", "failed");
+  for (const auto& r : summary)
+    std::printf("%-18s %6d %14.2f %14.4f %14.2f %8d\n",
+                (r["method"].get<std::string>() + "/" + r["mapping"].get<std::string>()).c_str(), r["pairs"].get<int>(),
+                r["pair_trans_mean_mm"].get<double>(), r["pair_rot_mean_deg"].get<double>(),
+                r["final_accumulated_mm"].get<double>(), r["failed_frames"].get<int>());
+  std::printf("thesis (its pairs after manual correction): 6.9 mm, 2.2 deg; written to %s/error_accumulation.{csv,json,svg}\n",
+              args.out.c_str());
+  return 0;
+}
+
 int commandRailheadReliability(const RailheadReliabilityArgs& args) {
   if (args.runs < 2) throw InputError("--runs " + std::to_string(args.runs) + ": at least 2 runs");
   if (!(args.segment_m > 0)) throw InputError("--segment: must be > 0");

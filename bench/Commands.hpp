@@ -70,6 +70,15 @@ struct RailheadReliabilityArgs {
   std::vector<std::string> sets;
 };
 int commandRailheadReliability(const RailheadReliabilityArgs& args);
+struct ErrorAccumulationArgs {
+  std::string scenario = "scenes/rail_demo.yaml";
+  std::string out;
+  std::vector<std::string> methods = {"ours", "thesis"};
+  std::vector<std::string> sets;
+};
+/// The thesis's fig. 5.5: the error of each pair and how it accumulates along the run, chained
+/// and after the pose graph, per registration method, on one simulated survey run.
+int commandErrorAccumulation(const ErrorAccumulationArgs& args);
 
 int commandRun(const RunArgs& args);
 int commandScene(const SceneArgs& args);

@@ -70,14 +70,12 @@ th { background: #f0f0f0; } td.l, th.l { text-align: left; }
 </style>
 )";
 
-struct Series {
-  std::string label, color;
-  std::vector<double> x, y;
-};
+using Series = PlotSeries;
 
-/// A line plot as inline SVG, with its axes' ticks at round numbers.
-std::string svgPlot(const std::vector<Series>& series, const std::string& xlabel, const std::string& ylabel,
-                    int width = 900, int height = 300, bool equal_aspect = false) {
+}  // namespace
+
+std::string svgLinePlot(const std::vector<PlotSeries>& series, const std::string& xlabel, const std::string& ylabel,
+                        int width, int height) {
   double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
   for (const auto& s : series)
     for (std::size_t i = 0; i < s.x.size(); ++i)
@@ -87,11 +85,6 @@ std::string svgPlot(const std::vector<Series>& series, const std::string& xlabel
   if (x1 - x0 < 1e-12) x0 -= 0.5, x1 += 0.5;
   if (y1 - y0 < 1e-12) y0 -= 0.5, y1 += 0.5;
   const double ml = 70, mr = 140, mt = 10, mb = 40, pw = width - ml - mr, ph = height - mt - mb;
-  if (equal_aspect) {  // same metres per pixel on both axes
-    const double s = std::max((x1 - x0) / pw, (y1 - y0) / ph);
-    const double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
-    x0 = cx - s * pw / 2, x1 = cx + s * pw / 2, y0 = cy - s * ph / 2, y1 = cy + s * ph / 2;
-  }
   const auto X = [&](double x) { return ml + (x - x0) / (x1 - x0) * pw; };
   const auto Y = [&](double y) { return mt + ph - (y - y0) / (y1 - y0) * ph; };
   const auto ticks = [](double a, double b) {
@@ -131,6 +124,8 @@ std::string svgPlot(const std::vector<Series>& series, const std::string& xlabel
   o << "</svg>\n";
   return o.str();
 }
+
+namespace {
 
 /// A table of key/value rows.
 std::string keyValues(const std::vector<std::pair<std::string, std::string>>& rows) {
@@ -257,9 +252,9 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
     }
     (void)s;
     o << "<p>Camera " << escape(cam) << " from above (world frame, metres):</p>\n"
-      << svgPlot({te, ee}, "x (m)", "y (m)", 900, 260, false)
+      << svgLinePlot({te, ee}, "x (m)", "y (m)", 900, 260)
       << "<p>Its error against the truth, by distance travelled:</p>\n"
-      << svgPlot({along, cross, up}, "distance (m)", "error (mm)");
+      << svgLinePlot({along, cross, up}, "distance (m)", "error (mm)");
   }
 
   const json d = r.value("defects", json::object());
@@ -324,7 +319,7 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
         left.x.push_back(row[0]), left.y.push_back(row[1] * 1e3);
         right.x.push_back(row[0]), right.y.push_back(row[2] * 1e3);
       }
-    o << "<p>The measured profiles (road_profile.csv):</p>\n" << svgPlot({left, right}, "station (m)", "elevation (mm)");
+    o << "<p>The measured profiles (road_profile.csv):</p>\n" << svgLinePlot({left, right}, "station (m)", "elevation (mm)");
   }
   const json tm = r.value("timing", json::object());
   o << "<h2>Timing</h2>\n"

@@ -141,6 +141,14 @@ int main(int argc, char** argv) {
   c_railhead->add_option("--segment", railhead.segment_m, "segment length in m (2)");
   c_railhead->add_option("--set", railhead.sets, "override a scenario key: key=value");
 
+  ErrorAccumulationArgs accumulation;
+  auto* c_accumulation = c_exp->add_subcommand(
+      "error-accumulation", "the thesis's fig. 5.5: each pair's error and its accumulation, chained and pose graph (CSV + SVG)");
+  c_accumulation->add_option("--out", accumulation.out, "output directory")->required();
+  c_accumulation->add_option("--scenario", accumulation.scenario, "rail scenario (scenes/rail_demo.yaml)");
+  c_accumulation->add_option("--methods", accumulation.methods, "registration methods (ours thesis)");
+  c_accumulation->add_option("--set", accumulation.sets, "override a scenario key: key=value");
+
   CalibrateNoiseArgs calibrate;
   auto* c_calibrate = app.add_subcommand(
       "calibrate-noise", "fit the axial-noise keys (sensor.noise_a0_mm..a3_mm) to a unit's measured std table");
@@ -177,6 +185,7 @@ int main(int argc, char** argv) {
     if (*c_calibrate) return commandCalibrateNoise(calibrate);
     if (*c_speed) return commandDepthSpeed(speed);
     if (*c_railhead) return commandRailheadReliability(railhead);
+    if (*c_accumulation) return commandErrorAccumulation(accumulation);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

@@ -638,6 +638,35 @@ axes:
   EXPECT_EQ(done, 2);
 }
 
+TEST(Cli, ErrorAccumulationExperimentWritesPairAndAccumulatedErrors) {
+  const std::string dir = testing::tempDir("cli_erracc");
+  const std::string path = writeScenario(dir, "short.yaml", R"(seed: 3
+world: {length_m: 2.5, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+vehicle: {speed_mps: 0.2}
+)");
+  const Outcome o = runCli("experiment error-accumulation --out " + dir + "/e --scenario " + path + " --methods ours");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/e/error_accumulation.json"));
+  ASSERT_EQ(j["runs"].size(), 2u);  // chained and through the pose graph
+  for (const auto& r : j["runs"]) {
+    EXPECT_GT(r["pairs"].get<int>(), 3);
+    // Millimetre pairs on this short run; the accumulated error is at least the last pair's
+    // share and stays well under a centimetre.
+    EXPECT_GT(r["pair_trans_mean_mm"].get<double>(), 0.0);
+    EXPECT_LT(r["pair_trans_mean_mm"].get<double>(), 2.0);
+    EXPECT_LT(r["max_accumulated_mm"].get<double>(), 10.0);
+  }
+  std::ifstream csv(dir + "/e/error_accumulation.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "method,mapping,frame,distance_m,pair_trans_mm,pair_rot_deg,accumulated_mm,accumulated_deg");
+  EXPECT_NE(fileText(dir + "/e/error_accumulation.svg").find("<polyline"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/e/survey"));
+  expectCleanFailure(runCli("experiment error-accumulation --out " + dir + "/bad --scenario " + path +
+                            " --methods nonsense"),
+                     dir + "/bad", {"nonsense"});
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
