@@ -193,6 +193,14 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
   if (!(I.units_per_m > 0)) throw InputError("depth scale must be > 0");
   I.calibration.depth_scale = I.units_per_m;
 
+  // A message's stamp; a message the bag cannot give back is an error naming it.
+  const auto stampOrThrow = [&](const rosbag::MessageInstance& m, std::size_t k) {
+    try {
+      return headerStamp(m);
+    } catch (const std::exception& e) {
+      throw InputError(I.messageWhere(m, k) + ": unreadable message (" + e.what() + ")");
+    }
+  };
   for (std::size_t c = 0; c < bases.size(); ++c) {
     const std::string& base = bases[c];
     CameraTopics t;
@@ -240,7 +248,7 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
     std::vector<rosbag::MessageInstance> depth;
     std::vector<std::pair<double, std::size_t>> order;
     for (const rosbag::MessageInstance& m : *dv) {
-      order.emplace_back(headerStamp(m), depth.size());
+      order.emplace_back(stampOrThrow(m, depth.size()), depth.size());
       depth.push_back(m);
     }
     std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -255,7 +263,7 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
       std::vector<std::pair<double, std::size_t>> corder;
       std::vector<rosbag::MessageInstance> unsorted;
       for (const rosbag::MessageInstance& m : *cv_) {
-        corder.emplace_back(headerStamp(m), unsorted.size());
+        corder.emplace_back(stampOrThrow(m, unsorted.size()), unsorted.size());
         unsorted.push_back(m);
       }
       std::stable_sort(corder.begin(), corder.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
