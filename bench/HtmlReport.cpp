@@ -137,14 +137,6 @@ std::string keyValues(const std::vector<std::pair<std::string, std::string>>& ro
   return o.str();
 }
 
-double num(const json& j, std::initializer_list<const char*> path) {
-  const json* p = &j;
-  for (const char* k : path) {
-    if (!p->is_object() || !p->contains(k)) return NAN;
-    p = &(*p)[k];
-  }
-  return p->is_number() ? p->get<double>() : NAN;
-}
 
 /// The changes over the track seen from above: each map point in its PLY color (changed points
 /// are red where added, blue where gone), the highest point of a pixel on top.
@@ -197,23 +189,23 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
   std::ostringstream o;
   const std::string title = "scanbench run " + sc.value("name", fs::path(dir).filename().string());
   o << "<h1>" << escape(title) << "</h1>\n<p>" << escape(sc.value("world", "")) << ", "
-    << fmt(num(sc, {"length_m"}), 1) << " m, " << fmt(num(sc, {"speed_mps"}), 2) << " m/s, "
-    << fmt(num(sc, {"fps"}), 1) << " FPS, " << int(num(sc, {"cameras"})) << " cameras, seed "
+    << fmt(jsonNumber(sc, {"length_m"}), 1) << " m, " << fmt(jsonNumber(sc, {"speed_mps"}), 2) << " m/s, "
+    << fmt(jsonNumber(sc, {"fps"}), 1) << " FPS, " << int(jsonNumber(sc, {"cameras"})) << " cameras, seed "
     << (sc.contains("seed") ? sc["seed"].dump() : std::string("?")) << "; registration "
     << escape(sc.value("registration", "")) << " / " << escape(sc.value("mapping", "")) << ", inspection "
     << escape(sc.value("inspection", "")) << ".</p>\n";
 
   const json t = r.value("trajectory", json::object());
   o << "<h2>Trajectory (inspection run, in the prior map)</h2>\n"
-    << keyValues({{"ATE RMSE (mm)", fmt(num(t, {"ate_rmse_m"}) * 1e3)},
-                  {"ATE max (mm)", fmt(num(t, {"ate_max_m"}) * 1e3)},
-                  {"RPE per frame (mm / deg)", fmt(num(t, {"rpe_trans_rmse_m"}) * 1e3) + " / " +
-                                                   fmt(num(t, {"rpe_rot_rmse_deg"}), 4)},
-                  {"drift (%)", fmt(num(t, {"drift_percent"}), 4)},
-                  {"along-track drift (%)", fmt(num(t, {"along_track_drift_percent"}), 4)},
-                  {"cross-track RMSE (mm)", fmt(num(t, {"cross_track_rmse_m"}) * 1e3)},
+    << keyValues({{"ATE RMSE (mm)", fmt(jsonNumber(t, {"ate_rmse_m"}) * 1e3)},
+                  {"ATE max (mm)", fmt(jsonNumber(t, {"ate_max_m"}) * 1e3)},
+                  {"RPE per frame (mm / deg)", fmt(jsonNumber(t, {"rpe_trans_rmse_m"}) * 1e3) + " / " +
+                                                   fmt(jsonNumber(t, {"rpe_rot_rmse_deg"}), 4)},
+                  {"drift (%)", fmt(jsonNumber(t, {"drift_percent"}), 4)},
+                  {"along-track drift (%)", fmt(jsonNumber(t, {"along_track_drift_percent"}), 4)},
+                  {"cross-track RMSE (mm)", fmt(jsonNumber(t, {"cross_track_rmse_m"}) * 1e3)},
                   {"failed frames", t.contains("failed_frames") ? t["failed_frames"].dump() + " of " + t.value("poses", json(0)).dump() : ""},
-                  {"survey ATE RMSE (mm)", fmt(num(r, {"survey", "trajectory", "ate_rmse_m"}) * 1e3)}});
+                  {"survey ATE RMSE (mm)", fmt(jsonNumber(r, {"survey", "trajectory", "ate_rmse_m"}) * 1e3)}});
   // The estimate in the world against the truth, and its error along and across the track.
   const std::string cam = t.value("camera", "cam0");
   const std::string est_path = dir + "/" + cam + "/trajectory.txt", truth_path = (truth_dataset.empty() ? dir + "/inspection" : truth_dataset) + "/" + cam + "/groundtruth.txt";
@@ -263,27 +255,27 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
       << keyValues({{"true / detected", d.contains("truth") ? std::to_string(d["truth"].size()) + " / " +
                                                                    std::to_string(d.value("detected", json::array()).size())
                                                              : ""},
-                    {"precision", fmt(num(d, {"precision"}))},
-                    {"recall", fmt(num(d, {"recall"}))},
-                    {"recall of those a camera saw", fmt(num(d, {"recall_observable"}))},
-                    {"F1", fmt(num(d, {"f1"}))},
-                    {"match tolerance (m)", fmt(num(d, {"match_tolerance_m"}))}});
+                    {"precision", fmt(jsonNumber(d, {"precision"}))},
+                    {"recall", fmt(jsonNumber(d, {"recall"}))},
+                    {"recall of those a camera saw", fmt(jsonNumber(d, {"recall_observable"}))},
+                    {"F1", fmt(jsonNumber(d, {"f1"}))},
+                    {"match tolerance (m)", fmt(jsonNumber(d, {"match_tolerance_m"}))}});
     if (d.contains("by_type") && !d["by_type"].empty()) {
       o << "<table><tr><th class=\"l\">type</th><th>true</th><th>detected</th><th>precision</th><th>recall</th>"
            "<th>F1</th><th>position error (mm)</th><th>height error (mm)</th></tr>\n";
       for (const auto& [type, s] : d["by_type"].items())
         o << "<tr><td class=\"l\">" << escape(type) << "</td><td>" << s.value("truth", json(0)).dump() << "</td><td>"
-          << s.value("detected", json(0)).dump() << "</td><td>" << fmt(num(s, {"precision"}), 2) << "</td><td>"
-          << fmt(num(s, {"recall"}), 2) << "</td><td>" << fmt(num(s, {"f1"}), 2) << "</td><td>"
-          << fmt(num(s, {"position_error_mean_m"}) * 1e3, 1) << "</td><td>" << fmt(num(s, {"height_error_mean_mm"}), 1)
+          << s.value("detected", json(0)).dump() << "</td><td>" << fmt(jsonNumber(s, {"precision"}), 2) << "</td><td>"
+          << fmt(jsonNumber(s, {"recall"}), 2) << "</td><td>" << fmt(jsonNumber(s, {"f1"}), 2) << "</td><td>"
+          << fmt(jsonNumber(s, {"position_error_mean_m"}) * 1e3, 1) << "</td><td>" << fmt(jsonNumber(s, {"height_error_mean_mm"}), 1)
           << "</td></tr>\n";
       o << "</table>\n";
     }
     o << "<table><tr><th class=\"l\">true defect</th><th>x (m)</th><th>y (m)</th><th>height (mm)</th>"
          "<th>frames seeing it</th><th class=\"l\">found</th></tr>\n";
     for (const auto& e : d.value("truth", json::array()))
-      o << "<tr><td class=\"l\">" << escape(e.value("type", "")) << "</td><td>" << fmt(num(e, {"x"})) << "</td><td>"
-        << fmt(num(e, {"y"})) << "</td><td>" << fmt(num(e, {"height_mm"}), 1) << "</td><td>"
+      o << "<tr><td class=\"l\">" << escape(e.value("type", "")) << "</td><td>" << fmt(jsonNumber(e, {"x"})) << "</td><td>"
+        << fmt(jsonNumber(e, {"y"})) << "</td><td>" << fmt(jsonNumber(e, {"height_mm"}), 1) << "</td><td>"
         << e.value("observed_frames", json(0)).dump() << "</td><td class=\"l\">"
         << (e.value("detected", false) ? "yes" : "no") << "</td></tr>\n";
     o << "</table>\n";
@@ -295,9 +287,9 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
   const json m = r.value("map", json::object());
   if (!m.empty())
     o << "<h2>Map accuracy (prior map against the true surface)</h2>\n"
-      << keyValues({{"RMS (mm)", fmt(num(m, {"rms_mm"}))},
-                    {"median |d| (mm)", fmt(num(m, {"median_abs_mm"}))},
-                    {"95th percentile |d| (mm)", fmt(num(m, {"p95_abs_mm"}))},
+      << keyValues({{"RMS (mm)", fmt(jsonNumber(m, {"rms_mm"}))},
+                    {"median |d| (mm)", fmt(jsonNumber(m, {"median_abs_mm"}))},
+                    {"95th percentile |d| (mm)", fmt(jsonNumber(m, {"p95_abs_mm"}))},
                     {"points", m.value("points", json(0)).dump()}});
 
   const json rough = r.value("roughness", json::object());
@@ -305,9 +297,9 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
     std::vector<std::pair<std::string, std::string>> rows;
     for (const char* side : {"left", "right"}) {
       const std::string s = side;
-      rows.push_back({"IRI " + s + " (m/km)", fmt(num(rough, {("iri_" + s + "_m_per_km").c_str()})) + " (truth " +
-                                                 fmt(num(rough, {("truth_iri_" + s + "_m_per_km").c_str()})) + ", " +
-                                                 fmt(num(rough, {("iri_" + s + "_error_percent").c_str()}), 1) + " %)"});
+      rows.push_back({"IRI " + s + " (m/km)", fmt(jsonNumber(rough, {("iri_" + s + "_m_per_km").c_str()})) + " (truth " +
+                                                 fmt(jsonNumber(rough, {("truth_iri_" + s + "_m_per_km").c_str()})) + ", " +
+                                                 fmt(jsonNumber(rough, {("iri_" + s + "_error_percent").c_str()}), 1) + " %)"});
     }
     o << "<h2>Road roughness</h2>\n" << keyValues(rows);
   }
@@ -323,10 +315,10 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
   }
   const json tm = r.value("timing", json::object());
   o << "<h2>Timing</h2>\n"
-    << keyValues({{"simulated frames per second", fmt(num(tm, {"sim_frames_per_s"}), 1)},
-                  {"registration ms per frame (mean)", fmt(num(tm, {"registration_ms_per_frame"}), 1)},
-                  {"registration ms per frame (median)", fmt(num(tm, {"registration_ms_median"}), 1)},
-                  {"dataset bytes (both runs)", fmt(num(tm, {"dataset_bytes"}) / 1048576.0, 1) + " MB"}});
+    << keyValues({{"simulated frames per second", fmt(jsonNumber(tm, {"sim_frames_per_s"}), 1)},
+                  {"registration ms per frame (mean)", fmt(jsonNumber(tm, {"registration_ms_per_frame"}), 1)},
+                  {"registration ms per frame (median)", fmt(jsonNumber(tm, {"registration_ms_median"}), 1)},
+                  {"dataset bytes (both runs)", fmt(jsonNumber(tm, {"dataset_bytes"}) / 1048576.0, 1) + " MB"}});
   o << "<p class=\"note\">Written by scanbench from report.json; every figure is this run's.</p>\n";
   commitHtml(dir + "/report.html", o.str(), title);
 }

@@ -1,6 +1,8 @@
 #pragma once
 /// JSON files of the commands' outputs: written atomically, read with errors naming the file.
+#include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -23,6 +25,16 @@ inline nlohmann::json readJson(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": malformed JSON (" + std::string(e.what()) + ")");
   }
+}
+
+/// The number at a path of keys, NaN where the path or the number is missing.
+inline double jsonNumber(const nlohmann::json& j, std::initializer_list<const char*> path) {
+  const nlohmann::json* p = &j;
+  for (const char* k : path) {
+    if (!p->is_object() || !p->contains(k)) return NAN;
+    p = &(*p)[k];
+  }
+  return p->is_number() ? p->get<double>() : NAN;
 }
 
 }  // namespace scanbench

@@ -230,14 +230,6 @@ void writeStatus(const std::string& out, const SweepCase& c, int exit_code, doub
   writeJson(out + "/status/" + c.id + ".json", s);
 }
 
-double number(const json& j, std::initializer_list<const char*> path) {
-  const json* p = &j;
-  for (const char* k : path) {
-    if (!p->is_object() || !p->contains(k)) return NAN;
-    p = &(*p)[k];
-  }
-  return p->is_number() ? p->get<double>() : NAN;
-}
 
 std::string csvField(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -257,20 +249,20 @@ std::string csvNumber(double v) {
 std::map<std::string, double> caseScores(const json& report, const json& status, const Scenario& sc) {
   std::map<std::string, double> m;
   const json t = report.value("trajectory", json::object());
-  m["frames"] = number(t, {"poses"});
-  m["failed_frames"] = number(t, {"failed_frames"});
-  m["ate_rmse_mm"] = number(t, {"ate_rmse_m"}) * 1e3;
-  m["ate_max_mm"] = number(t, {"ate_max_m"}) * 1e3;
-  m["rpe_trans_rmse_mm"] = number(t, {"rpe_trans_rmse_m"}) * 1e3;
-  m["rpe_rot_rmse_deg"] = number(t, {"rpe_rot_rmse_deg"});
-  m["drift_percent"] = number(t, {"drift_percent"});
-  m["along_track_drift_percent"] = number(t, {"along_track_drift_percent"});
-  m["cross_track_rmse_mm"] = number(t, {"cross_track_rmse_m"}) * 1e3;
-  m["survey_ate_rmse_mm"] = number(report, {"survey", "trajectory", "ate_rmse_m"}) * 1e3;
+  m["frames"] = jsonNumber(t, {"poses"});
+  m["failed_frames"] = jsonNumber(t, {"failed_frames"});
+  m["ate_rmse_mm"] = jsonNumber(t, {"ate_rmse_m"}) * 1e3;
+  m["ate_max_mm"] = jsonNumber(t, {"ate_max_m"}) * 1e3;
+  m["rpe_trans_rmse_mm"] = jsonNumber(t, {"rpe_trans_rmse_m"}) * 1e3;
+  m["rpe_rot_rmse_deg"] = jsonNumber(t, {"rpe_rot_rmse_deg"});
+  m["drift_percent"] = jsonNumber(t, {"drift_percent"});
+  m["along_track_drift_percent"] = jsonNumber(t, {"along_track_drift_percent"});
+  m["cross_track_rmse_mm"] = jsonNumber(t, {"cross_track_rmse_m"}) * 1e3;
+  m["survey_ate_rmse_mm"] = jsonNumber(report, {"survey", "trajectory", "ate_rmse_m"}) * 1e3;
   const json d = report.value("defects", json::object());
   for (const char* k : {"precision", "recall", "recall_observable", "f1", "true_positives", "false_positives",
                         "false_negatives"})
-    m[std::string("defects_") + k] = number(d, {k});
+    m[std::string("defects_") + k] = jsonNumber(d, {k});
   m["defects_truth"] = d.contains("truth") ? double(d["truth"].size()) : NAN;
   // The smallest raised spike found and the largest missed (of those a camera saw).
   double min_found = NAN, max_missed = NAN;
@@ -284,18 +276,18 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
   m["min_detected_spike_mm"] = min_found;
   m["max_missed_spike_mm"] = max_missed;
   for (const auto& [type, s] : by_type.items()) {
-    m[type + "_precision"] = number(s, {"precision"});
-    m[type + "_recall"] = number(s, {"recall"});
+    m[type + "_precision"] = jsonNumber(s, {"precision"});
+    m[type + "_recall"] = jsonNumber(s, {"recall"});
   }
   const json r = report.value("roughness", json::object());
   for (const char* side : {"left", "right"})
-    m[std::string("iri_") + side + "_error_percent"] = number(r, {(std::string("iri_") + side + "_error_percent").c_str()});
-  m["map_rms_mm"] = number(report, {"map", "rms_mm"});
+    m[std::string("iri_") + side + "_error_percent"] = jsonNumber(r, {(std::string("iri_") + side + "_error_percent").c_str()});
+  m["map_rms_mm"] = jsonNumber(report, {"map", "rms_mm"});
   // Storage: what the rig writes (both runs' datasets), and the thesis's eq. 4.1 bandwidth of
   // its cameras (b r f / 2^20 MB/s; b: 16-bit depth and 24-bit registered color per pixel).
-  const double bytes = number(report, {"timing", "dataset_bytes"});
+  const double bytes = jsonNumber(report, {"timing", "dataset_bytes"});
   const double fps = sc.simulation.fps;
-  const double cameras = number(report, {"scenario", "cameras"});
+  const double cameras = jsonNumber(report, {"scenario", "cameras"});
   const auto& K = sc.simulation.sensor.intrinsics;
   m["dataset_mb"] = bytes / 1048576.0;
   m["bandwidth_eq41_mb_s"] = cameras * 5.0 * K.width * K.height * fps / 1048576.0;
@@ -305,10 +297,10 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
     const double length = sc.world_type == "road" ? sc.road.length_m : sc.world.length_m;
     m["storage_gb_per_km"] = bytes / 2 / length * 1000.0 / 1073741824.0;
   }
-  m["sim_frames_per_s"] = number(report, {"timing", "sim_frames_per_s"});
-  m["registration_ms_per_frame"] = number(report, {"timing", "registration_ms_per_frame"});
-  m["registration_ms_median"] = number(report, {"timing", "registration_ms_median"});
-  m["runtime_s"] = number(status, {"runtime_s"});
+  m["sim_frames_per_s"] = jsonNumber(report, {"timing", "sim_frames_per_s"});
+  m["registration_ms_per_frame"] = jsonNumber(report, {"timing", "registration_ms_per_frame"});
+  m["registration_ms_median"] = jsonNumber(report, {"timing", "registration_ms_median"});
+  m["runtime_s"] = jsonNumber(status, {"runtime_s"});
   return m;
 }
 
@@ -511,8 +503,8 @@ int commandSweep(const SweepArgs& args) {
     if (code == 0) {
       const json r = readJson(out + "/cases/" + c->id + "/report.json");
       char b[160];
-      std::snprintf(b, sizeof b, "ATE %.2f mm, recall %.2f", number(r, {"trajectory", "ate_rmse_m"}) * 1e3,
-                    number(r, {"defects", "recall"}));
+      std::snprintf(b, sizeof b, "ATE %.2f mm, recall %.2f", jsonNumber(r, {"trajectory", "ate_rmse_m"}) * 1e3,
+                    jsonNumber(r, {"defects", "recall"}));
       line = b;
     } else {
       line = "FAILED (exit " + std::to_string(code) + "): " + errorLine(out + "/logs/" + c->id + ".log");

@@ -38,6 +38,16 @@ Outcome runCli(const std::string& args) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+/// Runs a shell command (not scanbench), its stdout and stderr together.
+Outcome runShell(const std::string& cmd) {
+  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
 std::string writeScenario(const std::string& dir, const std::string& name, const std::string& text) {
   const std::string path = dir + "/" + name;
   std::ofstream(path) << text;
@@ -450,11 +460,9 @@ output: {depth_scale: 1000}
                              "for _, m, _ in b.read_messages(topics=['/cam1/sd/image_depth']):\n"
                              "    print('depth', m.encoding, m.width, m.height, len(m.data))\n"
                              "    break\n";
-    FILE* pipe = popen(("/usr/bin/python3 " + script + " " + dir + "/bag/run.bag 2>&1").c_str(), "r");
-    std::string out;
-    std::array<char, 4096> buf;
-    while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-    EXPECT_EQ(pclose(pipe), 0) << out;
+    const Outcome read = runShell("/usr/bin/python3 " + script + " " + dir + "/bag/run.bag");
+    EXPECT_EQ(read.code, 0) << read.output;
+    const std::string& out = read.output;
     const int frames = report["trajectory"]["poses"].get<int>();
     for (const std::string& line :
          {"/cam0/sd/image_depth sensor_msgs/Image " + std::to_string(frames),
@@ -533,19 +541,21 @@ output: {depth_scale: 1000}
   EXPECT_GT(r5000["trajectory"]["ate_rmse_m"].get<double>(), 5 * report["trajectory"]["ate_rmse_m"].get<double>());
 }
 
-TEST(Cli, SweepRunsItsGridResumesAndWritesTheSlurmArray) {
-  const std::string dir = testing::tempDir("cli_sweep");
+/// A sweep of two short runs (2.5 m, one spike, 3 FPS) at the two speeds given: its file.
+std::string writeTwoCaseSweep(const std::string& dir, const std::string& speeds) {
   writeScenario(dir, "base.yaml", R"(seed: 8
 world: {length_m: 2.5, first_joint_x_m: 100, ballast_stones_per_m2: 250}
 defects:
   raised_spikes:
     - {tie: 2, rail: left, spike: gauge, height_mm: 15}
 )");
-  const std::string sweep = writeScenario(dir, "sweep.yaml", R"(base: base.yaml
-set: {cameras.fps: 3}
-axes:
-  vehicle.speed_mps: [0.2, 0.3]
-)");
+  return writeScenario(dir, "sweep.yaml", "base: base.yaml\nset: {cameras.fps: 3}\naxes:\n  vehicle.speed_mps: [" +
+                                              speeds + "]\n");
+}
+
+TEST(Cli, SweepRunsItsGridResumesAndWritesTheSlurmArray) {
+  const std::string dir = testing::tempDir("cli_sweep");
+  const std::string sweep = writeTwoCaseSweep(dir, "0.2, 0.3");
   const std::string out = dir + "/out";
   // One case alone (what a Slurm array task runs), then the sweep: it runs only the other.
   const Outcome one = runCli("sweep " + sweep + " --out " + out + " --case 1");
@@ -597,11 +607,9 @@ TEST(Cli, SweepRunsAsASlurmJobArrayOnASingleNodeSlurm) {
   // A private Slurm on this machine (munged, slurmctld, slurmd under the test's directory).
   const std::string dir = testing::tempDir("cli_slurm");
   const std::string script = std::string(SCANBENCH_SOURCE_DIR) + "/scripts/slurm_localhost";
-  FILE* pipe = popen((script + " start " + dir + "/slurm 2>&1").c_str(), "r");
-  std::string started;
-  std::array<char, 4096> buf;
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) started.append(buf.data(), n);
-  ASSERT_EQ(pclose(pipe), 0) << started;
+  const Outcome start = runShell(script + " start " + dir + "/slurm");
+  ASSERT_EQ(start.code, 0) << start.output;
+  const std::string& started = start.output;
   struct Stop {
     std::string cmd;
     ~Stop() {
@@ -612,17 +620,7 @@ TEST(Cli, SweepRunsAsASlurmJobArrayOnASingleNodeSlurm) {
   const auto at = started.find("SLURM_CONF=");
   ASSERT_NE(at, std::string::npos) << started;
   setenv("SLURM_CONF", started.substr(at + 11, started.find('\n', at) - at - 11).c_str(), 1);
-  writeScenario(dir, "base.yaml", R"(seed: 8
-world: {length_m: 2.5, first_joint_x_m: 100, ballast_stones_per_m2: 250}
-defects:
-  raised_spikes:
-    - {tie: 2, rail: left, spike: gauge, height_mm: 15}
-)");
-  const std::string sweep = writeScenario(dir, "sweep.yaml", R"(base: base.yaml
-set: {cameras.fps: 3}
-axes:
-  vehicle.speed_mps: [0.3, 0.35]
-)");
+  const std::string sweep = writeTwoCaseSweep(dir, "0.3, 0.35");
   const Outcome o = runCli("sweep " + sweep + " --out " + dir + "/out --slurm");
   ASSERT_EQ(o.code, 0) << o.output;
   EXPECT_NE(o.output.find("Submitted batch job"), std::string::npos) << o.output;
@@ -738,11 +736,9 @@ defects:
   {
     const std::string chromium = "chromium --headless --no-sandbox --disable-gpu --disable-dev-shm-usage "
                                  "--user-data-dir=" + dir + "/chromium-profile ";
-    FILE* pipe = popen((chromium + "--dump-dom file://" + out + "/report.html 2>/dev/null").c_str(), "r");
-    std::string rendered;
-    std::array<char, 4096> buf;
-    while (std::size_t n = fread(buf.data(), 1, buf.size(), pipe)) rendered.append(buf.data(), n);
-    ASSERT_EQ(pclose(pipe), 0) << "chromium --dump-dom failed";
+    const Outcome dom = runShell(chromium + "--dump-dom file://" + out + "/report.html 2>/dev/null");
+    ASSERT_EQ(dom.code, 0) << "chromium --dump-dom failed";
+    const std::string& rendered = dom.output;
     EXPECT_NE(rendered.find("<svg"), std::string::npos);
     EXPECT_NE(rendered.find("ATE RMSE (mm)"), std::string::npos);
     ASSERT_EQ(std::system((chromium + "--window-size=1200,3000 --screenshot=" + shot + " file://" + out +
