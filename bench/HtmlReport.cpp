@@ -214,9 +214,7 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
     const Eigen::Isometry3d T_wm = worldFromMap(r);
     Series te{"truth", "#222", {}, {}}, ee{"estimate", "#d62728", {}, {}};
     Series along{"along track", "#1f77b4", {}, {}}, cross{"across track", "#ff7f0e", {}, {}}, up{"vertical", "#2ca02c", {}, {}};
-    double s = 0;
     for (std::size_t i = 0; i < truth.size(); ++i) {
-      if (i > 0) s += (truth[i].T.translation() - truth[i - 1].T.translation()).norm();
       te.x.push_back(truth[i].T.translation().x());
       te.y.push_back(truth[i].T.translation().y());
     }
@@ -242,7 +240,6 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
       cross.x.push_back(dist), cross.y.push_back(err.dot(side) * 1e3);
       up.x.push_back(dist), up.y.push_back(err.dot(side.cross(tangent)) * 1e3);
     }
-    (void)s;
     o << "<p>Camera " << escape(cam) << " from above (world frame, metres):</p>\n"
       << svgLinePlot({te, ee}, "x (m)", "y (m)", 900, 260)
       << "<p>Its error against the truth, by distance travelled:</p>\n"
