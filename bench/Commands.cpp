@@ -740,16 +740,8 @@ int commandProcess(const ProcessArgs& args) {
 
 int commandConvert(const ConvertArgs& args) {
   const SourceOptions source = sourceOptions(args.calibration, {}, args.depth_scale);
-  std::vector<std::string> bags;
-  if (fs::is_directory(args.input)) {
-    for (const auto& e : fs::directory_iterator(args.input))
-      if (e.is_regular_file() && e.path().extension() == ".bag") bags.push_back(e.path().string());
-    std::sort(bags.begin(), bags.end());
-    if (bags.empty()) throw InputError(args.input + ": no *.bag in this directory");
-  } else {
-    if (!fs::is_regular_file(args.input)) throw InputError(args.input + ": no such bag");
-    bags.push_back(args.input);
-  }
+  const std::vector<std::string> bags = bagFiles(args.input);
+  if (bags.empty()) throw InputError(args.input + ": no *.bag in this directory");
   const RosbagReader bag(bags, source);
   StagedDirectory out(args.out, kDatasetMarker);
   std::size_t n = 0;

@@ -246,7 +246,14 @@ std::string csvNumber(double v) {
 }
 
 /// One case's scores, by column name.
-std::map<std::string, double> caseScores(const json& report, const json& status, const Scenario& sc) {
+/// What the table needs of a case's scenario, taken when the cases are checked.
+struct CaseFacts {
+  double fps = 0, length_m = 0;
+  int width = 0, height = 0;
+  double cost = 0;  ///< the estimated frames of one run
+};
+
+std::map<std::string, double> caseScores(const json& report, const json& status, const CaseFacts& sc) {
   std::map<std::string, double> m;
   const json t = report.value("trajectory", json::object());
   m["frames"] = jsonNumber(t, {"poses"});
@@ -286,16 +293,15 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
   // Storage: what the rig writes (both runs' datasets), and the thesis's eq. 4.1 bandwidth of
   // its cameras (b r f / 2^20 MB/s; b: 16-bit depth and 24-bit registered color per pixel).
   const double bytes = jsonNumber(report, {"timing", "dataset_bytes"});
-  const double fps = sc.simulation.fps;
+  const double fps = sc.fps;
   const double cameras = jsonNumber(report, {"scenario", "cameras"});
-  const auto& K = sc.simulation.sensor.intrinsics;
+
   m["dataset_mb"] = bytes / 1048576.0;
-  m["bandwidth_eq41_mb_s"] = cameras * 5.0 * K.width * K.height * fps / 1048576.0;
+  m["bandwidth_eq41_mb_s"] = cameras * 5.0 * sc.width * sc.height * fps / 1048576.0;
   if (m["frames"] > 0) {
     const double seconds = m["frames"] / fps;  // of the inspection run
     m["storage_mb_s"] = bytes / 2 / seconds / 1048576.0;
-    const double length = sc.world_type == "road" ? sc.road.length_m : sc.world.length_m;
-    m["storage_gb_per_km"] = bytes / 2 / length * 1000.0 / 1073741824.0;
+    m["storage_gb_per_km"] = bytes / 2 / sc.length_m * 1000.0 / 1073741824.0;
   }
   m["sim_frames_per_s"] = jsonNumber(report, {"timing", "sim_frames_per_s"});
   m["registration_ms_per_frame"] = jsonNumber(report, {"timing", "registration_ms_per_frame"});
@@ -305,6 +311,7 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
 }
 
 void assembleResults(const std::string& out, const SweepSpec& spec, const std::vector<SweepCase>& cases,
+                     const std::vector<CaseFacts>& facts,
                      int* done_count, int* failed_count) {
   std::vector<std::map<std::string, double>> scores(cases.size());
   std::vector<std::string> status(cases.size(), "pending"), error(cases.size());
@@ -332,8 +339,7 @@ void assembleResults(const std::string& out, const SweepSpec& spec, const std::v
       continue;
     }
     ++*done_count;
-    const Scenario sc = loadScenario(spec.base, cases[i].sets);
-    scores[i] = caseScores(readJson(rp), st, sc);
+    scores[i] = caseScores(readJson(rp), st, facts[i]);
     for (const auto& [k, v] : scores[i])
       if (k.size() > 10 && (k.rfind("_precision") == k.size() - 10 || k.rfind("_recall") == k.size() - 7) &&
           k.rfind("defects_", 0) != 0)
@@ -410,17 +416,20 @@ int commandSweep(const SweepArgs& args) {
   const std::vector<SweepCase> cases = expandSweep(spec);
   // Every case's scenario is checked before anything runs; its frame count estimated (the
   // cases run longest first, so that the last to finish is not a long one started late).
-  std::vector<double> cost(cases.size(), 0.0);
+  std::vector<CaseFacts> facts(cases.size());
   for (const auto& c : cases) {
     try {
       const Scenario sc = loadScenario(spec.base, c.sets);
       const SimulationOptions& so = sc.simulation;
       const bool road = sc.world_type == "road";
-      const double length = road ? sc.road.length_m : sc.world.length_m;
+      CaseFacts& f = facts[c.index];
+      f.fps = so.fps;
+      f.length_m = road ? sc.road.length_m : sc.world.length_m;
+      f.width = so.sensor.intrinsics.width, f.height = so.sensor.intrinsics.height;
       const SpeedProfile profile = road ? so.trailer.profile() : so.cart.profile();
       const double start = road ? so.trailer.start_x_m : so.cart.start_x_m;
-      const double t_end = profile.timeAtDistance(std::max(0.0, length - so.end_margin_m - start));
-      cost[c.index] = std::isfinite(t_end) ? std::max(0.0, t_end - so.settle_s) * so.fps : 0.0;
+      const double t_end = profile.timeAtDistance(std::max(0.0, f.length_m - so.end_margin_m - start));
+      f.cost = std::isfinite(t_end) ? std::max(0.0, t_end - so.settle_s) * so.fps : 0.0;
     } catch (const InputError& e) {
       std::string values;
       for (const auto& [k, v] : c.values) values += (values.empty() ? "" : ", ") + k + "=" + v;
@@ -465,7 +474,7 @@ int commandSweep(const SweepArgs& args) {
     for (const auto& c : cases)
       if (!caseDone(out, c)) todo.push_back(&c);
     std::stable_sort(todo.begin(), todo.end(),
-                     [&](const SweepCase* a, const SweepCase* b) { return cost[a->index] > cost[b->index]; });
+                     [&](const SweepCase* a, const SweepCase* b) { return facts[a->index].cost > facts[b->index].cost; });
   }
   const std::size_t already = args.case_index >= 0 ? 0 : cases.size() - todo.size();
   if (!todo.empty())
@@ -476,7 +485,7 @@ int commandSweep(const SweepArgs& args) {
   std::map<pid_t, std::pair<const SweepCase*, Clock::time_point>> running;
   std::size_t next = 0, finished = 0;
   double cost_all = 0, cost_done = 0;
-  for (const SweepCase* c : todo) cost_all += cost[c->index] + 1;
+  for (const SweepCase* c : todo) cost_all += facts[c->index].cost + 1;
   int failures = 0;
   while (next < todo.size() || !running.empty()) {
     while (next < todo.size() && int(running.size()) < jobs) {
@@ -510,7 +519,7 @@ int commandSweep(const SweepArgs& args) {
       line = "FAILED (exit " + std::to_string(code) + "): " + errorLine(out + "/logs/" + c->id + ".log");
     }
     // What is left, by the cases' estimated frames (plus one each for their fixed costs).
-    cost_done += cost[c->index] + 1;
+    cost_done += facts[c->index].cost + 1;
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
     const double eta = elapsed / cost_done * std::max(0.0, cost_all - cost_done);
     std::fprintf(stderr, "sweep %zu/%zu %s (%s) in %s: %s%s\n", already + finished, cases.size(), c->id.c_str(),
@@ -518,12 +527,12 @@ int commandSweep(const SweepArgs& args) {
                  finished < todo.size() ? (", about " + formatDuration(eta) + " left").c_str() : "");
     if (args.case_index < 0) {
       int d = 0, f = 0;
-      assembleResults(out, spec, cases, &d, &f);
+      assembleResults(out, spec, cases, facts, &d, &f);
     }
   }
   if (args.case_index >= 0) return failures ? 1 : 0;
   int done = 0, failed = 0;
-  assembleResults(out, spec, cases, &done, &failed);
+  assembleResults(out, spec, cases, facts, &done, &failed);
   writeSweepReportHtml(out);
   std::printf("%s/results.csv, report.html: %d of %zu cases done, %d failed\n", out.c_str(), done, cases.size(), failed);
   if (done + failed < int(cases.size()))

@@ -1,6 +1,5 @@
 #include "core/FrameSource.hpp"
 
-#include <algorithm>
 #include <filesystem>
 
 #include "core/ColorRegistration.hpp"
@@ -53,10 +52,7 @@ std::unique_ptr<FrameSource> openFrameSource(const std::string& path, const Sour
     for (const auto& cam : readCalibration(path + "/calibration.yaml").cameras)
       has_depth_index = has_depth_index || fs::exists(path + "/" + cam.name + "/depth.txt");
   if (has_depth_index) return std::make_unique<TumDatasetReader>(path, options);
-  std::vector<std::string> bags;
-  for (const auto& e : fs::directory_iterator(path))
-    if (e.is_regular_file() && e.path().extension() == ".bag") bags.push_back(e.path().string());
-  std::sort(bags.begin(), bags.end());
+  const std::vector<std::string> bags = bagFiles(path);
   if (!bags.empty()) return std::make_unique<RosbagReader>(bags, options);
   throw InputError(path + ": not a recording (no depth.txt, no camN/depth.txt named by calibration.yaml, no *.bag)");
 }

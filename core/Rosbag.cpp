@@ -59,6 +59,7 @@ struct RosbagReader::Impl {
   std::vector<Trajectory> truth;
   std::optional<WheelOdometry> odometry;
   double units_per_m = 1000.0;
+  std::size_t size = 0;  // rig frames: the fewest depth messages of any camera
   mutable std::mutex mutex;  // rosbag::Bag reads are not thread-safe
 
   std::string where() const {
@@ -326,9 +327,9 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
     }
     if (!o.t.empty()) I.odometry = o;
   }
-  std::size_t n = SIZE_MAX;
-  for (const auto& d : I.depth) n = std::min(n, d.size());
-  if (n == 0) throw InputError(I.where() + ": " + I.topics[0].depth + ": no frames");
+  I.size = SIZE_MAX;
+  for (const auto& d : I.depth) I.size = std::min(I.size, d.size());
+  if (I.size == 0) throw InputError(I.where() + ": " + I.topics[0].depth + ": no frames");
 }
 
 RosbagReader::~RosbagReader() = default;
@@ -338,10 +339,20 @@ const WheelOdometry* RosbagReader::odometry() const { return impl_->odometry ? &
 Trajectory RosbagReader::groundTruth(int camera) const { return impl_->truth.at(camera); }
 std::string RosbagReader::describe() const { return impl_->where(); }
 
-std::size_t RosbagReader::size() const {
-  std::size_t n = SIZE_MAX;
-  for (const auto& d : impl_->depth) n = std::min(n, d.size());
-  return n;
+std::size_t RosbagReader::size() const { return impl_->size; }
+
+std::vector<std::string> bagFiles(const std::string& path) {
+  std::vector<std::string> bags;
+  if (fs::is_directory(path)) {
+    for (const auto& e : fs::directory_iterator(path))
+      if (e.is_regular_file() && e.path().extension() == ".bag") bags.push_back(e.path().string());
+    std::sort(bags.begin(), bags.end());
+  } else if (fs::is_regular_file(path)) {
+    bags.push_back(path);
+  } else {
+    throw InputError(path + ": no such bag or directory");
+  }
+  return bags;
 }
 
 RosbagReader::Stored RosbagReader::stored(std::size_t index, int camera) const {
@@ -490,11 +501,9 @@ void writeRosbag(const TumDatasetReader& dataset, const std::string& path, const
         im.width = depth_m.cols;
         im.is_bigendian = 0;
         if (options.depth_encoding == "16UC1") {
+          // Millimetres, as kinect2_bridge publishes (rounded: exact when the dataset's scale is 1000).
           cv::Mat mm;
-          // Millimetres, as kinect2_bridge publishes; exact when the dataset's scale is 1000.
-          if (calib.depth_scale == 1000.0) mm = cv::imread(files.depth_path, cv::IMREAD_UNCHANGED);
-          else depth_m.convertTo(mm, CV_16U, 1000.0);
-          if (mm.type() != CV_16UC1) depth_m.convertTo(mm, CV_16U, 1000.0);
+          depth_m.convertTo(mm, CV_16U, 1000.0);
           im.encoding = "16UC1";
           im.step = im.width * 2;
           im.data.assign(mm.ptr<uint8_t>(), mm.ptr<uint8_t>() + mm.total() * 2);

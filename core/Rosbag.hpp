@@ -69,6 +69,10 @@ class RosbagReader : public FrameSource {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The bags of `path`: itself when it is a file, a directory's *.bag files in name order (none:
+/// empty). Throws InputError when the path does not exist.
+std::vector<std::string> bagFiles(const std::string& path);
+
 struct RosbagWriteOptions {
   /// Depth as kinect2_bridge publishes it (16UC1, millimetres) or float metres (32FC1:
   /// exactly the dataset's depth, whatever its scale).
