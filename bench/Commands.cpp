@@ -218,6 +218,10 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
               {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
               {"registration_ms", f.registration_ms}};
+    if (f.photometric_correspondences > 0) {
+      j["photometric_correspondences"] = f.photometric_correspondences;
+      j["photometric_rmse_mm"] = f.photometric_rmse_m * 1e3;
+    }
     if (!f.ok) {
       j["failure"] = f.failure;
       std::cerr << "warning: " << dataset << ": frame " << f.index << " (t=" << formatTimestamp(f.t)
@@ -706,6 +710,7 @@ int commandProcess(const ProcessArgs& args) {
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
   options.use_odometry = !args.no_odometry;
+  if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),

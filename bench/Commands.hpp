@@ -1,6 +1,7 @@
 #pragma once
 /// The `scanbench` subcommands (shared/DESIGN.md "The command line"). Each writes its output
 /// into a temporary directory that is renamed into place only when complete.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,8 @@ struct ProcessArgs {
   std::string mapping = "chain";    ///< chain | posegraph
   int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
   bool no_odometry = false;         ///< ignore cart/odometry.txt
+  /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
+  double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
   // A recording's own files may not say everything (a plain TUM directory, a bag):

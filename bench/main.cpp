@@ -54,6 +54,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"chain", "posegraph"}));
   c_proc->add_option("--posegraph-span", proc.posegraph_span, "pose graph: skip edges to 2 .. N frames back")
       ->check(CLI::Range(1, 32));
+  c_proc->add_option("--photometric-weight-mm", proc.photometric_weight_mm,
+                     "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
+      ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_option("--inspection", proc.inspection, "change detection against the prior map")
       ->check(CLI::IsMember({"thesis", "ours"}));

@@ -12,6 +12,7 @@ add_library(scanbench_core
   MeshIo.cpp
   Metrics.cpp
   OrganizedCloud.cpp
+  PhotometricTexture.cpp
   Pipeline.cpp
   PeerRegistration.cpp
   PointMap.cpp

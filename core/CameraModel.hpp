@@ -55,6 +55,8 @@ struct PinholeCamera {
     }
     return {fx * x.x() + cx, fy * x.y() + cy};
   }
+  /// d project / d p (2 x 3, pixels per metre) at a camera-frame point with positive z.
+  Eigen::Matrix<double, 2, 3> projectJacobian(const Eigen::Vector3d& p) const;
   /// The same pinhole without distortion.
   PinholeCamera undistorted() const {
     PinholeCamera c = *this;

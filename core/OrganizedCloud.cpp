@@ -148,4 +148,12 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   return cloud;
 }
 
+const Texture& OrganizedCloud::texture(const PhotometricOptions& options) const {
+  std::call_once(texture_cache_->once, [&] {
+    const cv::Mat mask(height, width, CV_8UC1, const_cast<unsigned char*>(valid.data()));
+    texture_cache_->texture = makeTexture(bgr, mask, options);
+  });
+  return texture_cache_->texture;
+}
+
 }  // namespace scanbench

@@ -3,9 +3,12 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "core/CameraModel.hpp"
+#include "core/PhotometricTexture.hpp"
 
 namespace scanbench {
 
@@ -35,6 +38,17 @@ struct OrganizedCloud {
   cv::Mat bgr;                               ///< color registered to depth (may be empty)
 
   int index(int u, int v) const { return v * width + u; }
+  /// The color term's texture of `bgr` (empty without color), made on first use with that
+  /// call's options and shared by copies of the cloud; thread-safe. Registration asks for it
+  /// only when the geometry leaves a direction unconstrained, so rail frames never pay for it.
+  const Texture& texture(const PhotometricOptions& options) const;
+
+ private:
+  struct TextureCache {
+    std::once_flag once;
+    Texture texture;
+  };
+  std::shared_ptr<TextureCache> texture_cache_ = std::make_shared<TextureCache>();
 };
 
 /// Back-projects a depth image (CV_32FC1 metres, 0 invalid) and estimates normals from

@@ -93,11 +93,14 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   double previous_t = 0.0;
   bool anchored = false;  // an absolute (prior map) edge fixes the map frame
 
+  // Peers are judged on the geometry they register: without ours' color term.
+  IcpOptions peer_verdict = options.odometry;
+  peer_verdict.photometric.weight_m = 0;
   auto register_pair = [&](const RigView& view, const RigView& target, const Eigen::Isometry3d& T_target,
                            const Eigen::Isometry3d& T_init) {
     if (options.method == RegistrationMethod::kOurs)
       return registerToFrame(view, target, T_target, T_init, options.odometry);
-    return registerPeer(options.method, view, target, T_target, T_init, options.peer, options.odometry);
+    return registerPeer(options.method, view, target, T_target, T_init, options.peer, peer_verdict);
   };
   auto integrate = [&](const RigFrame& rig, const RigView& view, const Eigen::Isometry3d& T) {
     for (std::size_t c = 0; c < rig.frames.size(); ++c)
@@ -123,6 +126,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.inlier_ratio = r.inlier_ratio;
       fr.rmse_m = r.rmse_m;
       fr.min_information = r.min_information;
+      fr.photometric_correspondences = r.photometric_correspondences;
+      fr.photometric_rmse_m = r.photometric_rmse_m;
     };
     std::optional<RegistrationResult> pair, map_result;  // this frame's to its predecessor, to the map
     std::optional<double> odo_delta;  // wheel distance since the previous frame

@@ -24,7 +24,14 @@ struct PipelineOptions {
   /// checks (evaluateToFrame); prior-map localisation is always ours (registerToMap).
   RegistrationMethod method = RegistrationMethod::kOurs;
   PeerOptions peer;              ///< the PCL and thesis methods' settings
-  IcpOptions odometry;           ///< frame-to-frame (projective association)
+  /// Frame-to-frame (projective association). The color term is on where the geometry is
+  /// ill-conditioned: 0.5 m per unit of log intensity is the geometric residual (2.25 mm RMS)
+  /// over the texture's (0.0037) on the 12 m class B road at 0.4 m/s, 5 FPS.
+  IcpOptions odometry = [] {
+    IcpOptions o;
+    o.photometric.weight_m = 0.5;
+    return o;
+  }();
   /// Frame-to-prior-map (nearest neighbour), refining the odometry estimate: fewer samples.
   IcpOptions localisation = [] {
     IcpOptions o;
@@ -75,6 +82,8 @@ struct FrameRegistration {
   double inlier_ratio = 0.0;
   double rmse_m = 0.0;
   double min_information = 0.0;
+  int photometric_correspondences = 0;  ///< ours' color term (see RegistrationResult)
+  double photometric_rmse_m = 0.0;
   double registration_ms = 0.0;   ///< frame in (prepared clouds included) to pose out
 };
 

@@ -22,6 +22,7 @@ bool IcpOptions::IsValid(std::string* error) const {
       return false;
     }
   }
+  if (!photometric.IsValid(error)) return false;
   if (max_iterations_per_level < 1 || !(huber_m > 0)) {
     if (error) *error = "max_iterations_per_level >= 1 and huber_m > 0 required";
     return false;
@@ -41,27 +42,45 @@ struct Accumulator {
   double sq_residual = 0.0;
   int correspondences = 0;
   int samples = 0;
+  double photo_sq_residual = 0.0;   ///< color term, in metres (weighted)
+  int photo_correspondences = 0;
 
   /// Adds r = n . (p - q) with the Jacobian of a left perturbation about `pivot` (map frame).
   void add(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& n,
            const Eigen::Vector3d& pivot, double huber) {
     const double r = n.dot(p - q);
+    addRow(p, n, r, pivot, huber);
+    sq_residual += r * r;
+    ++correspondences;
+  }
+  /// Adds a color residual r whose gradient in the map frame at the moving point p is `g`
+  /// (so it has the point-to-plane Jacobian's form, g in place of n).
+  void addPhotometric(const Eigen::Vector3d& p, const Eigen::Vector3d& g, double r,
+                      const Eigen::Vector3d& pivot, double huber) {
+    addRow(p, g, r, pivot, huber);
+    photo_sq_residual += r * r;
+    ++photo_correspondences;
+  }
+  void addRow(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double r,
+              const Eigen::Vector3d& pivot, double huber) {
     Vec6 J;
     J.head<3>() = (p - pivot).cross(n);
     J.tail<3>() = n;
     const double a = std::abs(r);
     const double w = a <= huber ? 1.0 : huber / a;
-    H.noalias() += w * J * J.transpose();
+    H.selfadjointView<Eigen::Upper>().rankUpdate(J, w);  // the lower half: complete()
     b.noalias() += w * J * r;
-    sq_residual += r * r;
-    ++correspondences;
   }
+  /// Mirrors the upper half of H, which is all addRow writes.
+  void complete() { H.triangularView<Eigen::StrictlyLower>() = H.transpose(); }
   void merge(const Accumulator& o) {
     H += o.H;
     b += o.b;
     sq_residual += o.sq_residual;
     correspondences += o.correspondences;
     samples += o.samples;
+    photo_sq_residual += o.photo_sq_residual;
+    photo_correspondences += o.photo_correspondences;
   }
 };
 
@@ -101,13 +120,15 @@ void forEachSample(const OrganizedCloud& src, const SampleBlock& block, int stri
 /// One pass of association over every block at pose `T`, reduced in a fixed order.
 template <typename Associate>
 Accumulator accumulate(const std::vector<SampleBlock>& blocks, const Eigen::Isometry3d& T,
-                       int stride, double gate, Associate& associate) {
+                       const IcpOptions& options, std::size_t level, bool color, Associate& associate) {
   std::vector<Accumulator> partial(blocks.size());
   tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t i) {
-    associate(blocks[i], T, stride, gate, partial[i]);
+    associate(blocks[i], T, options.sample_stride_px[level], options.max_correspondence_m[level], color,
+              partial[i]);
   });
   Accumulator acc;
   for (const auto& p : partial) acc.merge(p);
+  acc.complete();
   return acc;
 }
 
@@ -116,6 +137,9 @@ void conclude(const Accumulator& last, const IcpOptions& options, RegistrationRe
   result.correspondences = last.correspondences;
   result.inlier_ratio = last.samples > 0 ? double(last.correspondences) / last.samples : 0.0;
   result.rmse_m = last.correspondences > 0 ? std::sqrt(last.sq_residual / last.correspondences) : 0.0;
+  result.photometric_correspondences = last.photo_correspondences;
+  result.photometric_rmse_m =
+      last.photo_correspondences > 0 ? std::sqrt(last.photo_sq_residual / last.photo_correspondences) : 0.0;
   result.H = last.H;
   if (last.correspondences > 0) {
     // Per correspondence, (omega [rad], v [m]): a direction no surface constrains has ~0.
@@ -144,7 +168,9 @@ void conclude(const Accumulator& last, const IcpOptions& options, RegistrationRe
 }
 
 /// Gauss-Newton on SE(3) with a per-block association callback:
-/// associate(block, T_map_cart, stride, gate, acc) adds the block's residuals to acc.
+/// associate(block, T_map_cart, stride, gate, color, acc) adds the block's residuals to acc,
+/// with the color term if `color`; associate.prepareColor() makes the color term ready and
+/// says whether it can be used.
 template <typename Associate>
 RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
                          const IcpOptions& options, Associate&& associate) {
@@ -152,11 +178,14 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
   Eigen::Isometry3d T = T_init;
   Accumulator last;
   const auto blocks = makeBlocks(source);
-  for (std::size_t level = 0; level < options.sample_stride_px.size(); ++level) {
-    const int stride = options.sample_stride_px[level];
-    const double gate = options.max_correspondence_m[level];
+  const PhotometricOptions& photo = options.photometric;
+  bool color = photo.enabled() && !photo.only_when_degenerate && associate.prepareColor();
+  bool color_tried = color;
+  const int levels = static_cast<int>(options.sample_stride_px.size());
+  for (int level = 0; level < levels; ++level) {
+    int weak = 0;  // directions the last linearisation leaves to the prior
     for (int it = 0; it < options.max_iterations_per_level; ++it) {
-      const Accumulator acc = accumulate(blocks, T, stride, gate, associate);
+      const Accumulator acc = accumulate(blocks, T, options, level, color, associate);
       last = acc;
       ++result.iterations;
       if (acc.correspondences < 12) break;
@@ -165,7 +194,7 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
         // Per correspondence, so that the threshold means the same at every level.
         const Eigen::SelfAdjointEigenSolver<Mat6> es(acc.H / acc.correspondences);
         xi.setZero();
-        int weak = 0;
+        weak = 0;
         for (int k = 0; k < 6; ++k) {
           const double lambda = es.eigenvalues()(k);
           if (lambda < options.min_information) {
@@ -178,6 +207,8 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
         result.prior_directions = weak;
       } else {
         xi = acc.H.ldlt().solve(-acc.b);
+        weak = Eigen::SelfAdjointEigenSolver<Mat6>(acc.H / acc.correspondences).eigenvalues()(0) <
+               options.min_information;
       }
       if (!xi.allFinite()) break;
       const Eigen::Vector3d pivot = T.translation();
@@ -188,6 +219,13 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
       update.translation() = pivot + xi.tail<3>() - update.linear() * pivot;
       T = orthonormalized(update * T);
       if (angle + xi.tail<3>().norm() < options.convergence_step) break;
+    }
+    // The geometry alone leaves directions to the prior: the texture constrains them from the
+    // next level on, or on the finest level again when that is the one that tells.
+    if (photo.enabled() && !color_tried && weak > 0) {
+      color_tried = true;
+      color = associate.prepareColor();
+      if (color && level + 1 == levels) --level;
     }
   }
   // Statistics at the solution (the last linearisation is at most one small step away).
@@ -203,8 +241,17 @@ struct FrameAssociation {
   const Eigen::Isometry3d& T_map_cart_target;
   const IcpOptions& options;
 
+  /// Makes every camera's texture in both frames; true if some camera has it in both.
+  bool prepareColor() const {
+    bool any = false;
+    for (std::size_t c = 0; c < source.clouds.size(); ++c)
+      any |= !source.clouds[c].texture(options.photometric).empty() &&
+             !target.clouds[c].texture(options.photometric).empty();
+    return any;
+  }
+
   void operator()(const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
-                  Accumulator& acc) const {
+                  bool with_color, Accumulator& acc) const {
     const int c = block.camera;
     const OrganizedCloud& src = source.clouds[c];
     const OrganizedCloud& tgt = target.clouds[c];
@@ -214,14 +261,19 @@ struct FrameAssociation {
     const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
     const Eigen::Vector3d pivot = T.translation();
     const double gate2 = gate * gate;
+    const PhotometricOptions& photo = options.photometric;
+    const Texture* tex_s = with_color ? &src.texture(photo) : nullptr;
+    const Texture* tex_t = with_color ? &tgt.texture(photo) : nullptr;
+    const bool color = tex_s && tex_t && !tex_s->empty() && !tex_t->empty();
     forEachSample(src, block, stride, acc, [&](int i) {
       const Eigen::Vector3d p_src = src.points[i].cast<double>();
       const Eigen::Vector3d p_t = T_tgt_src * p_src;
       if (p_t.z() <= 0.05) return;
       const Eigen::Vector2d px = K.project(p_t);
-      const int tu = static_cast<int>(std::lround(px.x()));
-      const int tv = static_cast<int>(std::lround(px.y()));
-      if (tu < 0 || tv < 0 || tu >= tgt.width || tv >= tgt.height) return;
+      if (!(px.x() > -0.5 && px.y() > -0.5)) return;  // also NaN
+      const int tu = static_cast<int>(px.x() + 0.5);      // round half up, non-negative
+      const int tv = static_cast<int>(px.y() + 0.5);
+      if (tu >= tgt.width || tv >= tgt.height) return;
       const int j = tgt.index(tu, tv);
       if (!tgt.planar[j]) return;
       const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
@@ -229,7 +281,57 @@ struct FrameAssociation {
       const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
       const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
       if (n_s.dot(n_t) < options.min_normal_dot) return;
-      acc.add(T_map_tgt * p_t, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot, options.huber_m);
+      const Eigen::Vector3d p_map = T_map_tgt * p_t;
+      acc.add(p_map, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot, options.huber_m);
+      if (!color) return;
+      // r = w (I_t(pi(p_t)) - I_s(u_s)), I_t bilinear at the projection (Steinbruecker 2011,
+      // Kerl 2013 on the high-passed log intensity).
+      const float I_s = tex_s->value.at<float>(i / src.width, i % src.width);
+      if (std::isnan(I_s)) return;
+      const int u0 = static_cast<int>(std::floor(px.x())), v0 = static_cast<int>(std::floor(px.y()));
+      if (u0 < 0 || v0 < 0 || u0 + 1 >= tgt.width || v0 + 1 >= tgt.height) return;
+      const double a = px.x() - u0, bb = px.y() - v0;
+      const double wts[4] = {(1 - a) * (1 - bb), a * (1 - bb), (1 - a) * bb, a * bb};
+      const int du[4] = {0, 1, 0, 1}, dv[4] = {0, 0, 1, 1};
+      double I_t = 0, g_u = 0, g_v = 0;
+      for (int k = 0; k < 4; ++k) {
+        const int uu = u0 + du[k], vv = v0 + dv[k];
+        const float val = tex_t->value.at<float>(vv, uu);
+        if (std::isnan(val)) return;
+        I_t += wts[k] * val;
+        g_u += wts[k] * tex_t->du.at<float>(vv, uu);
+        g_v += wts[k] * tex_t->dv.at<float>(vv, uu);
+      }
+      const Eigen::Vector3d g_cam = K.projectJacobian(p_t).transpose() * Eigen::Vector2d(g_u, g_v);
+      acc.addPhotometric(p_map, photo.weight_m * (T_map_tgt.linear() * g_cam), photo.weight_m * (I_t - I_s),
+                         pivot, options.huber_m);
+    });
+  }
+};
+
+/// Nearest-neighbour association of a source rig frame with a point map (which has no texture).
+struct MapAssociation {
+  const RigView& source;
+  const PointMap& map;
+  const IcpOptions& options;
+
+  bool prepareColor() const { return false; }
+
+  void operator()(const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
+                  bool /*with_color*/, Accumulator& acc) const {
+    const int c = block.camera;
+    const OrganizedCloud& src = source.clouds[c];
+    const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
+    const Eigen::Vector3d pivot = T.translation();
+    forEachSample(src, block, stride, acc, [&](int i) {
+      const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
+      std::size_t k;
+      double d2;
+      if (!map.nearest(p, gate, &k, &d2)) return;
+      const Eigen::Vector3d n = map.normal(k);
+      const Eigen::Vector3d n_s = T_map_src.linear() * src.normals[i].cast<double>();
+      if (n_s.dot(n) < options.min_normal_dot) return;
+      acc.add(p, map.point(k), n, pivot, options.huber_m);
     });
   }
 };
@@ -251,8 +353,8 @@ RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
   RegistrationResult result;
   result.T_map_cart = T_map_cart;
   FrameAssociation associate{source, target, T_map_cart_target, options};
-  const Accumulator acc = accumulate(makeBlocks(source), T_map_cart, options.sample_stride_px.back(),
-                                     options.max_correspondence_m.back(), associate);
+  const Accumulator acc = accumulate(makeBlocks(source), T_map_cart, options, options.sample_stride_px.size() - 1,
+                                     false, associate);
   conclude(acc, options, result);
   return result;
 }
@@ -260,24 +362,7 @@ RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
 RegistrationResult registerToMap(const RigView& source, const PointMap& map,
                                  const Eigen::Isometry3d& T_map_cart_init,
                                  const IcpOptions& options) {
-  return solve(source, T_map_cart_init, options,
-               [&](const SampleBlock& block, const Eigen::Isometry3d& T, int stride, double gate,
-                   Accumulator& acc) {
-                 const int c = block.camera;
-                 const OrganizedCloud& src = source.clouds[c];
-                 const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
-                 const Eigen::Vector3d pivot = T.translation();
-                 forEachSample(src, block, stride, acc, [&](int i) {
-                   const Eigen::Vector3d p = T_map_src * src.points[i].cast<double>();
-                   std::size_t k;
-                   double d2;
-                   if (!map.nearest(p, gate, &k, &d2)) return;
-                   const Eigen::Vector3d n = map.normal(k);
-                   const Eigen::Vector3d n_s = T_map_src.linear() * src.normals[i].cast<double>();
-                   if (n_s.dot(n) < options.min_normal_dot) return;
-                   acc.add(p, map.point(k), n, pivot, options.huber_m);
-                 });
-               });
+  return solve(source, T_map_cart_init, options, MapAssociation{source, map, options});
 }
 
 }  // namespace scanbench

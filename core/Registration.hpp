@@ -40,6 +40,10 @@ struct IcpOptions {
   /// the constrained directions are solved (solution remapping, Zhang & Singh 2016). The
   /// result still fails the conditioning check; RegistrationResult::degenerate says so.
   bool degenerate_from_prior = true;
+  /// The color term of frame-to-frame registration (off by default; see PhotometricOptions):
+  /// each geometric correspondence also adds the difference of the two frames' texture at the
+  /// projection. Its blur levels pair with the levels above.
+  PhotometricOptions photometric;
   bool IsValid(std::string* error) const;
 };
 
@@ -52,6 +56,8 @@ struct RegistrationResult {
   double inlier_ratio = 0.0;
   double rmse_m = 0.0;
   double min_information = 0.0;     ///< see IcpOptions::min_information
+  int photometric_correspondences = 0;  ///< color residuals at the finest level
+  double photometric_rmse_m = 0.0;      ///< their RMS, weighted to metres
   /// Failed only the conditioning check: with degenerate_from_prior the pose is the geometry's
   /// in `prior_directions` fewer than 6 directions and the start's in the rest.
   bool degenerate = false;

@@ -56,6 +56,25 @@ TEST(CameraModel, DistortionRoundTripsOverTheImage) {
   EXPECT_TRUE(far.x() < 0 || far.x() > K.width) << far.transpose();
 }
 
+TEST(CameraModel, ProjectionJacobianMatchesFiniteDifferences) {
+  PinholeCamera K;  // radial factory lens, plus tangential terms so that every term is exercised
+  K.p1 = 0.002;
+  K.p2 = -0.0015;
+  double worst = 0;
+  for (int v = 3; v < K.height; v += 37)
+    for (int u = 5; u < K.width; u += 41) {
+      const Eigen::Vector3d p = K.unproject(u, v, 0.9);
+      const Eigen::Matrix<double, 2, 3> J = K.projectJacobian(p);
+      for (int k = 0; k < 3; ++k) {
+        const double h = 1e-6;
+        const Eigen::Vector3d e = Eigen::Vector3d::Unit(k) * h;
+        const Eigen::Vector2d numeric = (K.project(p + e) - K.project(p - e)) / (2 * h);
+        worst = std::max(worst, (numeric - J.col(k)).norm() / J.norm());
+      }
+    }
+  EXPECT_LT(worst, 1e-6);
+}
+
 TEST(Calibration, DistortionAndColorCameraRoundTrip) {
   const std::string dir = testing::tempDir("calibration");
   RigCalibration rig;

@@ -33,17 +33,29 @@ class PeerRegistrationTest : public testing::TinyTrackSuite {
     }
     return makeRigView(f, rig, {});
   }
-  /// The rail rig at two poses over a bare floor 15 cm below the railhead (nothing else).
-  std::pair<RigView, RigView> floorViews(const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
+  /// The rail rig at two poses over a bare floor 15 cm below the railhead (nothing else); with
+  /// `texture`, the floor has a concrete's albedo texture and the views carry registered color.
+  std::pair<RigView, RigView> floorViews(const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b,
+                                         bool texture = false) {
     World flat;
-    flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, 0.0f}};
+    flat.materials = {Material{"floor", {0.5f, 0.5f, 0.5f}, 0.5f, texture ? 0.35f : 0.0f}};
     Eigen::Isometry3d T_floor = Eigen::Isometry3d::Identity();
     T_floor.translate(Eigen::Vector3d(0, 0, world_->rail.rail_top_z_m - 0.15));
     addBox(flat.mesh, T_floor, {20.0, 10.0, 0.001}, 0);
     const RayCaster caster(flat.mesh);
     const RigCalibration rig = testing::railRig(*world_);
+    const KinectColorOptions& co = sensor_.options().color;
     auto render = [&](const Eigen::Isometry3d& T, int k) {
-      return makeRigView(testing::renderRig(flat, caster, sensor_, rig, T, k), rig, {});
+      RigFrame f = testing::renderRig(flat, caster, sensor_, rig, T, k);
+      if (texture) {
+        for (Frame& fr : f.frames) {
+          const Eigen::Isometry3d T_world_cam = T * rig.cameras[fr.camera].T_cart_cam;
+          fr.color = sensor_.renderColor(caster, flat, T_world_cam, T_world_cam, 5, k * 8 + fr.camera);
+          fr.bgr = registerColorToDepth(fr.depth_m, rig.cameras[fr.camera].intrinsics, fr.color,
+                                        ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
+        }
+      }
+      return makeRigView(f, rig, {});
     };
     return {render(T_a, 0), render(T_b, 1)};
   }
@@ -149,6 +161,72 @@ TEST_F(PeerRegistrationTest, DegenerateDirectionsComeFromThePrior) {
   EXPECT_LT(std::abs(Eigen::AngleAxisd(E.rotation()).angle()), 1e-3);   // roll solved
   EXPECT_NEAR(E.translation().x(), 0.01, 1e-3);                         // kept from the prior
   EXPECT_NEAR(E.translation().y(), 0.0, 1e-3);
+}
+
+TEST_F(PeerRegistrationTest, TheColorTermConstrainsWhatAFlatFloorLeavesOpen) {
+  // A textured floor: its geometry fixes height, roll and pitch only, so ours takes the color
+  // term and recovers along, across and yaw from a start off in all three (a wheel odometry's
+  // few millimetres); without the term those stay at the start.
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
+  const auto [a, b] = floorViews(T_a, T_b, true);
+  Eigen::Isometry3d init = T_b;
+  init.translation() += Eigen::Vector3d(0.003, -0.002, 0.002);
+  init.rotate(Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitZ()));
+  IcpOptions color;
+  color.photometric.weight_m = 0.5;
+  const RegistrationResult r = registerToFrame(b, a, T_a, init, color);
+  ASSERT_TRUE(r.ok) << r.failure;
+  EXPECT_GT(r.photometric_correspondences, 1000);
+  const Eigen::Isometry3d E = T_b.inverse() * r.T_map_cart;
+  EXPECT_LT(E.translation().norm(), 0.3e-3) << E.translation().transpose();
+  EXPECT_LT(Eigen::AngleAxisd(E.rotation()).angle(), 0.3e-3);
+
+  const RegistrationResult geometric = registerToFrame(b, a, T_a, init, IcpOptions{});
+  EXPECT_TRUE(geometric.degenerate);
+  EXPECT_EQ(geometric.photometric_correspondences, 0);
+  EXPECT_NEAR((T_b.inverse() * geometric.T_map_cart).translation().x(), 0.003, 0.5e-3);
+  // Where the geometry is well-conditioned the term is not asked for: the rail frames' pose
+  // is the geometry's alone, bit for bit.
+  const RigView ra = view(T_a, 2), rb = view(T_b, 3);
+  const RegistrationResult rail_color = registerToFrame(rb, ra, T_a, T_b, color);
+  const RegistrationResult rail = registerToFrame(rb, ra, T_a, T_b, IcpOptions{});
+  ASSERT_TRUE(rail.ok) << rail.failure;
+  EXPECT_EQ(rail_color.photometric_correspondences, 0);
+  EXPECT_TRUE(rail_color.T_map_cart.isApprox(rail.T_map_cart, 0.0));
+}
+
+TEST(PhotometricTexture, IgnoresShadingAndAnImageWithoutTexture) {
+  // The texture is the log intensity less its local mean: a smooth shading factor over the
+  // image leaves it nearly as it was, and a constant fill (a recording without color) has none.
+  cv::Mat bgr(120, 160, CV_8UC3), shaded(120, 160, CV_8UC3);
+  std::uint32_t state = 7;
+  for (int v = 0; v < bgr.rows; ++v)
+    for (int u = 0; u < bgr.cols; ++u) {
+      state = state * 1664525u + 1013904223u;
+      const double albedo = 90 + 60 * double(state >> 24) / 255.0;
+      const double shade = 0.7 + 0.5 * u / double(bgr.cols);  // a lamp's falloff across the view
+      bgr.at<cv::Vec3b>(v, u) = cv::Vec3b::all(cv::saturate_cast<std::uint8_t>(albedo));
+      shaded.at<cv::Vec3b>(v, u) = cv::Vec3b::all(cv::saturate_cast<std::uint8_t>(albedo * shade));
+    }
+  const cv::Mat valid(bgr.size(), CV_8UC1, cv::Scalar(1));
+  PhotometricOptions o;
+  o.weight_m = 0.5;
+  const Texture t = makeTexture(bgr, valid, o), ts = makeTexture(shaded, valid, o);
+  ASSERT_FALSE(t.empty());
+  double diff = 0, spread = 0;
+  int n = 0;
+  for (int v = 20; v < 100; ++v)
+    for (int u = 20; u < 140; ++u) {
+      const float a = t.value.at<float>(v, u), b = ts.value.at<float>(v, u);
+      ASSERT_FALSE(std::isnan(a));
+      diff += (a - b) * (a - b);
+      spread += a * a;
+      ++n;
+    }
+  EXPECT_LT(std::sqrt(diff / n), 0.1 * std::sqrt(spread / n));
+  EXPECT_TRUE(std::isnan(t.value.at<float>(0, 0)));  // the blur window leaves the image
+  EXPECT_TRUE(makeTexture(cv::Mat(bgr.size(), CV_8UC3, cv::Scalar::all(128)), valid, o).empty());
+  EXPECT_TRUE(makeTexture(bgr, cv::Mat::zeros(bgr.size(), CV_8UC1), o).empty());
 }
 
 Eigen::Isometry3d along(double x, double yaw = 0.0) {

@@ -1,0 +1,95 @@
+#include "core/PhotometricTexture.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace scanbench {
+
+bool PhotometricOptions::IsValid(std::string* error) const {
+  if (!(weight_m >= 0) || !std::isfinite(weight_m)) {
+    if (error) *error = "photometric weight must be finite and >= 0";
+    return false;
+  }
+  if (!(blur_px > 0) || blur_px > 20) {
+    if (error) *error = "photometric blur must be in (0, 20] pixels";
+    return false;
+  }
+  if (highpass_radius_px < 1) {
+    if (error) *error = "photometric high-pass radius must be >= 1 pixel";
+    return false;
+  }
+  return true;
+}
+
+Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options) {
+  if (bgr.empty() || !options.enabled()) return {};
+  CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  const cv::Mat seen = (gray > 0) & (valid != 0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(gray, &lo, &hi, nullptr, nullptr, seen);
+  if (!(hi > lo)) return {};  // no texture: a constant fill or nothing seen
+
+  // Log intensity by table, zero where unseen.
+  static const cv::Mat kLog = [] {
+    cv::Mat t(1, 256, CV_32F);
+    for (int k = 0; k < 256; ++k) t.at<float>(k) = std::log((k + 0.5f) / 255.0f);
+    return t;
+  }();
+  cv::Mat mask, logi;
+  seen.convertTo(mask, CV_32F, 1.0 / 255);
+  cv::LUT(gray, kLog, logi);
+  logi = logi.mul(mask);
+  // High-pass: the log intensity less its mean over the seen pixels of the window.
+  const int r = options.highpass_radius_px;
+  const cv::Size box(2 * r + 1, 2 * r + 1);
+  cv::Mat sum, count;
+  cv::boxFilter(logi, sum, CV_32F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::boxFilter(mask, count, CV_32F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::Mat high = logi - sum / cv::max(count, 1.0f);
+  high = high.mul(mask);
+  // Blur, then keep pixels whose blur window (and the gradient's neighbours) was all seen and
+  // whose mean window was mostly seen.
+  const int k = 2 * static_cast<int>(std::ceil(3 * options.blur_px)) + 1;
+  cv::Mat blurred, inside;
+  cv::GaussianBlur(high, blurred, cv::Size(k, k), options.blur_px, options.blur_px, cv::BORDER_CONSTANT);
+  cv::erode(seen, inside, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k + 2, k + 2)), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, 0);
+  const float min_count = 0.5f * box.area();
+
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  const int h = bgr.rows, w = bgr.cols;
+  Texture t;
+  t.value.create(h, w, CV_32F);
+  t.du.create(h, w, CV_32F);
+  t.dv.create(h, w, CV_32F);
+  tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& rows) {
+    for (int v = rows.begin(); v != rows.end(); ++v) {
+      float* val = t.value.ptr<float>(v);
+      float* du = t.du.ptr<float>(v);
+      float* dv = t.dv.ptr<float>(v);
+      const float* b = blurred.ptr<float>(v);
+      const std::uint8_t* in = inside.ptr<std::uint8_t>(v);
+      const float* c = count.ptr<float>(v);
+      for (int u = 0; u < w; ++u) {
+        if (!in[u] || c[u] < min_count || u < 1 || v < 1 || u + 1 >= w || v + 1 >= h) {
+          val[u] = du[u] = dv[u] = kNaN;
+          continue;
+        }
+        val[u] = b[u];
+        du[u] = 0.5f * (b[u + 1] - b[u - 1]);
+        dv[u] = 0.5f * (blurred.ptr<float>(v + 1)[u] - blurred.ptr<float>(v - 1)[u]);
+      }
+    }
+  });
+  return t;
+}
+
+}  // namespace scanbench

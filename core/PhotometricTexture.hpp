@@ -1,0 +1,48 @@
+#pragma once
+/// The color term of registration: an illumination-invariant texture of the color registered
+/// to depth, with its image gradients.
+///
+/// A down-looking camera over a road, or one looking along a straight rail, sees geometry
+/// that does not constrain the motion along the track; the surface's texture does. The
+/// enclosure's lamps move with the camera, so a surface point's brightness changes with where
+/// it sits in the frame; the texture is therefore the log intensity less its local mean
+/// (shading is a smooth factor on the albedo, and a factor is a sum in the log), as in dense
+/// photometric odometry on high-passed images.
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace scanbench {
+
+struct PhotometricOptions {
+  /// Metres of point-to-plane residual one unit of texture (natural log of intensity) counts
+  /// as: the geometric noise over the texture noise, so that both terms are in the same units
+  /// (the Hessian's information stays per correspondence in (rad, m)). 0 switches the color
+  /// term off.
+  double weight_m = 0.0;
+  /// Only once the geometry alone proves ill-conditioned (a road, a bare slab): from the next
+  /// coarse-to-fine level on, or on the finest again if that is where. On rail frames, whose geometry is
+  /// well-conditioned, the color term cut the per-pair error 2.5x but added a rotation bias over
+  /// a metre (docs in the README's registration section).
+  bool only_when_degenerate = true;
+  /// Gaussian blur (pixels) of the texture before its gradients are taken.
+  double blur_px = 1.0;
+  /// Radius (pixels) of the local mean the texture is taken against.
+  int highpass_radius_px = 8;
+  bool enabled() const { return weight_m > 0; }
+  bool IsValid(std::string* error) const;
+};
+
+/// Texture: value (CV_32FC1, NaN where the color camera did not see the surface or the blur
+/// window leaves what it saw) and its derivatives along u and v per pixel.
+struct Texture {
+  cv::Mat value, du, dv;
+  bool empty() const { return value.empty(); }
+};
+
+/// Texture of `bgr` (CV_8UC3 registered to depth; black is unseen) where `valid` (CV_8UC1,
+/// non-zero where depth has a point). Empty when the image carries no texture (a constant
+/// fill, as a recording without color gets).
+Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options);
+
+}  // namespace scanbench
