@@ -218,6 +218,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
               {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
               {"registration_ms", f.registration_ms}};
+    if (f.map_directions_from_pair > 0) j["map_directions_from_pair"] = f.map_directions_from_pair;
     if (f.photometric_correspondences > 0) {
       j["photometric_correspondences"] = f.photometric_correspondences;
       j["photometric_rmse_mm"] = f.photometric_rmse_m * 1e3;
@@ -258,6 +259,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
   json process = {{"dataset", dataset},
              {"frames", frames},
              {"failed_frames", r.failed_frames},
+             {"map_partial_frames", r.map_partial_frames},
              {"map_points", r.map.size()},
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},

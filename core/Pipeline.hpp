@@ -84,6 +84,9 @@ struct FrameRegistration {
   double min_information = 0.0;
   int photometric_correspondences = 0;  ///< ours' color term (see RegistrationResult)
   double photometric_rmse_m = 0.0;
+  /// Localised in the prior map in only some directions (its geometry is degenerate there):
+  /// how many came from the frame-to-frame pair instead. 0: fully, or not localised.
+  int map_directions_from_pair = 0;
   double registration_ms = 0.0;   ///< frame in (prepared clouds included) to pose out
 };
 
@@ -96,6 +99,7 @@ struct RunResult {
   ChangeDetectorStats change_stats;          ///< thesis change detection
   LodChangeStats lod_stats;                      ///< ours
   int failed_frames = 0;
+  int map_partial_frames = 0;                ///< see FrameRegistration::map_directions_from_pair
   PoseGraphSummary graph;                    ///< pose graph only
   int skip_edges = 0;                        ///< pose graph: skip registrations used
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks

@@ -165,6 +165,32 @@ defects:
   EXPECT_EQ(defects["defects"][0]["type"], "pothole");
 }
 
+TEST(Cli, RoadFramesRegisterOnTheRoadsTexture) {
+  // Straight down over a road the geometry fixes only height, roll and pitch: without the
+  // color term every pair is ill-conditioned, with it none is and the path is sub-millimetre.
+  const std::string dir = testing::tempDir("cli_road_color");
+  const std::string path = writeScenario(dir, "road.yaml", R"(seed: 8
+world: {type: road, length_m: 3.2, iso_class: B}
+vehicle: {speed_mps: 0.4}
+cameras: {fps: 5}
+)");
+  const Outcome o = runCli("simulate " + path + " --out " + dir + "/data --run survey");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto trajectory = [&](const std::string& out, const std::string& extra) {
+    const Outcome p = runCli("process " + dir + "/data --out " + dir + "/" + out + extra);
+    EXPECT_EQ(p.code, 0) << p.output;
+    std::ifstream in(dir + "/" + out + "/report.json");
+    return nlohmann::json::parse(in)["trajectory"];
+  };
+  const nlohmann::json color = trajectory("color", ""), geometry = trajectory("geometry", " --photometric-weight-mm 0");
+  const int poses = color["poses"].get<int>();
+  ASSERT_GE(poses, 12);
+  EXPECT_EQ(color["failed_frames"].get<int>(), 0);
+  EXPECT_LT(color["ate_rmse_m"].get<double>(), 0.5e-3);
+  EXPECT_EQ(geometry["failed_frames"].get<int>(), poses - 1);
+  EXPECT_GT(geometry["ate_rmse_m"].get<double>(), 2 * color["ate_rmse_m"].get<double>());
+}
+
 TEST(Cli, SimulatesTheRoadTrailerThroughASpeedProfile) {
   const std::string dir = testing::tempDir("cli_road_sim");
   // Accelerate, cruise, brake to a stop: recording ends a second after the stop.
