@@ -30,6 +30,10 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(g.world.stone_min_m, 0.0254);
   EXPECT_DOUBLE_EQ(g.world.stone_max_m, 3 * 0.0254);
   EXPECT_THROW(loadScenario(path, {"world.ballast_gradation_in=[3, 1]"}), InputError);
+  // Ours' color term: on by default (used only where the geometry is ill-conditioned), off at 0.
+  EXPECT_DOUBLE_EQ(sc.pipeline.odometry.photometric.weight_m, 0.5);
+  EXPECT_DOUBLE_EQ(loadScenario(path, {"registration.photometric_weight_mm=0"}).pipeline.odometry.photometric.weight_m, 0.0);
+  EXPECT_THROW(loadScenario(path, {"registration.photometric_weight_mm=-1"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
