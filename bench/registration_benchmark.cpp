@@ -1,4 +1,6 @@
-// Pairwise registration on two rendered rail frames 5 cm apart (0.1 m/s at 2 FPS), every
+// Pairwise registration on two rendered rail frames 5 cm apart (0.1 m/s at 2 FPS), and on two
+// road frames 8 cm apart (the road rig at 0.4 m/s, 5 FPS, where only ours' color term fixes the
+// motion along the road: BM_Road*), every
 // method on the same frames from the same start: ours (projective point-to-plane, both cameras
 // jointly), PCL's point-to-plane ICP, GICP and NDT, Open3D's point-to-plane ICP and GICP, and
 // the thesis pipeline (SIFT + RANSAC -> PCL ICP -> PCL NDT). Each iteration is what the pipeline pays per frame pair: the source
@@ -14,8 +16,10 @@
 #include "core/Pipeline.hpp"
 #include "core/Registration.hpp"
 #include "scenes/RailWorld.hpp"
+#include "scenes/RoadWorld.hpp"
 #include "sim/KinectV2Model.hpp"
 #include "sim/RailRig.hpp"
+#include "sim/RoadRig.hpp"
 
 namespace scanbench {
 namespace {
@@ -71,8 +75,47 @@ const Pair& pair() {
   return p;
 }
 
-void report(benchmark::State& state, const RegistrationResult& r) {
-  const Eigen::Isometry3d E = pair().T_source.inverse() * r.T_map_cart;
+/// Two frames of the road rig over 4 m of ISO class B road, as the road preset records them;
+/// the start off by what the wheel odometry leaves (2 mm along, 1 mm across, 1 mrad of yaw).
+const Pair& roadPair() {
+  static const Pair p = [] {
+    RoadWorldOptions o;
+    o.seed = 61;
+    o.length_m = 4.0;
+    o.iso_class = "B";
+    const World world = buildRoadWorld(o);
+    const RayCaster caster(world.mesh);
+    const KinectV2Model sensor{KinectV2Options{}};
+    Pair p;
+    p.rig.cameras = roadRigCameras(RoadRigOptions{}, KinectV2Options{}.intrinsics);
+    const KinectColorOptions& co = sensor.options().color;
+    auto render = [&](const Eigen::Isometry3d& T, int k) {
+      RigFrame f;
+      for (std::size_t c = 0; c < p.rig.cameras.size(); ++c) {
+        const Eigen::Isometry3d T_world_cam = T * p.rig.cameras[c].T_cart_cam;
+        Frame fr = sensor.render(caster, world, T_world_cam, k, int(c), 3, k * 4 + c);
+        fr.color = sensor.renderColor(caster, world, T_world_cam, T_world_cam, 3, k * 4 + c);
+        fr.bgr = registerColorToDepth(fr.depth_m, p.rig.cameras[c].intrinsics, fr.color,
+                                      ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
+        f.frames.push_back(std::move(fr));
+      }
+      return f;
+    };
+    p.T_target.translation() = Eigen::Vector3d(1.5, 0, 0);
+    p.T_source.translation() = Eigen::Vector3d(1.58, 0, 0);
+    p.target = makeRigView(render(p.T_target, 0), p.rig, {});
+    p.source_frame = render(p.T_source, 1);
+    p.source = makeRigView(p.source_frame, p.rig, {});
+    p.init = p.T_source;
+    p.init.translation() += Eigen::Vector3d(0.002, 0.001, 0.0);
+    p.init.rotate(Eigen::AngleAxisd(0.001, Eigen::Vector3d::UnitZ()));
+    return p;
+  }();
+  return p;
+}
+
+void report(benchmark::State& state, const RegistrationResult& r, const Pair& p = pair()) {
+  const Eigen::Isometry3d E = p.T_source.inverse() * r.T_map_cart;
   state.counters["ok"] = r.ok;
   state.counters["err_mm"] = E.translation().norm() * 1e3;
   state.counters["err_mrad"] = Eigen::AngleAxisd(E.rotation()).angle() * 1e3;
@@ -132,6 +175,25 @@ void BM_Open3d(benchmark::State& state, Open3dMethod method) {
   report(state, r);
 }
 
+/// The road pair: ours as the pipeline runs it (the color term once the geometry proves
+/// ill-conditioned), or with the geometry alone (weight 0), and the peers.
+void BM_Road(benchmark::State& state, RegistrationMethod method, double photometric_weight_m) {
+  const Pair& p = roadPair();
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
+  IcpOptions icp = PipelineOptions{}.odometry;
+  icp.photometric.weight_m = photometric_weight_m;
+  RegistrationResult r;
+  for (auto _ : state) {
+    const RigView source = makeRigView(p.source_frame, p.rig, {});
+    r = method == RegistrationMethod::kOurs ? registerToFrame(source, p.target, p.T_target, p.init, icp)
+                                            : registerPeer(method, source, p.target, p.T_target, p.init,
+                                                           PeerOptions{}, IcpOptions{});
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["degenerate"] = r.degenerate;
+  report(state, r, p);
+}
+
 BENCHMARK(BM_Prepare)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Ours)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_icp, RegistrationMethod::kPclIcp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -140,6 +202,10 @@ BENCHMARK_CAPTURE(BM_Peer, pcl_ndt, RegistrationMethod::kPclNdt)->Arg(1)->ArgNam
 BENCHMARK_CAPTURE(BM_Open3d, point_to_plane, Open3dMethod::kPointToPlane)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Open3d, gicp, Open3dMethod::kGeneralized)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, thesis, RegistrationMethod::kThesis)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, ours, RegistrationMethod::kOurs, PipelineOptions{}.odometry.photometric.weight_m)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, ours_geometry, RegistrationMethod::kOurs, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, pcl_icp, RegistrationMethod::kPclIcp, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, thesis, RegistrationMethod::kThesis, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace scanbench
