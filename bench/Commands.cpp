@@ -991,6 +991,117 @@ int commandErrorAccumulation(const ErrorAccumulationArgs& args) {
   return 0;
 }
 
+int commandRoadRoughness(const RoadRoughnessArgs& args) {
+  if (args.classes.empty()) throw InputError("--classes: at least one ISO 8608 class");
+  std::vector<Scenario> scenarios;  // all checked before anything runs
+  for (const auto& k : args.classes) {
+    std::vector<std::string> sets = args.sets;
+    sets.push_back("world.iso_class=" + k);
+    scenarios.push_back(loadScenario(args.scenario, sets));
+    if (scenarios.back().world_type != "road") throw InputError(args.scenario + ": world.type must be road");
+  }
+  StagedDirectory out(args.out, "road_roughness.csv");
+  const std::string d = out.path();
+  std::string csv = "class,path,iri_m_per_km,truth_iri_m_per_km,error_percent,profile_rms_error_mm,plane_a_m,plane_b,plane_c,ate_mm\n";
+  json runs = json::array();
+  std::vector<std::pair<double, double>> iri_pairs;  // (truth, measured) per class and path
+  const char* colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f"};
+  for (std::size_t c = 0; c < scenarios.size(); ++c) {
+    const Scenario& sc = scenarios[c];
+    const std::string k = args.classes[c], dir = d + "/" + k;
+    simulateOne(sc, true, dir + "/data", "class " + k);
+    processDataset(dir + "/data", sc.pipeline, nullptr, dir, dir + "/map.ply", "class " + k, &sc.road_profile);
+    const json report = scoreDirectory(dir, dir + "/data", sc.match_tolerance_m);
+    const json process = readJson(dir + "/process.json");
+    const json& r = report.at("roughness");
+    const json& plane = process.at("roughness").at("plane");
+    // The measured and true profiles at the measured stations (as scored), each less its own
+    // line: what fig. 6.7 shows.
+    const auto [header, rows] = readNumericCsv(dir + "/road_profile.csv");
+    const auto [truth_header, truth_rows] = readNumericCsv(dir + "/data/truth/road_profile.csv");
+    const double x0 = r.at("x_first_m").get<double>(), x1 = r.at("x_last_m").get<double>();
+    const double truth_dx = truth_rows[1][0] - truth_rows[0][0];
+    std::vector<PlotSeries> profiles;
+    std::string profile_csv = "x_m,z_left_mm,truth_left_mm,z_right_mm,truth_right_mm\n";
+    std::vector<std::array<double, 5>> table(rows.size());
+    for (int p = 0; p < 2; ++p) {
+      std::vector<double> xs(rows.size()), z(rows.size()), t(rows.size());
+      for (std::size_t i = 0; i < rows.size(); ++i) {
+        xs[i] = x0 + (x1 - x0) * double(i) / double(rows.size() - 1);
+        const double u = std::clamp((xs[i] - truth_rows[0][0]) / truth_dx, 0.0, double(truth_rows.size() - 1));
+        const std::size_t j = std::min(std::size_t(u), truth_rows.size() - 2);
+        z[i] = rows[i][1 + p];
+        t[i] = (1 - (u - double(j))) * truth_rows[j][1 + p] + (u - double(j)) * truth_rows[j + 1][1 + p];
+      }
+      for (auto* v : {&z, &t}) {  // less its own least-squares line
+        const double n = double(v->size());
+        double sx = 0, sy = 0, sxx = 0, sxy = 0;
+        for (std::size_t i = 0; i < v->size(); ++i) sx += xs[i], sy += (*v)[i], sxx += xs[i] * xs[i], sxy += xs[i] * (*v)[i];
+        const double b = (n * sxy - sx * sy) / (n * sxx - sx * sx), a = (sy - b * sx) / n;
+        for (std::size_t i = 0; i < v->size(); ++i) (*v)[i] = ((*v)[i] - a - b * xs[i]) * 1e3;
+      }
+      const double offset = p == 0 ? 0.0 : -20.0;  // right path drawn 20 mm below
+      PlotSeries meas{std::string(p ? "right (-20 mm)" : "left") + " measured", colors[2 * p], xs, z};
+      PlotSeries truth{std::string(p ? "right (-20 mm)" : "left") + " true", colors[2 * p + 1], xs, t};
+      for (std::size_t i = 0; i < xs.size(); ++i) {
+        table[i][0] = xs[i], table[i][1 + 2 * p] = z[i], table[i][2 + 2 * p] = t[i];
+        meas.y[i] += offset, truth.y[i] += offset;
+      }
+      profiles.push_back(std::move(meas));
+      profiles.push_back(std::move(truth));
+      const std::string side = p ? "right" : "left";
+      char row[320];
+      std::snprintf(row, sizeof row, "%s,%s,%.4f,%.4f,%.3f,%.4f,%.6f,%.7f,%.7f,%.4f\n", k.c_str(), side.c_str(),
+                    r.at("iri_" + side + "_m_per_km").get<double>(), r.at("truth_iri_" + side + "_m_per_km").get<double>(),
+                    r.at("iri_" + side + "_error_percent").get<double>(),
+                    r.at("profile_" + side + "_rms_error_mm").get<double>(), plane.at("a").get<double>(),
+                    plane.at("b").get<double>(), plane.at("c").get<double>(),
+                    report.at("trajectory").at("ate_rmse_m").get<double>() * 1e3);
+      csv += row;
+    }
+    for (const auto& t : table) {
+      char row[160];
+      std::snprintf(row, sizeof row, "%.3f,%.4f,%.4f,%.4f,%.4f\n", t[0], t[1], t[2], t[3], t[4]);
+      profile_csv += row;
+    }
+    writeText(dir + "/profiles.csv", profile_csv);
+    {
+      AtomicOfstream svg(dir + "/profiles.svg");
+      svg.stream() << svgLinePlot(profiles, "distance along the road (m)",
+                                  "profile less its line (mm)", 900, 360);
+      svg.commit();
+    }
+    for (const char* side : {"left", "right"})
+      iri_pairs.emplace_back(r.at(std::string("truth_iri_") + side + "_m_per_km").get<double>(),
+                             r.at(std::string("iri_") + side + "_m_per_km").get<double>());
+    runs.push_back({{"class", k}, {"roughness", r}, {"plane", plane}, {"trajectory", report.at("trajectory")}});
+    fs::remove_all(dir + "/data/cam0"), fs::remove_all(dir + "/data/cam1");  // the frames; truth and estimate stay
+  }
+  writeText(d + "/road_roughness.csv", csv);
+  writeJson(d + "/road_roughness.json", {{"scenario", args.scenario}, {"sets", args.sets}, {"runs", runs}});
+  {
+    AtomicOfstream svg(d + "/road_roughness.svg");
+    std::sort(iri_pairs.begin(), iri_pairs.end());
+    PlotSeries measured{"measured", colors[0], {}, {}}, ideal{"truth (y = x)", colors[1], {}, {}};
+    for (const auto& [t, m] : iri_pairs) measured.x.push_back(t), measured.y.push_back(m), ideal.x.push_back(t), ideal.y.push_back(t);
+    svg.stream() << svgLinePlot({measured, ideal}, "true IRI (m/km), every class and wheel path", "measured IRI (m/km)",
+                                900, 360);
+    svg.commit();
+  }
+  out.commit();
+  std::printf("%-6s %-6s %12s %12s %9s %12s\n", "class", "path", "IRI (m/km)", "truth", "error %", "profile mm");
+  for (const auto& run : runs)
+    for (const char* side : {"left", "right"}) {
+      const json& r = run["roughness"];
+      const std::string s = side;
+      std::printf("%-6s %-6s %12.3f %12.3f %+9.2f %12.3f\n", run["class"].get<std::string>().c_str(), side,
+                  r["iri_" + s + "_m_per_km"].get<double>(), r["truth_iri_" + s + "_m_per_km"].get<double>(),
+                  r["iri_" + s + "_error_percent"].get<double>(), r["profile_" + s + "_rms_error_mm"].get<double>());
+    }
+  std::printf("written to %s/road_roughness.{csv,json,svg} and CLASS/profiles.{csv,svg}\n", args.out.c_str());
+  return 0;
+}
+
 int commandRailheadReliability(const RailheadReliabilityArgs& args) {
   if (args.runs < 2) throw InputError("--runs " + std::to_string(args.runs) + ": at least 2 runs");
   if (!(args.segment_m > 0)) throw InputError("--segment: must be > 0");

@@ -79,6 +79,16 @@ struct ErrorAccumulationArgs {
   std::vector<std::string> methods = {"ours", "thesis"};
   std::vector<std::string> sets;
 };
+struct RoadRoughnessArgs {
+  std::string scenario = "scenes/road_roughness_30m.yaml";
+  std::string out;
+  std::vector<std::string> classes = {"A", "B", "C"};
+  std::vector<std::string> sets;
+};
+/// The thesis's fig. 6.7: the road's reference plane, its wheel-path profiles and their IRI,
+/// per ISO 8608 class, each measured from a simulated survey and scored against the true road.
+int commandRoadRoughness(const RoadRoughnessArgs& args);
+
 /// The thesis's fig. 5.5: the error of each pair and how it accumulates along the run, chained
 /// and after the pose graph, per registration method, on one simulated survey run.
 int commandErrorAccumulation(const ErrorAccumulationArgs& args);

@@ -152,6 +152,14 @@ int main(int argc, char** argv) {
   c_accumulation->add_option("--methods", accumulation.methods, "registration methods (ours thesis)");
   c_accumulation->add_option("--set", accumulation.sets, "override a scenario key: key=value");
 
+  RoadRoughnessArgs roughness;
+  auto* c_roughness = c_exp->add_subcommand(
+      "road-roughness", "the thesis's fig. 6.7: reference plane, wheel-path profiles and IRI per ISO class (CSV + SVG)");
+  c_roughness->add_option("--out", roughness.out, "output directory")->required();
+  c_roughness->add_option("--scenario", roughness.scenario, "road scenario (scenes/road_roughness_30m.yaml)");
+  c_roughness->add_option("--classes", roughness.classes, "ISO 8608 classes (A B C)");
+  c_roughness->add_option("--set", roughness.sets, "override a scenario key: key=value");
+
   CalibrateNoiseArgs calibrate;
   auto* c_calibrate = app.add_subcommand(
       "calibrate-noise", "fit the axial-noise keys (sensor.noise_a0_mm..a3_mm) to a unit's measured std table");
@@ -189,6 +197,7 @@ int main(int argc, char** argv) {
     if (*c_speed) return commandDepthSpeed(speed);
     if (*c_railhead) return commandRailheadReliability(railhead);
     if (*c_accumulation) return commandErrorAccumulation(accumulation);
+    if (*c_roughness) return commandRoadRoughness(roughness);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

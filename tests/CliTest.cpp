@@ -691,6 +691,37 @@ vehicle: {speed_mps: 0.2}
                      dir + "/bad", {"nonsense"});
 }
 
+TEST(Cli, RoadRoughnessExperimentScoresEachClass) {
+  const std::string dir = testing::tempDir("cli_roughness");
+  const std::string path = writeScenario(dir, "road.yaml", R"(seed: 5
+world: {type: road, length_m: 4}
+vehicle: {speed_mps: 0.4}
+cameras: {fps: 5}
+)");
+  const Outcome o = runCli("experiment road-roughness --out " + dir + "/r --scenario " + path + " --classes C");
+  ASSERT_EQ(o.code, 0) << o.output;
+  std::ifstream csv(dir + "/r/road_roughness.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "class,path,iri_m_per_km,truth_iri_m_per_km,error_percent,profile_rms_error_mm,plane_a_m,plane_b,"
+                  "plane_c,ate_mm");
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/r/road_roughness.json"));
+  ASSERT_EQ(j["runs"].size(), 1u);
+  const auto& r = j["runs"][0]["roughness"];
+  for (const char* side : {"left", "right"}) {
+    const std::string s = side;
+    EXPECT_GT(r["truth_iri_" + s + "_m_per_km"].get<double>(), 1.0) << s;
+    EXPECT_LT(std::abs(r["iri_" + s + "_error_percent"].get<double>()), 5.0) << s;
+    EXPECT_LT(r["profile_" + s + "_rms_error_mm"].get<double>(), 1.0) << s;
+  }
+  EXPECT_NE(fileText(dir + "/r/C/profiles.svg").find("<polyline"), std::string::npos);
+  EXPECT_NE(fileText(dir + "/r/road_roughness.svg").find("<polyline"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r/C/data/cam0"));  // the frames go, the truth stays
+  EXPECT_TRUE(std::filesystem::exists(dir + "/r/C/data/truth/road_profile.csv"));
+  expectCleanFailure(runCli("experiment road-roughness --out " + dir + "/bad --scenario " + path + " --classes Q"),
+                     dir + "/bad", {"iso_class"});
+}
+
 TEST(Cli, EndToEndRunWritesTheContractedOutputs) {
   const std::string dir = testing::tempDir("cli_e2e");
   const std::string path = writeScenario(dir, "short.yaml", R"(seed: 4
