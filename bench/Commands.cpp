@@ -712,6 +712,7 @@ int commandProcess(const ProcessArgs& args) {
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
   options.use_odometry = !args.no_odometry;
+  options.odometry.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;

@@ -37,6 +37,7 @@ struct ProcessArgs {
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
+  bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
   // A recording's own files may not say everything (a plain TUM directory, a bag):

@@ -674,6 +674,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 32);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;
   photo.weight_m = r.number("registration.photometric_weight_mm", photo.weight_m * 1e3, 0.0, 1000.0) * 1e-3;
+  sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);
   sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis", "ours"});
   PipelineOptions& p = sc.pipeline;
   p.change_method = sc.inspection_method;

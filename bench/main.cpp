@@ -57,6 +57,8 @@ int main(int argc, char** argv) {
   c_proc->add_option("--photometric-weight-mm", proc.photometric_weight_mm,
                      "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
       ->check(CLI::Range(0.0, 1000.0));
+  c_proc->add_flag("--subpixel-target", proc.subpixel_target,
+                   "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_option("--inspection", proc.inspection, "change detection against the prior map")
       ->check(CLI::IsMember({"thesis", "ours"}));

@@ -271,14 +271,34 @@ struct FrameAssociation {
       if (p_t.z() <= 0.05) return;
       const Eigen::Vector2d px = K.project(p_t);
       if (!(px.x() > -0.5 && px.y() > -0.5)) return;  // also NaN
-      const int tu = static_cast<int>(px.x() + 0.5);      // round half up, non-negative
-      const int tv = static_cast<int>(px.y() + 0.5);
-      if (tu >= tgt.width || tv >= tgt.height) return;
-      const int j = tgt.index(tu, tv);
-      if (!tgt.planar[j]) return;
-      const Eigen::Vector3d q_t = tgt.points[j].cast<double>();
+      Eigen::Vector3d q_t, n_t;
+      if (options.subpixel_target) {
+        // The target's surface where the source point projects: its four pixels' points and
+        // normals, bilinearly (all four on planar windows).
+        const int u0 = static_cast<int>(px.x()), v0 = static_cast<int>(px.y());
+        if (px.x() < 0 || px.y() < 0 || u0 + 1 >= tgt.width || v0 + 1 >= tgt.height) return;
+        const double fu = px.x() - u0, fv = px.y() - v0;
+        const double w4[4] = {(1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv};
+        const int j0 = tgt.index(u0, v0);
+        const int j4[4] = {j0, j0 + 1, j0 + tgt.width, j0 + tgt.width + 1};
+        q_t.setZero();
+        n_t.setZero();
+        for (int k = 0; k < 4; ++k) {
+          if (!tgt.planar[j4[k]]) return;
+          q_t += w4[k] * tgt.points[j4[k]].cast<double>();
+          n_t += w4[k] * tgt.normals[j4[k]].cast<double>();
+        }
+        n_t.normalize();
+      } else {
+        const int tu = static_cast<int>(px.x() + 0.5);  // round half up, non-negative
+        const int tv = static_cast<int>(px.y() + 0.5);
+        if (tu >= tgt.width || tv >= tgt.height) return;
+        const int j = tgt.index(tu, tv);
+        if (!tgt.planar[j]) return;
+        q_t = tgt.points[j].cast<double>();
+        n_t = tgt.normals[j].cast<double>();
+      }
       if ((p_t - q_t).squaredNorm() > gate2) return;
-      const Eigen::Vector3d n_t = tgt.normals[j].cast<double>();
       const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
       if (n_s.dot(n_t) < options.min_normal_dot) return;
       const Eigen::Vector3d p_map = T_map_tgt * p_t;

@@ -28,6 +28,11 @@ struct IcpOptions {
   double convergence_step = 3e-5;   ///< |rotation (rad)| + |translation (m)| of an update
   double huber_m = 0.003;           ///< Huber kernel scale on point-to-plane residuals
   double min_normal_dot = 0.7;      ///< reject pairs whose normals disagree more than this
+  /// Frame-to-frame: the target's point and normal interpolated where the source point
+  /// projects, rather than its nearest pixel's (whose offset along the surface turns the
+  /// normals' small errors into residual). On the 100 m rail survey it cut the chained ATE
+  /// from 126.8 to 38.6 mm but raised the pose graph's from 7.0 to 12.4 mm: off by default.
+  bool subpixel_target = false;
   // Failure detection (the result's `ok`):
   double min_inlier_ratio = 0.3;    ///< correspondences / source samples at the finest level
   double max_rmse_m = 0.006;        ///< point-to-plane RMSE at the finest level

@@ -30,18 +30,23 @@ TEST_F(RegistrationTest, FrameToFrameRecoversMotionFromPerturbedStarts) {
   Eigen::Isometry3d T_b = testing::cartAt(*world_, 1.05);  // 5 cm on, as 0.1 m/s at 2 FPS
   T_b.rotate(Eigen::AngleAxisd(0.002, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()));
   const RigView a = view(T_a, 0), b = view(T_b, 1);
-  // Starts off by up to 1 cm and 10 mrad, each direction in turn.
-  for (int axis = 0; axis < 6; ++axis) {
-    for (double sign : {-1.0, 1.0}) {
-      Eigen::Isometry3d init = T_b;
-      if (axis < 3) init.translation()[axis] += sign * 0.01;
-      else init.rotate(Eigen::AngleAxisd(sign * 0.01, Eigen::Vector3d::Unit(axis - 3)));
-      const RegistrationResult r = registerToFrame(b, a, T_a, init, IcpOptions{});
-      ASSERT_TRUE(r.ok) << r.failure;
-      const PoseError e = error(r.T_map_cart, T_b);
-      EXPECT_LT(e.translation_m, 0.5e-3) << "axis " << axis << " sign " << sign;
-      EXPECT_LT(e.rotation_rad, 0.5e-3) << "axis " << axis << " sign " << sign;
-      EXPECT_GT(r.inlier_ratio, 0.8);
+  // Starts off by up to 1 cm and 10 mrad, each direction in turn; the target's nearest pixel
+  // or its surface interpolated where the source point projects.
+  for (bool subpixel : {false, true}) {
+    IcpOptions options;
+    options.subpixel_target = subpixel;
+    for (int axis = 0; axis < 6; ++axis) {
+      for (double sign : {-1.0, 1.0}) {
+        Eigen::Isometry3d init = T_b;
+        if (axis < 3) init.translation()[axis] += sign * 0.01;
+        else init.rotate(Eigen::AngleAxisd(sign * 0.01, Eigen::Vector3d::Unit(axis - 3)));
+        const RegistrationResult r = registerToFrame(b, a, T_a, init, options);
+        ASSERT_TRUE(r.ok) << r.failure;
+        const PoseError e = error(r.T_map_cart, T_b);
+        EXPECT_LT(e.translation_m, 0.5e-3) << "axis " << axis << " sign " << sign << " subpixel " << subpixel;
+        EXPECT_LT(e.rotation_rad, 0.5e-3) << "axis " << axis << " sign " << sign << " subpixel " << subpixel;
+        EXPECT_GT(r.inlier_ratio, 0.8);
+      }
     }
   }
 }

@@ -34,6 +34,8 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(sc.pipeline.odometry.photometric.weight_m, 0.5);
   EXPECT_DOUBLE_EQ(loadScenario(path, {"registration.photometric_weight_mm=0"}).pipeline.odometry.photometric.weight_m, 0.0);
   EXPECT_THROW(loadScenario(path, {"registration.photometric_weight_mm=-1"}), InputError);
+  EXPECT_FALSE(sc.pipeline.odometry.subpixel_target);
+  EXPECT_TRUE(loadScenario(path, {"registration.subpixel_target=true"}).pipeline.odometry.subpixel_target);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
