@@ -218,7 +218,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
               {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
               {"registration_ms", f.registration_ms}};
-    if (f.map_directions_from_pair > 0) j["map_directions_from_pair"] = f.map_directions_from_pair;
+    if (f.map_open_directions > 0) j["map_open_directions"] = f.map_open_directions;
     if (f.photometric_correspondences > 0) {
       j["photometric_correspondences"] = f.photometric_correspondences;
       j["photometric_rmse_mm"] = f.photometric_rmse_m * 1e3;
@@ -994,6 +994,9 @@ int commandErrorAccumulation(const ErrorAccumulationArgs& args) {
 
 int commandRoadRoughness(const RoadRoughnessArgs& args) {
   if (args.classes.empty()) throw InputError("--classes: at least one ISO 8608 class");
+  for (std::size_t i = 0; i < args.classes.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (args.classes[i] == args.classes[j]) throw InputError("--classes: " + args.classes[i] + " given twice");
   std::vector<Scenario> scenarios;  // all checked before anything runs
   for (const auto& k : args.classes) {
     std::vector<std::string> sets = args.sets;

@@ -2,6 +2,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <cmath>
 
@@ -150,8 +151,12 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
 
 const Texture& OrganizedCloud::texture(const PhotometricOptions& options) const {
   std::call_once(texture_cache_->once, [&] {
-    const cv::Mat mask(height, width, CV_8UC1, const_cast<unsigned char*>(valid.data()));
-    texture_cache_->texture = makeTexture(bgr, mask, options);
+    // Isolated: a thread waiting in makeTexture's own parallel loops takes no unrelated task
+    // that could ask for this texture again.
+    tbb::this_task_arena::isolate([&] {
+      const cv::Mat mask(height, width, CV_8UC1, const_cast<unsigned char*>(valid.data()));
+      texture_cache_->texture = makeTexture(bgr, mask, options);
+    });
   });
   return texture_cache_->texture;
 }

@@ -39,8 +39,9 @@ struct OrganizedCloud {
 
   int index(int u, int v) const { return v * width + u; }
   /// The color term's texture of `bgr` (empty without color), made on first use with that
-  /// call's options and shared by copies of the cloud; thread-safe. Registration asks for it
-  /// only when the geometry leaves a direction unconstrained, so rail frames never pay for it.
+  /// call's options (later calls get the same texture whatever theirs) and shared by copies of
+  /// the cloud, so set `bgr` before the first call; thread-safe. By default registration asks
+  /// for it only when the geometry leaves a direction unconstrained, so rail frames never pay.
   const Texture& texture(const PhotometricOptions& options) const;
 
  private:

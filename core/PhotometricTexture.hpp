@@ -10,7 +10,6 @@
 /// photometric odometry on high-passed images.
 #include <opencv2/core.hpp>
 #include <string>
-#include <vector>
 
 namespace scanbench {
 

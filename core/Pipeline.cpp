@@ -93,14 +93,11 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   double previous_t = 0.0;
   bool anchored = false;  // an absolute (prior map) edge fixes the map frame
 
-  // Peers are judged on the geometry they register: without ours' color term.
-  IcpOptions peer_verdict = options.odometry;
-  peer_verdict.photometric.weight_m = 0;
   auto register_pair = [&](const RigView& view, const RigView& target, const Eigen::Isometry3d& T_target,
                            const Eigen::Isometry3d& T_init) {
     if (options.method == RegistrationMethod::kOurs)
       return registerToFrame(view, target, T_target, T_init, options.odometry);
-    return registerPeer(options.method, view, target, T_target, T_init, options.peer, peer_verdict);
+    return registerPeer(options.method, view, target, T_target, T_init, options.peer, options.odometry);
   };
   auto integrate = [&](const RigFrame& rig, const RigView& view, const Eigen::Isometry3d& T) {
     for (std::size_t c = 0; c < rig.frames.size(); ++c)
@@ -145,7 +142,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             [&](const Eigen::Isometry3d& Ti) { return registerToMap(view, *prior, Ti, options.localisation); });
         // Where the map's geometry leaves directions open, the search cannot tell its offsets
         // apart: those directions start where the map does.
-        if (r.partial()) r = registerToMap(view, *prior, Eigen::Isometry3d::Identity(), options.localisation);
+        if (r.partial()) {
+          RegistrationResult at_origin = registerToMap(view, *prior, Eigen::Isometry3d::Identity(), options.localisation);
+          if (at_origin.partial() || at_origin.ok) r = std::move(at_origin);
+        }
         if (r.inlier_ratio < options.min_overlap_ratio)
           throw InputError("frame 0 (t=" + std::to_string(fr.t) +
                            "): no overlap with the prior map (inlier ratio " +
@@ -159,7 +159,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // Partly: the other directions keep the search's start (the map's origin).
           fr.ok = true;
           fr.failure.clear();
-          fr.map_directions_from_pair = r.prior_directions;
+          fr.map_open_directions = r.prior_directions;
           ++result.map_partial_frames;
         } else if (!r.ok) {
           fr.failure = "not localised in the prior map: " + r.failure;
@@ -198,7 +198,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // map has no texture for the color term). The frame overlaps the map, so the pair
           // stands: on the 12 m road its pose was closer to the truth than the map's fix in
           // those directions too (inspection ATE 0.19 mm against 0.39 mm).
-          fr.map_directions_from_pair = rm.prior_directions;
+          fr.map_open_directions = rm.prior_directions;
           ++result.map_partial_frames;
         } else {
           r.ok = false;
@@ -218,7 +218,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       if (map_result) {
         graph.addAbsolute(k, map_result->T_map_cart,
                           bodyInformation(map_result->H, map_result->T_map_cart, map_result->rmse_m));
-        anchored = true;
+        anchored |= map_result->ok;  // a partial fix leaves directions open: pose 0 stays fixed
       }
       if (!window.empty()) {
         const Eigen::Isometry3d& T_prev = window.back().second;

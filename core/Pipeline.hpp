@@ -25,8 +25,8 @@ struct PipelineOptions {
   RegistrationMethod method = RegistrationMethod::kOurs;
   PeerOptions peer;              ///< the PCL and thesis methods' settings
   /// Frame-to-frame (projective association). The color term is on where the geometry is
-  /// ill-conditioned: 0.5 m per unit of log intensity is the geometric residual (2.25 mm RMS)
-  /// over the texture's (0.0037) on the 12 m class B road at 0.4 m/s, 5 FPS.
+  /// ill-conditioned: 0.5 m per unit of log intensity, about the geometric residual (2.25 mm
+  /// RMS) over the texture's (0.0037), 0.61 m, on the 12 m class B road at 0.4 m/s, 5 FPS.
   IcpOptions odometry = [] {
     IcpOptions o;
     o.photometric.weight_m = 0.5;
@@ -84,9 +84,10 @@ struct FrameRegistration {
   double min_information = 0.0;
   int photometric_correspondences = 0;  ///< ours' color term (see RegistrationResult)
   double photometric_rmse_m = 0.0;
-  /// Localised in the prior map in only some directions (its geometry is degenerate there):
-  /// how many came from the frame-to-frame pair instead. 0: fully, or not localised.
-  int map_directions_from_pair = 0;
+  /// Localised in the prior map in only some directions: how many the map's geometry left
+  /// open (a road: along, across, yaw). The first frame then keeps the map's fix with those
+  /// directions at the map's origin; later frames keep their pair's pose. 0: fully, or not.
+  int map_open_directions = 0;
   double registration_ms = 0.0;   ///< frame in (prepared clouds included) to pose out
 };
 
@@ -99,7 +100,7 @@ struct RunResult {
   ChangeDetectorStats change_stats;          ///< thesis change detection
   LodChangeStats lod_stats;                      ///< ours
   int failed_frames = 0;
-  int map_partial_frames = 0;                ///< see FrameRegistration::map_directions_from_pair
+  int map_partial_frames = 0;                ///< see FrameRegistration::map_open_directions
   PoseGraphSummary graph;                    ///< pose graph only
   int skip_edges = 0;                        ///< pose graph: skip registrations used
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks

@@ -241,12 +241,21 @@ struct FrameAssociation {
   const Eigen::Isometry3d& T_map_cart_target;
   const IcpOptions& options;
 
+  /// Both frames' texture per camera where both have one (else null), made here, before the
+  /// parallel association asks for them.
+  std::vector<std::pair<const Texture*, const Texture*>> textures;
+
   /// Makes every camera's texture in both frames; true if some camera has it in both.
-  bool prepareColor() const {
+  bool prepareColor() {
+    textures.assign(source.clouds.size(), {nullptr, nullptr});
     bool any = false;
-    for (std::size_t c = 0; c < source.clouds.size(); ++c)
-      any |= !source.clouds[c].texture(options.photometric).empty() &&
-             !target.clouds[c].texture(options.photometric).empty();
+    for (std::size_t c = 0; c < source.clouds.size(); ++c) {
+      const Texture& s = source.clouds[c].texture(options.photometric);
+      const Texture& t = target.clouds[c].texture(options.photometric);
+      if (s.empty() || t.empty()) continue;
+      textures[c] = {&s, &t};
+      any = true;
+    }
     return any;
   }
 
@@ -262,9 +271,8 @@ struct FrameAssociation {
     const Eigen::Vector3d pivot = T.translation();
     const double gate2 = gate * gate;
     const PhotometricOptions& photo = options.photometric;
-    const Texture* tex_s = with_color ? &src.texture(photo) : nullptr;
-    const Texture* tex_t = with_color ? &tgt.texture(photo) : nullptr;
-    const bool color = tex_s && tex_t && !tex_s->empty() && !tex_t->empty();
+    const auto [tex_s, tex_t] = with_color ? textures[c] : std::pair<const Texture*, const Texture*>{};
+    const bool color = tex_s && tex_t;
     forEachSample(src, block, stride, acc, [&](int i) {
       const Eigen::Vector3d p_src = src.points[i].cast<double>();
       const Eigen::Vector3d p_t = T_tgt_src * p_src;
@@ -363,7 +371,7 @@ RegistrationResult registerToFrame(const RigView& source, const RigView& target,
                                    const Eigen::Isometry3d& T_map_cart_init,
                                    const IcpOptions& options) {
   return solve(source, T_map_cart_init, options,
-               FrameAssociation{source, target, T_map_cart_target, options});
+               FrameAssociation{source, target, T_map_cart_target, options, {}});
 }
 
 RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
@@ -372,7 +380,8 @@ RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
                                    const IcpOptions& options) {
   RegistrationResult result;
   result.T_map_cart = T_map_cart;
-  FrameAssociation associate{source, target, T_map_cart_target, options};
+  FrameAssociation associate{source, target, T_map_cart_target, options, {}};
+  // Geometry only: the verdict on a peer's pose, whose method used no color term.
   const Accumulator acc = accumulate(makeBlocks(source), T_map_cart, options, options.sample_stride_px.size() - 1,
                                      false, associate);
   conclude(acc, options, result);

@@ -47,7 +47,7 @@ struct IcpOptions {
   bool degenerate_from_prior = true;
   /// The color term of frame-to-frame registration (off by default; see PhotometricOptions):
   /// each geometric correspondence also adds the difference of the two frames' texture at the
-  /// projection. Its blur levels pair with the levels above.
+  /// projection.
   PhotometricOptions photometric;
   bool IsValid(std::string* error) const;
 };
@@ -80,9 +80,10 @@ RegistrationResult registerToFrame(const RigView& source, const RigView& target,
                                    const Eigen::Isometry3d& T_map_cart_init,
                                    const IcpOptions& options);
 
-/// The statistics and verdict `registerToFrame` would give at `T_map_cart`, without moving it
-/// (one association at the finest level). Every method's result is checked with this, so that
-/// a failure means the same whichever method produced the pose.
+/// The statistics and verdict `registerToFrame` would give at `T_map_cart` on the geometry alone,
+/// without moving it (one association at the finest level, no color term). Every peer's result
+/// is checked with this, so that a failure means the same whichever method produced the pose;
+/// ours' own verdict also counts the color term's information when it used it.
 RegistrationResult evaluateToFrame(const RigView& source, const RigView& target,
                                    const Eigen::Isometry3d& T_map_cart_target,
                                    const Eigen::Isometry3d& T_map_cart,

@@ -1,6 +1,7 @@
 // The peer methods (PCL ICP, GICP, NDT and the thesis pipeline) recover a known rig motion on
 // rendered Kinect frames; the pose graph pulls a drifted chain back onto the truth.
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include "TestWorlds.hpp"
 #include "core/ColorRegistration.hpp"
@@ -181,6 +182,11 @@ TEST_F(PeerRegistrationTest, TheColorTermConstrainsWhatAFlatFloorLeavesOpen) {
   EXPECT_LT(E.translation().norm(), 0.3e-3) << E.translation().transpose();
   EXPECT_LT(Eigen::AngleAxisd(E.rotation()).angle(), 0.3e-3);
 
+  {  // the same pose bit for bit on one thread (fresh views: their textures are made again)
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    const auto [a1, b1] = floorViews(T_a, T_b, true);
+    EXPECT_TRUE(registerToFrame(b1, a1, T_a, init, color).T_map_cart.isApprox(r.T_map_cart, 0.0));
+  }
   const RegistrationResult geometric = registerToFrame(b, a, T_a, init, IcpOptions{});
   EXPECT_TRUE(geometric.degenerate);
   EXPECT_EQ(geometric.photometric_correspondences, 0);
