@@ -20,7 +20,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
     return false;
   }
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
-      !(initial_search_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
+      !(initial_search_step_m > 0) || !(initial_search_fine_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
       !(odometry_sigma_floor_m > 0)) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
@@ -46,24 +46,32 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
 namespace {
 
 /// Runs `reg(T_init)` from offsets along the cart's x axis and keeps the best-fitting result
-/// (most correspondences weighted by fit), then returns it.
+/// (most correspondences weighted by fit, the color term's fit included), then returns it.
+/// Where the color term decided the best (the geometry leaves the track direction open, as on
+/// a road), the texture's basin is a few millimetres, narrower than the step: the range is
+/// searched again at `initial_search_fine_step_m`.
 template <typename Register>
 RegistrationResult searchAlongTrack(const Eigen::Isometry3d& T_center, const PipelineOptions& o,
                                     Register&& reg) {
   std::optional<RegistrationResult> best;
   double best_score = -1;
-  const int steps = static_cast<int>(std::floor(o.initial_search_m / o.initial_search_step_m));
-  for (int k = -steps; k <= steps; ++k) {
-    Eigen::Isometry3d T = T_center;
-    T.translation() += T_center.linear().col(0) * (k * o.initial_search_step_m);
-    RegistrationResult r = reg(T);
-    // Inliers count most; a tight residual breaks ties between hypotheses that converge.
-    const double score = r.inlier_ratio / (1.0 + r.rmse_m / 0.002);
-    if (score > best_score) {
-      best_score = score;
-      best = std::move(r);
+  auto search = [&](double step) {
+    const int steps = static_cast<int>(std::floor(o.initial_search_m / step));
+    for (int k = -steps; k <= steps; ++k) {
+      Eigen::Isometry3d T = T_center;
+      T.translation() += T_center.linear().col(0) * (k * step);
+      RegistrationResult r = reg(T);
+      // Inliers count most; a tight residual breaks ties between hypotheses that converge.
+      const double score = r.inlier_ratio / (1.0 + (r.rmse_m + r.photometric_rmse_m) / 0.002);
+      if (score > best_score) {
+        best_score = score;
+        best = std::move(r);
+      }
     }
-  }
+  };
+  search(o.initial_search_step_m);
+  if (best->photometric_correspondences > 0 && o.initial_search_fine_step_m < o.initial_search_step_m)
+    search(o.initial_search_fine_step_m);
   return *best;
 }
 

@@ -45,6 +45,7 @@ struct PipelineOptions {
   /// prior map: offsets of the cart's x axis tried, in metres, best residual kept.
   double initial_search_m = 0.12;
   double initial_search_step_m = 0.02;
+  double initial_search_fine_step_m = 0.004;  ///< where the color term decides (see searchAlongTrack)
   /// A pair whose inlier ratio stays below this shares no surface: bad input, not a failure to
   /// fall back from (InputError naming the frames).
   double min_overlap_ratio = 0.01;

@@ -189,6 +189,11 @@ cameras: {fps: 5}
   EXPECT_LT(color["ate_rmse_m"].get<double>(), 0.5e-3);
   EXPECT_EQ(geometry["failed_frames"].get<int>(), poses - 1);
   EXPECT_GT(geometry["ate_rmse_m"].get<double>(), 2 * color["ate_rmse_m"].get<double>());
+  // Without the wheels the first pair's along-track start is searched: the texture's basin is
+  // millimetres, so the search refines its step where the color term decides.
+  const nlohmann::json no_wheels = trajectory("no_wheels", " --no-odometry");
+  EXPECT_EQ(no_wheels["failed_frames"].get<int>(), 0);
+  EXPECT_LT(no_wheels["ate_rmse_m"].get<double>(), 0.5e-3);
 }
 
 TEST(Cli, SimulatesTheRoadTrailerThroughASpeedProfile) {
