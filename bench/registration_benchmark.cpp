@@ -33,6 +33,23 @@ struct Pair {
   Eigen::Isometry3d init = Eigen::Isometry3d::Identity();
 };
 
+/// The rig's depth frames at cart pose T, each with its color registered to depth, as the
+/// dataset reader gives them.
+RigFrame renderRig(const World& world, const RayCaster& caster, const KinectV2Model& sensor,
+                   const RigCalibration& rig, const Eigen::Isometry3d& T, int k) {
+  const KinectColorOptions& co = sensor.options().color;
+  RigFrame f;
+  for (std::size_t c = 0; c < rig.cameras.size(); ++c) {
+    const Eigen::Isometry3d T_world_cam = T * rig.cameras[c].T_cart_cam;
+    Frame fr = sensor.render(caster, world, T_world_cam, k, int(c), 3, k * 4 + c);
+    fr.color = sensor.renderColor(caster, world, T_world_cam, T_world_cam, 3, k * 4 + c);
+    fr.bgr = registerColorToDepth(fr.depth_m, rig.cameras[c].intrinsics, fr.color,
+                                  ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
+    f.frames.push_back(std::move(fr));
+  }
+  return f;
+}
+
 const Pair& pair() {
   static const Pair p = [] {
     RailWorldOptions o;
@@ -43,24 +60,12 @@ const Pair& pair() {
     const KinectV2Model sensor{KinectV2Options{}};
     Pair p;
     p.rig.cameras = railRigCameras(world.rail, RailRigOptions{}, KinectV2Options{}.intrinsics);
-    const KinectColorOptions& co = sensor.options().color;
     auto cart = [&](double x) {
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translation() = Eigen::Vector3d(x, 0, world.rail.rail_top_z_m);
       return T;
     };
-    auto render = [&](const Eigen::Isometry3d& T, int k) {
-      RigFrame f;
-      for (std::size_t c = 0; c < p.rig.cameras.size(); ++c) {
-        const Eigen::Isometry3d T_world_cam = T * p.rig.cameras[c].T_cart_cam;
-        Frame fr = sensor.render(caster, world, T_world_cam, k, int(c), 3, k * 4 + c);
-        fr.color = sensor.renderColor(caster, world, T_world_cam, T_world_cam, 3, k * 4 + c);
-        fr.bgr = registerColorToDepth(fr.depth_m, p.rig.cameras[c].intrinsics, fr.color,
-                                      ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
-        f.frames.push_back(std::move(fr));
-      }
-      return f;
-    };
+    auto render = [&](const Eigen::Isometry3d& T, int k) { return renderRig(world, caster, sensor, p.rig, T, k); };
     p.T_target = cart(1.4);
     p.T_source = cart(1.45);
     p.target = makeRigView(render(p.T_target, 0), p.rig, {});
@@ -88,19 +93,7 @@ const Pair& roadPair() {
     const KinectV2Model sensor{KinectV2Options{}};
     Pair p;
     p.rig.cameras = roadRigCameras(RoadRigOptions{}, KinectV2Options{}.intrinsics);
-    const KinectColorOptions& co = sensor.options().color;
-    auto render = [&](const Eigen::Isometry3d& T, int k) {
-      RigFrame f;
-      for (std::size_t c = 0; c < p.rig.cameras.size(); ++c) {
-        const Eigen::Isometry3d T_world_cam = T * p.rig.cameras[c].T_cart_cam;
-        Frame fr = sensor.render(caster, world, T_world_cam, k, int(c), 3, k * 4 + c);
-        fr.color = sensor.renderColor(caster, world, T_world_cam, T_world_cam, 3, k * 4 + c);
-        fr.bgr = registerColorToDepth(fr.depth_m, p.rig.cameras[c].intrinsics, fr.color,
-                                      ColorCameraCalibration{co.intrinsics, co.T_depth_color()});
-        f.frames.push_back(std::move(fr));
-      }
-      return f;
-    };
+    auto render = [&](const Eigen::Isometry3d& T, int k) { return renderRig(world, caster, sensor, p.rig, T, k); };
     p.T_target.translation() = Eigen::Vector3d(1.5, 0, 0);
     p.T_source.translation() = Eigen::Vector3d(1.58, 0, 0);
     p.target = makeRigView(render(p.T_target, 0), p.rig, {});
