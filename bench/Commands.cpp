@@ -302,6 +302,26 @@ json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
           {"poses", m.poses},                   {"failed_frames", failed_frames}};
 }
 
+/// A profile table's path (rows x_m, z_left_m, z_right_m, evenly spaced) at x, linearly;
+/// clamped to its ends.
+double profileAt(const std::vector<std::vector<double>>& rows, double x, int path) {
+  const double dx = rows[1][0] - rows[0][0];
+  const double u = std::clamp((x - rows[0][0]) / dx, 0.0, double(rows.size() - 1));
+  const std::size_t i = std::min(std::size_t(u), rows.size() - 2);
+  const double f = u - double(i);
+  return (1 - f) * rows[i][1 + path] + f * rows[i + 1][1 + path];
+}
+
+/// A profile less its own least-squares line (its datum and grade are arbitrary).
+Eigen::VectorXd lessItsLine(const std::vector<double>& x, const std::vector<double>& z) {
+  const std::size_t n = z.size();
+  Eigen::MatrixXd A(n, 2);
+  Eigen::VectorXd b(n);
+  for (std::size_t i = 0; i < n; ++i) A(i, 0) = 1, A(i, 1) = x[i], b(i) = z[i];
+  const Eigen::Vector2d k = A.colPivHouseholderQr().solve(b);
+  return b - A * k;
+}
+
 /// Road roughness against the truth: the measured profiles' stations placed in the world by the
 /// trajectory alignment (the road runs along the world's x), the true profiles interpolated at
 /// them, the IRI of both over the same stretch, and per true 10 m segment inside it.
@@ -319,28 +339,16 @@ json scoreRoughness(const json& measured, const std::string& profile_csv, const 
   const double dx = measured.at("sample_m").get<double>();
   const double truth_dx = truth_rows[1][0] - truth_rows[0][0];
   if (!(truth_dx > 0)) throw InputError(truth_dir + "/road_profile.csv: x_m must increase");
-  auto truth_at = [&](double x, int path) {
-    const double u = std::clamp((x - truth_rows[0][0]) / truth_dx, 0.0, double(truth_rows.size() - 1));
-    const std::size_t i = std::min(std::size_t(u), truth_rows.size() - 2);
-    const double f = u - double(i);
-    return (1 - f) * truth_rows[i][1 + path] + f * truth_rows[i + 1][1 + path];
-  };
   auto x_of = [&](std::size_t i) { return x_first + (x_last - x_first) * double(i) / double(n - 1); };
   const char* side[] = {"left", "right"};
   json out = {{"x_first_m", x_first}, {"x_last_m", x_last}};
   for (int p = 0; p < 2; ++p) {
-    std::vector<double> z(n), t(n);
-    for (std::size_t i = 0; i < n; ++i) z[i] = rows[i][1 + p], t[i] = truth_at(x_of(i), p);
+    std::vector<double> z(n), t(n), along(n);
+    for (std::size_t i = 0; i < n; ++i)
+      z[i] = rows[i][1 + p], t[i] = profileAt(truth_rows, x_of(i), p), along[i] = double(i) * dx;
     const double iri = internationalRoughnessIndex(z, dx), iri_truth = internationalRoughnessIndex(t, dx);
-    // Profile error after removing each one's own line (the datum and grade are arbitrary).
-    auto detrended = [&](const std::vector<double>& v) {
-      Eigen::MatrixXd A(n, 2);
-      Eigen::VectorXd b(n);
-      for (std::size_t i = 0; i < n; ++i) A(i, 0) = 1, A(i, 1) = double(i) * dx, b(i) = v[i];
-      const Eigen::Vector2d k = A.colPivHouseholderQr().solve(b);
-      return Eigen::VectorXd(b - A * k);
-    };
-    const double rms = std::sqrt((detrended(z) - detrended(t)).squaredNorm() / double(n));
+    // Profile error after removing each one's own line.
+    const double rms = std::sqrt((lessItsLine(along, z) - lessItsLine(along, t)).squaredNorm() / double(n));
     const std::string s = side[p];
     out["iri_" + s + "_m_per_km"] = iri;
     out["truth_iri_" + s + "_m_per_km"] = iri_truth;
@@ -1024,7 +1032,6 @@ int commandRoadRoughness(const RoadRoughnessArgs& args) {
     const auto [header, rows] = readNumericCsv(dir + "/road_profile.csv");
     const auto [truth_header, truth_rows] = readNumericCsv(dir + "/data/truth/road_profile.csv");
     const double x0 = r.at("x_first_m").get<double>(), x1 = r.at("x_last_m").get<double>();
-    const double truth_dx = truth_rows[1][0] - truth_rows[0][0];
     std::vector<PlotSeries> profiles;
     std::string profile_csv = "x_m,z_left_mm,truth_left_mm,z_right_mm,truth_right_mm\n";
     std::vector<std::array<double, 5>> table(rows.size());
@@ -1032,17 +1039,11 @@ int commandRoadRoughness(const RoadRoughnessArgs& args) {
       std::vector<double> xs(rows.size()), z(rows.size()), t(rows.size());
       for (std::size_t i = 0; i < rows.size(); ++i) {
         xs[i] = x0 + (x1 - x0) * double(i) / double(rows.size() - 1);
-        const double u = std::clamp((xs[i] - truth_rows[0][0]) / truth_dx, 0.0, double(truth_rows.size() - 1));
-        const std::size_t j = std::min(std::size_t(u), truth_rows.size() - 2);
-        z[i] = rows[i][1 + p];
-        t[i] = (1 - (u - double(j))) * truth_rows[j][1 + p] + (u - double(j)) * truth_rows[j + 1][1 + p];
+        z[i] = rows[i][1 + p], t[i] = profileAt(truth_rows, xs[i], p);
       }
-      for (auto* v : {&z, &t}) {  // less its own least-squares line
-        const double n = double(v->size());
-        double sx = 0, sy = 0, sxx = 0, sxy = 0;
-        for (std::size_t i = 0; i < v->size(); ++i) sx += xs[i], sy += (*v)[i], sxx += xs[i] * xs[i], sxy += xs[i] * (*v)[i];
-        const double b = (n * sxy - sx * sy) / (n * sxx - sx * sx), a = (sy - b * sx) / n;
-        for (std::size_t i = 0; i < v->size(); ++i) (*v)[i] = ((*v)[i] - a - b * xs[i]) * 1e3;
+      for (auto* v : {&z, &t}) {
+        const Eigen::VectorXd d = lessItsLine(xs, *v) * 1e3;
+        v->assign(d.data(), d.data() + d.size());
       }
       const double offset = p == 0 ? 0.0 : -20.0;  // right path drawn 20 mm below
       PlotSeries meas{std::string(p ? "right (-20 mm)" : "left") + " measured", colors[2 * p], xs, z};
