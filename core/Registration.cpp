@@ -207,8 +207,9 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
         result.prior_directions = weak;
       } else {
         xi = acc.H.ldlt().solve(-acc.b);
-        weak = Eigen::SelfAdjointEigenSolver<Mat6>(acc.H / acc.correspondences).eigenvalues()(0) <
-               options.min_information;
+        if (photo.enabled() && !color_tried)  // only the color switch below needs it
+          weak = Eigen::SelfAdjointEigenSolver<Mat6>(acc.H / acc.correspondences).eigenvalues()(0) <
+                 options.min_information;
       }
       if (!xi.allFinite()) break;
       const Eigen::Vector3d pivot = T.translation();
