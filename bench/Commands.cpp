@@ -218,6 +218,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     json j = {{"index", f.index}, {"t", f.t}, {"ok", f.ok}, {"inlier_ratio", f.inlier_ratio},
               {"rmse_mm", f.rmse_m * 1e3}, {"min_information", f.min_information},
               {"registration_ms", f.registration_ms}};
+    if (f.iterations > 0) j["iterations"] = f.iterations;
     if (f.map_open_directions > 0) j["map_open_directions"] = f.map_open_directions;
     if (f.photometric_correspondences > 0) {
       j["photometric_correspondences"] = f.photometric_correspondences;
@@ -265,6 +266,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
                                {"skip_edges", r.skip_edges},
                                {"used_odometry", r.used_odometry},
+                               {"used_imu", r.used_imu},
+                               {"gyro_bias_rad_s", {r.gyro_bias.x(), r.gyro_bias.y(), r.gyro_bias.z()}},
                                {"odometry_edges", r.odometry_edges},
                                {"skip_edges_failed", r.skip_edges_failed},
                                {"graph", {{"relative_edges", r.graph.relative_edges},
@@ -720,6 +723,7 @@ int commandProcess(const ProcessArgs& args) {
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
   options.use_odometry = !args.no_odometry;
+  options.use_imu = !args.no_imu;
   options.odometry.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
@@ -906,9 +910,10 @@ int commandRun(const RunArgs& args) {
   report["scenario"] = {{"file", sc.path}, {"name", sc.name}, {"seed", sc.seed},
                         {"world", sc.world_type}, {"length_m", sc.world.length_m},
                         {"speed_mps", sim.cart.speed_mps}, {"fps", sim.fps},
-                        {"cameras", 2}, {"registration", sc.registration_method},
+                        {"cameras", kRigCameraCount}, {"registration", sc.registration_method},
                         {"mapping", sc.mapping_global}, {"inspection", sc.inspection_method},
                         {"sets", args.sets}};
+  if (!sim.camera_fps.empty()) report["scenario"]["camera_fps"] = sim.camera_fps;
   const int frames = s1.camera_frames + s2.camera_frames;
   report["timing"]["sim_frames_per_s"] = frames / (s1.simulate_s + s2.simulate_s);
   report["timing"]["sim_write_s"] = s1.write_s + s2.write_s;

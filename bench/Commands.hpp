@@ -35,6 +35,7 @@ struct ProcessArgs {
   std::string mapping = "chain";    ///< chain | posegraph
   int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
   bool no_odometry = false;         ///< ignore cart/odometry.txt
+  bool no_imu = false;              ///< ignore cart/imu.txt
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
   bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target

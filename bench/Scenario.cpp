@@ -16,6 +16,8 @@ namespace scanbench {
 
 namespace {
 
+constexpr double kDefaultFps = 2.0;  ///< cameras.fps: the thesis's rail rig
+
 std::vector<std::string> splitKey(const std::string& key) {
   std::vector<std::string> parts;
   std::stringstream ss(key);
@@ -164,12 +166,42 @@ void applySet(YAML::Node& root, const std::string& assignment, const std::string
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
     throw InputError("--set '" + assignment + "': expected key=value");
-  const std::string key = assignment.substr(0, eq);
+  std::string key = assignment.substr(0, eq);
   YAML::Node value;
   try {
     value = YAML::Load(assignment.substr(eq + 1));
   } catch (const YAML::Exception& e) {
     throw InputError("--set " + key + ": value is not valid YAML (" + e.msg + ")");
+  }
+  // One camera's frame rate, `cameras[i].fps`: entry i of the list `cameras.fps` (made from
+  // the every-camera rate if it is one number).
+  if (key.rfind("cameras[", 0) == 0) {
+    const auto close = key.find(']');
+    int camera = -1;
+    try {
+      camera = std::stoi(key.substr(8, close - 8));
+    } catch (const std::exception&) {
+    }
+    if (close == std::string::npos || key.substr(close) != "].fps" || camera < 0)
+      throw InputError(file + ": --set " + key + ": expected cameras[i].fps (the frame rate is the one key set per camera)");
+    if (camera >= static_cast<int>(kRigCameraCount))
+      throw InputError(file + ": --set " + key + ": the rig has " + std::to_string(kRigCameraCount) + " cameras (0.." +
+                       std::to_string(kRigCameraCount - 1) + ")");
+    YAML::Node cameras = root["cameras"];
+    if (cameras && !cameras.IsMap() && !cameras.IsNull())
+      throw InputError(file + ": --set " + key + ": 'cameras' is not a map");
+    YAML::Node fps = cameras["fps"];
+    if (!fps || !fps.IsSequence()) {
+      const YAML::Node every = fps && !fps.IsNull() ? YAML::Clone(fps) : YAML::Node(kDefaultFps);
+      YAML::Node list(YAML::NodeType::Sequence);
+      for (std::size_t c = 0; c < kRigCameraCount; ++c) list.push_back(YAML::Clone(every));
+      cameras["fps"] = list;
+      fps = cameras["fps"];
+    }
+    if (camera >= static_cast<int>(fps.size()))
+      throw InputError(file + ": --set " + key + ": cameras.fps lists " + std::to_string(fps.size()) + " cameras");
+    fps[camera] = value;
+    return;
   }
   const auto parts = splitKey(key);
   std::vector<YAML::Node> chain = {root};
@@ -328,7 +360,28 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   odo.rate_hz = r.number("vehicle.odometry_rate_hz", odo.rate_hz, 1.0, 2000.0);
   odo.counts_per_rev = r.integer("vehicle.encoder_counts_per_rev", odo.counts_per_rev, 1, 1 << 20);
   odo.wheel_radius_error = r.number("vehicle.wheel_radius_error", odo.wheel_radius_error, -0.19, 0.19);
-  sim.fps = r.number("cameras.fps", 2.0, 0.0, 30.0, true);
+  // One rate for every camera, or a list of one per camera (`--set cameras[i].fps=F`).
+  if (const YAML::Node rates = r.find("cameras.fps"); rates && rates.IsSequence()) {
+    if (rates.size() != kRigCameraCount)
+      r.fail("cameras.fps", "a list needs one rate per camera (" + std::to_string(kRigCameraCount) + "), got " +
+                                std::to_string(rates.size()));
+    for (std::size_t c = 0; c < rates.size(); ++c) {
+      double f = 0;
+      try {
+        f = rates[c].as<double>();
+      } catch (const YAML::Exception&) {
+        r.fail("cameras.fps", "entry " + std::to_string(c) + ": expected a number");
+      }
+      if (!(f > 0 && f <= 30)) r.fail("cameras.fps", "entry " + std::to_string(c) + ": " + std::to_string(f) + " out of range, expected (0, 30]");
+      sim.camera_fps.push_back(f);
+    }
+    sim.fps = *std::max_element(sim.camera_fps.begin(), sim.camera_fps.end());
+    // One rate after all: the every-camera case.
+    if (std::all_of(sim.camera_fps.begin(), sim.camera_fps.end(), [&](double f) { return f == sim.fps; }))
+      sim.camera_fps.clear();
+  } else {
+    sim.fps = r.number("cameras.fps", kDefaultFps, 0.0, 30.0, true);
+  }
   sim.rig.distance_m = r.number("cameras.distance_m", 0.6, 0.5, 1.5);
   sim.rig.angle_deg = r.number("cameras.angle_deg", 30.0, 0.0, 60.0);
   sim.rig.layout = r.choice("cameras.layout", "per_rail", {"per_rail", "both_sides"}) == "per_rail"
@@ -675,6 +728,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;
   photo.weight_m = r.number("registration.photometric_weight_mm", photo.weight_m * 1e3, 0.0, 1000.0) * 1e-3;
   sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);
+  sc.pipeline.use_imu = r.get<bool>("registration.use_imu", sc.pipeline.use_imu);
+  sc.pipeline.imu_bias_gain = r.number("registration.imu_bias_gain", sc.pipeline.imu_bias_gain, 0.0, 1.0);
   sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis", "ours"});
   PipelineOptions& p = sc.pipeline;
   p.change_method = sc.inspection_method;

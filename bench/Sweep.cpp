@@ -248,7 +248,8 @@ std::string csvNumber(double v) {
 /// One case's scores, by column name.
 /// What the table needs of a case's scenario, taken when the cases are checked.
 struct CaseFacts {
-  double fps = 0, length_m = 0;
+  double fps = 0, length_m = 0;  ///< camera 0's frame rate (the trajectory scored is camera 0's)
+  double camera_fps_sum = 0;     ///< camera frames per second, all cameras
   int width = 0, height = 0;
   double cost = 0;  ///< the estimated frames of one run
 };
@@ -297,7 +298,9 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
   const double cameras = jsonNumber(report, {"scenario", "cameras"});
 
   m["dataset_mb"] = bytes / 1048576.0;
-  m["bandwidth_eq41_mb_s"] = cameras * 5.0 * sc.width * sc.height * fps / 1048576.0;
+  // Every camera at its own rate (the sum is cameras x fps when they share one).
+  const double camera_fps_sum = sc.camera_fps_sum > 0 ? sc.camera_fps_sum : cameras * fps;
+  m["bandwidth_eq41_mb_s"] = 5.0 * sc.width * sc.height * camera_fps_sum / 1048576.0;
   if (m["frames"] > 0) {
     const double seconds = m["frames"] / fps;  // of the inspection run
     m["storage_mb_s"] = bytes / 2 / seconds / 1048576.0;
@@ -423,13 +426,14 @@ int commandSweep(const SweepArgs& args) {
       const SimulationOptions& so = sc.simulation;
       const bool road = sc.world_type == "road";
       CaseFacts& f = facts[c.index];
-      f.fps = so.fps;
+      f.fps = so.cameraFps(0);
+      f.camera_fps_sum = so.cameraFramesPerSecond(kRigCameraCount);
       f.length_m = road ? sc.road.length_m : sc.world.length_m;
       f.width = so.sensor.intrinsics.width, f.height = so.sensor.intrinsics.height;
       const SpeedProfile profile = road ? so.trailer.profile() : so.cart.profile();
       const double start = road ? so.trailer.start_x_m : so.cart.start_x_m;
       const double t_end = profile.timeAtDistance(std::max(0.0, f.length_m - so.end_margin_m - start));
-      f.cost = std::isfinite(t_end) ? std::max(0.0, t_end - so.settle_s) * so.fps : 0.0;
+      f.cost = std::isfinite(t_end) ? std::max(0.0, t_end - so.settle_s) * so.rigFramesPerSecond() : 0.0;
     } catch (const InputError& e) {
       std::string values;
       for (const auto& [k, v] : c.values) values += (values.empty() ? "" : ", ") + k + "=" + v;

@@ -1,6 +1,11 @@
 #include "core/FrameSource.hpp"
 
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "core/ColorRegistration.hpp"
 #include "core/Error.hpp"
@@ -14,6 +19,70 @@ namespace scanbench {
 namespace {
 std::string size(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
 }  // namespace
+
+std::optional<Eigen::Matrix3d> ImuLog::rotationBetween(double t0, double t1, const Eigen::Vector3d& bias) const {
+  if (t.size() < 2 || t0 < t.front() || t1 > t.back() || t1 < t0) return std::nullopt;
+  const auto rate = [&](std::size_t j, double at) {  // linear between samples j and j + 1
+    const double a = (at - t[j]) / (t[j + 1] - t[j]);
+    return Eigen::Vector3d((1 - a) * gyro[j] + a * gyro[j + 1] - bias);
+  };
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  std::size_t j = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t0) - t.begin());
+  j = j == 0 ? 0 : j - 1;
+  for (double from = t0; from < t1 && j + 1 < t.size(); ++j) {
+    const double to = std::min(t1, t[j + 1]);
+    if (to > from) {
+      // The mean rate over the piece (trapezoid), one rotation step about it.
+      const Eigen::Vector3d w = 0.5 * (rate(j, from) + rate(j, to)) * (to - from);
+      const double angle = w.norm();
+      if (angle > 0) R = R * Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+    }
+    from = to;
+  }
+  return R;
+}
+
+ImuLog ImuLog::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open");
+  ImuLog log;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream row(line);
+    double v[7];
+    bool good = true;
+    for (double& x : v) good = good && static_cast<bool>(row >> x) && std::isfinite(x);
+    if (!good) throw InputError(path + ":" + std::to_string(number) + ": expected 'timestamp gx gy gz ax ay az'");
+    if (!log.t.empty() && v[0] <= log.t.back())
+      throw InputError(path + ":" + std::to_string(number) + ": time stamp does not increase");
+    log.t.push_back(v[0]);
+    log.gyro.emplace_back(v[1], v[2], v[3]);
+    log.accel.emplace_back(v[4], v[5], v[6]);
+  }
+  return log;
+}
+
+RigSchedule groupRigFrames(const std::vector<std::vector<double>>& stamps, double tolerance_s) {
+  RigSchedule rigs;
+  std::vector<std::size_t> next(stamps.size(), 0);
+  for (;;) {
+    // The earliest frame not yet taken opens the rig frame (ties: the lower camera).
+    int opener = -1;
+    for (std::size_t c = 0; c < stamps.size(); ++c)
+      if (next[c] < stamps[c].size() && (opener < 0 || stamps[c][next[c]] < stamps[opener][next[opener]]))
+        opener = static_cast<int>(c);
+    if (opener < 0) return rigs;
+    const double t0 = stamps[opener][next[opener]];
+    std::vector<RigMember> members;
+    for (std::size_t c = 0; c < stamps.size(); ++c)
+      if (next[c] < stamps[c].size() && stamps[c][next[c]] <= t0 + tolerance_s)
+        members.push_back({static_cast<int>(c), next[c]++});
+    rigs.push_back(std::move(members));
+  }
+}
 
 void checkDepthSize(const cv::Mat& depth_m, const PinholeCamera& k, const std::string& what) {
   if (depth_m.cols != k.width || depth_m.rows != k.height)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <deque>
+#include <memory>
 #include <optional>
 
 #include "core/Error.hpp"
@@ -22,9 +23,9 @@ bool PipelineOptions::IsValid(std::string* error) const {
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
       !(initial_search_step_m > 0) || !(initial_search_fine_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
-      !(odometry_sigma_floor_m > 0)) {
+      !(odometry_sigma_floor_m > 0) || !(imu_bias_gain >= 0 && imu_bias_gain <= 1)) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
-                        "and motion_prior_information, odometry sigmas > 0 required";
+                        "and motion_prior_information, odometry sigmas > 0, imu_bias_gain in [0, 1] required";
     return false;
   }
   return true;
@@ -39,11 +40,43 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
     view.clouds.back().bgr = f.bgr;
     view.intrinsics.push_back(cam.intrinsics);
     view.T_cart_cam.push_back(cam.T_cart_cam);
+    view.cameras.push_back(f.camera);
   }
   return view;
 }
 
 namespace {
+
+/// Appends `from`'s cloud `i` to `to`, taken at `T_cart_cam` in `to`'s cart frame.
+void appendCloud(RigView& to, const RigView& from, std::size_t i, const Eigen::Isometry3d& T_cart_cam) {
+  to.clouds.push_back(from.clouds[i]);
+  to.intrinsics.push_back(from.intrinsics[i]);
+  to.T_cart_cam.push_back(T_cart_cam);
+  to.cameras.push_back(from.cameras[i]);
+}
+
+/// The clouds of the cameras both views have, each view's in camera order (registering a rig
+/// frame to an older one when their cameras differ: cameras at different frame rates).
+std::pair<RigView, RigView> sharedCameras(const RigView& a, const RigView& b) {
+  std::pair<RigView, RigView> shared;
+  for (std::size_t i = 0; i < a.cameras.size(); ++i)
+    for (std::size_t j = 0; j < b.cameras.size(); ++j)
+      if (a.cameras[i] == b.cameras[j]) {
+        appendCloud(shared.first, a, i, a.T_cart_cam[i]);
+        appendCloud(shared.second, b, j, b.T_cart_cam[j]);
+      }
+  return shared;
+}
+
+/// The motion `V` of one interval carried over `ratio` times that interval at the same twist
+/// (rotation about the same axis, translation in proportion: the motions are small).
+Eigen::Isometry3d scaleMotion(const Eigen::Isometry3d& V, double ratio) {
+  const Eigen::AngleAxisd aa(V.linear());
+  Eigen::Isometry3d S = Eigen::Isometry3d::Identity();
+  S.linear() = Eigen::AngleAxisd(aa.angle() * ratio, aa.axis()).toRotationMatrix();
+  S.translation() = V.translation() * ratio;
+  return S;
+}
 
 /// Runs `reg(T_init)` from offsets along the cart's x axis and keeps the best-fitting result
 /// (most correspondences weighted by fit, the color term's fit included), then returns it.
@@ -92,12 +125,24 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
 
   // The last frames (newest at the back) with their poses: the previous one is the pair's
   // target; with the pose graph, older ones give the skip edges.
-  std::deque<std::pair<RigView, Eigen::Isometry3d>> window;
+  std::deque<std::pair<std::shared_ptr<const RigView>, Eigen::Isometry3d>> window;
   const std::size_t window_size = graph_mode ? static_cast<std::size_t>(options.pose_graph_span) : 1;
+  // Each camera's newest frame: its view, its place there and its rig frame. Where a rig
+  // frame's cameras differ from its predecessor's (cameras at different frame rates), each of
+  // its cameras is registered to that camera's own newest frame.
+  struct CameraFrame {
+    std::shared_ptr<const RigView> view;
+    std::size_t cloud = 0;
+    std::size_t rig = 0;
+  };
+  std::vector<std::optional<CameraFrame>> newest(calib.cameras.size());
   std::optional<Eigen::Isometry3d> velocity;  // T_prev^-1 * T_current of the last pair
+  double velocity_dt = 0.0;                   // ... over this interval
   double registration_ms = 0.0;
   PoseGraph graph;
   const WheelOdometry* odometry = options.use_odometry ? source.odometry() : nullptr;
+  const ImuLog* imu = options.use_imu ? source.imu() : nullptr;
+  if (imu && imu->t.size() < 2) imu = nullptr;
   double previous_t = 0.0;
   bool anchored = false;  // an absolute (prior map) edge fixes the map frame
 
@@ -107,9 +152,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       return registerToFrame(view, target, T_target, T_init, options.odometry);
     return registerPeer(options.method, view, target, T_target, T_init, options.peer, options.odometry);
   };
-  auto integrate = [&](const RigFrame& rig, const RigView& view, const Eigen::Isometry3d& T) {
-    for (std::size_t c = 0; c < rig.frames.size(); ++c)
-      map.integrate(view.clouds[c], T * calib.cameras[c].T_cart_cam, options.integrate_stride_px);
+  auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
+    for (std::size_t c = 0; c < view.clouds.size(); ++c)
+      map.integrate(view.clouds[c], T * view.T_cart_cam[c], options.integrate_stride_px);
   };
 
   for (std::size_t i = 0; i < source.size(); ++i) {
@@ -119,11 +164,14 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         throw InputError("frame " + std::to_string(i) + " of camera " +
                          calib.cameras[f.camera].name + ": empty depth image (no valid pixel)");
     const auto t0 = std::chrono::steady_clock::now();
-    RigView view = makeRigView(rig, calib, options.normals);
+    if (rig.frames.empty()) throw InputError(source.describe() + ": rig frame " + std::to_string(i) + " has no frame");
+    auto view_ptr = std::make_shared<RigView>(makeRigView(rig, calib, options.normals));
+    const RigView& view = *view_ptr;
 
     FrameRegistration fr;
     fr.index = static_cast<int>(i);
-    fr.t = rig.frames.front().t;
+    // On the cart's clock (the first camera's stamp less its clock offset).
+    fr.t = rig.frames.front().t - calib.cameras.at(rig.frames.front().camera).clock_offset_s;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     auto record = [&](const RegistrationResult& r) {
       fr.ok = r.ok;
@@ -131,10 +179,13 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       fr.inlier_ratio = r.inlier_ratio;
       fr.rmse_m = r.rmse_m;
       fr.min_information = r.min_information;
+      fr.iterations = r.iterations;
       fr.photometric_correspondences = r.photometric_correspondences;
       fr.photometric_rmse_m = r.photometric_rmse_m;
     };
     std::optional<RegistrationResult> pair, map_result;  // this frame's to its predecessor, to the map
+    std::size_t pair_to = i > 0 ? i - 1 : 0;             // the rig frame the pair's edge is to
+    std::vector<std::size_t> pair_from;                  // the rig frames the pair's clouds came from
     std::optional<double> odo_delta;  // wheel distance since the previous frame
     if (odometry && !window.empty()) {
       const auto d0 = odometry->at(previous_t), d1 = odometry->at(fr.t);
@@ -174,28 +225,73 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         }
       }
     } else {
-      const auto& [previous, T_prev] = window.back();
-      // The start: the last pair's motion again, its distance along the track from the wheels
-      // where they were recorded.
+      const RigView& previous = *window.back().first;
+      const Eigen::Isometry3d T_prev = window.back().second;
+      // The start: the last pair's motion again (over this interval), its distance along the
+      // track from the wheels where they were recorded.
       Eigen::Isometry3d V = velocity ? *velocity : Eigen::Isometry3d::Identity();
+      const double dt = fr.t - previous_t;
+      // Stamps' rounding and jitter are not a different interval; a frame rate that differs
+      // between cameras, or a dropped frame, is.
+      if (velocity && velocity_dt > 0 && std::abs(dt / velocity_dt - 1.0) > 1e-3) V = scaleMotion(V, dt / velocity_dt);
       if (odo_delta) {
         const double n = V.translation().norm();
         V.translation() = n > 1e-6 ? Eigen::Vector3d(V.translation() * (*odo_delta / n))
                                    : Eigen::Vector3d(*odo_delta, 0.0, 0.0);
       }
+      // The gyro's rotation over the interval, where the IMU covers it.
+      std::optional<Eigen::Matrix3d> R_imu;
+      if (imu) R_imu = imu->rotationBetween(previous_t, fr.t, result.gyro_bias);
+      if (R_imu) {
+        V.linear() = *R_imu;
+        result.used_imu = true;
+      }
       const Eigen::Isometry3d T_init = orthonormalized(T_prev * V);
-      auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(view, previous, T_prev, Ti); };
-      // The first pair has no motion prior: search along the track, except for the thesis
-      // pipeline, whose feature matching is its own global initial guess.
-      RegistrationResult r = velocity || odo_delta || options.method == RegistrationMethod::kThesis
-                                 ? frame_reg(T_init)
-                                 : searchAlongTrack(T_init, options, frame_reg);
-      if (r.inlier_ratio < options.min_overlap_ratio)
-        throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
-                         "): no overlap with frame " + std::to_string(i - 1) + " (inlier ratio " +
-                         std::to_string(r.inlier_ratio) + ")");
-      pair = r;
-      if (prior && r.ok) {
+      // The pair's clouds: this frame's and its predecessor's when both have the same cameras;
+      // else each camera's with that camera's newest frame, which sits in the predecessor's cart
+      // frame at its own rig frame's pose (cameras without an earlier frame wait for the next).
+      const RigView* src = &view;
+      const RigView* tgt = &previous;
+      RigView src_own, tgt_own;
+      std::string missing;
+      if (view.cameras != previous.cameras) {
+        pair_to = 0;
+        for (std::size_t a = 0; a < view.cameras.size(); ++a) {
+          const int c = view.cameras[a];
+          const auto& last = newest[c];
+          if (!last) {
+            missing += (missing.empty() ? "" : ", ") + calib.cameras[c].name;
+            continue;
+          }
+          appendCloud(src_own, view, a, view.T_cart_cam[a]);
+          appendCloud(tgt_own, *last->view, last->cloud,
+                      T_prev.inverse() * result.cart[last->rig].T * last->view->T_cart_cam[last->cloud]);
+          pair_to = std::max(pair_to, last->rig);
+          pair_from.push_back(last->rig);
+        }
+        src = &src_own;
+        tgt = &tgt_own;
+      }
+      RegistrationResult r;
+      if (src->clouds.empty()) {
+        // Nothing to register to yet: the motion prior, flagged.
+        r.T_map_cart = T_init;
+        r.failure = "no earlier frame of " + missing + " to register to: pose from the motion prior";
+      } else {
+        auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(*src, *tgt, T_prev, Ti); };
+        // The first pair has no motion prior: search along the track, except for the thesis
+        // pipeline, whose feature matching is its own global initial guess.
+        r = velocity || odo_delta || options.method == RegistrationMethod::kThesis
+                ? frame_reg(T_init)
+                : searchAlongTrack(T_init, options, frame_reg);
+        if (r.inlier_ratio < options.min_overlap_ratio)
+          throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
+                           "): no overlap with " +
+                           (src == &view ? "frame " + std::to_string(i - 1) : "its cameras' previous frames") +
+                           " (inlier ratio " + std::to_string(r.inlier_ratio) + ")");
+        pair = r;
+      }
+      if (prior && pair && r.ok) {
         // Localise in the prior map from the odometry estimate.
         const RegistrationResult rm = registerToMap(view, *prior, r.T_map_cart, options.localisation);
         if (rm.ok) {
@@ -216,9 +312,15 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       record(r);
       if (r.ok) T = r.T_map_cart;  // localised in the map, or the pair
       // Map localisation failed: the pair's; a degenerate pair: partly the geometry's.
-      else if (pair->ok || pair->partial()) T = pair->T_map_cart;
+      else if (pair && (pair->ok || pair->partial())) T = pair->T_map_cart;
       else T = T_init;             // failed pair: the motion prior
       velocity = orthonormalized(T_prev.inverse() * T);
+      velocity_dt = dt;
+      // The bias this pair implies: its rotation against the gyro's, over the interval.
+      if (R_imu && pair && pair->ok && r.ok && dt > 0) {
+        const Eigen::AngleAxisd e(R_imu->transpose() * velocity->linear());
+        result.gyro_bias -= options.imu_bias_gain * (e.angle() / dt) * e.axis();
+      }
     }
 
     if (graph_mode) {
@@ -231,7 +333,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       if (!window.empty()) {
         const Eigen::Isometry3d& T_prev = window.back().second;
         if (pair && pair->ok) {
-          graph.addRelative(k, k - 1, T_prev.inverse() * pair->T_map_cart,
+          // To the newest rig frame the pair's clouds came from (the predecessor, unless the
+          // cameras' frame rates differ; then the other cameras' older frames enter at their
+          // chained poses).
+          graph.addRelative(k, static_cast<int>(pair_to), result.cart[pair_to].T.inverse() * pair->T_map_cart,
                             bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m));
         } else {
           // Keep the graph connected through the motion prior, weakly; a degenerate pair adds
@@ -252,8 +357,19 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         }
         // Skip edges to older frames of the window, from the chained estimate.
         for (std::size_t back = 2; back <= window.size(); ++back) {
-          const auto& [older, T_older] = window[window.size() - back];
-          const RegistrationResult rs = register_pair(view, older, T_older, T);
+          const RigView& older = *window[window.size() - back].first;
+          const Eigen::Isometry3d& T_older = window[window.size() - back].second;
+          const std::size_t older_rig = i - (back - 1);
+          RegistrationResult rs;
+          if (older.cameras == view.cameras) {
+            rs = register_pair(view, older, T_older, T);
+          } else {
+            // The cameras both have; none, or a frame the pair registered to already: no edge.
+            if (std::find(pair_from.begin(), pair_from.end(), older_rig) != pair_from.end()) continue;
+            const auto [a, b] = sharedCameras(view, older);
+            if (a.clouds.empty()) continue;
+            rs = register_pair(a, b, T_older, T);
+          }
           if (!rs.ok) {
             ++result.skip_edges_failed;
             continue;
@@ -270,11 +386,12 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     if (!fr.ok) ++result.failed_frames;
 
     result.cart.push_back({fr.t, T});
-    for (std::size_t c = 0; c < rig.frames.size(); ++c)
-      result.cameras[c].push_back({rig.frames[c].t, T * calib.cameras[c].T_cart_cam});
-    if (!graph_mode) integrate(rig, view, T);
+    for (const Frame& f : rig.frames)
+      result.cameras[f.camera].push_back({f.t, T * calib.cameras[f.camera].T_cart_cam});
+    if (!graph_mode) integrate(view, T);
     result.frames.push_back(fr);
-    window.emplace_back(std::move(view), T);
+    for (std::size_t a = 0; a < view.cameras.size(); ++a) newest[view.cameras[a]] = CameraFrame{view_ptr, a, i};
+    window.emplace_back(std::move(view_ptr), T);
     previous_t = fr.t;
     if (window.size() > window_size) window.pop_front();
     if (progress) progress(i + 1, total);
@@ -290,16 +407,17 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   }
   if (graph_mode) {
     window.clear();
+    newest.clear();
     if (!anchored && graph.size() > 0) graph.fix(0);
+    std::vector<std::size_t> camera_frame(calib.cameras.size(), 0);  // each camera's frames so far
     result.graph = graph.optimize(options.graph);
     // The optimised poses, then the map from them: a second pass over the frames (streamed).
     for (std::size_t i = 0; i < source.size(); ++i) {
       const Eigen::Isometry3d T = graph.pose(static_cast<int>(i));
       result.cart[i].T = T;
       const RigFrame rig = source.read(i);
-      for (std::size_t c = 0; c < rig.frames.size(); ++c)
-        result.cameras[c][i].T = T * calib.cameras[c].T_cart_cam;
-      integrate(rig, makeRigView(rig, calib, options.normals), T);
+      for (const Frame& f : rig.frames) result.cameras[f.camera][camera_frame[f.camera]++].T = T * calib.cameras[f.camera].T_cart_cam;
+      integrate(makeRigView(rig, calib, options.normals), T);
       if (progress) progress(source.size() + i + 1, total);
     }
   }

@@ -65,6 +65,12 @@ struct PipelineOptions {
   bool use_odometry = true;
   double odometry_sigma_fraction = 0.02;
   double odometry_sigma_floor_m = 5e-4;
+  /// The IMU, where the source has one: the start's rotation between frames is the gyro's
+  /// (integrated over the interval, less its bias) instead of the last pair's. The bias is
+  /// learnt from the registrations: after each good pair it moves `imu_bias_gain` of the way
+  /// to the bias that pair implies (its rotation against the gyro's, over the interval).
+  bool use_imu = true;
+  double imu_bias_gain = 0.1;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;  ///< `thesis`: octree cells the map lacks
@@ -83,6 +89,7 @@ struct FrameRegistration {
   double inlier_ratio = 0.0;
   double rmse_m = 0.0;
   double min_information = 0.0;
+  int iterations = 0;                   ///< ours: Gauss-Newton steps over all levels
   int photometric_correspondences = 0;  ///< ours' color term (see RegistrationResult)
   double photometric_rmse_m = 0.0;
   /// Localised in the prior map in only some directions: how many the map's geometry left
@@ -107,6 +114,8 @@ struct RunResult {
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
   int odometry_edges = 0;                    ///< pose graph: wheel odometry edges
   bool used_odometry = false;                ///< the start of each pair came from the odometry
+  bool used_imu = false;                     ///< ... and its rotation from the IMU
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  ///< the gyro bias learnt (rad/s, cart axes)
   double registration_ms_per_frame = 0.0;    ///< registration only (no I/O, no mapping): mean
   double registration_ms_median = 0.0;       ///< over the frames after the first
 };

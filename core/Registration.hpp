@@ -14,10 +14,14 @@ namespace scanbench {
 class PointMap;
 
 /// A rig frame prepared for registration: per camera organised cloud, intrinsics and extrinsic.
+/// Registration associates the source's i-th cloud with the target's i-th; `T_cart_cam` is
+/// where the cloud was taken in its view's cart frame (a target assembled from older frames of
+/// some cameras carries their poses there).
 struct RigView {
   std::vector<OrganizedCloud> clouds;
   std::vector<PinholeCamera> intrinsics;
   std::vector<Eigen::Isometry3d> T_cart_cam;
+  std::vector<int> cameras;  ///< the rig's camera of each cloud
 };
 
 struct IcpOptions {

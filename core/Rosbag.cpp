@@ -16,6 +16,7 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
 #include <std_msgs/String.h>
 
 #include "core/AtomicFile.hpp"
@@ -30,12 +31,21 @@ namespace {
 
 constexpr const char* kCalibrationTopic = "/scanbench/calibration";
 constexpr const char* kOdometryTopic = "/cart/odom";
+constexpr const char* kImuTopic = "/cart/imu";
 
 bool endsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-std::string stampText(const ros::Time& t) { return formatTimestamp(t.toSec()); }
+/// A ROS time in seconds, to the microsecond: the resolution of this project's TUM files, so
+/// that a bag and the dataset it was written from give the same doubles (N / 1e6 is the double
+/// nearest the decimal, as parsing "S.UUUUUU" gives; sec + 1e-9 nsec can differ in the last bit).
+double seconds(const ros::Time& t) {
+  const long long us = static_cast<long long>(t.sec) * 1000000LL + (static_cast<long long>(t.nsec) + 500) / 1000;
+  return static_cast<double>(us) / 1e6;
+}
+
+std::string stampText(const ros::Time& t) { return formatTimestamp(seconds(t)); }
 
 /// Depth topics by preference: rectified before raw, the depth's own resolution before the
 /// color's (kinect2_bridge's names).
@@ -55,11 +65,14 @@ struct RosbagReader::Impl {
   std::vector<CameraTopics> topics;
   // Per camera: the depth messages in time order, the color messages in time order.
   std::vector<std::vector<rosbag::MessageInstance>> depth, color;
+  std::vector<std::vector<double>> depth_t;  // the depth messages' header stamps
   std::vector<std::vector<double>> color_t;
   std::vector<Trajectory> truth;
   std::optional<WheelOdometry> odometry;
+  std::optional<ImuLog> imu;
   double units_per_m = 1000.0;
-  std::size_t size = 0;  // rig frames: the fewest depth messages of any camera
+  RigSchedule schedule;  // rig frames from the depth messages' stamps (groupRigFrames)
+  std::size_t size = 0;
   mutable std::mutex mutex;  // rosbag::Bag reads are not thread-safe
 
   std::string where() const {
@@ -88,13 +101,13 @@ namespace {
 /// The stamp a message was taken at: its header's, or the bag's receipt time when unset.
 template <typename Msg>
 double stampOf(const Msg& msg, const rosbag::MessageInstance& m) {
-  return msg.header.stamp.isZero() ? m.getTime().toSec() : msg.header.stamp.toSec();
+  return msg.header.stamp.isZero() ? seconds(m.getTime()) : seconds(msg.header.stamp);
 }
 
 double headerStamp(const rosbag::MessageInstance& m) {
   if (auto im = m.instantiate<sensor_msgs::Image>()) return stampOf(*im, m);
   if (auto cm = m.instantiate<sensor_msgs::CompressedImage>()) return stampOf(*cm, m);
-  return m.getTime().toSec();
+  return seconds(m.getTime());
 }
 
 }  // namespace
@@ -254,7 +267,9 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
     }
     std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     std::vector<rosbag::MessageInstance> sorted;
-    for (const auto& [ts, k] : order) sorted.push_back(depth[k]);
+    std::vector<double> sorted_t;
+    for (const auto& [ts, k] : order) sorted.push_back(depth[k]), sorted_t.push_back(ts);
+    I.depth_t.push_back(std::move(sorted_t));
     t.depth_messages = sorted.size();
     I.depth.push_back(std::move(sorted));
     std::vector<rosbag::MessageInstance> colors;
@@ -283,7 +298,7 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
       for (const rosbag::MessageInstance& m : *v) {
         const auto p = I.instantiate<geometry_msgs::PoseStamped>(m, k++);
         TimedPose tp;
-        tp.t = p->header.stamp.toSec();
+        tp.t = seconds(p->header.stamp);
         const auto& q = p->pose.orientation;
         tp.T.linear() = Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized().toRotationMatrix();
         tp.T.translation() = Eigen::Vector3d(p->pose.position.x, p->pose.position.y, p->pose.position.z);
@@ -313,29 +328,57 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
     WheelOdometry o;
     double distance = 0;
     std::optional<Eigen::Vector3d> last;
+    bool along_x = true;
+    std::vector<double> x;
     std::size_t k = 0;
     for (const rosbag::MessageInstance& m : *v) {
       const auto od = I.instantiate<nav_msgs::Odometry>(m, k++);
       const Eigen::Vector3d p(od->pose.pose.position.x, od->pose.pose.position.y, od->pose.pose.position.z);
       distance = last ? distance + (p - *last).norm() : p.norm();
+      along_x = along_x && p.y() == 0 && p.z() == 0 && p.x() >= (last ? last->x() : 0.0);
       last = p;
-      const double t = od->header.stamp.toSec();
+      x.push_back(p.x());
+      const double t = seconds(od->header.stamp);
       if (!o.t.empty() && t <= o.t.back())
         throw InputError(I.messageWhere(m, k - 1) + ": time stamp does not increase");
       o.t.push_back(t);
       o.distance_m.push_back(distance);
     }
+    // This project's odometry is the distance itself, along x: taken as it is (the path's
+    // summed steps would differ from it in the last bits).
+    if (along_x) o.distance_m = x;
     if (!o.t.empty()) I.odometry = o;
   }
-  I.size = SIZE_MAX;
-  for (const auto& d : I.depth) I.size = std::min(I.size, d.size());
-  if (I.size == 0) throw InputError(I.where() + ": " + I.topics[0].depth + ": no frames");
+  if (types.count(kImuTopic)) {
+    if (types.at(kImuTopic) != "sensor_msgs/Imu")
+      throw InputError(I.where() + ": " + std::string(kImuTopic) + " is " + types.at(kImuTopic) + ", expected sensor_msgs/Imu");
+    auto v = viewOf(kImuTopic);
+    ImuLog log;
+    std::size_t k = 0;
+    for (const rosbag::MessageInstance& m : *v) {
+      const auto im = I.instantiate<sensor_msgs::Imu>(m, k++);
+      const double t = seconds(im->header.stamp);
+      if (!log.t.empty() && t <= log.t.back()) throw InputError(I.messageWhere(m, k - 1) + ": time stamp does not increase");
+      log.t.push_back(t);
+      log.gyro.emplace_back(im->angular_velocity.x, im->angular_velocity.y, im->angular_velocity.z);
+      log.accel.emplace_back(im->linear_acceleration.x, im->linear_acceleration.y, im->linear_acceleration.z);
+    }
+    if (!log.t.empty()) I.imu = std::move(log);
+  }
+  std::vector<std::vector<double>> stamps(I.depth.size());
+  for (std::size_t c = 0; c < I.depth.size(); ++c) {
+    if (I.depth[c].empty()) throw InputError(I.where() + ": " + I.topics[c].depth + ": no frames");
+    for (const double t : I.depth_t[c]) stamps[c].push_back(t - I.calibration.cameras.at(c).clock_offset_s);
+  }
+  I.schedule = groupRigFrames(stamps, options.rig_tolerance_s);
+  I.size = I.schedule.size();
 }
 
 RosbagReader::~RosbagReader() = default;
 const RigCalibration& RosbagReader::calibration() const { return impl_->calibration; }
 const std::vector<RosbagReader::CameraTopics>& RosbagReader::topics() const { return impl_->topics; }
 const WheelOdometry* RosbagReader::odometry() const { return impl_->odometry ? &*impl_->odometry : nullptr; }
+const ImuLog* RosbagReader::imu() const { return impl_->imu ? &*impl_->imu : nullptr; }
 Trajectory RosbagReader::groundTruth(int camera) const { return impl_->truth.at(camera); }
 std::string RosbagReader::describe() const { return impl_->where(); }
 
@@ -355,8 +398,15 @@ std::vector<std::string> bagFiles(const std::string& path) {
   return bags;
 }
 
-RosbagReader::Stored RosbagReader::stored(std::size_t index, int camera) const {
+const std::vector<RigMember>& RosbagReader::members(std::size_t index) const { return impl_->schedule.at(index); }
+
+RosbagReader::Stored RosbagReader::stored(std::size_t rig_index, int camera) const {
   const Impl& I = *impl_;
+  const auto& members = I.schedule.at(rig_index);
+  const auto member = std::find_if(members.begin(), members.end(), [camera](const RigMember& r) { return r.camera == camera; });
+  if (member == members.end())
+    throw std::out_of_range("rig frame " + std::to_string(rig_index) + " has no frame of camera " + std::to_string(camera));
+  const std::size_t index = member->k;
   std::lock_guard<std::mutex> lock(I.mutex);
   Stored s;
   const rosbag::MessageInstance& m = I.depth.at(camera).at(index);
@@ -425,9 +475,10 @@ RosbagReader::Stored RosbagReader::stored(std::size_t index, int camera) const {
 RigFrame RosbagReader::read(std::size_t index) const {
   RigFrame rig;
   rig.index = static_cast<int>(index);
-  for (std::size_t c = 0; c < impl_->topics.size(); ++c) {
+  for (const RigMember& m : members(index)) {
+    const std::size_t c = static_cast<std::size_t>(m.camera);
     const Stored s = stored(index, int(c));
-    const std::string where = impl_->messageWhere(impl_->depth[c][index], index);
+    const std::string where = impl_->messageWhere(impl_->depth[c][m.k], m.k);
     Frame frame;
     frame.t = s.t_depth;
     frame.camera = int(c);
@@ -480,19 +531,20 @@ void writeRosbag(const TumDatasetReader& dataset, const std::string& path, const
     if (options.lz4) bag.setCompression(rosbag::compression::LZ4);
     const std::size_t n = dataset.size();
     for (std::size_t i = 0; i < n; ++i) {
-      for (std::size_t c = 0; c < calib.cameras.size(); ++c) {
+      for (const RigMember& member : dataset.members(i)) {
+        const std::size_t c = static_cast<std::size_t>(member.camera);
         const CameraCalibration& cam = calib.cameras[c];
         const std::string base = "/" + cam.name;
         const auto files = dataset.files(i, int(c));
         const ros::Time stamp = rosTime(files.t_depth, files.depth_path);
-        if (i == 0 && c == 0) {
+        if (i == 0 && &member == &dataset.members(0).front()) {
           std_msgs::String s;
           s.data = formatCalibration(calib);
           bag.write(kCalibrationTopic, stamp, s);
         }
         std_msgs::Header header;
         header.stamp = stamp;
-        header.seq = uint32_t(i);
+        header.seq = uint32_t(member.k);
         header.frame_id = cam.name + "_ir_optical_frame";
         const cv::Mat depth_m = dataset.readDepth(files.depth_path, int(c));
         sensor_msgs::Image im;
@@ -579,6 +631,20 @@ void writeRosbag(const TumDatasetReader& dataset, const std::string& path, const
         bag.write(kOdometryTopic, std::max(od.header.stamp, ros::TIME_MIN), od);
       }
     }
+    if (const ImuLog* imu = dataset.imu()) {
+      for (std::size_t k = 0; k < imu->t.size(); ++k) {
+        sensor_msgs::Imu m;
+        m.header.stamp = ros::Time(std::max(0.0, imu->t[k]));
+        m.header.seq = uint32_t(k);
+        m.header.frame_id = "cart";
+        m.orientation_covariance[0] = -1;  // no orientation estimate
+        m.angular_velocity.x = imu->gyro[k].x(), m.angular_velocity.y = imu->gyro[k].y(),
+        m.angular_velocity.z = imu->gyro[k].z();
+        m.linear_acceleration.x = imu->accel[k].x(), m.linear_acceleration.y = imu->accel[k].y(),
+        m.linear_acceleration.z = imu->accel[k].z();
+        bag.write(kImuTopic, std::max(m.header.stamp, ros::TIME_MIN), m);
+      }
+    }
     bag.close();
   } catch (const rosbag::BagException& e) {
     std::error_code ec;
@@ -598,14 +664,21 @@ std::size_t convertRosbag(const RosbagReader& bag, const std::string& directory,
   const std::size_t n = bag.size();
   // 16UC1 depth keeps its units; float depth goes to TUM's 5000 per metre.
   bool all16 = true;
-  for (std::size_t c = 0; c < calib.cameras.size(); ++c)
-    all16 = all16 && bag.stored(0, int(c)).depth.type() == CV_16UC1;
+  // Each camera's first frame says how its depth is stored.
+  std::vector<bool> seen(calib.cameras.size(), false);
+  for (std::size_t i = 0; i < n; ++i)
+    for (const RigMember& m : bag.members(i))
+      if (!seen[m.camera]) {
+        seen[m.camera] = true;
+        all16 = all16 && bag.stored(i, m.camera).depth.type() == CV_16UC1;
+      }
   calib.depth_scale = all16 ? bag.calibration().depth_scale : 5000.0;
   DatasetWriteOptions wo;
   TumDatasetWriter writer(directory, calib, wo);
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
   for (std::size_t i = 0; i < n; ++i) {
-    for (std::size_t c = 0; c < calib.cameras.size(); ++c) {
+    for (const RigMember& m : bag.members(i)) {
+      const std::size_t c = static_cast<std::size_t>(m.camera);
       const RosbagReader::Stored s = bag.stored(i, int(c));
       TumDatasetWriter::Encoded e;
       e.camera = int(c);
@@ -648,6 +721,21 @@ std::size_t convertRosbag(const RosbagReader& bag, const std::string& directory,
     char line[96];
     for (std::size_t k = 0; k < o->t.size(); ++k) {
       std::snprintf(line, sizeof line, "%.6f 0 0 %.6f\n", o->t[k], o->distance_m[k]);
+      out.stream() << line;
+    }
+    out.commit();
+  }
+  if (const ImuLog* imu = bag.imu()) {
+    fs::create_directories(directory + "/cart");
+    AtomicOfstream out(directory + "/cart/imu.txt");
+    out.stream() << "# IMU from the bag's " << kImuTopic << " (cart axes)\n"
+                 << "# timestamp gx gy gz (rad/s) ax ay az (specific force, m/s^2)\n";
+    char line[256];
+    for (std::size_t k = 0; k < imu->t.size(); ++k) {
+      const Eigen::Vector3d& g = imu->gyro[k];
+      const Eigen::Vector3d& a = imu->accel[k];
+      std::snprintf(line, sizeof line, "%.6f %.9f %.9f %.9f %.9f %.9f %.9f\n", imu->t[k], g.x(), g.y(), g.z(), a.x(),
+                    a.y(), a.z());
       out.stream() << line;
     }
     out.commit();

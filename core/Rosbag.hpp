@@ -14,6 +14,7 @@
 /// and for the rig:
 ///   /scanbench/calibration                             std_msgs/String: calibration.yaml's text
 ///   /cart/odom                                         nav_msgs/Odometry (distance along x)
+///   /cart/imu                                          sensor_msgs/Imu (rates and specific force, cart axes)
 #include <functional>
 #include <memory>
 #include <string>
@@ -38,6 +39,7 @@ class RosbagReader : public FrameSource {
   std::size_t size() const override;
   RigFrame read(std::size_t index) const override;
   const WheelOdometry* odometry() const override;
+  const ImuLog* imu() const override;
   Trajectory groundTruth(int camera) const override;
   std::string describe() const override;
 
@@ -62,7 +64,10 @@ class RosbagReader : public FrameSource {
     std::string color_format;      ///< "jpg" or "png" when color_bytes is set
     cv::Mat color_bgr;             ///< when the bag stores raw pixels
   };
+  /// Camera `camera`'s frame in rig frame `index`; std::out_of_range if it has none there.
   Stored stored(std::size_t index, int camera) const;
+  /// The cameras' frames rig frame `index` holds (groupRigFrames).
+  const std::vector<RigMember>& members(std::size_t index) const;
 
  private:
   struct Impl;

@@ -59,7 +59,11 @@ std::vector<IndexLine> readIndex(const std::string& path, bool required) {
 }  // namespace
 
 TumDatasetReader::TumDatasetReader(std::string directory, double association_tolerance_s)
-    : TumDatasetReader(std::move(directory), SourceOptions{association_tolerance_s, {}, {}, {}}) {}
+    : TumDatasetReader(std::move(directory), [association_tolerance_s] {
+        SourceOptions o;
+        o.association_tolerance_s = association_tolerance_s;
+        return o;
+      }()) {}
 
 TumDatasetReader::TumDatasetReader(std::string directory, const SourceOptions& options)
     : directory_(std::move(directory)) {
@@ -86,7 +90,7 @@ TumDatasetReader::TumDatasetReader(std::string directory, const SourceOptions& o
                      std::to_string(calibration_.cameras.size()));
   if (fs::exists(directory_ + "/cart/odometry.txt"))
     odometry_ = WheelOdometry::read(directory_ + "/cart/odometry.txt");
-  size_ = SIZE_MAX;
+  if (fs::exists(directory_ + "/cart/imu.txt")) imu_ = ImuLog::read(directory_ + "/cart/imu.txt");
   for (std::size_t c = 0; c < calibration_.cameras.size(); ++c) {
     CameraFiles files;
     files.dir = plain_ ? directory_ : directory_ + "/" + calibration_.cameras[c].name;
@@ -108,10 +112,17 @@ TumDatasetReader::TumDatasetReader(std::string directory, const SourceOptions& o
       }
       files.rgb.push_back(best);
     }
-    size_ = std::min(size_, files.depth.size());
     cameras_.push_back(std::move(files));
   }
-  if (size_ == 0 || size_ == SIZE_MAX) throw InputError(directory_ + ": dataset has no frames");
+  // Rig frames from the cameras' stamps on the cart's clock.
+  std::vector<std::vector<double>> stamps(cameras_.size());
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    if (cameras_[c].depth.empty()) throw InputError(cameras_[c].dir + "/depth.txt: no frames");
+    for (const auto& d : cameras_[c].depth) stamps[c].push_back(d.t - calibration_.cameras[c].clock_offset_s);
+  }
+  schedule_ = groupRigFrames(stamps, options.rig_tolerance_s);
+  size_ = schedule_.size();
+  if (size_ == 0) throw InputError(directory_ + ": dataset has no frames");
   if (options.intrinsics) {
     // The size is the recording's own: its first depth image's.
     const std::string& first = cameras_[0].depth[0].path;
@@ -130,6 +141,11 @@ TumDatasetReader::TumDatasetReader(std::string directory, const SourceOptions& o
 
 TumDatasetReader::Files TumDatasetReader::files(std::size_t index, int camera) const {
   const CameraFiles& c = cameras_.at(camera);
+  const auto& members = schedule_.at(index);
+  const auto m = std::find_if(members.begin(), members.end(), [camera](const RigMember& r) { return r.camera == camera; });
+  if (m == members.end())
+    throw std::out_of_range("rig frame " + std::to_string(index) + " has no frame of camera " + std::to_string(camera));
+  index = m->k;
   Files f;
   f.t_depth = c.depth.at(index).t;
   f.depth_path = c.depth[index].path;
@@ -158,18 +174,20 @@ cv::Mat TumDatasetReader::readDepth(const std::string& path, int camera) const {
 RigFrame TumDatasetReader::read(std::size_t index) const {
   RigFrame rig;
   rig.index = static_cast<int>(index);
-  for (std::size_t c = 0; c < cameras_.size(); ++c) {
-    const auto& entry = cameras_[c].depth.at(index);
+  for (const RigMember& m : schedule_.at(index)) {
+    const std::size_t c = static_cast<std::size_t>(m.camera);
+    const std::size_t k = m.k;
+    const auto& entry = cameras_[c].depth.at(k);
     Frame frame;
     frame.t = entry.t;
     frame.camera = static_cast<int>(c);
     frame.depth_m = readDepth(entry.path, static_cast<int>(c));
     cv::Mat color;
-    if (const auto& rgb = cameras_[c].rgb[index]) {
+    if (const auto& rgb = cameras_[c].rgb[k]) {
       color = cv::imread(rgb->path, cv::IMREAD_COLOR);
       if (color.empty()) throw InputError(rgb->path + ": missing or unreadable color image");
     }
-    attachColor(frame, color, calibration_.cameras[c], cameras_[c].rgb[index] ? cameras_[c].rgb[index]->path : "");
+    attachColor(frame, color, calibration_.cameras[c], cameras_[c].rgb[k] ? cameras_[c].rgb[k]->path : "");
     rig.frames.push_back(std::move(frame));
   }
   return rig;

@@ -34,11 +34,16 @@ class TumDatasetReader : public FrameSource {
   Trajectory groundTruth(int camera) const override;
   /// `cart/odometry.txt` when the dataset has it.
   const WheelOdometry* odometry() const override { return odometry_ ? &*odometry_ : nullptr; }
+  /// `cart/imu.txt` when the dataset has it.
+  const ImuLog* imu() const override { return imu_ ? &*imu_ : nullptr; }
   std::string describe() const override { return directory_; }
   /// True for a plain TUM RGB-D directory.
   bool plainTum() const { return plain_; }
 
-  /// One camera's files of rig frame `index`, undecoded (for converters that keep the bytes).
+  /// The cameras' frames rig frame `index` holds (groupRigFrames).
+  const std::vector<RigMember>& members(std::size_t index) const { return schedule_.at(index); }
+  /// One camera's files of rig frame `index`, undecoded (for converters that keep the bytes);
+  /// throws std::out_of_range if the camera has no frame in it.
   struct Files {
     double t_depth = 0;
     std::string depth_path;
@@ -63,8 +68,10 @@ class TumDatasetReader : public FrameSource {
   bool plain_ = false;
   RigCalibration calibration_;
   std::vector<CameraFiles> cameras_;
+  RigSchedule schedule_;
   std::size_t size_ = 0;
   std::optional<WheelOdometry> odometry_;
+  std::optional<ImuLog> imu_;
 };
 
 struct DatasetWriteOptions {

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+#include <numeric>
 #include <optional>
 #include <nlohmann/json.hpp>
 
@@ -21,6 +23,34 @@ bool SimulationOptions::IsValid(std::string* error) const {
     if (error) *error = "fps must be in (0, 30] (Kinect v2 maximum)";
     return false;
   }
+  // The shortest time between two rig frames: one frame interval at one rate; with rates that
+  // differ (30/n_c each), the closest two cameras' frames come gcd(n_i, n_j) / 30 s apart.
+  double min_gap_s = 1.0 / fps;
+  for (std::size_t i = 0; i < camera_fps.size(); ++i) {
+    const double f = camera_fps[i];
+    if (!(f > 0 && f <= 30)) {
+      if (error) *error = "camera " + std::to_string(i) + "'s fps must be in (0, 30] (Kinect v2 maximum)";
+      return false;
+    }
+    min_gap_s = std::min(min_gap_s, 1.0 / f);
+  }
+  const bool rates_differ = std::any_of(camera_fps.begin(), camera_fps.end(), [&](double f) { return f != camera_fps[0]; });
+  if (rates_differ) {
+    std::vector<long> n;
+    for (std::size_t i = 0; i < camera_fps.size(); ++i) {
+      const double divisor = 30.0 / camera_fps[i];
+      if (std::abs(divisor - std::round(divisor)) > 1e-6) {
+        if (error)
+          *error = "cameras at different frame rates must each run at 30/n FPS (the device's 30 Hz, every n-th frame "
+                   "kept): camera " + std::to_string(i) + " has " + std::to_string(camera_fps[i]);
+        return false;
+      }
+      n.push_back(std::lround(divisor));
+    }
+    for (std::size_t i = 0; i < n.size(); ++i)
+      for (std::size_t j = i + 1; j < n.size(); ++j)
+        if (n[i] != n[j]) min_gap_s = std::min(min_gap_s, double(std::gcd(n[i], n[j])) / 30.0);
+  }
   if (!imu.IsValid(error) || !odometry.IsValid(error)) return false;
   if (!(std::abs(capture_offset_s) <= 1.0 && std::abs(clock_offset_s) <= 1e6 && clock_jitter_s >= 0 &&
         clock_jitter_s <= 0.002)) {
@@ -34,10 +64,10 @@ bool SimulationOptions::IsValid(std::string* error) const {
   const double color_close = sensor.color.enabled ? (sensor.color.delay_ms + sensor.color.exposure_ms / 2) * 1e-3 : 0.0;
   const double spread = std::abs(capture_offset_s);  // the rig's two cameras
   const double span = spread + std::max(sub, color_close) - std::min(0.0, color_open);
-  if (!(span < 1.0 / fps)) {
+  if (!(span < min_gap_s)) {
     if (error)
       *error = "a frame's captures span " + std::to_string(span * 1e3) + " ms (sub-frames, color exposure, camera " +
-               "offset), more than the " + std::to_string(1e3 / fps) + " ms between frames";
+               "offset), more than the " + std::to_string(1e3 * min_gap_s) + " ms between frames";
     return false;
   }
   if (settle_s < 0 || end_margin_m < 0 || !(truth_rate_hz > 0)) {
@@ -45,6 +75,26 @@ bool SimulationOptions::IsValid(std::string* error) const {
     return false;
   }
   return true;
+}
+
+double SimulationOptions::cameraFramesPerSecond(std::size_t cameras) const {
+  double sum = 0;
+  for (std::size_t c = 0; c < cameras; ++c) sum += cameraFps(c);
+  return sum;
+}
+
+double SimulationOptions::rigFramesPerSecond() const {
+  if (camera_fps.empty()) return fps;
+  // Rates of 30/n_c: over one period of lcm(n_c) device frames, count the frames some camera keeps.
+  long period = 1;
+  std::vector<long> n;
+  for (const double f : camera_fps) {
+    n.push_back(std::max(1L, std::lround(30.0 / f)));
+    period = std::lcm(period, n.back());
+  }
+  long kept = 0;
+  for (long t = 0; t < period; ++t) kept += std::any_of(n.begin(), n.end(), [t](long d) { return t % d == 0; });
+  return double(kept) * 30.0 / double(period);
 }
 
 namespace {
@@ -118,7 +168,30 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   // Recording ends where the vehicle passes end_x, or once a profile ending at rest has
   // stood for a second.
   const double t_end = std::min(setup.profile.timeAtDistance(end_x - setup.start_station), setup.profile.stopTime() + 1.0);
-  const int expected = static_cast<int>(std::max(0.0, (t_end - o.settle_s) * o.fps));
+  const std::size_t cameras = calibration.cameras.size();
+  if (!o.camera_fps.empty() && o.camera_fps.size() != cameras)
+    throw std::invalid_argument(std::to_string(o.camera_fps.size()) + " per-camera frame rates for a rig of " +
+                                std::to_string(cameras) + " cameras");
+  // Camera c's k-th frame is due at settle_s + k / its rate; a rig frame is the cameras due at
+  // the earliest such instant (all of them when the rates are one).
+  const auto due = [&](std::size_t c, long k) { return o.settle_s + double(k) / o.cameraFps(c); };
+  const auto nextTick = [&](const std::vector<long>& next, std::vector<std::size_t>* members) {
+    double t = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < cameras; ++c) t = std::min(t, due(c, next[c]));
+    if (members) {
+      members->clear();
+      for (std::size_t c = 0; c < cameras; ++c)
+        if (due(c, next[c]) <= t + 1e-9) members->push_back(c);
+    }
+    return t;
+  };
+  int expected = 0;
+  {
+    std::vector<long> next(cameras, 0);
+    std::vector<std::size_t> m;
+    for (double t = nextTick(next, &m); t <= t_end && expected < 10000000; t = nextTick(next, &m), ++expected)
+      for (std::size_t c : m) ++next[c];
+  }
   std::vector<int> observed_frames(world.defects.size(), 0);
   // The cart's streams, each at its own rate, written as the cart reaches their sample times:
   // the true pose, the IMU, the wheel encoders.
@@ -176,13 +249,14 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     }
   };
   std::vector<double> last_depth_stamp(calibration.cameras.size(), -1e300), last_color_stamp = last_depth_stamp;
+  std::vector<long> next_frame(cameras, 0);  // each camera's frames so far
+  std::vector<std::size_t> members;          // the cameras of this rig frame
   for (int k = 0;; ++k) {
-    const double t_frame = o.settle_s + k / o.fps;
+    const double t_frame = nextTick(next_frame, &members);
     // The cart where each camera captures each frequency of the frame and where its color
     // exposure opens and closes (camera c triggers c x capture_offset_s after camera 0), and
     // its ground truth at its fixed rate up to then (time only moves forward, so the instants
     // are visited in order).
-    const std::size_t cameras = calibration.cameras.size();
     // Each camera's own pose: the cart's, the mount, and the mount's deflection then; and
     // the cart's at camera 0's first capture, where the frame is along the world.
     std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cam_at(cameras);
@@ -196,7 +270,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     std::vector<Instant> instants;
     const auto offsets = sensor.captureOffsets();
     const auto exposure = sensor.colorExposure();
-    for (std::size_t c = 0; c < cameras; ++c) {
+    for (const std::size_t c : members) {
       const double t_c = t_frame + double(c) * o.capture_offset_s;
       for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], c, &T_world_cam_at[c][f]});
       if (o.sensor.color.enabled)
@@ -207,13 +281,14 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       sampleUpTo(i.t);
       cart.advanceTo(i.t);
       const Eigen::Isometry3d T = cart.T_world_cart_at(i.t);
-      if (i.cam == &T_world_cam_at[0][0]) T_world_cart_first = T;
+      if (i.cam == &T_world_cam_at[members.front()][0]) T_world_cart_first = T;
       *i.cam = T * calibration.cameras[i.camera].T_cart_cam * cart.mountDeflection(static_cast<int>(i.camera));
     }
     const double station = setup.station(T_world_cart_first.translation());
     if (station > end_x || t_frame > setup.profile.stopTime() + 1.0) break;
     if (setup.window) setup.window->moveTo(station);
     if (o.vehicle_only) {
+      for (const std::size_t c : members) ++next_frame[c];
       ++stats.rig_frames;
       if (progress) progress(stats.rig_frames, expected);
       continue;
@@ -221,17 +296,17 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     const RayCaster& caster = setup.window->caster();
     RigFrame rig;
     rig.index = k;
-    std::vector<Eigen::Isometry3d> T_world_cam;
-    for (std::size_t c = 0; c < cameras; ++c) {
+    std::vector<Eigen::Isometry3d> T_world_cam(cameras, Eigen::Isometry3d::Identity());
+    for (const std::size_t c : members) {
       const auto& cam = calibration.cameras[c];
-      T_world_cam.push_back(T_world_cam_at[c][0]);
-      const std::uint64_t key = (std::uint64_t(k) << 8) | c;
+      T_world_cam[c] = T_world_cam_at[c][0];
+      const std::uint64_t key = (std::uint64_t(next_frame[c]) << 8) | c;
       // The camera's time stamp: its capture time on its own clock, with the host's jitter.
       const double t_capture = t_frame + double(c) * o.capture_offset_s;
       const double stamp = t_capture + cam.clock_offset_s + o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x6a6974ULL, key);
       std::vector<Eigen::Vector3d> others;  // the other units' emitters, for interference
       if (o.sensor.interference)
-        for (std::size_t c2 = 0; c2 < cameras; ++c2)
+        for (const std::size_t c2 : members)
           if (c2 != c) others.push_back(T_world_cam_at[c2][0].translation());
       // The sensor's physics runs on true time (warm-up drift); the frame carries its stamp.
       rig.frames.push_back(
@@ -258,8 +333,8 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
         const Eigen::Vector3d end(0.0, d.size_m / 2 - 0.01, 0.0);
         places = {d.position + end, d.position - end};
       }
-      for (const auto& T : T_world_cam)
-        for (const auto& p : places) seen |= observes(caster, o.sensor, T, p, gone);
+      for (const std::size_t c : members)
+        for (const auto& p : places) seen |= observes(caster, o.sensor, T_world_cam[c], p, gone);
       observed_frames[i] += seen;
     }
     const auto t_write = Clock::now();
@@ -267,6 +342,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
     ++stats.rig_frames;
     stats.camera_frames += static_cast<int>(rig.frames.size());
+    for (const std::size_t c : members) ++next_frame[c];
     if (progress) progress(stats.rig_frames, expected);
   }
   if (stats.rig_frames == 0)
@@ -278,6 +354,19 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   imu_file.commit();
   odometry_file.commit();
   writeWorldTruth(world, dataset_dir + "/truth", o.vehicle_only ? nullptr : &observed_frames);
+  {
+    // The IMU's biases at the end of the run (turn-on plus random walk), to score what the
+    // core learns of them.
+    AtomicOfstream out(dataset_dir + "/truth/imu.json");
+    const Eigen::Vector3d& g = imu.gyroBias();
+    const Eigen::Vector3d& a = imu.accelBias();
+    out.stream() << nlohmann::json{{"t", cart.time()},
+                                   {"gyro_bias_rad_s", {g.x(), g.y(), g.z()}},
+                                   {"accel_bias_m_s2", {a.x(), a.y(), a.z()}}}
+                        .dump(2)
+                 << "\n";
+    out.commit();
+  }
   write_s += std::chrono::duration<double>(Clock::now() - t_write).count();
   stats.write_s = write_s;
   stats.simulate_s = std::chrono::duration<double>(Clock::now() - t_start).count() - write_s;

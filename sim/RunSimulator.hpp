@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "core/TumDataset.hpp"
 #include "scenes/World.hpp"
@@ -17,13 +18,27 @@
 
 namespace scanbench {
 
+/// Both rigs carry two cameras (cam0, cam1).
+inline constexpr std::size_t kRigCameraCount = 2;
+
 struct SimulationOptions {
   KinectV2Options sensor;
   RailCartOptions cart;            ///< rail runs
   RailRigOptions rig;
   RoadTrailerOptions trailer;      ///< road runs
   RoadRigOptions road_rig;
-  double fps = 2.0;                ///< every camera's frame rate
+  double fps = 2.0;                ///< every camera's frame rate (the fastest's, with camera_fps)
+  /// One frame rate per camera, when they differ (empty: every camera at `fps`). A Kinect v2
+  /// runs at 30 Hz and a lower rate keeps every n-th frame, so differing rates must be 30/n
+  /// (30, 15, 10, 7.5, 6, 5, 3, 2.5, 2, ...): the cameras then capture on one 1/30 s grid, a
+  /// rig frame holds the cameras that capture at its instant, and camera c's k-th frame is at
+  /// settle_s + k / camera_fps[c] (plus its capture offset).
+  std::vector<double> camera_fps;
+  double cameraFps(std::size_t camera) const { return camera_fps.empty() ? fps : camera_fps.at(camera); }
+  /// Camera frames per second of a rig of `cameras`, all cameras together.
+  double cameraFramesPerSecond(std::size_t cameras) const;
+  /// Rig frames per second: `fps`, or with rates that differ, the instants any camera captures at.
+  double rigFramesPerSecond() const;
   /// Cameras are not triggered together: camera c captures c x capture_offset_s after camera
   /// 0, its clock reads c x clock_offset_s ahead of the cart's (the rig's computers are
   /// synchronised in software), and each time stamp carries the host's jitter (std).

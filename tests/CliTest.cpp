@@ -14,6 +14,7 @@
 #include <sys/wait.h>
 
 #include "TestWorlds.hpp"
+#include "core/Metrics.hpp"
 #include "core/PointMap.hpp"
 #include "capture/Freenect2Recorder.hpp"
 #include "core/Calibration.hpp"
@@ -389,6 +390,17 @@ output: {exr: true}
     const auto& reg = process["registration"];
     EXPECT_EQ(reg["mapping"], mapping);
     EXPECT_TRUE(reg["used_odometry"].get<bool>());
+    EXPECT_TRUE(reg["used_imu"].get<bool>());
+    // The gyro bias learnt from the registrations against the simulated unit's.
+    const auto imu_truth = nlohmann::json::parse(std::ifstream(out + "/truth/imu.json"));
+    Eigen::Vector3d learnt, truth;
+    for (int a = 0; a < 3; ++a) {
+      learnt[a] = reg["gyro_bias_rad_s"][a].get<double>();
+      truth[a] = imu_truth["gyro_bias_rad_s"][a].get<double>();
+    }
+    std::printf("%s: gyro bias learnt (%.2e %.2e %.2e), true (%.2e %.2e %.2e) rad/s\n", mapping.c_str(), learnt.x(),
+                learnt.y(), learnt.z(), truth.x(), truth.y(), truth.z());
+    EXPECT_LT((learnt - truth).norm(), 0.5 * truth.norm()) << mapping;
     EXPECT_EQ(process["failed_frames"], 0);
     EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 1e-3) << mapping;
     if (mapping == "posegraph") {
@@ -399,6 +411,55 @@ output: {exr: true}
       EXPECT_TRUE(reg["graph"]["converged"].get<bool>());
       EXPECT_LE(reg["graph"]["final_cost"].get<double>(), reg["graph"]["initial_cost"].get<double>());
     }
+  }
+}
+
+TEST(Cli, CamerasAtTheirOwnFrameRatesAreSimulatedAndRegisteredTogether) {
+  const std::string dir = testing::tempDir("cli_rates");
+  const std::string path = writeScenario(dir, "rates.yaml", R"(seed: 5
+world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+cameras: {fps: 5}
+sensor: {color: false}
+)");
+  // Rates a Kinect v2 cannot keep together, and a camera the rig does not have: exit 2.
+  expectCleanFailure(runCli("simulate " + path + " --out " + dir + "/bad --set cameras.fps=[5,4]"), dir + "/bad",
+                     {"rates.yaml", "cameras.fps", "30/n"});
+  expectCleanFailure(runCli("simulate " + path + " --out " + dir + "/bad --set cameras[2].fps=2"), dir + "/bad",
+                     {"cameras[2].fps", "2 cameras"});
+  // cam0 at 5 FPS, cam1 at 2: together every second, each alone in between.
+  const std::string out = dir + "/ds";
+  const Outcome o = runCli("simulate " + path + " --out " + out + " --set cameras[1].fps=2");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const TumDatasetReader reader(out);
+  std::array<int, 2> frames = {0, 0};
+  int both = 0;
+  for (std::size_t i = 0; i < reader.size(); ++i) {
+    const auto& m = reader.members(i);
+    for (const RigMember& r : m) ++frames[r.camera];
+    both += m.size() == 2;
+    if (m.size() == 2) {
+      EXPECT_NEAR(reader.files(i, 0).t_depth, reader.files(i, 1).t_depth, 1e-9);
+    }
+  }
+  ASSERT_GT(frames[0], 20);
+  EXPECT_NEAR(double(frames[0]) / frames[1], 2.5, 0.2);
+  EXPECT_NEAR(both, frames[1] / 2.0, 1.0);  // every second frame of cam1 falls on one of cam0's
+  EXPECT_EQ(reader.size(), std::size_t(frames[0] + frames[1] - both));
+  // Registered: each camera to its own previous frame, jointly where both captured.
+  for (const std::string mapping : {"chain", "posegraph"}) {
+    const std::string proc = dir + "/proc_" + mapping;
+    const Outcome p = runCli("process " + out + " --out " + proc + " --mapping " + mapping);
+    ASSERT_EQ(p.code, 0) << p.output;
+    ASSERT_EQ(runCli("score " + proc + " --truth " + out).code, 0);
+    const auto process = nlohmann::json::parse(std::ifstream(proc + "/process.json"));
+    const auto report = nlohmann::json::parse(std::ifstream(proc + "/report.json"));
+    EXPECT_EQ(process["failed_frames"], 0) << mapping;
+    EXPECT_EQ(process["frames"].size(), reader.size());
+    EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 1e-3) << mapping;
+    EXPECT_EQ(readTumTrajectory(proc + "/cam1/trajectory.txt").size(), std::size_t(frames[1]));
+    // cam1's own trajectory against its truth, too.
+    const TrajectoryMetrics m1 = evaluateTrajectory(readTumTrajectory(proc + "/cam1/trajectory.txt"), reader.groundTruth(1));
+    EXPECT_LT(m1.ate_rmse_m, 1e-3) << mapping;
   }
 }
 
@@ -500,7 +561,8 @@ output: {depth_scale: 1000}
           "/cam1/hd/image_color/compressed sensor_msgs/CompressedImage " + std::to_string(frames),
           "/cam0/sd/camera_info sensor_msgs/CameraInfo " + std::to_string(frames),
           "/cam1/groundtruth geometry_msgs/PoseStamped " + std::to_string(frames),
-          std::string("/scanbench/calibration std_msgs/String 1"), std::string("depth 16UC1 512 424 434176")})
+          std::string("/scanbench/calibration std_msgs/String 1"), std::string("/cart/imu sensor_msgs/Imu "),
+          std::string("depth 16UC1 512 424 434176")})
       EXPECT_NE(out.find(line), std::string::npos) << line << "\n" << out;
   }
   // The truth files beside the bag score it.

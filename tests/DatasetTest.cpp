@@ -72,6 +72,65 @@ TEST(TumDataset, WriteReadRoundTrip) {
   EXPECT_TRUE(gt[2].T.isApprox(rig.cameras[1].T_cart_cam, 1e-8));
 }
 
+TEST(RigSchedule, GroupsFramesTakenTogetherAndKeepsOtherRatesApart) {
+  // One rate, the second camera 3 ms late: one rig frame per tick, both cameras in it.
+  const RigSchedule same = groupRigFrames({{0.0, 0.2, 0.4}, {0.003, 0.203, 0.403}}, 0.02);
+  ASSERT_EQ(same.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    ASSERT_EQ(same[i].size(), 2u);
+    EXPECT_EQ(same[i][0].camera, 0);
+    EXPECT_EQ(same[i][1].camera, 1);
+    EXPECT_EQ(same[i][0].k, i);
+    EXPECT_EQ(same[i][1].k, i);
+  }
+  // 5 and 2 FPS: together at 0 and 1 s, each alone in between (0.5 s lies 0.1 s from the
+  // first camera's frames, far beyond the tolerance).
+  const RigSchedule mixed = groupRigFrames({{0.0, 0.2, 0.4, 0.6, 0.8, 1.0}, {0.0, 0.5, 1.0}}, 0.02);
+  const std::vector<std::vector<int>> cameras = {{0, 1}, {0}, {0}, {1}, {0}, {0}, {0, 1}};
+  ASSERT_EQ(mixed.size(), cameras.size());
+  for (std::size_t i = 0; i < mixed.size(); ++i) {
+    std::vector<int> got;
+    for (const RigMember& m : mixed[i]) got.push_back(m.camera);
+    EXPECT_EQ(got, cameras[i]) << "rig frame " << i;
+  }
+  EXPECT_EQ(mixed[3][0].k, 1u);  // the second camera's 0.5 s frame
+  EXPECT_EQ(mixed[6][0].k, 5u);
+  EXPECT_EQ(mixed[6][1].k, 2u);
+  // A stream that runs on past the others' end keeps its frames (alone).
+  EXPECT_EQ(groupRigFrames({{0.0, 0.5, 1.0}, {0.0}}, 0.02).size(), 3u);
+}
+
+TEST(TumDataset, CamerasAtTheirOwnRatesReadAsRigFramesOfTheCamerasThatCaptured) {
+  const std::string dir = testing::tempDir("dataset_rates") + "/ds";
+  RigCalibration rig = testing::railRig(buildRailWorld(testing::tinyTrack()));
+  rig.cameras[1].clock_offset_s = 0.25;  // its clock runs 0.25 s ahead: the reader takes it out
+  {
+    TumDatasetWriter writer(dir, rig);
+    for (int k = 0; k < 5; ++k) {
+      RigFrame f = syntheticFrame(k, rig);
+      f.frames[0].t = 10.0 + 0.2 * k;
+      f.frames[1].t = 10.25 + 0.2 * k;  // its own clock
+      if (k % 2) f.frames.pop_back();  // the second camera at half the rate
+      writer.write(f);
+    }
+    writer.finish();
+  }
+  const TumDatasetReader reader(dir);
+  ASSERT_EQ(reader.size(), 5u);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const RigFrame r = reader.read(i);
+    ASSERT_EQ(r.frames.size(), i % 2 ? 1u : 2u) << "rig frame " << i;
+    EXPECT_EQ(r.frames[0].camera, 0);
+    EXPECT_NEAR(r.frames[0].t, 10.0 + 0.2 * i, 1e-6);
+    if (r.frames.size() == 2) {
+      EXPECT_NEAR(r.frames[1].t, 10.25 + 0.2 * i, 1e-6);
+    }
+  }
+  EXPECT_THROW(reader.files(1, 1), std::out_of_range);
+  EXPECT_EQ(reader.members(2).size(), 2u);
+  EXPECT_EQ(reader.members(2)[1].k, 1u);
+}
+
 TEST(TumDataset, CorruptDepthImageNamesTheFile) {
   const std::string dir = testing::tempDir("corrupt") + "/ds";
   const RigCalibration rig = testing::railRig(buildRailWorld(testing::tinyTrack()));
@@ -140,6 +199,42 @@ TEST(WheelOdometry, ReadsInterpolatesAndNamesBadLines) {
   }
   std::ofstream(path) << "0.01 0 0 0.000\n0.01 10 12 0.002\n";
   EXPECT_THROW(WheelOdometry::read(path), InputError);
+}
+
+TEST(ImuLog, IntegratesTheGyroLessItsBiasAndNamesBadLines) {
+  const std::string dir = testing::tempDir("imu");
+  {
+    // 200 Hz; a yaw rate rising linearly from 0.1 rad/s at t = 0 by 0.2 rad/s^2, a roll rate
+    // of 0.05 rad/s, and a bias of 0.002 rad/s on z.
+    std::ofstream out(dir + "/imu.txt");
+    out << "# timestamp gx gy gz ax ay az\n";
+    for (int k = 0; k <= 400; ++k) {
+      const double t = k / 200.0;
+      out << t << " 0.05 0 " << 0.1 + 0.2 * t + 0.002 << " 0 0 9.81\n";
+    }
+  }
+  const ImuLog log = ImuLog::read(dir + "/imu.txt");
+  ASSERT_EQ(log.t.size(), 401u);
+  EXPECT_FALSE(log.rotationBetween(-0.1, 1.0, Eigen::Vector3d::Zero()));
+  EXPECT_FALSE(log.rotationBetween(1.0, 2.5, Eigen::Vector3d::Zero()));
+  // Between samples, 0.5023 .. 1.2011 s: yaw 0.1 dt + 0.1 (t1^2 - t0^2), roll 0.05 dt. The two
+  // rates do not commute, but that turns the axis, not the angle (to second order).
+  const auto R = log.rotationBetween(0.5023, 1.2011, Eigen::Vector3d(0, 0, 0.002));
+  ASSERT_TRUE(R);
+  const double yaw_rate_integral = 0.1 * (1.2011 - 0.5023) + 0.1 * (1.2011 * 1.2011 - 0.5023 * 0.5023);
+  const Eigen::AngleAxisd aa(*R);
+  EXPECT_NEAR(aa.angle(), std::hypot(yaw_rate_integral, 0.05 * (1.2011 - 0.5023)), 2e-4);
+  EXPECT_GT(aa.axis().z(), 0.95);
+  // Without the bias, 0.002 rad/s x 0.6988 s more yaw.
+  const Eigen::AngleAxisd biased(*log.rotationBetween(0.5023, 1.2011, Eigen::Vector3d::Zero()));
+  EXPECT_NEAR(biased.angle() - aa.angle(), 0.002 * 0.6988, 5e-5);
+  std::ofstream(dir + "/bad.txt") << "0 0 0 0 0 0 9.8\n0.005 0 0 x 0 0 9.8\n";
+  try {
+    ImuLog::read(dir + "/bad.txt");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.txt:2"), std::string::npos) << e.what();
+  }
 }
 
 TEST(PointMap, PlyRoundTripAndNearest) {
