@@ -722,6 +722,7 @@ int commandProcess(const ProcessArgs& args) {
   options.method = parseRegistrationMethod(args.method);
   options.pose_graph = args.mapping == "posegraph";
   options.pose_graph_span = args.posegraph_span;
+  options.skip_edge_blur_exponent = args.skip_edge_blur_exponent;
   options.use_odometry = !args.no_odometry;
   options.use_imu = !args.no_imu;
   options.odometry.subpixel_target = args.subpixel_target;

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "core/Pipeline.hpp"
+
 namespace scanbench {
 
 struct RunArgs {
@@ -34,6 +36,7 @@ struct ProcessArgs {
   std::string method = "ours";      ///< registration.method names
   std::string mapping = "chain";    ///< chain | posegraph
   int posegraph_span = 4;           ///< skip edges to 2 .. this many frames back
+  double skip_edge_blur_exponent = PipelineOptions{}.skip_edge_blur_exponent;  ///< see PipelineOptions
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   bool no_imu = false;              ///< ignore cart/imu.txt
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.

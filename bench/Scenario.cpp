@@ -725,6 +725,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.mapping_global = r.choice("mapping.global", "chain", {"chain", "posegraph"});
   sc.pipeline.pose_graph = sc.mapping_global == "posegraph";
   sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 32);
+  sc.pipeline.skip_edge_blur_exponent =
+      r.number("mapping.skip_edge_blur_exponent", sc.pipeline.skip_edge_blur_exponent, 0.0, 3.0);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;
   photo.weight_m = r.number("registration.photometric_weight_mm", photo.weight_m * 1e3, 0.0, 1000.0) * 1e-3;
   sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);

@@ -54,6 +54,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"chain", "posegraph"}));
   c_proc->add_option("--posegraph-span", proc.posegraph_span, "pose graph: skip edges to 2 .. N frames back")
       ->check(CLI::Range(1, 32));
+  c_proc->add_option("--skip-edge-blur-exponent", proc.skip_edge_blur_exponent,
+                     "pose graph, ours' color term: a skip edge k frames back blurs the texture by k^E (2; 0: not more)")
+      ->check(CLI::Range(0.0, 3.0));
   c_proc->add_option("--photometric-weight-mm", proc.photometric_weight_mm,
                      "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
       ->check(CLI::Range(0.0, 1000.0));

@@ -150,15 +150,26 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
 }
 
 const Texture& OrganizedCloud::texture(const PhotometricOptions& options) const {
-  std::call_once(texture_cache_->once, [&] {
+  TextureCache::Entry* entry = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(texture_cache_->mutex);
+    for (auto& e : texture_cache_->entries)
+      if (e.blur_px == options.blur_px && e.highpass_radius_px == options.highpass_radius_px) entry = &e;
+    if (!entry) {
+      entry = &texture_cache_->entries.emplace_back();
+      entry->blur_px = options.blur_px;
+      entry->highpass_radius_px = options.highpass_radius_px;
+    }
+  }
+  std::call_once(entry->once, [&] {
     // Isolated: a thread waiting in makeTexture's own parallel loops takes no unrelated task
     // that could ask for this texture again.
     tbb::this_task_arena::isolate([&] {
       const cv::Mat mask(height, width, CV_8UC1, const_cast<unsigned char*>(valid.data()));
-      texture_cache_->texture = makeTexture(bgr, mask, options);
+      entry->texture = makeTexture(bgr, mask, options);
     });
   });
-  return texture_cache_->texture;
+  return entry->texture;
 }
 
 }  // namespace scanbench

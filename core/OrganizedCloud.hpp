@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -38,16 +39,22 @@ struct OrganizedCloud {
   cv::Mat bgr;                               ///< color registered to depth (may be empty)
 
   int index(int u, int v) const { return v * width + u; }
-  /// The color term's texture of `bgr` (empty without color), made on first use with that
-  /// call's options (later calls get the same texture whatever theirs) and shared by copies of
+  /// The color term's texture of `bgr` (empty without color), made on first use with those
+  /// options' blur and high-pass radius (one texture per pair of them) and shared by copies of
   /// the cloud, so set `bgr` before the first call; thread-safe. By default registration asks
   /// for it only when the geometry leaves a direction unconstrained, so rail frames never pay.
   const Texture& texture(const PhotometricOptions& options) const;
 
  private:
   struct TextureCache {
-    std::once_flag once;
-    Texture texture;
+    struct Entry {
+      double blur_px;
+      int highpass_radius_px;
+      std::once_flag once;
+      Texture texture;
+    };
+    std::mutex mutex;
+    std::deque<Entry> entries;  // deque: an entry stays where it is as others are added
   };
   std::shared_ptr<TextureCache> texture_cache_ = std::make_shared<TextureCache>();
 };

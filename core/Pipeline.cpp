@@ -34,6 +34,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
                     const NormalOptions& normals) {
   RigView view;
+  view.clouds.reserve(frame.frames.size());
   for (const Frame& f : frame.frames) {
     const auto& cam = calibration.cameras.at(f.camera);
     view.clouds.push_back(makeOrganizedCloud(f.depth_m, cam.intrinsics, normals));
@@ -147,10 +148,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   bool anchored = false;  // an absolute (prior map) edge fixes the map frame
 
   auto register_pair = [&](const RigView& view, const RigView& target, const Eigen::Isometry3d& T_target,
-                           const Eigen::Isometry3d& T_init) {
-    if (options.method == RegistrationMethod::kOurs)
-      return registerToFrame(view, target, T_target, T_init, options.odometry);
-    return registerPeer(options.method, view, target, T_target, T_init, options.peer, options.odometry);
+                           const Eigen::Isometry3d& T_init, const IcpOptions& icp) {
+    if (options.method == RegistrationMethod::kOurs) return registerToFrame(view, target, T_target, T_init, icp);
+    return registerPeer(options.method, view, target, T_target, T_init, options.peer, icp);
   };
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
     for (std::size_t c = 0; c < view.clouds.size(); ++c)
@@ -278,7 +278,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         r.T_map_cart = T_init;
         r.failure = "no earlier frame of " + missing + " to register to: pose from the motion prior";
       } else {
-        auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(*src, *tgt, T_prev, Ti); };
+        auto frame_reg = [&](const Eigen::Isometry3d& Ti) { return register_pair(*src, *tgt, T_prev, Ti, options.odometry); };
         // The first pair has no motion prior: search along the track, except for the thesis
         // pipeline, whose feature matching is its own global initial guess.
         r = velocity || odo_delta || options.method == RegistrationMethod::kThesis
@@ -360,15 +360,18 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           const RigView& older = *window[window.size() - back].first;
           const Eigen::Isometry3d& T_older = window[window.size() - back].second;
           const std::size_t older_rig = i - (back - 1);
+          // The texture blurred more the further the edge reaches (see skip_edge_blur_exponent).
+          IcpOptions icp = options.odometry;
+          icp.photometric.blur_px *= std::pow(double(back), options.skip_edge_blur_exponent);
           RegistrationResult rs;
           if (older.cameras == view.cameras) {
-            rs = register_pair(view, older, T_older, T);
+            rs = register_pair(view, older, T_older, T, icp);
           } else {
             // The cameras both have; none, or a frame the pair registered to already: no edge.
             if (std::find(pair_from.begin(), pair_from.end(), older_rig) != pair_from.end()) continue;
             const auto [a, b] = sharedCameras(view, older);
             if (a.clouds.empty()) continue;
-            rs = register_pair(a, b, T_older, T);
+            rs = register_pair(a, b, T_older, T, icp);
           }
           if (!rs.ok) {
             ++result.skip_edges_failed;

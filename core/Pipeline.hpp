@@ -57,6 +57,12 @@ struct PipelineOptions {
   /// errors are not independent of the short ones'); 16 back no longer overlaps.
   bool pose_graph = false;
   int pose_graph_span = 4;
+  /// A skip edge k frames back registers with the color term's texture blurred by
+  /// odometry.photometric.blur_px x k^this (0: as consecutive pairs). The color term drifts
+  /// over longer baselines with a fine texture: pose-graph ATE on the 12 m class B road 0.505,
+  /// 0.288, 0.259, 0.220, 0.195 mm for 0, 0.5, 1, 1.5, 2 (chained 0.205); 100 m road 32.59 mm
+  /// at 0, 6.52 at 2 (chained 4.69). Rail frames do not use the color term.
+  double skip_edge_blur_exponent = 2.0;
   PoseGraphOptions graph;
   /// Wheel odometry, where the source has it: the distance between frames sets the start's
   /// along-track motion (so the first pair needs no search) and, in the pose graph, adds an

@@ -233,6 +233,23 @@ TEST(PhotometricTexture, IgnoresShadingAndAnImageWithoutTexture) {
   EXPECT_TRUE(std::isnan(t.value.at<float>(0, 0)));  // the blur window leaves the image
   EXPECT_TRUE(makeTexture(cv::Mat(bgr.size(), CV_8UC3, cv::Scalar::all(128)), valid, o).empty());
   EXPECT_TRUE(makeTexture(bgr, cv::Mat::zeros(bgr.size(), CV_8UC1), o).empty());
+  // A cloud keeps one texture per blur (skip edges of the pose graph ask for blurrier ones),
+  // shared by its copies.
+  OrganizedCloud cloud;
+  cloud.width = bgr.cols, cloud.height = bgr.rows;
+  cloud.valid.assign(std::size_t(bgr.total()), 1);
+  cloud.bgr = bgr;
+  const OrganizedCloud copy = cloud;
+  PhotometricOptions blurrier = o;
+  blurrier.blur_px = 4.0;
+  const Texture& sharp = cloud.texture(o);
+  const Texture& blurred = copy.texture(blurrier);
+  EXPECT_EQ(&cloud.texture(o), &sharp);
+  EXPECT_EQ(&cloud.texture(blurrier), &blurred);
+  EXPECT_NE(&sharp, &blurred);
+  const cv::Rect inside(20, 20, 120, 80);  // clear of the NaN border
+  EXPECT_EQ(cv::norm(sharp.value(inside), t.value(inside), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(sharp.du(inside), blurred.du(inside), cv::NORM_INF), 0.0);
 }
 
 Eigen::Isometry3d along(double x, double yaw = 0.0) {

@@ -101,6 +101,34 @@ TEST(Scenario, SensorLensColorAndEffectKeys) {
   }
 }
 
+TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
+  const std::string path = scenarioFile("rates", "seed: 3\ncameras: {fps: 10}\n");
+  const Scenario one = loadScenario(path);
+  EXPECT_TRUE(one.simulation.camera_fps.empty());
+  EXPECT_DOUBLE_EQ(one.simulation.rigFramesPerSecond(), 10.0);
+  // One camera's rate: the list is made from the every-camera rate.
+  const Scenario mixed = loadScenario(path, {"cameras[1].fps=2.5"});
+  ASSERT_EQ(mixed.simulation.camera_fps.size(), 2u);
+  EXPECT_DOUBLE_EQ(mixed.simulation.camera_fps[0], 10.0);
+  EXPECT_DOUBLE_EQ(mixed.simulation.camera_fps[1], 2.5);
+  EXPECT_DOUBLE_EQ(mixed.simulation.fps, 10.0);
+  EXPECT_DOUBLE_EQ(mixed.simulation.rigFramesPerSecond(), 10.0);  // 2.5 FPS falls on every 4th
+  EXPECT_DOUBLE_EQ(loadScenario(path, {"cameras.fps=[5, 2]"}).simulation.rigFramesPerSecond(), 6.0);
+  EXPECT_DOUBLE_EQ(loadScenario(path, {"cameras.fps=[5, 2]"}).simulation.cameraFramesPerSecond(2), 7.0);
+  EXPECT_TRUE(loadScenario(path, {"cameras.fps=[6, 6]"}).simulation.camera_fps.empty());  // one rate after all
+  EXPECT_THROW(loadScenario(path, {"cameras.fps=[5, 4]"}), InputError);        // not both 30/n
+  EXPECT_THROW(loadScenario(path, {"cameras.fps=[5, 2, 1]"}), InputError);     // three for two cameras
+  EXPECT_THROW(loadScenario(path, {"cameras.fps=[5, 40]"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"cameras[0].angle_deg=10"}), InputError);   // only fps per camera
+  EXPECT_THROW(loadScenario(path, {"cameras[2].fps=5"}), InputError);
+  const Scenario keys = loadScenario(path, {"registration.use_imu=false", "registration.imu_bias_gain=0.3",
+                                            "mapping.skip_edge_blur_exponent=1"});
+  EXPECT_FALSE(keys.pipeline.use_imu);
+  EXPECT_DOUBLE_EQ(keys.pipeline.imu_bias_gain, 0.3);
+  EXPECT_DOUBLE_EQ(keys.pipeline.skip_edge_blur_exponent, 1.0);
+  EXPECT_THROW(loadScenario(path, {"registration.imu_bias_gain=2"}), InputError);
+}
+
 TEST(Scenario, RandomDefectsTakeTurnsAndRepeat) {
   const std::string path = scenarioFile("random", R"(seed: 5
 world: {length_m: 8}
