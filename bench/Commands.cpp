@@ -1232,3 +1232,135 @@ int commandRailheadReliability(const RailheadReliabilityArgs& args) {
 }
 
 }  // namespace scanbench
+
+namespace scanbench {
+
+namespace {
+
+/// A height-field mesh as an image seen from above: one pixel per cell (scaled up to at least
+/// `min_width` pixels across), its height in a color map over the 2nd to 98th percentile.
+cv::Mat heightImage(const TriangleMesh& mesh, double cell_m, int min_width = 900) {
+  if (mesh.vertices.empty()) return {};
+  float x0 = mesh.vertices[0].x(), y0 = mesh.vertices[0].y(), x1 = x0, y1 = y0;
+  std::vector<float> z;
+  for (const auto& v : mesh.vertices) {
+    x0 = std::min(x0, v.x()), x1 = std::max(x1, v.x()), y0 = std::min(y0, v.y()), y1 = std::max(y1, v.y());
+    z.push_back(v.z());
+  }
+  std::sort(z.begin(), z.end());
+  const float z_lo = z[z.size() * 2 / 100], z_hi = std::max(z[z.size() * 98 / 100], z_lo + 1e-6f);
+  const int w = int(std::lround((x1 - x0) / cell_m)) + 1, h = int(std::lround((y1 - y0) / cell_m)) + 1;
+  cv::Mat gray(h, w, CV_8UC1, cv::Scalar(0)), mask(h, w, CV_8UC1, cv::Scalar(0));
+  for (const auto& v : mesh.vertices) {
+    // x along the image's width, y (left) upwards.
+    const int u = int(std::lround((v.x() - x0) / cell_m)), row = h - 1 - int(std::lround((v.y() - y0) / cell_m));
+    gray.at<std::uint8_t>(row, u) = cv::saturate_cast<std::uint8_t>(1 + 254.0 * (v.z() - z_lo) / (z_hi - z_lo));
+    mask.at<std::uint8_t>(row, u) = 255;
+  }
+  cv::Mat color;
+  cv::applyColorMap(gray, color, cv::COLORMAP_JET);
+  color.setTo(cv::Scalar::all(255), mask == 0);
+  const int scale = std::max(1, (min_width + w - 1) / w);
+  if (scale > 1) cv::resize(color, color, cv::Size(), scale, scale, cv::INTER_NEAREST);
+  return color;
+}
+
+}  // namespace
+
+int commandMeshes(const MeshesArgs& args) {
+  const Scenario sc = loadScenario(args.scenario, args.sets);
+  StagedDirectory out(args.out, "meshes.csv");
+  const std::string d = out.path();
+  simulateOne(sc, true, d + "/data", "survey");
+  const ProcessOutput po = processDataset(d + "/data", sc.pipeline, nullptr, d + "/estimate", d + "/map.ply", "survey");
+  const json score = scoreDirectory(d + "/estimate", d + "/data", sc.match_tolerance_m);
+  const Eigen::Isometry3d T_world_map = worldFromMap(score);
+  const std::vector<MapPoint>& map = po.result.map;
+  if (map.empty()) throw InputError(args.scenario + ": the survey's map is empty");
+  float x_lo = map[0].position.x(), x_hi = x_lo;
+  for (const auto& p : map) x_lo = std::min(x_lo, p.position.x()), x_hi = std::max(x_hi, p.position.x());
+  const double mid = 0.5 * (double(x_lo) + double(x_hi));
+
+  // The thesis's 1 mm mesh over 1 m: the frames that see the middle metre integrated again at a
+  // 1 mm voxel (a 1 mm map of the whole run would not fit), only their points in that metre.
+  const double fine_cell = 0.001, fine_x0 = mid - 0.5, fine_x1 = mid + 0.5;
+  VoxelAccumulator fine(fine_cell);
+  {
+    const TumDatasetReader reader(d + "/data");
+    const RigCalibration& calib = reader.calibration();
+    std::vector<std::size_t> seen(calib.cameras.size(), 0);  // each camera's frames so far
+    Progress progress("mesh 1 mm");
+    for (std::size_t i = 0; i < reader.size(); ++i) {
+      bool near = false;
+      std::vector<std::pair<int, Eigen::Isometry3d>> poses;
+      for (const RigMember& m : reader.members(i)) {
+        const Eigen::Isometry3d T = po.result.cameras.at(m.camera).at(seen[m.camera]++).T;
+        poses.emplace_back(m.camera, T);
+        near |= std::abs(T.translation().x() - mid) < 1.5;  // a camera sees at most a metre or so
+      }
+      if (near) {
+        const RigFrame rig = reader.read(i);
+        for (std::size_t f = 0; f < rig.frames.size(); ++f) {
+          const auto& cam = calib.cameras.at(rig.frames[f].camera);
+          OrganizedCloud cloud = makeOrganizedCloud(rig.frames[f].depth_m, cam.intrinsics, sc.pipeline.normals);
+          cloud.bgr = rig.frames[f].bgr;
+          fine.integrate(cloud, poses[f].second, 1, {fine_x0, fine_x1});
+        }
+      }
+      progress(i + 1, reader.size());
+    }
+  }
+  struct Spec {
+    std::string name;
+    double cell, x0, x1;
+    const std::vector<MapPoint>* points;
+  };
+  const std::vector<MapPoint> fine_points = fine.points();
+  const std::vector<Spec> specs = {{"500mm", 0.5, -1e300, 1e300, &map},
+                                   {"10mm", 0.01, double(x_lo), double(x_lo) + 10.0, &map},
+                                   {"1mm", fine_cell, fine_x0, fine_x1, &fine_points}};
+  const auto palette = heightFieldPalette();
+  std::string csv = "mesh,cell_m,x0_m,x1_m,vertices,triangles,map_points,rms_mm,median_abs_mm,p95_abs_mm,within_20mm\n";
+  json meshes = json::array();
+  for (const Spec& sp : specs) {
+    HeightFieldOptions o;
+    o.cell_m = sp.cell, o.x0_m = sp.x0, o.x1_m = sp.x1;
+    const TriangleMesh mesh = heightFieldMesh(*sp.points, o);
+    writeMeshPly(d + "/mesh_" + sp.name + ".ply", mesh, palette);
+    const cv::Mat view = heightImage(mesh, sp.cell);
+    if (!cv::imwrite(d + "/mesh_" + sp.name + ".png", view)) throw std::runtime_error(d + "/mesh_" + sp.name + ".png: cannot write");
+    // The mesh against the true surface: each vertex along the vertical (a height field's own
+    // direction), as the map's points are scored along their normals.
+    std::vector<MapPoint> vertices(mesh.vertices.size());
+    for (std::size_t k = 0; k < vertices.size(); ++k) {
+      vertices[k].position = mesh.vertices[k];
+      vertices[k].normal = Eigen::Vector3f::UnitZ();
+    }
+    const json acc = mapAccuracy(vertices, T_world_map, sc, true);
+    double x0 = 1e300, x1 = -1e300;
+    for (const auto& v : mesh.vertices) x0 = std::min(x0, double(v.x())), x1 = std::max(x1, double(v.x()));
+    char row[320];
+    std::snprintf(row, sizeof row, "%s,%g,%.3f,%.3f,%zu,%zu,%zu,%.3f,%.3f,%.3f,%d\n", sp.name.c_str(), sp.cell, x0, x1,
+                  mesh.vertices.size(), mesh.triangles.size(), sp.points->size(), acc.value("rms_mm", std::nan("")),
+                  acc.value("median_abs_mm", std::nan("")), acc.value("p95_abs_mm", std::nan("")),
+                  acc.value("within_20mm", 0));
+    csv += row;
+    meshes.push_back({{"mesh", sp.name}, {"cell_m", sp.cell}, {"x0_m", x0}, {"x1_m", x1},
+                      {"vertices", mesh.vertices.size()}, {"triangles", mesh.triangles.size()},
+                      {"ply", "mesh_" + sp.name + ".ply"}, {"png", "mesh_" + sp.name + ".png"}, {"accuracy", acc}});
+  }
+  writeText(d + "/meshes.csv", csv);
+  writeJson(d + "/meshes.json", {{"scenario", args.scenario},
+                                 {"sets", args.sets},
+                                 {"trajectory", score.at("trajectory")},
+                                 {"map", mapAccuracy(map, T_world_map, sc, true)},
+                                 {"meshes", meshes}});
+  // The frames go; the truth, the estimate and the maps stay.
+  for (const auto& e : fs::directory_iterator(d + "/data"))
+    if (e.is_directory() && fs::exists(e.path() / "depth.txt")) fs::remove_all(e.path());
+  out.commit();
+  std::printf("%s", csv.c_str());
+  return 0;
+}
+
+}  // namespace scanbench

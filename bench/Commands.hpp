@@ -93,6 +93,15 @@ struct RoadRoughnessArgs {
 /// The thesis's fig. 6.7: the road's reference plane, its wheel-path profiles and their IRI,
 /// per ISO 8608 class, each measured from a simulated survey and scored against the true road.
 int commandRoadRoughness(const RoadRoughnessArgs& args);
+struct MeshesArgs {
+  std::string scenario = "scenes/rail_railhead_20m.yaml";
+  std::string out;
+  std::vector<std::string> sets;
+};
+/// The thesis's figs. 5.6 / 6.9: a survey's map as height-field meshes at 50 cm (all of it),
+/// 1 cm (its first 10 m) and 1 mm (1 m in its middle, re-integrated from the frames there at a
+/// 1 mm voxel), each written as PLY and a height image, and scored against the true surface.
+int commandMeshes(const MeshesArgs& args);
 
 /// The thesis's fig. 5.5: the error of each pair and how it accumulates along the run, chained
 /// and after the pose graph, per registration method, on one simulated survey run.

@@ -158,6 +158,12 @@ int main(int argc, char** argv) {
   c_accumulation->add_option("--methods", accumulation.methods, "registration methods (ours thesis)");
   c_accumulation->add_option("--set", accumulation.sets, "override a scenario key: key=value");
 
+  MeshesArgs meshes;
+  auto* c_meshes = c_exp->add_subcommand(
+      "meshes", "the thesis's figs. 5.6 / 6.9: height-field meshes at 50 cm, 1 cm and 1 mm (PLY + PNG + CSV)");
+  c_meshes->add_option("--out", meshes.out, "output directory")->required();
+  c_meshes->add_option("--scenario", meshes.scenario, "scenario (scenes/rail_railhead_20m.yaml)");
+  c_meshes->add_option("--set", meshes.sets, "override a scenario key: key=value");
   RoadRoughnessArgs roughness;
   auto* c_roughness = c_exp->add_subcommand(
       "road-roughness", "the thesis's fig. 6.7: reference plane, wheel-path profiles and IRI per ISO class (CSV + SVG)");
@@ -204,6 +210,7 @@ int main(int argc, char** argv) {
     if (*c_railhead) return commandRailheadReliability(railhead);
     if (*c_accumulation) return commandErrorAccumulation(accumulation);
     if (*c_roughness) return commandRoadRoughness(roughness);
+    if (*c_meshes) return commandMeshes(meshes);
   } catch (const InputError& e) {
     std::cerr << "scanbench: error: " << e.what() << "\n";
     return 2;

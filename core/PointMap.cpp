@@ -32,13 +32,14 @@ std::uint64_t voxelKey(const Eigen::Vector3d& p, double inv_voxel) {
 VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {}
 
 void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam,
-                                 int stride) {
+                                 int stride, std::pair<double, double> x_range) {
   const double inv = 1.0 / voxel_m_;
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       const int i = cloud.index(u, v);
       if (!cloud.has_normal[i]) continue;
       const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
+      if (!(p.x() >= x_range.first && p.x() < x_range.second)) continue;
       Sum& s = voxels_[voxelKey(p, inv)];
       s.position += p;
       const Eigen::Vector3f q = (p - (p * inv).array().floor().matrix() * voxel_m_).cast<float>();

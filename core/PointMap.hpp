@@ -5,9 +5,11 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "core/OrganizedCloud.hpp"
@@ -26,8 +28,11 @@ struct MapPoint {
 class VoxelAccumulator {
  public:
   explicit VoxelAccumulator(double voxel_m);
-  /// Adds every `stride`-th pixel of `cloud` that has a normal, placed by `T_map_cam`.
-  void integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam, int stride);
+  /// Adds every `stride`-th pixel of `cloud` that has a normal, placed by `T_map_cam`, whose
+  /// map-frame x lies in [x_range.first, x_range.second).
+  void integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam, int stride,
+                 std::pair<double, double> x_range = {-std::numeric_limits<double>::infinity(),
+                                                      std::numeric_limits<double>::infinity()});
   /// One point per voxel, ordered by voxel key (deterministic).
   std::vector<MapPoint> points(std::uint32_t min_observations = 1) const;
   std::size_t size() const { return voxels_.size(); }

@@ -758,6 +758,38 @@ vehicle: {speed_mps: 0.2}
                      dir + "/bad", {"nonsense"});
 }
 
+TEST(Cli, MeshesExperimentWritesTheThreeResolutionsAndScoresThem) {
+  const std::string dir = testing::tempDir("cli_meshes");
+  const std::string path = writeScenario(dir, "rail.yaml", R"(seed: 5
+world: {length_m: 3.0, first_joint_x_m: 100}
+sensor: {color: false}
+)");
+  const Outcome o = runCli("experiment meshes --out " + dir + "/m --scenario " + path);
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/m/meshes.json"));
+  ASSERT_EQ(j["meshes"].size(), 3u);
+  std::vector<double> rms;
+  for (const auto& m : j["meshes"]) {
+    const std::string name = m["mesh"];
+    EXPECT_GT(m["triangles"].get<int>(), 10) << name;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/m/mesh_" + name + ".ply")) << name;
+    EXPECT_FALSE(cv::imread(dir + "/m/mesh_" + name + ".png").empty()) << name;
+    rms.push_back(m["accuracy"]["rms_mm"].get<double>());
+  }
+  // The 1 mm mesh covers one metre; the finer the cells, the closer the surface (a 50 cm cell's
+  // top is the whole track's, rail and ballast alike).
+  EXPECT_EQ(j["meshes"][2]["mesh"], "1mm");
+  EXPECT_NEAR(j["meshes"][2]["x1_m"].get<double>() - j["meshes"][2]["x0_m"].get<double>(), 1.0, 0.01);
+  EXPECT_LT(rms[2], rms[1]);
+  EXPECT_LT(rms[1], rms[0]);
+  EXPECT_LT(rms[2], 5.0);
+  std::printf("mesh rms 500 / 10 / 1 mm cells: %.2f / %.2f / %.2f mm\n", rms[0], rms[1], rms[2]);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/m/data/cam0"));  // the frames go, the truth stays
+  EXPECT_TRUE(std::filesystem::exists(dir + "/m/data/truth/world.json"));
+  expectCleanFailure(runCli("experiment meshes --out " + dir + "/bad --scenario " + dir + "/none.yaml"), dir + "/bad",
+                     {"none.yaml"});
+}
+
 TEST(Cli, RoadRoughnessExperimentScoresEachClass) {
   const std::string dir = testing::tempDir("cli_roughness");
   const std::string path = writeScenario(dir, "road.yaml", R"(seed: 5
