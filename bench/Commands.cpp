@@ -714,7 +714,8 @@ SourceOptions sourceOptions(const std::string& calibration, const std::vector<do
 int commandProcess(const ProcessArgs& args) {
   std::optional<PointMap> prior;
   if (!args.prior_map.empty()) prior.emplace(loadPriorMap(args.prior_map));
-  const SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
+  SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
+  source.rig_tolerance_s = args.rig_tolerance_ms * 1e-3;
   Trajectory truth;
   if (!args.truth.empty()) truth = readTumTrajectory(args.truth);
   StagedDirectory out(args.out, kProcessMarker);

@@ -178,10 +178,9 @@ void applySet(YAML::Node& root, const std::string& assignment, const std::string
   if (key.rfind("cameras[", 0) == 0) {
     const auto close = key.find(']');
     int camera = -1;
-    try {
-      camera = std::stoi(key.substr(8, close - 8));
-    } catch (const std::exception&) {
-    }
+    const std::string index = close == std::string::npos ? "" : key.substr(8, close - 8);
+    if (!index.empty() && index.size() < 4 && std::all_of(index.begin(), index.end(), [](char ch) { return ch >= '0' && ch <= '9'; }))
+      camera = std::stoi(index);
     if (close == std::string::npos || key.substr(close) != "].fps" || camera < 0)
       throw InputError(file + ": --set " + key + ": expected cameras[i].fps (the frame rate is the one key set per camera)");
     if (camera >= static_cast<int>(kRigCameraCount))
@@ -753,6 +752,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   rp.min_points = r.integer("roughness.min_points", rp.min_points, 1, 10000);
   rp.segment_m = r.number("roughness.segment_m", rp.segment_m, 1.0, 1000.0);
 
+  if (sc.world_type == "road" && !sc.simulation.camera_fps.empty())
+    r.fail("cameras.fps", "one rate for both cameras on a road: the wheel-path profiles take the two cameras together");
   r.rejectUnknown();
   // What the keys allow one by one must also hold together (timing of a frame's captures).
   if (std::string e; !sc.simulation.IsValid(&e)) r.fail("cameras.fps", e);

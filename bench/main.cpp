@@ -64,6 +64,9 @@ int main(int argc, char** argv) {
                    "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
+  c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
+                     "cameras' frames this close in time (cart clock) make one rig frame (20)")
+      ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_option("--inspection", proc.inspection, "change detection against the prior map")
       ->check(CLI::IsMember({"thesis", "ours"}));
   c_proc->add_flag("--road-profile", proc.road_profile,

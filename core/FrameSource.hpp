@@ -38,6 +38,9 @@ struct ImuLog {
   static ImuLog read(const std::string& path);
 };
 
+/// Cameras' frames this close in time (on the cart's clock) make one rig frame when read.
+inline constexpr double kRigToleranceS = 0.02;
+
 /// One camera's frame in a rig frame: the camera and the frame's place in that camera's stream.
 struct RigMember {
   int camera = 0;
@@ -88,7 +91,7 @@ void attachColor(Frame& frame, const cv::Mat& color, const CameraCalibration& ca
 /// directory, a ROS bag without this project's calibration topic).
 struct SourceOptions {
   double association_tolerance_s = 0.02;   ///< color to depth, by nearest time stamp
-  double rig_tolerance_s = 0.02;           ///< cameras' frames into rig frames (groupRigFrames)
+  double rig_tolerance_s = kRigToleranceS;  ///< cameras' frames into rig frames (groupRigFrames)
   std::string calibration_path;            ///< loadCalibrationFile(): replaces the recording's own
   std::optional<std::array<double, 4>> intrinsics;  ///< fx fy cx cy (pinhole; size from the frames)
   std::optional<double> depth_scale;       ///< 16-bit depth units per metre

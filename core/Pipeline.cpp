@@ -56,13 +56,14 @@ void appendCloud(RigView& to, const RigView& from, std::size_t i, const Eigen::I
   to.cameras.push_back(from.cameras[i]);
 }
 
-/// The clouds of the cameras both views have, each view's in camera order (registering a rig
-/// frame to an older one when their cameras differ: cameras at different frame rates).
-std::pair<RigView, RigView> sharedCameras(const RigView& a, const RigView& b) {
+/// The clouds of the cameras both views have but `skip`, each view's in camera order
+/// (registering a rig frame to an older one when their cameras differ: cameras at different
+/// frame rates).
+std::pair<RigView, RigView> sharedCameras(const RigView& a, const RigView& b, const std::vector<int>& skip) {
   std::pair<RigView, RigView> shared;
   for (std::size_t i = 0; i < a.cameras.size(); ++i)
     for (std::size_t j = 0; j < b.cameras.size(); ++j)
-      if (a.cameras[i] == b.cameras[j]) {
+      if (a.cameras[i] == b.cameras[j] && std::find(skip.begin(), skip.end(), a.cameras[i]) == skip.end()) {
         appendCloud(shared.first, a, i, a.T_cart_cam[i]);
         appendCloud(shared.second, b, j, b.T_cart_cam[j]);
       }
@@ -185,7 +186,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     };
     std::optional<RegistrationResult> pair, map_result;  // this frame's to its predecessor, to the map
     std::size_t pair_to = i > 0 ? i - 1 : 0;             // the rig frame the pair's edge is to
-    std::vector<std::size_t> pair_from;                  // the rig frames the pair's clouds came from
+    std::vector<std::pair<int, std::size_t>> pair_from;  // (camera, rig frame) the pair's clouds came from
     std::optional<double> odo_delta;  // wheel distance since the previous frame
     if (odometry && !window.empty()) {
       const auto d0 = odometry->at(previous_t), d1 = odometry->at(fr.t);
@@ -231,9 +232,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       // track from the wheels where they were recorded.
       Eigen::Isometry3d V = velocity ? *velocity : Eigen::Isometry3d::Identity();
       const double dt = fr.t - previous_t;
-      // Stamps' rounding and jitter are not a different interval; a frame rate that differs
-      // between cameras, or a dropped frame, is.
-      if (velocity && velocity_dt > 0 && std::abs(dt / velocity_dt - 1.0) > 1e-3) V = scaleMotion(V, dt / velocity_dt);
+      // Stamps' rounding and jitter (at most a few milliseconds) are not a different interval; a
+      // frame rate that differs between cameras, or a dropped frame, is (10 % or more).
+      if (velocity && velocity_dt > 0 && std::abs(dt / velocity_dt - 1.0) > 0.1) V = scaleMotion(V, dt / velocity_dt);
       if (odo_delta) {
         const double n = V.translation().norm();
         V.translation() = n > 1e-6 ? Eigen::Vector3d(V.translation() * (*odo_delta / n))
@@ -267,7 +268,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           appendCloud(tgt_own, *last->view, last->cloud,
                       T_prev.inverse() * result.cart[last->rig].T * last->view->T_cart_cam[last->cloud]);
           pair_to = std::max(pair_to, last->rig);
-          pair_from.push_back(last->rig);
+          pair_from.emplace_back(c, last->rig);
         }
         src = &src_own;
         tgt = &tgt_own;
@@ -359,17 +360,21 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         for (std::size_t back = 2; back <= window.size(); ++back) {
           const RigView& older = *window[window.size() - back].first;
           const Eigen::Isometry3d& T_older = window[window.size() - back].second;
-          const std::size_t older_rig = i - (back - 1);
-          // The texture blurred more the further the edge reaches (see skip_edge_blur_exponent).
+          const std::size_t older_rig = i - back;
+          // The texture blurred more the further the edge reaches (see skip_edge_blur_exponent),
+          // up to a 16 px blur.
           IcpOptions icp = options.odometry;
-          icp.photometric.blur_px *= std::pow(double(back), options.skip_edge_blur_exponent);
+          icp.photometric.blur_px =
+              std::min(16.0, icp.photometric.blur_px * std::pow(double(back), options.skip_edge_blur_exponent));
+          // The cameras the pair registered to this very frame already are not counted again.
+          std::vector<int> used;
+          for (const auto& [c, rig_of] : pair_from)
+            if (rig_of == older_rig) used.push_back(c);
           RegistrationResult rs;
-          if (older.cameras == view.cameras) {
+          if (older.cameras == view.cameras && used.empty()) {
             rs = register_pair(view, older, T_older, T, icp);
           } else {
-            // The cameras both have; none, or a frame the pair registered to already: no edge.
-            if (std::find(pair_from.begin(), pair_from.end(), older_rig) != pair_from.end()) continue;
-            const auto [a, b] = sharedCameras(view, older);
+            const auto [a, b] = sharedCameras(view, older, used);
             if (a.clouds.empty()) continue;
             rs = register_pair(a, b, T_older, T, icp);
           }

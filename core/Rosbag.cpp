@@ -357,7 +357,7 @@ RosbagReader::RosbagReader(std::vector<std::string> bags, const SourceOptions& o
     std::size_t k = 0;
     for (const rosbag::MessageInstance& m : *v) {
       const auto im = I.instantiate<sensor_msgs::Imu>(m, k++);
-      const double t = seconds(im->header.stamp);
+      const double t = seconds(im->header.stamp.isZero() ? m.getTime() : im->header.stamp);
       if (!log.t.empty() && t <= log.t.back()) throw InputError(I.messageWhere(m, k - 1) + ": time stamp does not increase");
       log.t.push_back(t);
       log.gyro.emplace_back(im->angular_velocity.x, im->angular_velocity.y, im->angular_velocity.z);

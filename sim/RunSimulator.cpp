@@ -70,6 +70,20 @@ bool SimulationOptions::IsValid(std::string* error) const {
                "offset), more than the " + std::to_string(1e3 * min_gap_s) + " ms between frames";
     return false;
   }
+  // Readers put the cameras' frames into one rig frame when they lie within kRigToleranceS of
+  // each other: the cameras' offset (with its jitter) must say clearly whether they do, and
+  // frames of different instants must lie further apart than that.
+  const double jitter = 4 * clock_jitter_s;
+  if ((spread + jitter >= kRigToleranceS && spread - jitter <= kRigToleranceS) ||
+      !(min_gap_s - spread - jitter > kRigToleranceS)) {
+    if (error)
+      *error = "the cameras capture " + std::to_string(spread * 1e3) + " ms apart (jitter " +
+               std::to_string(clock_jitter_s * 1e3) + " ms) with " + std::to_string(min_gap_s * 1e3) +
+               " ms between frames: readers group frames within " + std::to_string(kRigToleranceS * 1e3) +
+               " ms into one rig frame, so the offset must be clearly below that (one rig frame) or above it, "
+               "and the frames more than that apart";
+    return false;
+  }
   if (settle_s < 0 || end_margin_m < 0 || !(truth_rate_hz > 0)) {
     if (error) *error = "settle_s and end_margin_m must be >= 0, truth_rate_hz > 0";
     return false;
@@ -258,7 +272,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     // its ground truth at its fixed rate up to then (time only moves forward, so the instants
     // are visited in order).
     // Each camera's own pose: the cart's, the mount, and the mount's deflection then; and
-    // the cart's at camera 0's first capture, where the frame is along the world.
+    // the cart's at the first camera's first capture, where the frame is along the world.
     std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cam_at(cameras);
     std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cam_color(cameras);
     Eigen::Isometry3d T_world_cart_first = Eigen::Isometry3d::Identity();

@@ -127,6 +127,15 @@ TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
   EXPECT_DOUBLE_EQ(keys.pipeline.imu_bias_gain, 0.3);
   EXPECT_DOUBLE_EQ(keys.pipeline.skip_edge_blur_exponent, 1.0);
   EXPECT_THROW(loadScenario(path, {"registration.imu_bias_gain=2"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"cameras[1x].fps=5"}), InputError);
+  // The cameras' offset must say clearly whether their frames make one rig frame when read
+  // (within 20 ms) or two; frames of different instants must lie further apart than that.
+  EXPECT_NO_THROW(loadScenario(path, {"cameras.capture_offset_ms=5"}));
+  EXPECT_NO_THROW(loadScenario(path, {"cameras.capture_offset_ms=40"}));
+  EXPECT_THROW(loadScenario(path, {"cameras.capture_offset_ms=19", "cameras.clock_jitter_ms=1"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"cameras.fps=[30, 15]", "cameras.capture_offset_ms=15"}), InputError);
+  const std::string road = scenarioFile("rates_road", "seed: 3\nworld: {type: road, length_m: 10}\n");
+  EXPECT_THROW(loadScenario(road, {"cameras[1].fps=1"}), InputError);  // the profiles take both cameras
 }
 
 TEST(Scenario, RandomDefectsTakeTurnsAndRepeat) {
