@@ -5,7 +5,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "core/ColorRegistration.hpp"
 #include "core/Error.hpp"
@@ -40,29 +39,6 @@ std::optional<Eigen::Matrix3d> ImuLog::rotationBetween(double t0, double t1, con
     from = to;
   }
   return R;
-}
-
-ImuLog ImuLog::read(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open");
-  ImuLog log;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream row(line);
-    double v[7];
-    bool good = true;
-    for (double& x : v) good = good && static_cast<bool>(row >> x) && std::isfinite(x);
-    if (!good) throw InputError(path + ":" + std::to_string(number) + ": expected 'timestamp gx gy gz ax ay az'");
-    if (!log.t.empty() && v[0] <= log.t.back())
-      throw InputError(path + ":" + std::to_string(number) + ": time stamp does not increase");
-    log.t.push_back(v[0]);
-    log.gyro.emplace_back(v[1], v[2], v[3]);
-    log.accel.emplace_back(v[4], v[5], v[6]);
-  }
-  return log;
 }
 
 RigSchedule groupRigFrames(const std::vector<std::vector<double>>& stamps, double tolerance_s) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <tbb/parallel_for.h>
@@ -202,26 +203,51 @@ std::optional<double> WheelOdometry::at(double time) const {
   return distance_m[j - 1] + a * (distance_m[j] - distance_m[j - 1]);
 }
 
-WheelOdometry WheelOdometry::read(const std::string& path) {
+namespace {
+
+/// Calls `row(numbers)` for each row of a text file of time-stamped numbers ('#' comments and
+/// blank lines skipped): `columns` finite numbers, the first (the time stamp) increasing.
+/// Throws InputError naming the file and line, with `expected` for a malformed row.
+template <typename Row>
+void forEachTimedRow(const std::string& path, std::size_t columns, const std::string& expected, Row&& row) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open");
-  WheelOdometry o;
   std::string line;
   int number = 0;
+  std::vector<double> v(columns);
+  double last_t = -std::numeric_limits<double>::infinity();
   while (std::getline(in, line)) {
     ++number;
     if (line.empty() || line[0] == '#') continue;
-    std::istringstream row(line);
-    double t, left, right, d;
-    if (!(row >> t >> left >> right >> d) || !std::isfinite(t) || !std::isfinite(d))
-      throw InputError(path + ":" + std::to_string(number) +
-                       ": expected 'timestamp left_counts right_counts distance_m'");
-    if (!o.t.empty() && t <= o.t.back())
-      throw InputError(path + ":" + std::to_string(number) + ": time stamp does not increase");
-    o.t.push_back(t);
-    o.distance_m.push_back(d);
+    std::istringstream text(line);
+    bool good = true;
+    for (double& x : v) good = good && static_cast<bool>(text >> x) && std::isfinite(x);
+    if (!good) throw InputError(path + ":" + std::to_string(number) + ": expected '" + expected + "'");
+    if (!(v[0] > last_t)) throw InputError(path + ":" + std::to_string(number) + ": time stamp does not increase");
+    last_t = v[0];
+    row(v);
   }
+}
+
+}  // namespace
+
+WheelOdometry WheelOdometry::read(const std::string& path) {
+  WheelOdometry o;
+  forEachTimedRow(path, 4, "timestamp left_counts right_counts distance_m", [&](const std::vector<double>& v) {
+    o.t.push_back(v[0]);
+    o.distance_m.push_back(v[3]);
+  });
   return o;
+}
+
+ImuLog ImuLog::read(const std::string& path) {
+  ImuLog log;
+  forEachTimedRow(path, 7, "timestamp gx gy gz ax ay az", [&](const std::vector<double>& v) {
+    log.t.push_back(v[0]);
+    log.gyro.emplace_back(v[1], v[2], v[3]);
+    log.accel.emplace_back(v[4], v[5], v[6]);
+  });
+  return log;
 }
 
 Trajectory TumDatasetReader::groundTruth(int camera) const {
