@@ -19,10 +19,12 @@ bool LodChangeOptions::IsValid(std::string* error) const {
     e = "max_distance_m and confidence_z must be > 0, registration_sigma_m and min_change_m >= 0";
   else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1) || min_observations < 1)
     e = "min_observation_fraction must be in [0, 1], min_observations >= 1";
-  else if (!(coverage_cell_m > 0 && coverage_margin_cells >= 0)) e = "coverage cell must be > 0, margin >= 0";
+  else if (!(coverage_cell_m > 0 && coverage_margin_cells >= 0 && coverage_min_fraction >= 0 && coverage_min_fraction <= 1))
+    e = "coverage cell must be > 0, margin >= 0, fraction in [0, 1]";
   else if (!(min_missing_height_m >= 0 && displacement_link_m >= 0 && top_surface_radius_m > 0 && top_surface_tolerance_m >= 0))
     e = "missing height, displacement link and top surface limits out of range";
-  else if (!(cluster_link_m > 0 && min_cluster_points >= 1 && spike_max_extent_m > 0)) e = "cluster link, size and spike extent must be > 0";
+  else if (!(cluster_link_m > 0 && min_cluster_points >= 1 && spike_max_extent_m > 0 && fragment_link_m >= 0))
+    e = "cluster link, size and spike extent must be > 0, fragment link >= 0";
   if (!e.empty() && error) *error = e;
   return e.empty();
 }
@@ -40,27 +42,44 @@ std::uint32_t minObservations(const std::vector<MapPoint>& points, const LodChan
   return std::max(o.min_observations, std::uint32_t(std::lround(o.min_observation_fraction * counts[counts.size() / 2])));
 }
 
-/// The (x, y) cells a cloud covers, with the margin test of the thesis detector.
+/// Where the other cloud saw the ground, in (x, y) cells, for the points of this cloud. A point
+/// is covered when the other cloud saw its own cell and nearly all of this cloud's points
+/// within the margin lie in cells the other saw too. At the end of the other's footprint half
+/// of them do not; a hole both clouds share (a railhead that saturates straight below the
+/// camera, an occlusion shadow) takes nothing away, where the thesis detector's test (every
+/// cell within the margin) refuses everything beside it.
 class Coverage {
  public:
-  Coverage(const std::vector<MapPoint>& points, double cell, int margin) : inv_(1.0 / cell), margin_(margin) {
-    for (const auto& m : points) cells_.insert(key(std::floor(m.position.x() * inv_), std::floor(m.position.y() * inv_)));
+  Coverage(const std::vector<MapPoint>& self, const std::vector<MapPoint>& other, double cell, int margin,
+           double min_fraction)
+      : inv_(1.0 / cell), margin_(margin), min_fraction_(min_fraction) {
+    for (const auto& m : other) other_.insert(key(cellOf(m.position.x()), cellOf(m.position.y())));
+    for (const auto& m : self) ++self_[key(cellOf(m.position.x()), cellOf(m.position.y()))];
   }
   bool covers(const Eigen::Vector3d& p) const {
-    const double x = std::floor(p.x() * inv_), y = std::floor(p.y() * inv_);
+    const std::int64_t x = cellOf(p.x()), y = cellOf(p.y());
+    if (!other_.count(key(x, y))) return false;
+    std::uint64_t total = 0, seen = 0;
     for (int dx = -margin_; dx <= margin_; ++dx)
-      for (int dy = -margin_; dy <= margin_; ++dy)
-        if (!cells_.count(key(x + dx, y + dy))) return false;
-    return true;
+      for (int dy = -margin_; dy <= margin_; ++dy) {
+        const auto it = self_.find(key(x + dx, y + dy));
+        if (it == self_.end()) continue;
+        total += it->second;
+        if (other_.count(key(x + dx, y + dy))) seen += it->second;
+      }
+    return double(seen) >= min_fraction_ * double(total);
   }
 
  private:
-  static std::uint64_t key(double x, double y) {
+  std::int64_t cellOf(double v) const { return std::int64_t(std::floor(v * inv_)); }
+  static std::uint64_t key(std::int64_t x, std::int64_t y) {
     return (std::uint64_t(std::uint32_t(std::int32_t(x))) << 32) | std::uint32_t(std::int32_t(y));
   }
   double inv_;
   int margin_;
-  std::unordered_set<std::uint64_t> cells_;
+  double min_fraction_;
+  std::unordered_set<std::uint64_t> other_;
+  std::unordered_map<std::uint64_t, std::uint32_t> self_;
 };
 
 /// Distance of each `from` point to the surface of `to`: signed along the nearest point's normal
@@ -129,6 +148,43 @@ std::vector<std::vector<int>> clusters(const std::vector<Eigen::Vector3d>& p, do
   return out;
 }
 
+/// Detections (clusters of p) whose points come within `link` of each other horizontally and
+/// that together are no wider than `max_extent` in (x, y) join: pieces of one object (a spike's
+/// head seen in few frames splits where its middle is seen too rarely). Deterministic: the
+/// first pair in order joins first.
+std::vector<std::vector<int>> mergeFragments(const std::vector<Eigen::Vector3d>& p, std::vector<std::vector<int>> groups,
+                                             double link, double max_extent) {
+  if (!(link > 0)) return groups;
+  struct Box {
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = Eigen::Vector2d::Constant(-1e300);
+  };
+  std::vector<Box> boxes(groups.size());
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (int i : groups[g]) boxes[g].lo = boxes[g].lo.cwiseMin(p[i].head<2>()), boxes[g].hi = boxes[g].hi.cwiseMax(p[i].head<2>());
+  auto near = [&](std::size_t a, std::size_t b) {
+    const Eigen::Vector2d lo = boxes[a].lo.cwiseMin(boxes[b].lo), hi = boxes[a].hi.cwiseMax(boxes[b].hi);
+    if ((hi - lo).maxCoeff() > max_extent) return false;
+    const Eigen::Vector2d gap = (boxes[a].lo - boxes[b].hi).cwiseMax(boxes[b].lo - boxes[a].hi).cwiseMax(0.0);
+    if (gap.norm() > link) return false;
+    for (int i : groups[a])
+      for (int j : groups[b])
+        if ((p[i].head<2>() - p[j].head<2>()).squaredNorm() <= link * link) return true;
+    return false;
+  };
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t a = 0; a < groups.size() && !merged; ++a)
+      for (std::size_t b = a + 1; b < groups.size() && !merged; ++b)
+        if (near(a, b)) {
+          groups[a].insert(groups[a].end(), groups[b].begin(), groups[b].end());
+          boxes[a].lo = boxes[a].lo.cwiseMin(boxes[b].lo), boxes[a].hi = boxes[a].hi.cwiseMax(boxes[b].hi);
+          groups.erase(groups.begin() + b), boxes.erase(boxes.begin() + b);
+          merged = true;
+        }
+  }
+  return groups;
+}
+
 double robustSpread(std::vector<double> v) {  // 1.4826 x median absolute value
   if (v.empty()) return 0.0;
   for (double& x : v) x = std::abs(x);
@@ -150,8 +206,10 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
   }
   const std::uint32_t min_new = minObservations(new_run, o), min_map = minObservations(prior.points(), o);
   const PointMap fresh(new_run);
-  const Coverage map_coverage(prior.points(), o.coverage_cell_m, o.coverage_margin_cells);
-  const Coverage new_coverage(new_run, o.coverage_cell_m, o.coverage_margin_cells);
+  const Coverage map_coverage(new_run, prior.points(), o.coverage_cell_m, o.coverage_margin_cells,
+                              o.coverage_min_fraction);
+  const Coverage new_coverage(prior.points(), new_run, o.coverage_cell_m, o.coverage_margin_cells,
+                              o.coverage_min_fraction);
   const Distances added = distancesTo(new_run, min_new, prior, map_coverage, o.max_distance_m);
   const Distances gone = distancesTo(prior.points(), min_map, fresh, new_coverage, o.max_distance_m);
 
@@ -197,8 +255,10 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
     for (std::size_t i = 0; i < ds.d.size(); ++i)
       if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i)) p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
     (sign > 0 ? st.raised_points : st.missing_points) = p.size();
-    for (const auto& members : clusters(p, o.cluster_link_m)) {
-      if (int(members.size()) < o.min_cluster_points) continue;
+    std::vector<std::vector<int>> groups;
+    for (auto& members : clusters(p, o.cluster_link_m))
+      if (int(members.size()) >= o.min_cluster_points) groups.push_back(std::move(members));
+    for (const auto& members : mergeFragments(p, std::move(groups), o.fragment_link_m, o.spike_max_extent_m)) {
       double height = 0;
       for (int m : members) height = std::max(height, ds.d[index[m]]);
       if (sign < 0 && height < o.min_missing_height_m) continue;

@@ -27,9 +27,13 @@ struct LodChangeOptions {
   double min_observation_fraction = 0.25;
   std::uint32_t min_observations = 2;
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
-  int coverage_margin_cells = 2;         ///< ... every (x, y) cell within this many cells
+  int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
+  double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points
   double cluster_link_m = 0.012;         ///< changed voxels this close join one detection
   int min_cluster_points = 8;
+  /// Detections whose points come this near horizontally, and no wider together than a spike,
+  /// are pieces of one object and join (0: never).
+  double fragment_link_m = 0.02;
   /// Material gone must be at least this deep: where the other run saw a surface from a
   /// slightly different place, a thin sliver of the map can look gone (occlusion), a part not.
   double min_missing_height_m = 0.006;

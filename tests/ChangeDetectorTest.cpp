@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "TestWorlds.hpp"
 #include "core/ChangeDetector.hpp"
@@ -85,6 +86,80 @@ TEST(LodChangeDetector, FindsRaisedAndMissingSpikesAndNothingElse) {
   for (const auto& d : detectChangesLod(scan(survey_world, 0.62, 1.92, 3), prior, {}))
     ADD_FAILURE() << "no change, yet " << d.type << " at (" << d.position.transpose() << ") " << d.height_m * 1e3
                   << " mm, " << d.points << " points";
+}
+
+/// A flat voxel map on a 5 mm grid over [x0, x1) x [y0, y1), its heights from `height(x, y)`
+/// (NaN: no point there), with a small deterministic roughness.
+template <class Height>
+std::vector<MapPoint> surface(double x0, double x1, double y0, double y1, Height height) {
+  std::vector<MapPoint> out;
+  int k = 0;
+  for (double x = x0 + 0.0025; x < x1; x += 0.005)
+    for (double y = y0 + 0.0025; y < y1; y += 0.005, ++k) {
+      const double z = height(x, y);
+      if (std::isnan(z)) continue;
+      MapPoint m;
+      m.position = Eigen::Vector3f(float(x), float(y), float(z + 0.0004 * std::sin(12.9898 * k)));
+      m.normal = Eigen::Vector3f::UnitZ();
+      m.observations = 10;
+      m.spread_m = 0.0008f;
+      out.push_back(m);
+    }
+  return out;
+}
+
+bool inBox(double x, double y, double x0, double x1, double y0, double y1) { return x >= x0 && x < x1 && y >= y0 && y < y1; }
+
+// A strip neither run saw (a railhead saturating straight below the camera) does not hide a
+// raised spike beside it; at the end of the map's footprint nothing is declared, and a spike
+// split into two pieces is one detection.
+TEST(LodChangeDetector, SharedHolesFootprintEndsAndFragments) {
+  const double nan = std::nan("");
+  // The ground at z = 0, a railhead 15 cm above it at y = 0.14-0.18 (changes up there are
+  // objects on it, not spikes), and beside it a strip seen by neither run.
+  auto strip = [](double y) { return y >= 0.10 && y < 0.14; };
+  auto ground = [&](double y) { return strip(y) ? nan : y >= 0.14 && y < 0.18 ? 0.15 : 0.0; };
+  const PointMap prior(surface(0.0, 1.0, 0.0, 0.4, [&](double, double y) { return ground(y); }));
+  {
+    const auto next = surface(0.0, 1.0, 0.0, 0.4, [&](double x, double y) {
+      return inBox(x, y, 0.50, 0.52, 0.07, 0.09) ? 0.010 : ground(y);
+    });
+    const auto d = detectChangesLod(next, prior, {});
+    ASSERT_EQ(d.size(), 1u);
+    EXPECT_EQ(d[0].type, "raised_spike");
+    EXPECT_NEAR(d[0].position.x(), 0.51, 0.005);
+    EXPECT_NEAR(d[0].position.y(), 0.08, 0.005);
+    EXPECT_NEAR(d[0].height_m, 0.010, 0.001);
+  }
+  {
+    // The new run goes on past the map's end (x = 0.6), a bump just inside it: half of the new
+    // run's points around the bump lie where the map has nothing, so it is not compared.
+    const PointMap short_prior(surface(0.0, 0.6, 0.0, 0.4, [](double, double) { return 0.0; }));
+    const auto next = surface(0.3, 1.0, 0.0, 0.4, [](double x, double y) {
+      return inBox(x, y, 0.575, 0.595, 0.2, 0.22) ? 0.010 : 0.0;
+    });
+    for (const auto& d : detectChangesLod(next, short_prior, {}))
+      ADD_FAILURE() << d.type << " at (" << d.position.transpose() << ")";
+  }
+  {
+    // Two pieces whose points are 15 mm apart (more than the cluster link), 10 and 6 mm high,
+    // and a third bump 15 cm away: two detections, the first 10 mm high.
+    const auto next = surface(0.0, 1.0, 0.0, 0.4, [&](double x, double y) {
+      if (inBox(x, y, 0.50, 0.52, 0.25, 0.27)) return 0.010;
+      if (inBox(x, y, 0.53, 0.55, 0.25, 0.27)) return 0.006;
+      return inBox(x, y, 0.70, 0.72, 0.25, 0.27) ? 0.008 : ground(y);
+    });
+    const auto d = detectChangesLod(next, prior, {});
+    ASSERT_EQ(d.size(), 2u);
+    EXPECT_NEAR(d[0].height_m, 0.010, 0.001);
+    EXPECT_NEAR(d[0].position.x(), 0.525, 0.01);
+    EXPECT_EQ(d[0].points, 32);
+    EXPECT_EQ(d[0].type, "raised_spike");
+    EXPECT_NEAR(d[1].height_m, 0.008, 0.001);
+    LodChangeOptions apart;
+    apart.fragment_link_m = 0;
+    EXPECT_EQ(detectChangesLod(next, prior, apart).size(), 3u);
+  }
 }
 
 TEST(ChangeDetector, RejectsInvalidOptions) {
