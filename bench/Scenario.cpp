@@ -738,6 +738,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
       r.number("inspection.registration_sigma_mm", p.lod.registration_sigma_m * 1e3, 0.0, 50.0) * 1e-3;
   p.lod.min_change_m = r.number("inspection.min_lod_mm", p.lod.min_change_m * 1e3, 0.0, 100.0) * 1e-3;
   p.map_voxel_m = r.number("mapping.voxel_mm", 5.0, 1.0, 50.0) * 1e-3;
+  p.normals.edge_radius_px = r.integer("mapping.edge_normal_radius_px", p.normals.edge_radius_px, 0,
+                                       p.normals.window_radius_px - 1);
   p.change.octree_resolution_m = r.number("inspection.octree_resolution_mm", 10.0, 2.0, 100.0) * 1e-3;
   p.change.min_distance_m = r.number("inspection.min_change_mm", 6.0, 1.0, 100.0) * 1e-3;
   p.change.min_cluster_points = r.integer("inspection.min_cluster_points", 8, 1, 100000);

@@ -25,6 +25,14 @@ struct Sums {
   }
 };
 
+/// A window's spread along a normal: n^T C n, C the covariance of its points about their mean m.
+double spreadAlong(const Sums& s, const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
+  const double cxx = s.xx / s.c - m.x() * m.x(), cxy = s.xy / s.c - m.x() * m.y(), cxz = s.xz / s.c - m.x() * m.z();
+  const double cyy = s.yy / s.c - m.y() * m.y(), cyz = s.yz / s.c - m.y() * m.z(), czz = s.zz / s.c - m.z() * m.z();
+  return n.x() * n.x() * cxx + n.y() * n.y() * cyy + n.z() * n.z() * czz +
+         2 * (n.x() * n.y() * cxy + n.x() * n.z() * cxz + n.y() * n.z() * cyz);
+}
+
 }  // namespace
 
 OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
@@ -39,6 +47,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   cloud.normals.assign(n, Eigen::Vector3f::Zero());
   cloud.valid.assign(n, 0);
   cloud.has_normal.assign(n, 0);
+  cloud.edge_normal.assign(n, 0);
   cloud.planar.assign(n, 0);
 
   CV_Assert(w == camera.width && h == camera.height);
@@ -132,20 +141,42 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       cloud.normals[i] = nrm.cast<float>();
       cloud.has_normal[i] = 1;
       if (!mean_ok[i]) continue;
-      // The window's spread along the normal: n^T C n with C its covariance about its mean.
-      const Sums s = box(u - r, v - r, u + r, v + r);
-      const Eigen::Vector3d& m = mean[i];
-      Eigen::Matrix3d C;
-      C << s.xx / s.c - m.x() * m.x(), s.xy / s.c - m.x() * m.y(), s.xz / s.c - m.x() * m.z(),
-           0, s.yy / s.c - m.y() * m.y(), s.yz / s.c - m.y() * m.z(),
-           0, 0, s.zz / s.c - m.z() * m.z();
-      const double spread = nrm.x() * nrm.x() * C(0, 0) + nrm.y() * nrm.y() * C(1, 1) +
-                            nrm.z() * nrm.z() * C(2, 2) +
-                            2 * (nrm.x() * nrm.y() * C(0, 1) + nrm.x() * nrm.z() * C(0, 2) +
-                                 nrm.y() * nrm.z() * C(1, 2));
-      cloud.planar[i] = spread <= max_spread;
+      cloud.planar[i] = spreadAlong(box(u - r, v - r, u + r, v + r), mean[i], nrm) <= max_spread;
     }
   });
+  // Near edges, the smaller windows: the same test and differences, from the same table.
+  if (const int e = options.edge_radius_px; e > 0 && e < r) {
+    const int small = (2 * e + 1) * (2 * e + 1);
+    auto small_mean = [&](int u, int v, Eigen::Vector3d* m) {
+      if (u - e < 0 || v - e < 0 || u + e >= w || v + e >= h) return false;
+      const Sums s = box(u - e, v - e, u + e, v + e);
+      if (s.c < small) return false;
+      const double mz = s.z / s.c;
+      if (s.zz / s.c - mz * mz > max_var) return false;
+      *m = {s.x / s.c, s.y / s.c, mz};
+      return true;
+    };
+    rows([&](int v) {
+      for (int u = 0; u < w; ++u) {
+        const int i = v * w + u;
+        if (!cloud.valid[i] || cloud.has_normal[i]) continue;
+        Eigen::Vector3d l, rg, up, dn;
+        if (!small_mean(u - e, v, &l) || !small_mean(u + e, v, &rg) || !small_mean(u, v - e, &up) ||
+            !small_mean(u, v + e, &dn))
+          continue;
+        Eigen::Vector3d nrm = (rg - l).cross(dn - up), m;
+        const double len = nrm.norm();
+        if (len < 1e-12 || !small_mean(u, v, &m)) continue;
+        nrm /= len;
+        // Only where the pixel's own small window lies on one surface: mixed pixels between
+        // two (the edge itself) scatter off its plane.
+        if (spreadAlong(box(u - e, v - e, u + e, v + e), m, nrm) > max_spread) continue;
+        if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
+        cloud.normals[i] = nrm.cast<float>();
+        cloud.edge_normal[i] = 1;
+      }
+    });
+  }
   return cloud;
 }
 

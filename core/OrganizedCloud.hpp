@@ -21,6 +21,14 @@ struct NormalOptions {
   /// Such points are not rigidly attached to the scene (where a mixed pixel lands depends on the
   /// viewpoint), and registering them biases the along-track motion.
   double max_plane_residual_m = 0.0025;
+  /// Where those windows straddle an edge, windows of this radius try again (0: never), kept
+  /// where the pixel's own small window is planar. The normal then spans 4 e + 1 pixels, not
+  /// 4 x window_radius_px + 1: a spike's head 2.5 cm across is 13 pixels at 0.8 m, and the full
+  /// windows' normals cover little of it. Such normals are noisier and never planar; mapping
+  /// takes them, registration does not. Off by default: the map gains about 60 % more points,
+  /// at stone and tie edges mostly, and its deviation from the true surface grows (README,
+  /// "Where to mount the cameras").
+  int edge_radius_px = 0;
 };
 
 /// Points and normals laid out like the depth image (row-major, width x height). Invalid
@@ -31,10 +39,12 @@ struct OrganizedCloud {
   std::vector<Eigen::Vector3f> points;
   std::vector<Eigen::Vector3f> normals;
   std::vector<unsigned char> valid;          ///< has a point
-  std::vector<unsigned char> has_normal;     ///< has a point and a normal
+  std::vector<unsigned char> has_normal;     ///< has a point and a normal (the full windows')
+  /// Has a point and a normal from NormalOptions::edge_radius_px's windows (near an edge).
+  std::vector<unsigned char> edge_normal;
   /// Has a normal and its window is planar within NormalOptions::max_plane_residual_m: the
   /// points registration uses. (Mapping and change detection use every point with a normal,
-  /// small raised structures included.)
+  /// edge normals and small raised structures included.)
   std::vector<unsigned char> planar;
   cv::Mat bgr;                               ///< color registered to depth (may be empty)
 

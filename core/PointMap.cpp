@@ -37,7 +37,7 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       const int i = cloud.index(u, v);
-      if (!cloud.has_normal[i]) continue;
+      if (!cloud.has_normal[i] && !cloud.edge_normal[i]) continue;
       const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
       if (!(p.x() >= x_range.first && p.x() < x_range.second)) continue;
       Sum& s = voxels_[voxelKey(p, inv)];

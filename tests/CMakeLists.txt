@@ -9,6 +9,7 @@ add_executable(scanbench_tests
   HeightFieldMeshTest.cpp
   KinectV2ModelTest.cpp
   MetricsTest.cpp
+  OrganizedCloudTest.cpp
   PeerRegistrationTest.cpp
   RailCartTest.cpp
   RailWorldTest.cpp
