@@ -293,7 +293,9 @@ PointMap loadPriorMap(const std::string& path) {
   return PointMap(std::move(points));
 }
 
-json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
+/// `frames`: the rig frames registered (with cameras at their own rates more than camera 0's
+/// poses, which the metrics are of).
+json trajectoryJson(const TrajectoryMetrics& m, int failed_frames, int frames) {
   return {{"ate_rmse_m", m.ate_rmse_m},         {"ate_max_m", m.ate_max_m},
           {"rpe_trans_rmse_m", m.rpe_trans_rmse_m}, {"rpe_rot_rmse_deg", m.rpe_rot_rmse_rad * 180 / M_PI},
           {"drift_percent", m.drift_percent},   {"path_length_m", m.path_length_m},
@@ -302,7 +304,8 @@ json trajectoryJson(const TrajectoryMetrics& m, int failed_frames) {
           {"along_track_drift_percent", m.along_track_drift_percent},
           {"rpe_1m_trans_rmse_m", m.rpe_1m_trans_rmse_m},
           {"rpe_1m_rot_rmse_deg", m.rpe_1m_rot_rmse_rad * 180 / M_PI},
-          {"poses", m.poses},                   {"failed_frames", failed_frames}};
+          {"poses", m.poses},                   {"failed_frames", failed_frames},
+          {"frames", frames}};
 }
 
 /// A profile table's path (rows x_m, z_left_m, z_right_m, evenly spaced) at x, linearly;
@@ -494,7 +497,8 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
     throw InputError(dir + ": " + e.what());
   }
   json report;
-  report["trajectory"] = trajectoryJson(m, process.value("failed_frames", 0));
+  const int rig_frames = process.contains("frames") ? int(process["frames"].size()) : m.poses;
+  report["trajectory"] = trajectoryJson(m, process.value("failed_frames", 0), rig_frames);
   report["trajectory"]["camera"] = cam0;
   {
     // The map frame in the world (the alignment detections are taken to the world with).
@@ -610,7 +614,7 @@ void printTable(const json& report) {
     row("trajectory.cross_track_rmse_mm", num(t["cross_track_rmse_m"].get<double>() * 1e3, 3));
   }
   row("trajectory.failed_frames", std::to_string(t["failed_frames"].get<int>()) + " of " +
-                                      std::to_string(t["poses"].get<int>()));
+                                      std::to_string(t.value("frames", t["poses"].get<int>())));
   if (report.contains("survey")) {
     const auto& s = report["survey"]["trajectory"];
     row("survey.ate_rmse_mm", num(s["ate_rmse_m"].get<double>() * 1e3, 3));
@@ -742,7 +746,7 @@ int commandProcess(const ProcessArgs& args) {
       throw InputError((args.truth.empty() ? args.dataset + " (its ground truth)" : args.truth) + ": " + e.what());
     }
     json report;
-    report["trajectory"] = trajectoryJson(*m, o.result.failed_frames);
+    report["trajectory"] = trajectoryJson(*m, o.result.failed_frames, int(o.result.frames.size()));
     report["trajectory"]["truth"] = args.truth.empty() ? "the recording's own" : args.truth;
     report["timing"] = {{"registration_ms_per_frame", o.result.registration_ms_per_frame},
                         {"registration_ms_median", o.result.registration_ms_median}};

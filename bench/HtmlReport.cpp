@@ -204,7 +204,7 @@ void writeRunReportHtml(const std::string& dir, const std::string& truth_dataset
                   {"drift (%)", fmt(jsonNumber(t, {"drift_percent"}), 4)},
                   {"along-track drift (%)", fmt(jsonNumber(t, {"along_track_drift_percent"}), 4)},
                   {"cross-track RMSE (mm)", fmt(jsonNumber(t, {"cross_track_rmse_m"}) * 1e3)},
-                  {"failed frames", t.contains("failed_frames") ? t["failed_frames"].dump() + " of " + t.value("poses", json(0)).dump() : ""},
+                  {"failed frames", t.contains("failed_frames") ? t["failed_frames"].dump() + " of " + t.value("frames", t.value("poses", json(0))).dump() : ""},
                   {"survey ATE RMSE (mm)", fmt(jsonNumber(r, {"survey", "trajectory", "ate_rmse_m"}) * 1e3)}});
   // The estimate in the world against the truth, and its error along and across the track.
   const std::string cam = t.value("camera", "cam0");

@@ -456,6 +456,9 @@ sensor: {color: false}
     EXPECT_EQ(process["failed_frames"], 0) << mapping;
     EXPECT_EQ(process["frames"].size(), reader.size());
     EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 1e-3) << mapping;
+    // Failures are counted of the rig frames, the metrics of camera 0's poses.
+    EXPECT_EQ(report["trajectory"]["frames"], reader.size());
+    EXPECT_EQ(report["trajectory"]["poses"], frames[0]);
     EXPECT_EQ(readTumTrajectory(proc + "/cam1/trajectory.txt").size(), std::size_t(frames[1]));
     // cam1's own trajectory against its truth, too.
     const TrajectoryMetrics m1 = evaluateTrajectory(readTumTrajectory(proc + "/cam1/trajectory.txt"), reader.groundTruth(1));

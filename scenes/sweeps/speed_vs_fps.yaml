@@ -1,7 +1,7 @@
 # How fast can the cart go, at what frame rate? Speed 0.05-2 m/s x frame rate 2-30 FPS on the
 # sweeps' rail (raised spikes of 15, 10, 8 and 6 mm). Each speed starts the cart where its
 # recording begins at x = 3.6 m and has the track its recording needs (1.4 m, at least 2.4 s).
-#   scanbench sweep scenes/sweeps/speed_vs_fps.yaml --out DIR      (about 45 min on 2 cores)
+#   scanbench sweep scenes/sweeps/speed_vs_fps.yaml --out DIR      (about 50 min on 2 cores)
 #   /usr/bin/python3 scripts/plot_sweep.py DIR/results.csv
 # speed_vs_fps_coarse.yaml leaves out 0.05 m/s, half of this grid's frames.
 base: rail_sweep.yaml
