@@ -1,6 +1,7 @@
 # Rail inspection: 10 m with one of each kind of defect the rig can see and some it cannot
 # (raised spikes of 5-20 mm, missing spikes, a missing joint bolt, a stone on the railhead, an
-# object in the gauge, weeds). `scanbench run scenes/rail_inspection_10m.yaml --out DIR`;
+# object in the gauge, weeds beside the rail and mid-gauge).
+#   scanbench run scenes/rail_inspection_10m.yaml --out DIR
 # `--set inspection.method=thesis` for the thesis's detector on the same runs.
 seed: 9
 world: {type: rail, length_m: 10}
@@ -25,4 +26,5 @@ defects:
   gauge_objects:
     - {x_m: 2.0, y_m: 0.0, size_mm: 60}
   vegetation:
-    - {x_m: 8.5, y_m: 0.2, height_mm: 80}
+    - {x_m: 4.3, y_m: 0.58, height_mm: 60}   # in the left camera's view, beside the rail
+    - {x_m: 8.5, y_m: 0.2, height_mm: 80}    # mid-gauge: no camera sees it
