@@ -106,24 +106,23 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   };
 
   const int r = options.window_radius_px;
-  const int full = (2 * r + 1) * (2 * r + 1);
   const double max_var = options.max_depth_std_m * options.max_depth_std_m;
   const double max_spread = options.max_plane_residual_m * options.max_plane_residual_m;
-  // The mean point of the window centred at each pixel, where the window is complete and
-  // edge-free (mean_ok).
+  // The mean point of the window of radius `radius` centred at (u, v), where the window lies in
+  // the image, is complete and is edge-free (its depth spread within max_depth_std_m).
+  auto window_mean = [&](int u, int v, int radius, Eigen::Vector3d* m) {
+    if (u - radius < 0 || v - radius < 0 || u + radius >= w || v + radius >= h) return false;
+    const Sums s = box(u - radius, v - radius, u + radius, v + radius);
+    if (s.c < (2 * radius + 1) * (2 * radius + 1)) return false;
+    const double mz = s.z / s.c;
+    if (s.zz / s.c - mz * mz > max_var) return false;
+    *m = {s.x / s.c, s.y / s.c, mz};
+    return true;
+  };
   std::vector<Eigen::Vector3d> mean(n);
   std::vector<unsigned char> mean_ok(n, 0);
   rows([&](int v) {
-    if (v - r < 0 || v + r >= h) return;
-    for (int u = r; u + r < w; ++u) {
-      const Sums s = box(u - r, v - r, u + r, v + r);
-      if (s.c < full) continue;
-      const double mz = s.z / s.c;
-      if (s.zz / s.c - mz * mz > max_var) continue;
-      const int i = v * w + u;
-      mean[i] = {s.x / s.c, s.y / s.c, mz};
-      mean_ok[i] = 1;
-    }
+    for (int u = 0; u < w; ++u) mean_ok[v * w + u] = window_mean(u, v, r, &mean[v * w + u]);
   });
   // Normal: central differences of the window means r pixels to each side.
   rows([&](int v) {
@@ -146,16 +145,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   });
   // Near edges, the smaller windows: the same test and differences, from the same table.
   if (const int e = options.edge_radius_px; e > 0 && e < r) {
-    const int small = (2 * e + 1) * (2 * e + 1);
-    auto small_mean = [&](int u, int v, Eigen::Vector3d* m) {
-      if (u - e < 0 || v - e < 0 || u + e >= w || v + e >= h) return false;
-      const Sums s = box(u - e, v - e, u + e, v + e);
-      if (s.c < small) return false;
-      const double mz = s.z / s.c;
-      if (s.zz / s.c - mz * mz > max_var) return false;
-      *m = {s.x / s.c, s.y / s.c, mz};
-      return true;
-    };
+    auto small_mean = [&](int u, int v, Eigen::Vector3d* m) { return window_mean(u, v, e, m); };
     rows([&](int v) {
       for (int u = 0; u < w; ++u) {
         const int i = v * w + u;
