@@ -52,23 +52,28 @@ class Coverage {
  public:
   Coverage(const std::vector<MapPoint>& self, const std::vector<MapPoint>& other, double cell, int margin,
            double min_fraction)
-      : inv_(1.0 / cell), margin_(margin), min_fraction_(min_fraction) {
-    for (const auto& m : other) other_.insert(key(cellOf(m.position.x()), cellOf(m.position.y())));
-    for (const auto& m : self) ++self_[key(cellOf(m.position.x()), cellOf(m.position.y()))];
+      : inv_(1.0 / cell) {
+    std::unordered_set<std::uint64_t> seen_by_other;
+    std::unordered_map<std::uint64_t, std::uint32_t> self_points;
+    for (const auto& m : other) seen_by_other.insert(key(cellOf(m.position.x()), cellOf(m.position.y())));
+    for (const auto& m : self) ++self_points[key(cellOf(m.position.x()), cellOf(m.position.y()))];
+    // Decided once per cell of this cloud (its points then share the answer).
+    for (const auto& [k, n] : self_points) {
+      const std::int64_t x = std::int32_t(std::uint32_t(k >> 32)), y = std::int32_t(std::uint32_t(k));
+      if (!seen_by_other.count(k)) continue;
+      std::uint64_t total = 0, seen = 0;
+      for (int dx = -margin; dx <= margin; ++dx)
+        for (int dy = -margin; dy <= margin; ++dy) {
+          const auto it = self_points.find(key(x + dx, y + dy));
+          if (it == self_points.end()) continue;
+          total += it->second;
+          if (seen_by_other.count(it->first)) seen += it->second;
+        }
+      if (double(seen) >= min_fraction * double(total)) covered_.insert(k);
+    }
   }
-  bool covers(const Eigen::Vector3d& p) const {
-    const std::int64_t x = cellOf(p.x()), y = cellOf(p.y());
-    if (!other_.count(key(x, y))) return false;
-    std::uint64_t total = 0, seen = 0;
-    for (int dx = -margin_; dx <= margin_; ++dx)
-      for (int dy = -margin_; dy <= margin_; ++dy) {
-        const auto it = self_.find(key(x + dx, y + dy));
-        if (it == self_.end()) continue;
-        total += it->second;
-        if (other_.count(key(x + dx, y + dy))) seen += it->second;
-      }
-    return double(seen) >= min_fraction_ * double(total);
-  }
+  /// For the points of `self`.
+  bool covers(const Eigen::Vector3d& p) const { return covered_.count(key(cellOf(p.x()), cellOf(p.y()))) > 0; }
 
  private:
   std::int64_t cellOf(double v) const { return std::int64_t(std::floor(v * inv_)); }
@@ -76,10 +81,7 @@ class Coverage {
     return (std::uint64_t(std::uint32_t(std::int32_t(x))) << 32) | std::uint32_t(std::int32_t(y));
   }
   double inv_;
-  int margin_;
-  double min_fraction_;
-  std::unordered_set<std::uint64_t> other_;
-  std::unordered_map<std::uint64_t, std::uint32_t> self_;
+  std::unordered_set<std::uint64_t> covered_;
 };
 
 /// Distance of each `from` point to the surface of `to`: signed along the nearest point's normal

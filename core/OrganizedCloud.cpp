@@ -145,18 +145,17 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   });
   // Near edges, the smaller windows: the same test and differences, from the same table.
   if (const int e = options.edge_radius_px; e > 0 && e < r) {
-    auto small_mean = [&](int u, int v, Eigen::Vector3d* m) { return window_mean(u, v, e, m); };
     rows([&](int v) {
       for (int u = 0; u < w; ++u) {
         const int i = v * w + u;
         if (!cloud.valid[i] || cloud.has_normal[i]) continue;
         Eigen::Vector3d l, rg, up, dn;
-        if (!small_mean(u - e, v, &l) || !small_mean(u + e, v, &rg) || !small_mean(u, v - e, &up) ||
-            !small_mean(u, v + e, &dn))
+        if (!window_mean(u - e, v, e, &l) || !window_mean(u + e, v, e, &rg) || !window_mean(u, v - e, e, &up) ||
+            !window_mean(u, v + e, e, &dn))
           continue;
         Eigen::Vector3d nrm = (rg - l).cross(dn - up), m;
         const double len = nrm.norm();
-        if (len < 1e-12 || !small_mean(u, v, &m)) continue;
+        if (len < 1e-12 || !window_mean(u, v, e, &m)) continue;
         nrm /= len;
         // Only where the pixel's own small window lies on one surface: mixed pixels between
         // two (the edge itself) scatter off its plane.
