@@ -1,7 +1,9 @@
 #include "sim/KinectV2Model.hpp"
 
+#include "sim/KeyedRandom.hpp"
 #include "sim/TimeOfFlight.hpp"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <array>
@@ -13,19 +15,15 @@ namespace scanbench {
 
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
+/// Rounds to the nearest integer, halves away from zero (std::lround without the library call).
+inline int roundToInt(double x) { return x >= 0 ? int(x + 0.5) : -int(-x + 0.5); }
 
-double uniform01(std::uint64_t h) { return ((h >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
-
-/// Standard normal from a 64-bit key (Box-Muller on two derived uniforms).
-double gaussian(std::uint64_t key) {
-  const double u1 = uniform01(splitmix64(key)), u2 = uniform01(splitmix64(key ^ 0x5bd1e995ULL));
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+/// Abramowitz and Stegun 4.4.46: acos on [0, 1] to within 2e-8 rad, without the library call.
+inline double acosUnit(double x) {
+  const double p = -0.0012624911 * x + 0.0066700901;
+  const double poly = ((((((p * x - 0.0170881256) * x + 0.0308918810) * x - 0.0501743046) * x + 0.0889789874) * x -
+                        0.2145988016) * x + 1.5707963050);
+  return std::sqrt(std::max(0.0, 1.0 - x)) * poly;
 }
 
 /// 32-bit integer hash (Wellons' lowbias32): cheap, well mixed.
@@ -173,6 +171,24 @@ void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const s
   caster.castRays(origin, dirs, max_range, out.hits, true);
 }
 
+/// `out[i] = R * in[i]`, in parallel.
+void rotateAll(const Eigen::Matrix3f& R, const std::vector<Eigen::Vector3f>& in, std::vector<Eigen::Vector3f>& out) {
+  out.resize(in.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, in.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) out[i] = R * in[i];
+  });
+}
+
+/// The four sub-rays of each listed pixel (`subrays_cam`: four per pixel), rotated by R, in parallel.
+void subRays(const Eigen::Matrix3f& R, const std::vector<Eigen::Vector3f>& subrays_cam, const std::vector<int>& pixels,
+             std::vector<Eigen::Vector3f>& out) {
+  out.resize(pixels.size() * 4);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pixels.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t e = r.begin(); e != r.end(); ++e)
+      for (int k = 0; k < 4; ++k) out[e * 4 + k] = R * subrays_cam[std::size_t(pixels[e]) * 4 + k];
+  });
+}
+
 /// Amplitude of one return: Lambertian NIR reflectance plus the mirror lobe towards the camera
 /// (the emitter sits beside the lens), falling with the square of the range.
 double returnAmplitude(const KinectV2Options& o, const Material& m, double range_m, double cos_inc) {
@@ -220,8 +236,7 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
   // Per-thread scratch kept across frames: fresh buffers of this size cost page faults.
   thread_local std::vector<Eigen::Vector3f> dirs_tls;
   std::vector<Eigen::Vector3f>& dirs = dirs_tls;  // lambdas run on other threads: bind the caller's
-  dirs.resize(rays_cam_.size());
-  for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = R * rays_cam_[i];
+  rotateAll(R, rays_cam_, dirs);
   const Eigen::Vector3f origin = T_world_cam.translation().cast<float>();
   thread_local std::vector<RayHit> hits_tls;
   std::vector<RayHit>& hits = hits_tls;
@@ -259,8 +274,8 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       if (z < options_.min_range_m || z > options_.max_range_m || cos_inc < cos_max) continue;
       double z_meas = z;
       if (options_.noise) {
-        const double theta = std::acos(std::min(1.0, cos_inc));
-        z_meas += kinectAxialSigma(options_, z, theta) * gaussian(frame_seed ^ std::uint64_t(i) * 0x2545F4914F6CDD1DULL);
+        const double theta = acosUnit(std::min(1.0, cos_inc));
+        z_meas += kinectAxialSigma(options_, z, theta) * normalDeviate(frame_seed ^ std::uint64_t(i) * 0x2545F4914F6CDD1DULL);
       }
       depth[u] = static_cast<float>(z_meas);
     }
@@ -306,9 +321,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
             if (edge[v * W + u]) edge_pixels.push_back(v * W + u);
   thread_local std::vector<Eigen::Vector3f> sub_dirs_tls;
   std::vector<Eigen::Vector3f>& sub_dirs = sub_dirs_tls;
-  sub_dirs.resize(edge_pixels.size() * 4);
-  for (std::size_t e = 0; e < edge_pixels.size(); ++e)
-    for (int k = 0; k < 4; ++k) sub_dirs[e * 4 + k] = R * subrays_cam_[edge_pixels[e] * 4 + k];
+  subRays(R, subrays_cam_, edge_pixels, sub_dirs);
   thread_local std::vector<RayHit> sub_hits_tls;
   std::vector<RayHit>& sub_hits = sub_hits_tls;
   const float max_range = float(options_.max_range_m * 1.5);
@@ -340,8 +353,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     const Eigen::Matrix3f Rk = T_world_cam[k].linear().cast<float>();
     const Eigen::Vector3f ok = T_world_cam[k].translation().cast<float>();
     auto& dirs = moved_dirs[k - 1];
-    dirs.resize(rays_cam_.size());
-    for (std::size_t i = 0; i < dirs.size(); ++i) dirs[i] = Rk * rays_cam_[i];
+    rotateAll(Rk, rays_cam_, dirs);
     const Eigen::Isometry3d T_k0 = T_world_cam[0].inverse() * T_world_cam[k];
     const double shift = T_k0.translation().norm() +
                          Eigen::AngleAxisd(T_k0.linear()).angle() * options_.max_range_m * 1.5;
@@ -349,7 +361,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     if (shift > options_.motion_replane_m) {
       caster.castImage(ok, dirs, W, H, max_range, moved);
     } else {
-      moved = hits;
+      moved.resize(hits.size());
       const Eigen::Isometry3f T_cam0_world = T_world_cam[0].inverse().cast<float>();
       thread_local std::vector<std::uint8_t> recast_tls;
       std::vector<std::uint8_t>& recast = recast_tls;
@@ -358,6 +370,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
           RayHit& h = moved[i];
+          h = hits[i];
           if (h.range <= 0) {
             recast[i] = 1;  // something may come into view
             continue;
@@ -374,7 +387,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           bool smooth = range > 0 && q.z() > 0;
           if (smooth) {
             const Eigen::Vector2d px = K.project(q.cast<double>());
-            const int pu = int(std::lround(px.x())), pv = int(std::lround(px.y()));
+            const int pu = roundToInt(px.x()), pv = roundToInt(px.y());
             // The pixel there sees the very triangle the plane belongs to: the moved ray meets
             // that flat facet (a crease between facets, or a nearer surface, means casting again).
             smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
@@ -390,9 +403,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
     }
     auto& sdirs = moved_sub_dirs[k - 1];
-    sdirs.resize(sub_dirs.size());
-    for (std::size_t e = 0; e < edge_pixels.size(); ++e)
-      for (int q = 0; q < 4; ++q) sdirs[e * 4 + q] = Rk * subrays_cam_[edge_pixels[e] * 4 + q];
+    subRays(Rk, subrays_cam_, edge_pixels, sdirs);
     caster.castRays(ok, sdirs, max_range, moved_sub_hits[k - 1], true);
     captures[k] = {&moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
   }
@@ -454,7 +465,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           const Eigen::Vector3f qc = T_cam_world * qw;
           if (qc.z() <= 0.05f) continue;
           const Eigen::Vector2d px = K.project(qc.cast<double>());
-          const int pu = int(std::lround(px.x())), pv = int(std::lround(px.y()));
+          const int pu = roundToInt(px.x()), pv = roundToInt(px.y());
           const float dist = qc.norm();
           if (pu < 0 || pv < 0 || pu >= W || pv >= H || std::abs(hits[pv * W + pu].range - dist) > 0.01f) continue;
           const Eigen::Vector3f to_emitter = (origin - qw) / dist;
@@ -549,17 +560,21 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           if (k == 0) amplitude_sum = a;
           continue;
         }
-        std::complex<double> S = 0;
+        // In single precision: phases of a few tens of radians keep a resolution of about
+        // 1e-6 rad, well under a micrometre of range.
+        float re = 0, im = 0;
         for (int q = 0; q < 4; ++q) {
           const RayHit& h = (*c.sub_hits)[e * 4 + q];
           if (h.range <= 0) continue;
           const double cos_inc = std::abs(double(h.normal.dot((*c.sub_dirs)[e * 4 + q])));
           const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
-          S += std::polar(a, tofPhase(h.range, kKinectFrequencies[k]));
+          const float ph = float(tofPhase(h.range, kKinectFrequencies[k]));
+          re += float(a) * std::cos(ph);
+          im += float(a) * std::sin(ph);
           if (k == 0) amplitude_sum += a;
         }
-        phase[k] = std::arg(S);
-        magnitude[k] = std::abs(S);
+        phase[k] = std::atan2(im, re);
+        magnitude[k] = std::sqrt(re * re + im * im);
       }
       if (paths > 0) {  // the indirect returns join each frequency's sum
         for (int k = 0; k < 3; ++k) {
@@ -587,19 +602,12 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
       // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
       const double z_centre = centre.range * rays_cam_[i].z();
-      const double sigma_ref = kinectAxialSigma(options_, z_centre, std::acos(std::min(1.0, cos_centre)));
+      const double sigma_ref = kinectAxialSigma(options_, z_centre, acosUnit(std::min(1.0, cos_centre)));
       const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
-      // Three normals from two Box-Muller pairs keyed by the pixel.
-      double normal[4];
-      if (options_.noise) {
-        for (int pair = 0; pair < 2; ++pair) {
-          const std::uint64_t key = frame_seed ^ (std::uint64_t(i) * 2 + pair) * 0x9E3779B97F4A7C15ULL;
-          const double u1 = uniform01(splitmix64(key)), u2 = uniform01(splitmix64(key ^ 0x5bd1e995ULL));
-          const double radius = std::sqrt(-2.0 * std::log(u1));
-          normal[2 * pair] = radius * std::cos(2.0 * M_PI * u2);
-          normal[2 * pair + 1] = radius * std::sin(2.0 * M_PI * u2);
-        }
-      }
+      // Three normal deviates keyed by the pixel.
+      double normal[3];
+      if (options_.noise)
+        for (int k = 0; k < 3; ++k) normal[k] = normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
       for (int k = 0; k < 3; ++k)
         if (options_.noise && magnitude[k] > 0)
           phase[k] += sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] *

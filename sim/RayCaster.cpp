@@ -90,8 +90,12 @@ void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f*
   }
   rtcIntersect16(valid, scene_, &context, &packet);
   for (int k = 0; k < 16; ++k) {
-    if (!lanes[k] || packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+    if (!lanes[k]) continue;
     RayHit& h = *out[k];
+    if (packet.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+      h = RayHit{};
+      continue;
+    }
     h.range = packet.ray.tfar[k];
     h.normal = Eigen::Vector3f(packet.hit.Ng_x[k], packet.hit.Ng_y[k], packet.hit.Ng_z[k]).normalized();
     h.triangle = packet.hit.primID[k];
@@ -104,7 +108,7 @@ void RayCaster::castPacket(const Eigen::Vector3f& origin, const Eigen::Vector3f*
 void RayCaster::castImage(const Eigen::Vector3f& origin,
                           const std::vector<Eigen::Vector3f>& directions, int width, int height,
                           float max_range, std::vector<RayHit>& hits) const {
-  hits.assign(static_cast<std::size_t>(width) * height, RayHit{});
+  hits.resize(static_cast<std::size_t>(width) * height);  // every lane is written, hit or miss
   rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
   const int tiles_x = (width + 3) / 4, tiles_y = (height + 3) / 4;
   tbb::parallel_for(0, tiles_y, [&](int ty) {
@@ -137,7 +141,7 @@ void RayCaster::castRays(const std::vector<Eigen::Vector3f>& origins,
 void RayCaster::castRayList(const Eigen::Vector3f& origin, const std::vector<Eigen::Vector3f>* origins,
                             const std::vector<Eigen::Vector3f>& directions, float max_range,
                             std::vector<RayHit>& hits, bool coherent) const {
-  hits.assign(directions.size(), RayHit{});
+  hits.resize(directions.size());  // every lane is written, hit or miss
   rays_cast_.fetch_add(hits.size(), std::memory_order_relaxed);
   const int packets = static_cast<int>((directions.size() + 15) / 16);
   tbb::parallel_for(0, packets, [&](int p) {

@@ -1,6 +1,7 @@
 #include "sim/TimeOfFlight.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace scanbench {
@@ -31,6 +32,13 @@ struct DecodeConstants {
   }
 };
 
+/// floor and round without the library call (baseline x86-64 has no rounding instruction).
+inline double floorFast(double x) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
+inline double roundFast(double x) { return floorFast(x + 0.5); }
+
 }  // namespace
 
 TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_residual_m) {
@@ -38,7 +46,7 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   std::array<double, 3> wrapped;
   for (int k = 0; k < 3; ++k) {
     const double turns = phases[k] * (0.5 / M_PI);
-    wrapped[k] = (turns - std::floor(turns)) * c.range[k];
+    wrapped[k] = (turns - floorFast(turns)) * c.range[k];
   }
   // Coarse to fine: each wrap of the 16 MHz phase (9.4 m; two span the 18.7 m that 8 MHz, the
   // frequencies' common divisor, leaves unambiguous) places the 80 MHz wrap, which places the
@@ -48,8 +56,8 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   for (int n = 0; n < c.coarse_wraps; ++n) {
     std::array<double, 3> d;
     d[1] = wrapped[1] + n * c.range[1];
-    d[0] = wrapped[0] + std::round((d[1] - wrapped[0]) * c.inv_range[0]) * c.range[0];
-    d[2] = wrapped[2] + std::round((d[0] - wrapped[2]) * c.inv_range[2]) * c.range[2];
+    d[0] = wrapped[0] + roundFast((d[1] - wrapped[0]) * c.inv_range[0]) * c.range[0];
+    d[2] = wrapped[2] + roundFast((d[0] - wrapped[2]) * c.inv_range[2]) * c.range[2];
     const double mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
     double cost = 0;
     for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);

@@ -1,8 +1,10 @@
-// Continuous-wave ToF decoding: every range round-trips; mixed returns land in between.
+// Continuous-wave ToF decoding: every range round-trips; mixed returns land in between. The
+// sensor's keyed normal deviates are standard normal, tails included.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "sim/KeyedRandom.hpp"
 #include "sim/TimeOfFlight.hpp"
 
 namespace scanbench {
@@ -64,6 +66,37 @@ TEST(TimeOfFlight, PhaseNoiseTurnsIntoRangeNoiseOfTheFinestFrequencies) {
   for (double f : kKinectFrequencies) f2 += f * f;
   EXPECT_NEAR(mean, r, 1e-4);
   EXPECT_NEAR(sd, sigma_phi * kSpeedOfLight / (4 * M_PI * std::sqrt(f2)), 0.03 * sd);
+}
+
+TEST(KeyedRandom, NormalDeviatesAreStandardNormalTailsIncluded) {
+  // 4M deviates of consecutive keys: moments, the distribution function at nine points, and
+  // the tails beyond 3, 3.5 (past the ziggurat's base layer, r = 3.44) and 4 sigma.
+  const int n = 4000000;
+  double sum = 0, sum2 = 0, sum3 = 0, sum4 = 0;
+  const std::array<double, 9> at = {-2.5, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.5};
+  std::array<int, 9> below{};
+  int beyond3 = 0, beyond35 = 0, beyond4 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = normalDeviate(0x5eed0000ULL + std::uint64_t(i) * 0x9E3779B97F4A7C15ULL);
+    sum += x, sum2 += x * x, sum3 += x * x * x, sum4 += x * x * x * x;
+    for (std::size_t k = 0; k < at.size(); ++k) below[k] += x < at[k];
+    beyond3 += std::abs(x) > 3.0;
+    beyond35 += std::abs(x) > 3.5;
+    beyond4 += std::abs(x) > 4.0;
+  }
+  const double mean = sum / n, var = sum2 / n - mean * mean;
+  EXPECT_NEAR(mean, 0.0, 0.002);
+  EXPECT_NEAR(var, 1.0, 0.003);
+  EXPECT_NEAR(sum3 / n, 0.0, 0.01);
+  EXPECT_NEAR(sum4 / n, 3.0, 0.03);
+  for (std::size_t k = 0; k < at.size(); ++k)
+    EXPECT_NEAR(double(below[k]) / n, 0.5 * std::erfc(-at[k] / std::sqrt(2.0)), 0.001) << "at " << at[k];
+  // Expected counts 10,798, 1,861 and 253; each within about five standard deviations.
+  EXPECT_NEAR(beyond3, n * std::erfc(3.0 / std::sqrt(2.0)), 500);
+  EXPECT_NEAR(beyond35, n * std::erfc(3.5 / std::sqrt(2.0)), 220);
+  EXPECT_NEAR(beyond4, n * std::erfc(4.0 / std::sqrt(2.0)), 80);
+  // The same key, the same deviate.
+  EXPECT_EQ(normalDeviate(12345), normalDeviate(12345));
 }
 
 }  // namespace
