@@ -3,6 +3,7 @@
 #include "sim/KeyedRandom.hpp"
 #include "sim/TimeOfFlight.hpp"
 
+#include <emmintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -17,6 +18,12 @@ namespace {
 
 /// Rounds to the nearest integer, halves away from zero (std::lround without the library call).
 inline int roundToInt(double x) { return x >= 0 ? int(x + 0.5) : -int(-x + 0.5); }
+
+/// floor as an integer, without the library call (|x| < 2^31).
+inline int floorToInt(float x) {
+  const int t = int(x);
+  return t - (float(t) > x);
+}
 
 /// Abramowitz and Stegun 4.4.46: acos on [0, 1] to within 2e-8 rad, without the library call.
 inline double acosUnit(double x) {
@@ -39,7 +46,7 @@ inline std::uint32_t hash32(std::uint32_t x) {
 /// Smooth value noise in [-1, 1] on a lattice of `cell` metres (trilinear).
 float valueNoise(const Eigen::Vector3f& p, float inv_cell, std::uint32_t seed) {
   const float qx = p.x() * inv_cell, qy = p.y() * inv_cell, qz = p.z() * inv_cell;
-  const float fx = std::floor(qx), fy = std::floor(qy), fz = std::floor(qz);
+  const float fx = floorToInt(qx), fy = floorToInt(qy), fz = floorToInt(qz);
   const float wx = qx - fx, wy = qy - fy, wz = qz - fz;
   const std::uint32_t ix = std::uint32_t(std::int32_t(fx)), iy = std::uint32_t(std::int32_t(fy)),
                       iz = std::uint32_t(std::int32_t(fz));
@@ -738,11 +745,39 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
     smp.texture = texture_at(smp.p, h.material);
     return smp;
   };
+  // Each sample's color in linear light (albedo times texture, lit by the enclosure's LEDs
+  // beside the camera) and its image motion over the exposure.
+  const Eigen::Isometry3d T_open_world = T_open.inverse(), T_close_world = T_close.inverse();
+  const auto shade = [&](const Sample& smp, cv::Vec3f& color, cv::Vec2f& image_motion) {
+    image_motion = cv::Vec2f(0, 0);
+    if (smp.range <= 0) {
+      color = cv::Vec3f(0, 0, 0);
+      return;
+    }
+    const Material& m = world.materials[smp.material];
+    const float lit = (0.3f + 0.7f * smp.cos_inc) * smp.texture;
+    color = cv::Vec3f(m.albedo_rgb[2] * lit, m.albedo_rgb[1] * lit, m.albedo_rgb[0] * lit);
+    if (moving) {
+      const Eigen::Vector3d p = smp.p.cast<double>();
+      const Eigen::Vector3d a = T_open_world * p, b = T_close_world * p;
+      if (a.z() > 0.05 && b.z() > 0.05) {
+        const Eigen::Vector2d d = C.project(b) - C.project(a);
+        image_motion = cv::Vec2f(float(d.x()), float(d.y()));
+      }
+    }
+  };
   coarse.resize(dirs.size());
+  thread_local std::vector<cv::Vec3f> coarse_color_tls;
+  thread_local std::vector<cv::Vec2f> coarse_motion_tls;
+  std::vector<cv::Vec3f>& coarse_color = coarse_color_tls;
+  std::vector<cv::Vec2f>& coarse_motion = coarse_motion_tls;
+  coarse_color.resize(dirs.size());
+  coarse_motion.resize(dirs.size());
   tbb::parallel_for(0, H2, [&](int v2) {
     for (int u2 = 0; u2 < W2; ++u2) {
       const std::size_t j = std::size_t(v2) * W2 + u2;
       coarse[j] = sample_of(hits[j], dirs[j]);
+      shade(coarse[j], coarse_color[j], coarse_motion[j]);
     }
   });
   // Which odd pixels can be interpolated.
@@ -753,47 +788,53 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
         return false;
     return true;
   };
-  thread_local std::vector<Sample> full_tls;
+  // The sharp image and each pixel's image motion: even pixels their own sample's, odd pixels
+  // between smooth neighbours the mean of theirs (the pixel sits midway between them), the
+  // others from rays of their own.
+  thread_local cv::Mat sharp_tls, motion_tls;
   thread_local std::vector<std::uint8_t> needs_ray_tls;
-  std::vector<Sample>& full = full_tls;
+  cv::Mat& sharp = sharp_tls;
+  cv::Mat& motion = motion_tls;
   std::vector<std::uint8_t>& needs_ray = needs_ray_tls;
-  full.resize(std::size_t(W) * H);
+  sharp.create(H + 1, W, CV_32FC3);  // a padding row for the blur's 4-float loads
+  sharp.row(H).setTo(cv::Scalar::all(0));
+  motion.create(H, W, CV_32FC2);
   needs_ray.assign(std::size_t(W) * H, 0);
   tbb::parallel_for(0, H, [&](int v) {
+    cv::Vec3f* out = sharp.ptr<cv::Vec3f>(v);
+    cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
     for (int u = 0; u < W; ++u) {
       const std::size_t i = std::size_t(v) * W + u;
       const int u2 = u / 2, v2 = v / 2;
       const bool odd_u = u & 1, odd_v = v & 1;
       if (!odd_u && !odd_v) {
-        full[i] = coarse[std::size_t(v2) * W2 + u2];
+        out[u] = coarse_color[std::size_t(v2) * W2 + u2];
+        mv[u] = coarse_motion[std::size_t(v2) * W2 + u2];
         continue;
       }
+      out[u] = cv::Vec3f(0, 0, 0);
+      mv[u] = cv::Vec2f(0, 0);
       if ((odd_u && u2 + 1 >= W2) || (odd_v && v2 + 1 >= H2)) {
         needs_ray[i] = 1;
         continue;
       }
-      const Sample* s[4];
+      std::size_t js[4];
       int count = 0;
-      s[count++] = &coarse[std::size_t(v2) * W2 + u2];
-      if (odd_u) s[count++] = &coarse[std::size_t(v2) * W2 + u2 + 1];
-      if (odd_v) s[count++] = &coarse[std::size_t(v2 + 1) * W2 + u2];
-      if (odd_u && odd_v) s[count++] = &coarse[std::size_t(v2 + 1) * W2 + u2 + 1];
+      js[count++] = std::size_t(v2) * W2 + u2;
+      if (odd_u) js[count++] = std::size_t(v2) * W2 + u2 + 1;
+      if (odd_v) js[count++] = std::size_t(v2 + 1) * W2 + u2;
+      if (odd_u && odd_v) js[count++] = std::size_t(v2 + 1) * W2 + u2 + 1;
+      const Sample* s[4];
+      for (int k = 0; k < count; ++k) s[k] = &coarse[js[k]];
       if (!smooth(s, count)) {
         needs_ray[i] = 1;
         continue;
       }
-      Sample& out = full[i];
-      out = Sample{};
-      const float w = 1.0f / float(count);  // the pixel sits midway between its neighbours
+      const float w = 1.0f / float(count);
       for (int k = 0; k < count; ++k) {
-        out.p += w * s[k]->p;
-        out.n += w * s[k]->n;
-        out.range += w * s[k]->range;
-        out.texture += w * (s[k]->texture - 1.0f);
+        out[u] += w * coarse_color[js[k]];
+        mv[u] += w * coarse_motion[js[k]];
       }
-      out.n.normalize();
-      out.material = s[0]->material;
-      out.cos_inc = std::abs(out.n.dot(R * color_rays_cam_[i]));
     }
   });
   thread_local FlaggedCast refine_tls;
@@ -801,38 +842,8 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   castFlagged(caster, origin, needs_ray, W, H, 8, [&](int i) { return Eigen::Vector3f(R * color_rays_cam_[i]); },
               max_range, refine);
   tbb::parallel_for(std::size_t{0}, refine.pixels.size(), [&](std::size_t k) {
-    full[refine.pixels[k]] = sample_of(refine.hits[k], refine.dirs[k]);
-  });
-  // Sharp image in linear light: albedo times texture, lit by the enclosure's LEDs beside the
-  // camera; and where each pixel's surface point moves over the exposure.
-  thread_local cv::Mat sharp_tls, motion_tls;
-  cv::Mat& sharp = sharp_tls;
-  cv::Mat& motion = motion_tls;
-  sharp.create(H, W, CV_32FC3);
-  motion.create(H, W, CV_32FC2);
-  const Eigen::Isometry3d T_open_world = T_open.inverse(), T_close_world = T_close.inverse();
-  tbb::parallel_for(0, H, [&](int v) {
-    cv::Vec3f* out = sharp.ptr<cv::Vec3f>(v);
-    cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
-    for (int u = 0; u < W; ++u) {
-      const Sample& smp = full[std::size_t(v) * W + u];
-      mv[u] = cv::Vec2f(0, 0);
-      if (smp.range <= 0) {
-        out[u] = cv::Vec3f(0, 0, 0);
-        continue;
-      }
-      const Material& m = world.materials[smp.material];
-      const float shade = (0.3f + 0.7f * smp.cos_inc) * smp.texture;
-      out[u] = cv::Vec3f(m.albedo_rgb[2] * shade, m.albedo_rgb[1] * shade, m.albedo_rgb[0] * shade);
-      if (moving) {
-        const Eigen::Vector3d p = smp.p.cast<double>();
-        const Eigen::Vector3d a = T_open_world * p, b = T_close_world * p;
-        if (a.z() > 0.05 && b.z() > 0.05) {
-          const Eigen::Vector2d d = C.project(b) - C.project(a);
-          mv[u] = cv::Vec2f(float(d.x()), float(d.y()));
-        }
-      }
-    }
+    const int i = refine.pixels[k];
+    shade(sample_of(refine.hits[k], refine.dirs[k]), sharp.ptr<cv::Vec3f>(i / W)[i % W], motion.ptr<cv::Vec2f>(i / W)[i % W]);
   });
   // Motion blur: a pixel integrates, over the exposure, the surface points passing through it:
   // those at q - (s - 1/2) d in the mid-exposure image, s in [0, 1].
@@ -850,22 +861,35 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       const float len = std::max(std::abs(dx), std::abs(dy));
       float c0 = s_row[3 * u], c1 = s_row[3 * u + 1], c2 = s_row[3 * u + 2];
       if (len > 0.5f) {
-        const int n = std::min(64, int(std::ceil(len)));  // samples at most a pixel apart
-        c0 = c1 = c2 = 0;
-        for (int k = 0; k < n; ++k) {
-          const float s = (float(k) + 0.5f) / float(n) - 0.5f;  // midpoints of n equal parts
-          const float x = std::min(std::max(u - s * dx, 0.0f), float(W - 1));
-          const float y = std::min(std::max(v - s * dy, 0.0f), float(H - 1));
-          const int x0 = std::min(int(x), W - 2), y0 = std::min(int(y), H - 2);
-          const float fx = x - x0, fy = y - y0;
-          const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
+        int n = int(len);  // ceil(len) samples, at most a pixel apart
+        n = std::min(64, n + (float(n) < len));
+        // Sample k at s_k = (k + 1/2) / n - 1/2 (midpoints of n equal parts): x_k = u - s_k dx,
+        // stepping by dx / n.
+        const float inv = 1.0f / float(n), step_x = dx * inv, step_y = dy * inv;
+        float x = float(u) + 0.5f * (dx - step_x), y = float(v) + 0.5f * (dy - step_y);
+        // Bilinear taps on the three channels at once (SSE2, part of x86-64): each load takes a
+        // pixel and the next float, whose lane is dropped; the image has a padding row.
+        __m128 sum = _mm_setzero_ps();
+        for (int k = 0; k < n; ++k, x -= step_x, y -= step_y) {
+          if (2 * k + 1 == n) {  // the middle sample of an odd count is the pixel itself
+            sum = _mm_add_ps(sum, _mm_loadu_ps(s_row + 3 * u));
+            continue;
+          }
+          const float cx = std::min(std::max(x, 0.0f), float(W - 1));
+          const float cy = std::min(std::max(y, 0.0f), float(H - 1));
+          const int x0 = std::min(int(cx), W - 2), y0 = std::min(int(cy), H - 2);
+          const __m128 fx = _mm_set1_ps(cx - float(x0)), fy = _mm_set1_ps(cy - float(y0));
           const float* p0 = base + std::size_t(y0) * stride + 3 * x0;
           const float* p1 = p0 + stride;
-          c0 += w00 * p0[0] + w01 * p0[3] + w10 * p1[0] + w11 * p1[3];
-          c1 += w00 * p0[1] + w01 * p0[4] + w10 * p1[1] + w11 * p1[4];
-          c2 += w00 * p0[2] + w01 * p0[5] + w10 * p1[2] + w11 * p1[5];
+          const __m128 a = _mm_loadu_ps(p0), b = _mm_loadu_ps(p0 + 3);
+          const __m128 c = _mm_loadu_ps(p1), d = _mm_loadu_ps(p1 + 3);
+          const __m128 top = _mm_add_ps(a, _mm_mul_ps(fx, _mm_sub_ps(b, a)));
+          const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(fx, _mm_sub_ps(d, c)));
+          sum = _mm_add_ps(sum, _mm_add_ps(top, _mm_mul_ps(fy, _mm_sub_ps(bottom, top))));
         }
-        const float inv = 1.0f / float(n);
+        alignas(16) float lanes[4];
+        _mm_store_ps(lanes, sum);
+        c0 = lanes[0], c1 = lanes[1], c2 = lanes[2];
         c0 *= inv, c1 *= inv, c2 *= inv;
       }
       // Image noise: one normal deviate per pixel (sum of four 16-bit uniforms), luminance.

@@ -13,6 +13,7 @@
 #include "core/Pose.hpp"
 #include "core/TumDataset.hpp"
 #include "scenes/WorldTruth.hpp"
+#include "sim/KeyedRandom.hpp"
 #include "sim/RayCaster.hpp"
 
 namespace scanbench {
@@ -115,15 +116,8 @@ namespace {
 
 /// A standard normal deviate keyed by (seed, key): the same on every run and thread count.
 double standardNormal(std::uint64_t seed, std::uint64_t key) {
-  const auto mix = [](std::uint64_t x) {
-    x += 0x9e3779b97f4a7c15ULL;
-    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-    return x ^ (x >> 31);
-  };
-  const std::uint64_t h1 = mix(seed ^ mix(key)), h2 = mix(h1);
-  const double u1 = ((h1 >> 11) + 0.5) / 9007199254740992.0, u2 = ((h2 >> 11) + 0.5) / 9007199254740992.0;
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+  const std::uint64_t h1 = splitmix64(seed ^ splitmix64(key)), h2 = splitmix64(h1);
+  return std::sqrt(-2.0 * std::log(uniform01(h1))) * std::cos(2.0 * M_PI * uniform01(h2));
 }
 
 /// Whether the point is in the camera's image and working range and not occluded.
