@@ -851,6 +851,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   const std::uint64_t frame_seed = splitmix64(noise_seed ^ splitmix64(frame_key ^ 0xC0102ULL));
   const float sigma = float(options_.color.noise_dn);
   const float* base = sharp.ptr<float>(0);
+  const float x_max = float(W - 2), y_max = float(H - 2);  // bilinear taps without clamping below these
   const std::size_t stride = sharp.step1();  // floats per row
   tbb::parallel_for(0, H, [&](int v) {
     const cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
@@ -870,14 +871,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
         // Bilinear taps on the three channels at once (SSE2, part of x86-64): each load takes a
         // pixel and the next float, whose lane is dropped; the image has a padding row.
         __m128 sum = _mm_setzero_ps();
-        for (int k = 0; k < n; ++k, x -= step_x, y -= step_y) {
-          if (2 * k + 1 == n) {  // the middle sample of an odd count is the pixel itself
-            sum = _mm_add_ps(sum, _mm_loadu_ps(s_row + 3 * u));
-            continue;
-          }
-          const float cx = std::min(std::max(x, 0.0f), float(W - 1));
-          const float cy = std::min(std::max(y, 0.0f), float(H - 1));
-          const int x0 = std::min(int(cx), W - 2), y0 = std::min(int(cy), H - 2);
+        const auto tap = [&](float cx, float cy, int x0, int y0) {
           const __m128 fx = _mm_set1_ps(cx - float(x0)), fy = _mm_set1_ps(cy - float(y0));
           const float* p0 = base + std::size_t(y0) * stride + 3 * x0;
           const float* p1 = p0 + stride;
@@ -886,6 +880,20 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
           const __m128 top = _mm_add_ps(a, _mm_mul_ps(fx, _mm_sub_ps(b, a)));
           const __m128 bottom = _mm_add_ps(c, _mm_mul_ps(fx, _mm_sub_ps(d, c)));
           sum = _mm_add_ps(sum, _mm_add_ps(top, _mm_mul_ps(fy, _mm_sub_ps(bottom, top))));
+        };
+        const float x_last = x - float(n - 1) * step_x, y_last = y - float(n - 1) * step_y;
+        const bool inside = std::min(x, x_last) >= 0.0f && std::max(x, x_last) < x_max &&
+                            std::min(y, y_last) >= 0.0f && std::max(y, y_last) < y_max;
+        for (int k = 0; k < n; ++k, x -= step_x, y -= step_y) {
+          if (2 * k + 1 == n) {  // the middle sample of an odd count is the pixel itself
+            sum = _mm_add_ps(sum, _mm_loadu_ps(s_row + 3 * u));
+          } else if (inside) {  // no clamping: the whole path lies within the image
+            tap(x, y, int(x), int(y));
+          } else {
+            const float cx = std::min(std::max(x, 0.0f), float(W - 1));
+            const float cy = std::min(std::max(y, 0.0f), float(H - 1));
+            tap(cx, cy, std::min(int(cx), W - 2), std::min(int(cy), H - 2));
+          }
         }
         alignas(16) float lanes[4];
         _mm_store_ps(lanes, sum);
@@ -896,7 +904,8 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       float noise = 0;
       if (sigma > 0) {
         const std::uint64_t h = splitmix64(frame_seed ^ (std::uint64_t(v) * W + u) * 0x9E3779B97F4A7C15ULL);
-        const float sum = float(h & 0xFFFF) + float((h >> 16) & 0xFFFF) + float((h >> 32) & 0xFFFF) + float(h >> 48);
+        const float sum = float(int(h & 0xFFFF)) + float(int((h >> 16) & 0xFFFF)) + float(int((h >> 32) & 0xFFFF)) +
+                          float(int(h >> 48));
         noise = sigma * (sum / 65536.0f - 2.0f) * 1.7320508f;
       }
       out[3 * u] = cv::saturate_cast<uchar>(float(gammaEncode8f(c0)) + noise);
