@@ -178,6 +178,31 @@ void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const s
   caster.castRays(origin, dirs, max_range, out.hits, true);
 }
 
+/// PinholeCamera::project in single precision, for the many points of an image.
+struct FastProjector {
+  float fx, fy, cx, cy, k1, k2, k3, p1, p2;
+  bool distorted;
+  explicit FastProjector(const PinholeCamera& K)
+      : fx(float(K.fx)), fy(float(K.fy)), cx(float(K.cx)), cy(float(K.cy)), k1(float(K.k1)), k2(float(K.k2)),
+        k3(float(K.k3)), p1(float(K.p1)), p2(float(K.p2)), distorted(K.hasDistortion()) {}
+  /// The pixel (u, v) of a camera-frame point with positive z; false beyond the radius where
+  /// the radial distortion turns back (outside a valid lens's image).
+  bool operator()(const Eigen::Vector3f& p, float& u, float& v) const {
+    float x = p.x() / p.z(), y = p.y() / p.z();
+    if (distorted) {
+      const float r2 = x * x + y * y;
+      if (1 + r2 * (3 * k1 + r2 * (5 * k2 + r2 * 7 * k3)) <= 0) return false;
+      const float radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3)), xy = x * y;
+      const float xd = x * radial + 2 * p1 * xy + p2 * (r2 + 2 * x * x);
+      y = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * xy;
+      x = xd;
+    }
+    u = fx * x + cx;
+    v = fy * y + cy;
+    return true;
+  }
+};
+
 /// `out[i] = R * in[i]`, in parallel.
 void rotateAll(const Eigen::Matrix3f& R, const std::vector<Eigen::Vector3f>& in, std::vector<Eigen::Vector3f>& out) {
   out.resize(in.size());
@@ -287,14 +312,14 @@ Frame KinectV2Model::render(const RayCaster& caster, const World& world,
       depth[u] = static_cast<float>(z_meas);
     }
   });
-  if (tof) renderTofDepth(caster, world, T_world_cam_at, hits, frame_seed, t, other_emitters, frame.depth_m);
+  if (tof) renderTofDepth(caster, world, T_world_cam_at, dirs, hits, frame_seed, t, other_emitters, frame.depth_m);
   return frame;
 }
 
 
 void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                                    const std::array<Eigen::Isometry3d, 3>& T_world_cam,
-                                   const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
+                                   const std::vector<Eigen::Vector3f>& dirs0, const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
                                    const std::vector<Eigen::Vector3d>& other_emitters, cv::Mat& depth_m) const {
   const auto& K = options_.intrinsics;
   const int W = K.width, H = K.height;
@@ -340,6 +365,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // first hit, unless it lands beside a depth edge, where it is cast again; moved by more, the
   // whole image is cast again.
   struct Capture {
+    const std::vector<Eigen::Vector3f>* dirs;
     const std::vector<RayHit>* hits;
     const std::vector<RayHit>* sub_hits;
     const std::vector<Eigen::Vector3f>* sub_dirs;
@@ -354,7 +380,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   auto& moved_sub_dirs = moved_sub_dirs_tls;
   for (int k = 0; k < 3; ++k) {
     if (k == 0 || T_world_cam[k].isApprox(T_world_cam[0], 1e-12)) {
-      captures[k] = {&hits, &sub_hits, &sub_dirs, R};
+      captures[k] = {&dirs0, &hits, &sub_hits, &sub_dirs, R};
       continue;
     }
     const Eigen::Matrix3f Rk = T_world_cam[k].linear().cast<float>();
@@ -370,6 +396,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     } else {
       moved.resize(hits.size());
       const Eigen::Isometry3f T_cam0_world = T_world_cam[0].inverse().cast<float>();
+      const FastProjector project(K);
       thread_local std::vector<std::uint8_t> recast_tls;
       std::vector<std::uint8_t>& recast = recast_tls;
       recast.assign(moved.size(), 0);
@@ -382,7 +409,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
             recast[i] = 1;  // something may come into view
             continue;
           }
-          const Eigen::Vector3f p0 = origin + h.range * (R * rays_cam_[i]);
+          const Eigen::Vector3f p0 = origin + h.range * dirs0[i];
           const float denom = h.normal.dot(dirs[i]);
           if (std::abs(denom) < 1e-3f) {
             recast[i] = 1;
@@ -393,8 +420,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           const Eigen::Vector3f q = T_cam0_world * (ok + range * dirs[i]);
           bool smooth = range > 0 && q.z() > 0;
           if (smooth) {
-            const Eigen::Vector2d px = K.project(q.cast<double>());
-            const int pu = roundToInt(px.x()), pv = roundToInt(px.y());
+            float qu, qv;
+            const bool in_lens = project(q, qu, qv);
+            const int pu = in_lens ? roundToInt(qu) : -1, pv = in_lens ? roundToInt(qv) : -1;
             // The pixel there sees the very triangle the plane belongs to: the moved ray meets
             // that flat facet (a crease between facets, or a nearer surface, means casting again).
             smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
@@ -412,7 +440,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     auto& sdirs = moved_sub_dirs[k - 1];
     subRays(Rk, subrays_cam_, edge_pixels, sdirs);
     caster.castRays(ok, sdirs, max_range, moved_sub_hits[k - 1], true);
-    captures[k] = {&moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
+    captures[k] = {&moved_dirs[k - 1], &moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
   }
   thread_local std::vector<int> edge_index_tls;
   std::vector<int>& edge_index = edge_index_tls;
@@ -441,7 +469,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         const int i = v * W + u;
         const RayHit& h = hits[i];
         if (h.range <= 0) continue;
-        const Eigen::Vector3f dir = R * rays_cam_[i];
+        const Eigen::Vector3f& dir = dirs0[i];
         Eigen::Vector3f nrm = h.normal.dot(dir) < 0 ? h.normal : Eigen::Vector3f(-h.normal);
         const Eigen::Vector3f a = (std::abs(nrm.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY()).cross(nrm).normalized();
         const Eigen::Vector3f b = nrm.cross(a);
@@ -506,7 +534,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
           if (hits[i].range <= 0) continue;
-          const Eigen::Vector3f p = origin + hits[i].range * (R * rays_cam_[i]);
+          const Eigen::Vector3f p = origin + hits[i].range * dirs0[i];
           towards[i] = (p - e).normalized();
         }
       });
@@ -515,7 +543,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
           if (hits[i].range <= 0) continue;
-          const Eigen::Vector3f p = origin + hits[i].range * (R * rays_cam_[i]);
+          const Eigen::Vector3f p = origin + hits[i].range * dirs0[i];
           const float distance = (p - e).norm();
           if (blocked[i].range <= 0 || std::abs(blocked[i].range - distance) > 0.005f) continue;  // in its shadow
           const float cos_e = std::abs(hits[i].normal.dot(towards[i]));
@@ -544,7 +572,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const int i = v * W + u;
       const RayHit& centre = hits[i];
       if (centre.range <= 0) continue;
-      const Eigen::Vector3f dir = R * rays_cam_[i];
+      const Eigen::Vector3f& dir = dirs0[i];
       const double cos_centre = std::abs(double(centre.normal.dot(dir)));
       // The pixel's returns, summed as phasors, each frequency from its own capture. One
       // return (most pixels) needs no sum: its phase is its range's, its amplitude its own.
@@ -560,7 +588,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
             magnitude[k] = magnitude[0];
             continue;
           }
-          const double cos_inc = std::abs(double(h.normal.dot(c.R * rays_cam_[i])));
+          const double cos_inc = std::abs(double(h.normal.dot((*c.dirs)[i])));
           const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
           phase[k] = tofPhase(h.range, kKinectFrequencies[k]);
           magnitude[k] = a;

@@ -150,9 +150,10 @@ class KinectV2Model {
   const KinectV2Options& options() const { return options_; }
 
  private:
-  /// The ToF depth image from the primary hits (and sub-rays at edges).
+  /// The ToF depth image from the primary hits along `dirs` (world; and sub-rays at edges).
   void renderTofDepth(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam,
-                      const std::vector<RayHit>& hits, std::uint64_t frame_seed, double t,
+                      const std::vector<Eigen::Vector3f>& dirs, const std::vector<RayHit>& hits,
+                      std::uint64_t frame_seed, double t,
                       const std::vector<Eigen::Vector3d>& other_emitters, cv::Mat& depth_m) const;
 
   KinectV2Options options_;
