@@ -3,7 +3,8 @@
 // moving at 0.1 m/s (each frequency captured 10 ms apart), against the plain model (one ray a
 // pixel plus Gaussian noise) and the primary cast alone; and the 1920 x 1080 color camera
 // moving at 0.1 m/s (15 ms exposure, motion blur). At 1 and 2 threads; reports frames/s and
-// Mrays/s (all rays cast).
+// Mrays/s (all rays cast). For scale, the primary cast over the same track without its ballast
+// stones and over a plane, and the edge pixels' sub-rays alone.
 //   build/bench/sensor_benchmark [--benchmark_repetitions=3]
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
@@ -74,6 +75,100 @@ void BM_CastDepthImage(benchmark::State& state) {
   counters(state, rays_before, 0);
 }
 BENCHMARK(BM_CastDepthImage)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// The same camera's primary cast over `mesh` (the scale of what the track costs).
+void castOver(benchmark::State& state, const TriangleMesh& mesh) {
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
+  const KinectV2Options o;
+  const RayCaster caster(mesh);
+  const Eigen::Isometry3d& T = scene().T_world_cam;
+  std::vector<Eigen::Vector3f> dirs;
+  for (int v = 0; v < o.intrinsics.height; ++v)
+    for (int u = 0; u < o.intrinsics.width; ++u)
+      dirs.push_back((T.linear() * o.intrinsics.unproject(u, v, 1.0).normalized()).cast<float>());
+  std::vector<RayHit> hits;
+  for (auto _ : state) {
+    caster.castImage(T.translation().cast<float>(), dirs, o.intrinsics.width, o.intrinsics.height, 6.75f, hits);
+    benchmark::DoNotOptimize(hits.data());
+  }
+  state.counters["Mrays_per_s"] = benchmark::Counter(double(state.iterations()) * double(dirs.size()) * 1e-6,
+                                                     benchmark::Counter::kIsRate);
+}
+
+/// The track without its ballast stones (95 % of its triangles).
+void BM_CastDepthImageWithoutStones(benchmark::State& state) {
+  static const TriangleMesh bare = [] {
+    const World& w = scene().world;
+    TriangleMesh m;
+    m.vertices = w.mesh.vertices;
+    for (std::size_t t = 0; t < w.mesh.triangles.size(); ++t)
+      if (w.materials[w.mesh.materials[t]].name.rfind("ballast_stone", 0) != 0) {
+        m.triangles.push_back(w.mesh.triangles[t]);
+        m.materials.push_back(w.mesh.materials[t]);
+        m.objects.push_back(w.mesh.objects[t]);
+      }
+    return m;
+  }();
+  castOver(state, bare);
+}
+/// One plane at the track's height.
+void BM_CastDepthImagePlane(benchmark::State& state) {
+  static const TriangleMesh plane = [] {
+    TriangleMesh m;
+    for (const auto& [x, y] : {std::pair{-5.0, -5.0}, {15.0, -5.0}, {15.0, 5.0}, {-5.0, 5.0}})
+      m.addVertex(Eigen::Vector3d(x, y, 0.0));
+    m.addTriangle(0, 1, 2, 0);
+    m.addTriangle(0, 2, 3, 0);
+    return m;
+  }();
+  castOver(state, plane);
+}
+BENCHMARK(BM_CastDepthImageWithoutStones)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CastDepthImagePlane)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// The ToF model's sub-rays, 4 per depth-edge pixel of the frame (a 4-neighbour more than 1 cm
+/// or 2 % away), cast as the model casts them: 16-ray packets of 4 pixels in 2 x 2 blocks.
+void BM_CastEdgeSubRays(benchmark::State& state) {
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
+  const KinectV2Options o;
+  const Scene& s = scene();
+  const auto& K = o.intrinsics;
+  const int W = K.width, H = K.height;
+  const Eigen::Vector3f origin = s.T_world_cam.translation().cast<float>();
+  std::vector<Eigen::Vector3f> dirs;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u)
+      dirs.push_back((s.T_world_cam.linear() * K.unproject(u, v, 1.0).normalized()).cast<float>());
+  std::vector<RayHit> hits;
+  s.caster->castImage(origin, dirs, W, H, 6.75f, hits);
+  std::vector<Eigen::Vector3f> sub;
+  for (int by = 0; by < H; by += 2)
+    for (int bx = 0; bx < W; bx += 2)
+      for (int v = by; v < std::min(H, by + 2); ++v)
+        for (int u = bx; u < std::min(W, bx + 2); ++u) {
+          const float r = hits[v * W + u].range;
+          bool edge = false;
+          for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+            const int uu = u + du, vv = v + dv;
+            if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+            const float q = hits[vv * W + uu].range;
+            edge |= (r > 0) != (q > 0) || std::abs(r - q) > std::max(0.01f, 0.02f * r);
+          }
+          if (!edge) continue;
+          for (int k = 0; k < 4; ++k)
+            sub.push_back((s.T_world_cam.linear() *
+                           K.unproject(u + ((k & 1) ? 0.25 : -0.25), v + ((k & 2) ? 0.25 : -0.25), 1.0).normalized())
+                              .cast<float>());
+        }
+  for (auto _ : state) {
+    s.caster->castRays(origin, sub, 6.75f, hits, true);
+    benchmark::DoNotOptimize(hits.data());
+  }
+  state.counters["rays_per_frame"] = double(sub.size());
+  state.counters["ns_per_ray"] = benchmark::Counter(double(state.iterations()) * double(sub.size()) * 1e-9,
+                                                    benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_CastEdgeSubRays)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void renderDepth(benchmark::State& state, const std::string& model, bool moving,
                  const std::function<void(KinectV2Options&)>& effect = {},
