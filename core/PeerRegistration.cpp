@@ -41,10 +41,11 @@ RegistrationMethod parseRegistrationMethod(const std::string& name) {
 bool PeerOptions::IsValid(std::string* error) const {
   if (!(voxel_m > 0) || !(max_correspondence_m > 0) || max_iterations < 1 ||
       !(ndt_resolution_m > 0) || !(ndt_step_m > 0) || !(sift_ratio > 0 && sift_ratio <= 1) ||
-      ransac_iterations < 1 || !(ransac_inlier_m > 0) || min_feature_inliers < 3) {
+      ransac_iterations < 1 || !(ransac_inlier_m > 0) || min_feature_inliers < 3 ||
+      !(min_feature_inlier_fraction >= 0 && min_feature_inlier_fraction <= 1)) {
     if (error)
       *error = "peer options: voxel, gates, NDT resolution and step > 0, ratio in (0, 1], "
-               "RANSAC iterations >= 1, min feature inliers >= 3 required";
+               "RANSAC iterations >= 1, min feature inliers >= 3, inlier fraction in [0, 1] required";
     return false;
   }
   return true;
@@ -178,7 +179,9 @@ bool featureGuess(const RigView& source, const RigView& target, const PeerOption
     std::vector<int> in = inliers(fit({a, b, c}));
     if (in.size() > best.size()) best = std::move(in);
   }
-  if (static_cast<int>(best.size()) < o.min_feature_inliers) return false;
+  if (static_cast<int>(best.size()) < o.min_feature_inliers ||
+      double(best.size()) < o.min_feature_inlier_fraction * double(P.size()))
+    return false;
   const Eigen::Isometry3d T = fit(best);
   d->feature_inliers = static_cast<int>(inliers(T).size());
   *T_tgt_src = T;

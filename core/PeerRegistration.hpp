@@ -30,6 +30,10 @@ struct PeerOptions {
   int ransac_iterations = 500;
   double ransac_inlier_m = 0.01;
   int min_feature_inliers = 8;          ///< fewer: ICP starts from the motion prior instead
+  /// ... and the consensus must hold this fraction of the matches: on repeated structure (ties,
+  /// rail, ballast) between frames that do not overlap, a few chance matches agree on a shift
+  /// of a whole frame (8 of 51 in a test; 254 of 311 where frames overlap).
+  double min_feature_inlier_fraction = 0.25;
   bool IsValid(std::string* error) const;
 };
 

@@ -121,8 +121,12 @@ TEST_F(PeerRegistrationTest, EmptyOrDisjointInputIsAReportedFailure) {
     const RegistrationResult e = registerPeer(m, empty, a, T_a, T_a, PeerOptions{}, IcpOptions{});
     EXPECT_FALSE(e.ok) << name;
     EXPECT_FALSE(e.failure.empty()) << name;
-    const RegistrationResult f = registerPeer(m, far, a, T_a, T_far, PeerOptions{}, IcpOptions{});
+    PeerDiagnostics d;
+    const RegistrationResult f = registerPeer(m, far, a, T_a, T_far, PeerOptions{}, IcpOptions{}, &d);
     EXPECT_FALSE(f.ok) << name;
+    // The thesis's features: the chance consensus of a few matches between frames 1.5 m apart
+    // (the rail and its ties look alike) is refused, and ICP starts from the prior.
+    EXPECT_EQ(d.feature_inliers, 0) << name;
   }
   EXPECT_THROW(parseRegistrationMethod("icp"), std::invalid_argument);
 }
