@@ -526,7 +526,15 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
     truth_defects.push_back(t);
   }
   const std::string det_path = dir + "/detections.json";
-  json dets = fs::exists(det_path) ? readJson(det_path).at("detections") : json::array();
+  const json det_json = fs::exists(det_path) ? readJson(det_path) : json::object();
+  json dets = det_json.value("detections", json::array());
+  // Ours: the share of the inspection map's voxels compared with the map (seen in enough frames
+  // of each run, covered by the other).
+  const json det_stats = det_json.value("stats", json::object());
+  const double compared_fraction =
+      det_stats.contains("compared_new") && process.value("map_points", 0) > 0
+          ? det_stats["compared_new"].get<double>() / process["map_points"].get<double>()
+          : NAN;
   for (auto& d : dets) {
     const Eigen::Vector3d p = m.T_truth_estimate_full * Eigen::Vector3d(d.at("x").get<double>(),
                                                                    d.at("y").get<double>(),
@@ -574,6 +582,7 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
                        {"match_tolerance_m", tolerance_m},
                        {"observable", observable},
                        {"recall_observable", observable > 0 ? double(observable_found) / observable : 1.0},
+                       {"compared_fraction", std::isnan(compared_fraction) ? json(nullptr) : json(compared_fraction)},
                        {"truth", truth_list}, {"detected", detected_list}};
   if (process.contains("roughness")) {
     try {

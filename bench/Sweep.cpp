@@ -269,7 +269,7 @@ std::map<std::string, double> caseScores(const json& report, const json& status,
   m["survey_ate_rmse_mm"] = jsonNumber(report, {"survey", "trajectory", "ate_rmse_m"}) * 1e3;
   const json d = report.value("defects", json::object());
   for (const char* k : {"precision", "recall", "recall_observable", "f1", "true_positives", "false_positives",
-                        "false_negatives"})
+                        "false_negatives", "compared_fraction"})
     m[std::string("defects_") + k] = jsonNumber(d, {k});
   m["defects_truth"] = d.contains("truth") ? double(d["truth"].size()) : NAN;
   // The smallest raised spike found and the largest missed (of those a camera saw).
@@ -323,7 +323,8 @@ void assembleResults(const std::string& out, const SweepSpec& spec, const std::v
                                       "cross_track_rmse_mm", "survey_ate_rmse_mm", "defects_truth",
                                       "defects_precision", "defects_recall", "defects_recall_observable",
                                       "defects_f1", "defects_true_positives", "defects_false_positives",
-                                      "defects_false_negatives", "min_detected_spike_mm", "max_missed_spike_mm"};
+                                      "defects_false_negatives", "defects_compared_fraction", "min_detected_spike_mm",
+                                      "max_missed_spike_mm"};
   std::set<std::string> typed;
   *done_count = *failed_count = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {

@@ -17,8 +17,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
   std::string e;
   if (!(max_distance_m > 0 && registration_sigma_m >= 0 && confidence_z > 0 && min_change_m >= 0))
     e = "max_distance_m and confidence_z must be > 0, registration_sigma_m and min_change_m >= 0";
-  else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1) || min_observations < 1)
-    e = "min_observation_fraction must be in [0, 1], min_observations >= 1";
+  else if (!(min_observation_fraction >= 0 && min_observation_fraction <= 1) || min_observations < 1 || min_frames < 1)
+    e = "min_observation_fraction must be in [0, 1], min_observations and min_frames >= 1";
   else if (!(coverage_cell_m > 0 && coverage_margin_cells >= 0 && coverage_min_fraction >= 0 && coverage_min_fraction <= 1))
     e = "coverage cell must be > 0, margin >= 0, fraction in [0, 1]";
   else if (!(min_missing_height_m >= 0 && displacement_link_m >= 0 && top_surface_radius_m > 0 && top_surface_tolerance_m >= 0))
@@ -84,6 +84,45 @@ class Coverage {
   std::unordered_set<std::uint64_t> covered_;
 };
 
+/// How many frames saw the place around each point of a cloud: the most any voxel counted in its
+/// (x, y) cell and the 8 cells around (0 when the cloud does not count frames). A voxel alone
+/// can count one frame where its place was seen by many (a spike's head has normals in few
+/// frames; points scatter over voxel boundaries), but where one frame saw all of a 3 x 3 block
+/// of cells only one view measured the place.
+class PlaceFrames {
+ public:
+  PlaceFrames(const std::vector<MapPoint>& cloud, double cell) : inv_(1.0 / cell) {
+    std::unordered_map<std::uint64_t, std::uint32_t> per_cell;
+    for (const auto& m : cloud) {
+      std::uint32_t& f = per_cell[key(cellOf(m.position.x()), cellOf(m.position.y()))];
+      f = std::max(f, m.frames);
+    }
+    for (const auto& [k, f] : per_cell) {
+      const std::int64_t x = std::int32_t(std::uint32_t(k >> 32)), y = std::int32_t(std::uint32_t(k));
+      std::uint32_t most = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const auto it = per_cell.find(key(x + dx, y + dy));
+          if (it != per_cell.end()) most = std::max(most, it->second);
+        }
+      frames_[k] = most;
+    }
+  }
+  /// Seen in at least `min_frames` frames, or not counted (nor seen by this cloud).
+  bool enough(const Eigen::Vector3d& p, std::uint32_t min_frames) const {
+    const auto it = frames_.find(key(cellOf(p.x()), cellOf(p.y())));
+    return it == frames_.end() || it->second == 0 || it->second >= min_frames;
+  }
+
+ private:
+  std::int64_t cellOf(double v) const { return std::int64_t(std::floor(v * inv_)); }
+  static std::uint64_t key(std::int64_t x, std::int64_t y) {
+    return (std::uint64_t(std::uint32_t(std::int32_t(x))) << 32) | std::uint32_t(std::int32_t(y));
+  }
+  double inv_;
+  std::unordered_map<std::uint64_t, std::uint32_t> frames_;
+};
+
 /// Distance of each `from` point to the surface of `to`: signed along the nearest point's normal
 /// (outside positive) and no longer than the distance to that point (at edges the tangent
 /// plane is a poor model); NaN where `to` has no point within max_distance or does not cover.
@@ -94,7 +133,8 @@ struct Distances {
   std::vector<std::uint32_t> n_from, n_to;
 };
 Distances distancesTo(const std::vector<MapPoint>& from, std::uint32_t min_from, const PointMap& to,
-                      const Coverage& to_coverage, double max_distance) {
+                      const Coverage& to_coverage, double max_distance, const PlaceFrames& from_frames,
+                      const PlaceFrames& to_frames, std::uint32_t min_frames) {
   Distances out;
   out.d.assign(from.size(), std::nan(""));
   out.inv_n.assign(from.size(), 0.0);
@@ -106,6 +146,7 @@ Distances distancesTo(const std::vector<MapPoint>& from, std::uint32_t min_from,
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       if (from[i].observations < min_from) continue;
       const Eigen::Vector3d p = from[i].position.cast<double>();
+      if (!from_frames.enough(p, min_frames) || !to_frames.enough(p, min_frames)) continue;
       std::size_t q;
       double d2;
       if (!to.nearest(p, max_distance, &q, &d2) || !to_coverage.covers(p)) continue;
@@ -212,8 +253,11 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
                               o.coverage_min_fraction);
   const Coverage new_coverage(prior.points(), new_run, o.coverage_cell_m, o.coverage_margin_cells,
                               o.coverage_min_fraction);
-  const Distances added = distancesTo(new_run, min_new, prior, map_coverage, o.max_distance_m);
-  const Distances gone = distancesTo(prior.points(), min_map, fresh, new_coverage, o.max_distance_m);
+  const PlaceFrames new_frames(new_run, o.coverage_cell_m), map_frames(prior.points(), o.coverage_cell_m);
+  const Distances added =
+      distancesTo(new_run, min_new, prior, map_coverage, o.max_distance_m, new_frames, map_frames, o.min_frames);
+  const Distances gone =
+      distancesTo(prior.points(), min_map, fresh, new_coverage, o.max_distance_m, map_frames, new_frames, o.min_frames);
 
   // One measurement's noise from the run itself: the spread of the distances over both
   // directions is s0 sqrt(mean(1/n_new + 1/n_map)).

@@ -26,6 +26,11 @@ struct LodChangeOptions {
   /// fewer than min_observations) are not compared: seen in too few frames.
   double min_observation_fraction = 0.25;
   std::uint32_t min_observations = 2;
+  /// Where fewer frames of either run saw a voxel's place (the most frames any voxel counted in
+  /// its coverage cell and the 8 around; each camera's frame one; maps without the count: not
+  /// filtered), it is not compared: one view's mixed pixels and motion artifacts are not averaged out, and
+  /// where the runs overlap little much of the track is seen by one frame only.
+  std::uint32_t min_frames = 2;
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
   double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points

@@ -34,6 +34,7 @@ VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {}
 void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam,
                                  int stride, std::pair<double, double> x_range) {
   const double inv = 1.0 / voxel_m_;
+  const std::uint32_t frame = ++frames_;
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       const int i = cloud.index(u, v);
@@ -52,6 +53,10 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
         s.rgb += Eigen::Vector3d(c[2], c[1], c[0]);
       }
       ++s.count;
+      if (s.last_frame != frame) {
+        s.last_frame = frame;
+        ++s.frames;
+      }
     }
   }
 }
@@ -74,6 +79,7 @@ std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) c
     for (int k = 0; k < 3; ++k)
       p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
     p.observations = s->count;
+    p.frames = s->frames;
     {
       // About the voxel's own corner, the one every point's offset was taken from.
       const Eigen::Vector3d m = Eigen::Vector3d(s->offsets[0], s->offsets[1], s->offsets[2]) / s->count;
@@ -156,9 +162,9 @@ void writePly(const std::string& path, const std::vector<MapPoint>& points) {
       << "property float x\nproperty float y\nproperty float z\n"
       << "property float nx\nproperty float ny\nproperty float nz\n"
       << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-      << "property uint observations\nproperty float spread\nend_header\n";
+      << "property uint observations\nproperty float spread\nproperty uint frames\nend_header\n";
   std::vector<char> buf;
-  buf.reserve(points.size() * 35);
+  buf.reserve(points.size() * 39);
   for (const auto& p : points) {
     const float f[6] = {p.position.x(), p.position.y(), p.position.z(),
                         p.normal.x(),   p.normal.y(),   p.normal.z()};
@@ -169,6 +175,8 @@ void writePly(const std::string& path, const std::vector<MapPoint>& points) {
     buf.insert(buf.end(), ob, ob + 4);
     const char* sb = reinterpret_cast<const char*>(&p.spread_m);
     buf.insert(buf.end(), sb, sb + 4);
+    const char* nb = reinterpret_cast<const char*>(&p.frames);
+    buf.insert(buf.end(), nb, nb + 4);
   }
   out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   file.commit();
@@ -257,7 +265,7 @@ std::vector<MapPoint> readPly(const std::string& path) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(path + ": PLY vertices lack x, y, z");
   const int inx = find("nx"), iny = find("ny"), inz = find("nz");
   const int ir = find("red"), ig = find("green"), ib = find("blue");
-  const int iobs = find("observations"), ispread = find("spread");
+  const int iobs = find("observations"), ispread = find("spread"), iframes = find("frames");
   std::vector<MapPoint> points(vertex_count);
   std::vector<double> values(props.size());
   if (format == "binary_little_endian") {
@@ -282,6 +290,7 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
       p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
       if (ispread >= 0) p.spread_m = float(values[ispread]);
+      if (iframes >= 0) p.frames = std::uint32_t(std::max(0.0, values[iframes]));
     }
   } else if (format == "ascii") {
     for (std::size_t n = 0; n < vertex_count; ++n) {
@@ -295,6 +304,7 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
       p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
       if (ispread >= 0) p.spread_m = float(values[ispread]);
+      if (iframes >= 0) p.frames = std::uint32_t(std::max(0.0, values[iframes]));
     }
   } else {
     throw InputError(path + ": unsupported PLY format '" + format + "'");

@@ -21,6 +21,7 @@ struct MapPoint {
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();
   std::array<std::uint8_t, 3> rgb{{0, 0, 0}};
   std::uint32_t observations = 0;  ///< points averaged into this one
+  std::uint32_t frames = 0;        ///< ... from this many frames (one camera's each; 0: unknown)
   float spread_m = 0.0f;           ///< std of those points along the normal (0: unknown)
 };
 
@@ -29,7 +30,7 @@ class VoxelAccumulator {
  public:
   explicit VoxelAccumulator(double voxel_m);
   /// Adds every `stride`-th pixel of `cloud` that has a normal, placed by `T_map_cam`, whose
-  /// map-frame x lies in [x_range.first, x_range.second).
+  /// map-frame x lies in [x_range.first, x_range.second). Each call is one frame.
   void integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam, int stride,
                  std::pair<double, double> x_range = {-std::numeric_limits<double>::infinity(),
                                                       std::numeric_limits<double>::infinity()});
@@ -48,8 +49,11 @@ class VoxelAccumulator {
     std::array<float, 6> moments{};
     std::array<float, 3> offsets{};  ///< sum of the positions about the corner
     std::uint32_t count = 0;
+    std::uint32_t frames = 0;      ///< integrate() calls that added to it
+    std::uint32_t last_frame = 0;  ///< the latest of them (frames_ then)
   };
   double voxel_m_;
+  std::uint32_t frames_ = 0;  ///< integrate() calls so far
   std::unordered_map<std::uint64_t, Sum> voxels_;
 };
 
@@ -79,10 +83,11 @@ class PointMap {
 };
 
 /// Binary little-endian PLY: x y z nx ny nz (float), red green blue (uchar), observations
-/// (uint) and spread (float, metres: scalar fields in CloudCompare), written atomically.
+/// (uint), spread (float, metres) and frames (uint): scalar fields in CloudCompare. Written
+/// atomically.
 void writePly(const std::string& path, const std::vector<MapPoint>& points);
 /// Reads a PLY with at least x y z (float or double, binary or ASCII); normals, colors,
-/// observations and spread when present. Throws InputError naming the file on malformed input.
+/// observations, spread and frames when present. Throws InputError naming the file on malformed input.
 std::vector<MapPoint> readPly(const std::string& path);
 
 }  // namespace scanbench

@@ -29,12 +29,14 @@ def quat_to_matrix(q):
 
 def read_ply_xyz_rgb(path, every=3):
     """Binary little-endian PLY as written by scanbench: x y z nx ny nz (float) r g b (uchar)
-    [observations (uint) spread (float)]."""
+    [observations (uint) spread (float) [frames (uint)]]."""
     data = Path(path).read_bytes()
     end = data.index(b"end_header\n") + len(b"end_header\n")
     fields = [("p", "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)]
     if b"property uint observations" in data[:end]:
         fields += [("obs", "<u4"), ("spread", "<f4")]
+    if b"property uint frames" in data[:end]:
+        fields += [("frames", "<u4")]
     dtype = np.dtype(fields)
     v = np.frombuffer(data[end:], dtype=dtype)[::every]
     return v["p"].astype(float), v["c"]

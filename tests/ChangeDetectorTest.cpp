@@ -162,6 +162,36 @@ TEST(LodChangeDetector, SharedHolesFootprintEndsAndFragments) {
   }
 }
 
+// Where the runs overlap little, much of a run is seen by one frame: its mixed pixels and motion
+// artifacts are not averaged, so places (3 x 3 cells of 2 cm) that only one frame of either run
+// saw are not compared (min_frames); maps that do not count frames (0) are compared as before.
+TEST(LodChangeDetector, VoxelsSeenInOneFrameAreNotCompared) {
+  const auto flat = [](double, double) { return 0.0; };
+  const auto bump = [](double x, double y) { return inBox(x, y, 0.50, 0.52, 0.20, 0.22) ? 0.010 : 0.0; };
+  auto with_frames = [](std::vector<MapPoint> pts, std::uint32_t frames) {
+    for (auto& m : pts) m.frames = frames;
+    return pts;
+  };
+  const PointMap prior(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3));
+  const PointMap prior_seen_once(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 1));
+  EXPECT_EQ(detectChangesLod(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 2), prior, {}).size(), 1u);
+  EXPECT_EQ(detectChangesLod(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 1), prior, {}).size(), 0u);
+  EXPECT_EQ(detectChangesLod(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 2), prior_seen_once, {}).size(), 0u);
+  EXPECT_EQ(detectChangesLod(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 0), prior, {}).size(), 1u);
+  // A spike's head may be in one frame's voxels alone (its pixels have few normals) while the
+  // ground around it was seen in many: the place was seen, the head is compared.
+  auto head_once = with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 3);
+  for (auto& m : head_once)
+    if (m.position.z() > 0.005f) m.frames = 1;
+  EXPECT_EQ(detectChangesLod(head_once, prior, {}).size(), 1u);
+  LodChangeOptions any;
+  any.min_frames = 1;
+  EXPECT_EQ(detectChangesLod(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 1), prior, any).size(), 1u);
+  any.min_frames = 0;
+  std::string error;
+  EXPECT_FALSE(any.IsValid(&error));
+}
+
 TEST(ChangeDetector, RejectsInvalidOptions) {
   ChangeDetectorOptions o;
   o.max_distance_m = o.min_distance_m / 2;

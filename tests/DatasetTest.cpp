@@ -243,6 +243,9 @@ TEST(PointMap, PlyRoundTripAndNearest) {
     pts[i].position = Eigen::Vector3f(0.01f * i, 0.5f, -0.25f);
     pts[i].normal = Eigen::Vector3f::UnitZ();
     pts[i].rgb = {std::uint8_t(i), 7, 200};
+    pts[i].observations = 3 + i;
+    pts[i].spread_m = 0.001f * float(i);
+    pts[i].frames = 1 + i % 4;
   }
   const std::string path = testing::tempDir("ply") + "/map.ply";
   writePly(path, pts);
@@ -252,6 +255,9 @@ TEST(PointMap, PlyRoundTripAndNearest) {
     EXPECT_EQ(back[i].position, pts[i].position);
     EXPECT_EQ(back[i].normal, pts[i].normal);
     EXPECT_EQ(back[i].rgb, pts[i].rgb);
+    EXPECT_EQ(back[i].observations, pts[i].observations);
+    EXPECT_EQ(back[i].spread_m, pts[i].spread_m);
+    EXPECT_EQ(back[i].frames, pts[i].frames);
   }
   const PointMap map(back);
   std::size_t k;
@@ -264,6 +270,29 @@ TEST(PointMap, PlyRoundTripAndNearest) {
       << "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
          "property float y\nproperty float z\nend_header\n" << "short";
   EXPECT_THROW(readPly(path), InputError);
+}
+
+// A voxel counts the frames whose points it averaged: each integrate() call is one frame, however
+// many of its pixels fall in the voxel.
+TEST(VoxelAccumulator, CountsTheFramesThatSawEachVoxel) {
+  OrganizedCloud cloud;
+  cloud.width = 2, cloud.height = 1;
+  cloud.points = {Eigen::Vector3f(0.0011f, 0.0011f, 0.0011f), Eigen::Vector3f(0.0012f, 0.0012f, 0.0012f)};
+  cloud.normals.assign(2, Eigen::Vector3f::UnitZ());
+  cloud.valid = cloud.has_normal = {1, 1};
+  cloud.edge_normal = cloud.planar = {0, 0};
+  VoxelAccumulator acc(0.005);
+  acc.integrate(cloud, Eigen::Isometry3d::Identity(), 1);  // both pixels: one voxel, one frame
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  moved.translation().x() = 0.01;  // the next frame sees the first voxel and another
+  acc.integrate(cloud, Eigen::Isometry3d::Identity(), 1);
+  acc.integrate(cloud, moved, 1);
+  const auto pts = acc.points();
+  ASSERT_EQ(pts.size(), 2u);
+  EXPECT_EQ(pts[0].observations, 4u);
+  EXPECT_EQ(pts[0].frames, 2u);
+  EXPECT_EQ(pts[1].observations, 2u);
+  EXPECT_EQ(pts[1].frames, 1u);
 }
 
 }  // namespace
