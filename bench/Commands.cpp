@@ -527,7 +527,7 @@ json scoreDirectory(const std::string& dir, const std::string& truth_dataset, do
   }
   const std::string det_path = dir + "/detections.json";
   const json det_json = fs::exists(det_path) ? readJson(det_path) : json::object();
-  json dets = det_json.value("detections", json::array());
+  json dets = fs::exists(det_path) ? det_json.at("detections") : json::array();
   // Ours: the share of the inspection map's voxels compared with the map (seen in enough frames
   // of each run, covered by the other).
   const json det_stats = det_json.value("stats", json::object());

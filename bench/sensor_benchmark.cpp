@@ -25,8 +25,9 @@ struct Scene {
 };
 
 const Scene& scene() {
-  static const Scene s = [] {
-    Scene s;
+  // Built in place: the caster keeps pointers into the world's mesh.
+  static Scene s;
+  static const bool built = [] {
     RailWorldOptions o;
     o.seed = 7;
     o.length_m = 10.0;
@@ -36,8 +37,9 @@ const Scene& scene() {
     Eigen::Isometry3d T_cart = Eigen::Isometry3d::Identity();
     T_cart.translation() = Eigen::Vector3d(5.0, 0, s.world.rail.rail_top_z_m);
     s.T_world_cam = T_cart * cameras[0].T_cart_cam;
-    return s;
+    return true;
   }();
+  (void)built;
   return s;
 }
 

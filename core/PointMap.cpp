@@ -288,9 +288,9 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
       if (ir >= 0 && ig >= 0 && ib >= 0)
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
+      p.observations = iobs >= 0 ? std::uint32_t(std::clamp(values[iobs], 1.0, 4294967295.0)) : 1;
       if (ispread >= 0) p.spread_m = float(values[ispread]);
-      if (iframes >= 0) p.frames = std::uint32_t(std::max(0.0, values[iframes]));
+      if (iframes >= 0) p.frames = std::uint32_t(std::clamp(values[iframes], 0.0, 4294967295.0));
     }
   } else if (format == "ascii") {
     for (std::size_t n = 0; n < vertex_count; ++n) {
@@ -302,9 +302,9 @@ std::vector<MapPoint> readPly(const std::string& path) {
         p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
       if (ir >= 0 && ig >= 0 && ib >= 0)
         p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = iobs >= 0 ? std::uint32_t(std::max(1.0, values[iobs])) : 1;
+      p.observations = iobs >= 0 ? std::uint32_t(std::clamp(values[iobs], 1.0, 4294967295.0)) : 1;
       if (ispread >= 0) p.spread_m = float(values[ispread]);
-      if (iframes >= 0) p.frames = std::uint32_t(std::max(0.0, values[iframes]));
+      if (iframes >= 0) p.frames = std::uint32_t(std::clamp(values[iframes], 0.0, 4294967295.0));
     }
   } else {
     throw InputError(path + ": unsupported PLY format '" + format + "'");

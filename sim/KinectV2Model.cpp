@@ -17,7 +17,11 @@ namespace scanbench {
 namespace {
 
 /// Rounds to the nearest integer, halves away from zero (std::lround without the library call).
+/// |x| must be below 2^31: callers test that a pixel lies in the image first.
 inline int roundToInt(double x) { return x >= 0 ? int(x + 0.5) : -int(-x + 0.5); }
+
+/// Whether the pixel position (u, v) rounds to a pixel of a W x H image (false for NaN).
+inline bool inImage(double u, double v, int W, int H) { return u > -0.5 && u < W - 0.5 && v > -0.5 && v < H - 0.5; }
 
 /// floor as an integer, without the library call (|x| < 2^31).
 inline int floorToInt(float x) {
@@ -174,7 +178,9 @@ void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const s
         for (int u = tx; u < std::min(W, tx + tile); ++u)
           if (mask[std::size_t(v) * W + u]) pixels.push_back(v * W + u);
   dirs.resize(pixels.size());
-  for (std::size_t j = 0; j < pixels.size(); ++j) dirs[j] = direction(pixels[j]);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pixels.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t j = r.begin(); j != r.end(); ++j) dirs[j] = direction(pixels[j]);
+  });
   caster.castRays(origin, dirs, max_range, out.hits, true);
 }
 
@@ -422,7 +428,8 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           if (smooth) {
             float qu, qv;
             const bool in_lens = project(q, qu, qv);
-            const int pu = in_lens ? roundToInt(qu) : -1, pv = in_lens ? roundToInt(qv) : -1;
+            const bool seen = in_lens && inImage(qu, qv, W, H);
+            const int pu = seen ? roundToInt(qu) : -1, pv = seen ? roundToInt(qv) : -1;
             // The pixel there sees the very triangle the plane belongs to: the moved ray meets
             // that flat facet (a crease between facets, or a nearer surface, means casting again).
             smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
@@ -500,6 +507,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           const Eigen::Vector3f qc = T_cam_world * qw;
           if (qc.z() <= 0.05f) continue;
           const Eigen::Vector2d px = K.project(qc.cast<double>());
+          if (!inImage(px.x(), px.y(), W, H)) continue;
           const int pu = roundToInt(px.x()), pv = roundToInt(px.y());
           const float dist = qc.norm();
           if (pu < 0 || pv < 0 || pu >= W || pv >= H || std::abs(hits[pv * W + pu].range - dist) > 0.01f) continue;
@@ -734,9 +742,9 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   const float max_range = float(options_.max_range_m * 1.5);
   // Rays where they change the image: one per 2 x 2 pixels (the even pixels), and one for each
   // other pixel whose four even neighbours are not on one smooth surface (edges, corners).
-  // Elsewhere a pixel's surface point, normal and texture are interpolated from its even
-  // neighbours: at these distances 2 pixels span about 1.3 mm, a third of the texture's finest
-  // cell, so the interpolation is invisible while casting a quarter of the rays.
+  // Elsewhere a pixel takes the mean of its even neighbours' color and image motion: at these
+  // distances 2 pixels span about 1.3 mm, a third of the texture's finest cell, so the
+  // interpolation is invisible while casting a quarter of the rays.
   const int W2 = (W + 1) / 2, H2 = (H + 1) / 2;
   struct Sample {
     Eigen::Vector3f p = Eigen::Vector3f::Zero();  // world point
@@ -790,7 +798,8 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       const Eigen::Vector3d a = T_open_world * p, b = T_close_world * p;
       if (a.z() > 0.05 && b.z() > 0.05) {
         const Eigen::Vector2d d = C.project(b) - C.project(a);
-        image_motion = cv::Vec2f(float(d.x()), float(d.y()));
+        if (d.allFinite() && d.cwiseAbs().maxCoeff() < 1e4)  // beyond a lens's turn: no blur
+          image_motion = cv::Vec2f(float(d.x()), float(d.y()));
       }
     }
   };
@@ -887,7 +896,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
     std::uint8_t* out = bgr.ptr<std::uint8_t>(v);
     for (int u = 0; u < W; ++u) {
       const float dx = mv[u][0], dy = mv[u][1];
-      const float len = std::max(std::abs(dx), std::abs(dy));
+      const float len = std::min(64.0f, std::max(std::abs(dx), std::abs(dy)));  // at most 64 samples
       float c0 = s_row[3 * u], c1 = s_row[3 * u + 1], c2 = s_row[3 * u + 2];
       if (len > 0.5f) {
         int n = int(len);  // ceil(len) samples, at most a pixel apart
@@ -910,8 +919,9 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
           sum = _mm_add_ps(sum, _mm_add_ps(top, _mm_mul_ps(fy, _mm_sub_ps(bottom, top))));
         };
         const float x_last = x - float(n - 1) * step_x, y_last = y - float(n - 1) * step_y;
-        const bool inside = std::min(x, x_last) >= 0.0f && std::max(x, x_last) < x_max &&
-                            std::min(y, y_last) >= 0.0f && std::max(y, y_last) < y_max;
+        // With a margin for the steps' rounding (under 0.01 px over 64 steps).
+        const bool inside = std::min(x, x_last) >= 0.05f && std::max(x, x_last) < x_max - 0.05f &&
+                            std::min(y, y_last) >= 0.05f && std::max(y, y_last) < y_max - 0.05f;
         for (int k = 0; k < n; ++k, x -= step_x, y -= step_y) {
           if (2 * k + 1 == n) {  // the middle sample of an odd count is the pixel itself
             sum = _mm_add_ps(sum, _mm_loadu_ps(s_row + 3 * u));

@@ -32,7 +32,8 @@ struct DecodeConstants {
   }
 };
 
-/// floor and round without the library call (baseline x86-64 has no rounding instruction).
+/// floor, and round as floor(x + 1/2) (halves up), without the library call: baseline x86-64
+/// has no rounding instruction. |x| < 2^63.
 inline double floorFast(double x) {
   const double t = static_cast<double>(static_cast<std::int64_t>(x));
   return t > x ? t - 1.0 : t;
