@@ -262,6 +262,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"failed_frames", r.failed_frames},
              {"map_partial_frames", r.map_partial_frames},
              {"map_points", r.map.size()},
+             {"map_reopened_voxels", r.map_reopened_voxels},
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
                                {"skip_edges", r.skip_edges},
@@ -905,9 +906,10 @@ int commandRun(const RunArgs& args) {
   const SimulationStats s2 = simulateOne(sc, false, d + "/inspection", "inspection");
 
   // Survey: build the prior map. Inspection: localise in it and compare.
-  const ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
-                                              d + "/survey_estimate", d + "/map.ply", "survey");
-  const PointMap prior(survey.result.map);
+  ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
+                                        d + "/survey_estimate", d + "/map.ply", "survey");
+  // The survey's map moves into the prior (one copy of it, not two).
+  const PointMap prior(std::move(survey.result.map));
   // A road's distresses are in the survey too: they come from the inspection map itself.
   PipelineOptions inspection = sc.pipeline;
   inspection.detect_changes = sc.world_type != "road";
@@ -916,10 +918,10 @@ int commandRun(const RunArgs& args) {
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
-  report["map"] = mapAccuracy(survey.result.map, worldFromMap(survey_score), sc, true);
-  report["meshes"] = writeMapMeshes(survey.result.map, sc.pipeline.map_voxel_m, d);
+  report["map"] = mapAccuracy(prior.points(), worldFromMap(survey_score), sc, true);
+  report["meshes"] = writeMapMeshes(prior.points(), sc.pipeline.map_voxel_m, d);
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
-                      {"map_points", survey.result.map.size()},
+                      {"map_points", prior.size()},
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};
   const auto& sim = sc.simulation;
   report["scenario"] = {{"file", sc.path}, {"name", sc.name}, {"seed", sc.seed},

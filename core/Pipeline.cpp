@@ -153,9 +153,17 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     if (options.method == RegistrationMethod::kOurs) return registerToFrame(view, target, T_target, T_init, icp);
     return registerPeer(options.method, view, target, T_target, T_init, options.peer, icp);
   };
+  // Each rig frame's clouds into the map; then the tiles out of every camera's reach (behind
+  // the cart) are finished, so the open voxels stay those around the cart.
+  std::vector<Eigen::Vector3d> origins;
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
-    for (std::size_t c = 0; c < view.clouds.size(); ++c)
-      map.integrate(view.clouds[c], T * view.T_cart_cam[c], options.integrate_stride_px);
+    origins.clear();
+    for (std::size_t c = 0; c < view.clouds.size(); ++c) {
+      const Eigen::Isometry3d T_map_cam = T * view.T_cart_cam[c];
+      map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
+      origins.push_back(T_map_cam.translation());
+    }
+    map.finishOutOfReach(origins);
   };
 
   for (std::size_t i = 0; i < source.size(); ++i) {
@@ -429,7 +437,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       if (progress) progress(source.size() + i + 1, total);
     }
   }
-  result.map = map.points();
+  result.map_reopened_voxels = map.reopenedVoxels();
+  result.map = map.takePoints();
   if (prior && options.detect_changes)
     result.detections = options.change_method == "ours"
                             ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats)

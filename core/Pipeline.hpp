@@ -110,6 +110,8 @@ struct RunResult {
   std::vector<Trajectory> cameras;           ///< T_map_camN per camera frame
   std::vector<FrameRegistration> frames;
   std::vector<MapPoint> map;                 ///< the run's voxel map
+  /// Voxels the map holds twice: the cart came back to a place whose tile it had finished.
+  std::size_t map_reopened_voxels = 0;
   std::vector<Detection> detections;         ///< changes against the prior (if any)
   ChangeDetectorStats change_stats;          ///< thesis change detection
   LodChangeStats lod_stats;                      ///< ours

@@ -27,21 +27,57 @@ std::uint64_t voxelKey(const Eigen::Vector3d& p, double inv_voxel) {
   return (k(p.x()) << (2 * kKeyBits)) | (k(p.y()) << kKeyBits) | k(p.z());
 }
 
+constexpr std::int64_t kTileOffset = std::int64_t{1} << 31;
+
+/// floor(a / b) for b > 0.
+inline std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+/// The tile of a voxel, from its own cell indices (so a voxel never straddles two tiles).
+std::uint64_t tileKey(const Eigen::Vector3d& p, double inv_voxel, std::int64_t tile_voxels) {
+  const auto k = [&](double x) {
+    const std::int64_t cell = static_cast<std::int64_t>(std::floor(x * inv_voxel));
+    return static_cast<std::uint64_t>(floorDiv(cell, tile_voxels) + kTileOffset) & 0xFFFFFFFFu;
+  };
+  return (k(p.x()) << 32) | k(p.y());
+}
+
 }  // namespace
 
-VoxelAccumulator::VoxelAccumulator(double voxel_m) : voxel_m_(voxel_m) {}
+VoxelAccumulator::VoxelAccumulator(double voxel_m, double tile_m)
+    : voxel_m_(voxel_m),
+      tile_voxels_(std::max<std::int64_t>(1, std::llround(tile_m / voxel_m))),
+      tile_m_(double(tile_voxels_) * voxel_m) {}
 
 void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam,
                                  int stride, std::pair<double, double> x_range) {
   const double inv = 1.0 / voxel_m_;
   const std::uint32_t frame = ++frames_;
+  const Eigen::Vector2d origin = T_map_cam.translation().head<2>();
+  double reach2 = reach_m_ * reach_m_;
+  // Neighbouring pixels mostly fall in one tile: its lookup is kept (nodes of an unordered_map
+  // stay where they are when it grows).
+  std::uint64_t tile_key = ~std::uint64_t{0};
+  Tile* tile = nullptr;
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       const int i = cloud.index(u, v);
       if (!cloud.has_normal[i] && !cloud.edge_normal[i]) continue;
       const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
       if (!(p.x() >= x_range.first && p.x() < x_range.second)) continue;
-      Sum& s = voxels_[voxelKey(p, inv)];
+      const std::uint64_t tk = tileKey(p, inv, tile_voxels_);
+      if (tk != tile_key || !tile) {
+        const auto [it, inserted] = tiles_.try_emplace(tk);
+        if (inserted && finished_tiles_.count(tk)) it->second.reopened = true;
+        tile = &it->second;
+        tile_key = tk;
+      }
+      reach2 = std::max(reach2, (p.head<2>() - origin).squaredNorm());
+      const auto [vit, opened] = tile->voxels.try_emplace(voxelKey(p, inv));
+      if (opened) {
+        ++open_voxels_;
+        if (tile->reopened) ++reopened_voxels_;
+      }
+      Sum& s = vit->second;
       s.position += p;
       const Eigen::Vector3f q = (p - (p * inv).array().floor().matrix() * voxel_m_).cast<float>();
       s.moments[0] += q.x() * q.x(), s.moments[1] += q.x() * q.y(), s.moments[2] += q.x() * q.z();
@@ -59,39 +95,93 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
       }
     }
   }
+  reach_m_ = std::sqrt(reach2);
+}
+
+std::size_t VoxelAccumulator::finishOutOfReach(const std::vector<Eigen::Vector3d>& origins, double margin_m) {
+  if (origins.empty()) return 0;
+  const double limit = reach_m_ + margin_m;
+  std::vector<std::uint64_t> done;
+  for (const auto& [key, tile] : tiles_) {
+    const double x0 = double(std::int64_t(key >> 32) - kTileOffset) * tile_m_;
+    const double y0 = double(std::int64_t(key & 0xFFFFFFFFu) - kTileOffset) * tile_m_;
+    bool far = true;
+    for (const Eigen::Vector3d& o : origins) {
+      const double dx = std::max({x0 - o.x(), o.x() - (x0 + tile_m_), 0.0});
+      const double dy = std::max({y0 - o.y(), o.y() - (y0 + tile_m_), 0.0});
+      if (dx * dx + dy * dy <= limit * limit) {
+        far = false;
+        break;
+      }
+    }
+    if (far) done.push_back(key);
+  }
+  std::sort(done.begin(), done.end());
+  std::size_t finished = 0;
+  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
+  for (const std::uint64_t key : done) {
+    const auto it = tiles_.find(key);
+    sorted.clear();
+    for (const auto& [k, sum] : it->second.voxels) sorted.emplace_back(k, &sum);
+    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [k, sum] : sorted) finished_.push_back(toPoint(*sum));
+    finished += sorted.size();
+    open_voxels_ -= sorted.size();
+    finished_tiles_.insert(key);
+    tiles_.erase(it);
+  }
+  return finished;
+}
+
+MapPoint VoxelAccumulator::toPoint(const Sum& s) {
+  MapPoint p;
+  p.position = (s.position / s.count).cast<float>();
+  const double nn = s.normal.norm();
+  p.normal = nn > 0 ? Eigen::Vector3f((s.normal / nn).cast<float>()) : Eigen::Vector3f::UnitZ();
+  const Eigen::Vector3d c = s.rgb / s.count;
+  for (int k = 0; k < 3; ++k) p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
+  p.observations = s.count;
+  p.frames = s.frames;
+  // About the voxel's own corner, the one every point's offset was taken from.
+  const Eigen::Vector3d m = Eigen::Vector3d(s.offsets[0], s.offsets[1], s.offsets[2]) / s.count;
+  const auto& k = s.moments;
+  Eigen::Matrix3d C;
+  C << k[0], k[1], k[2], k[1], k[3], k[4], k[2], k[4], k[5];
+  C = C / s.count - m * m.transpose();
+  const Eigen::Vector3d n = p.normal.cast<double>();
+  p.spread_m = float(std::sqrt(std::max(0.0, n.dot(C * n))));
+  return p;
 }
 
 std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) const {
-  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
-  sorted.reserve(voxels_.size());
-  for (const auto& [key, sum] : voxels_)
-    if (sum.count >= min_observations) sorted.emplace_back(key, &sum);
-  std::sort(sorted.begin(), sorted.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<MapPoint> out;
-  out.reserve(sorted.size());
-  for (const auto& [key, s] : sorted) {
-    MapPoint p;
-    p.position = (s->position / s->count).cast<float>();
-    const double nn = s->normal.norm();
-    p.normal = nn > 0 ? Eigen::Vector3f((s->normal / nn).cast<float>()) : Eigen::Vector3f::UnitZ();
-    const Eigen::Vector3d c = s->rgb / s->count;
-    for (int k = 0; k < 3; ++k)
-      p.rgb[k] = static_cast<std::uint8_t>(std::clamp(std::lround(c[k]), 0L, 255L));
-    p.observations = s->count;
-    p.frames = s->frames;
-    {
-      // About the voxel's own corner, the one every point's offset was taken from.
-      const Eigen::Vector3d m = Eigen::Vector3d(s->offsets[0], s->offsets[1], s->offsets[2]) / s->count;
-      const auto& k = s->moments;
-      Eigen::Matrix3d C;
-      C << k[0], k[1], k[2], k[1], k[3], k[4], k[2], k[4], k[5];
-      C = C / s->count - m * m.transpose();
-      const Eigen::Vector3d n = p.normal.cast<double>();
-      p.spread_m = float(std::sqrt(std::max(0.0, n.dot(C * n))));
-    }
-    out.push_back(p);
-  }
+  out.reserve(finished_.size() + open_voxels_);
+  for (const MapPoint& p : finished_)
+    if (p.observations >= min_observations) out.push_back(p);
+  appendOpen(min_observations, &out);
+  return out;
+}
+
+void VoxelAccumulator::appendOpen(std::uint32_t min_observations, std::vector<MapPoint>* out) const {
+  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
+  sorted.reserve(open_voxels_);
+  for (const auto& [tk, tile] : tiles_)
+    for (const auto& [key, sum] : tile.voxels)
+      if (sum.count >= min_observations) sorted.emplace_back(key, &sum);
+  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  out->reserve(out->size() + sorted.size());
+  for (const auto& [key, s] : sorted) out->push_back(toPoint(*s));
+}
+
+std::vector<MapPoint> VoxelAccumulator::takePoints(std::uint32_t min_observations) {
+  std::vector<MapPoint> out = std::move(finished_);
+  finished_ = {};
+  out.erase(std::remove_if(out.begin(), out.end(), [&](const MapPoint& p) { return p.observations < min_observations; }),
+            out.end());
+  appendOpen(min_observations, &out);
+  tiles_.clear();
+  finished_tiles_.clear();
+  open_voxels_ = reopened_voxels_ = 0;
   return out;
 }
 

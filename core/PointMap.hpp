@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 #include <vector>
 
@@ -25,18 +26,36 @@ struct MapPoint {
   float spread_m = 0.0f;           ///< std of those points along the normal (0: unknown)
 };
 
-/// Averages registered points into voxels (position, normal, color, count).
+/// Averages registered points into voxels (position, normal, color, count), held in square
+/// tiles of the map's (x, y). A long run need not keep every voxel open: finishOutOfReach()
+/// turns the tiles no camera can reach any more into their final points (40 bytes a voxel
+/// instead of about 170 for an open one), so a survey's memory grows with its map's points,
+/// not with its open sums.
 class VoxelAccumulator {
  public:
-  explicit VoxelAccumulator(double voxel_m);
+  /// Tiles `tile_m` across, rounded to whole voxels.
+  explicit VoxelAccumulator(double voxel_m, double tile_m = 0.5);
   /// Adds every `stride`-th pixel of `cloud` that has a normal, placed by `T_map_cam`, whose
   /// map-frame x lies in [x_range.first, x_range.second). Each call is one frame.
   void integrate(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_map_cam, int stride,
                  std::pair<double, double> x_range = {-std::numeric_limits<double>::infinity(),
                                                       std::numeric_limits<double>::infinity()});
-  /// One point per voxel, ordered by voxel key (deterministic).
+  /// Finishes every open tile farther in (x, y) from each of `origins` (the cameras' positions
+  /// now) than any point so far lay from the camera that saw it, plus `margin_m`: such a tile
+  /// is behind the cart. Its voxels become points, tile by tile in key order, each tile's in
+  /// voxel key order. Returns the number of voxels finished.
+  std::size_t finishOutOfReach(const std::vector<Eigen::Vector3d>& origins, double margin_m = 1.0);
+  /// One point per voxel: the finished tiles' in the order they were finished, then the open
+  /// voxels ordered by voxel key (deterministic; with nothing finished, all in key order).
   std::vector<MapPoint> points(std::uint32_t min_observations = 1) const;
-  std::size_t size() const { return voxels_.size(); }
+  /// The same points, the finished ones moved out (no second copy of a long run's map); the
+  /// accumulator is empty after.
+  std::vector<MapPoint> takePoints(std::uint32_t min_observations = 1);
+  std::size_t size() const { return finished_.size() + open_voxels_; }
+  std::size_t openVoxels() const { return open_voxels_; }
+  /// Voxels opened again in a tile already finished (the cart came back): each gives the map a
+  /// second point for its voxel.
+  std::size_t reopenedVoxels() const { return reopened_voxels_; }
   double voxelSize() const { return voxel_m_; }
 
  private:
@@ -52,9 +71,22 @@ class VoxelAccumulator {
     std::uint32_t frames = 0;      ///< integrate() calls that added to it
     std::uint32_t last_frame = 0;  ///< the latest of them (frames_ then)
   };
+  struct Tile {
+    std::unordered_map<std::uint64_t, Sum> voxels;
+    bool reopened = false;  ///< finished once before
+  };
+  static MapPoint toPoint(const Sum& s);
+  /// The open voxels' points (at least `min_observations`) in voxel key order, appended.
+  void appendOpen(std::uint32_t min_observations, std::vector<MapPoint>* out) const;
   double voxel_m_;
+  std::int64_t tile_voxels_;  ///< a tile's side in voxels
+  double tile_m_;
   std::uint32_t frames_ = 0;  ///< integrate() calls so far
-  std::unordered_map<std::uint64_t, Sum> voxels_;
+  double reach_m_ = 0.0;      ///< farthest (x, y) distance of a point from its camera
+  std::unordered_map<std::uint64_t, Tile> tiles_;
+  std::unordered_set<std::uint64_t> finished_tiles_;
+  std::vector<MapPoint> finished_;
+  std::size_t open_voxels_ = 0, reopened_voxels_ = 0;
 };
 
 /// Immutable map with nearest-neighbour queries (nanoflann k-d tree).

@@ -1,8 +1,11 @@
 // Datasets round-trip through the TUM layout; corrupt files give errors naming the file.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 #include <opencv2/imgcodecs.hpp>
 
 #include "TestWorlds.hpp"
@@ -293,6 +296,66 @@ TEST(VoxelAccumulator, CountsTheFramesThatSawEachVoxel) {
   EXPECT_EQ(pts[0].frames, 2u);
   EXPECT_EQ(pts[1].observations, 2u);
   EXPECT_EQ(pts[1].frames, 1u);
+}
+
+
+// A camera 0.7 m above a plane, moving 5 m along x: finishing the tiles out of its reach after
+// every frame gives the very points of keeping them all open, with a fraction of them open at
+// any time; coming back to a finished tile opens it again, and says so.
+TEST(VoxelAccumulator, FinishedTilesGiveTheSamePointsWithFewOpen) {
+  OrganizedCloud cloud;
+  cloud.width = 121, cloud.height = 121;
+  for (int v = 0; v < cloud.height; ++v)
+    for (int u = 0; u < cloud.width; ++u) {
+      const float x = 0.01f * (u - 60) + 0.0013f * float((u * 7 + v * 3) % 5), y = 0.01f * (v - 60);
+      cloud.points.emplace_back(x, y, -0.7f + 0.002f * std::sin(7.0f * x + 3.0f * y));
+    }
+  const std::size_t n = cloud.points.size();
+  cloud.normals.assign(n, Eigen::Vector3f::UnitZ());
+  cloud.valid.assign(n, 1), cloud.has_normal.assign(n, 1);
+  cloud.edge_normal.assign(n, 0), cloud.planar.assign(n, 1);
+  VoxelAccumulator all(0.005), tiled(0.005);
+  std::size_t most_open = 0;
+  auto pose = [](double x) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(x, 0.0, 0.7);
+    return T;
+  };
+  for (int k = 0; k <= 100; ++k) {
+    const Eigen::Isometry3d T = pose(0.05 * k);
+    all.integrate(cloud, T, 1);
+    tiled.integrate(cloud, T, 1);
+    tiled.finishOutOfReach({T.translation()});
+    most_open = std::max(most_open, tiled.openVoxels());
+  }
+  EXPECT_EQ(tiled.reopenedVoxels(), 0u);
+  ASSERT_EQ(tiled.size(), all.size());
+  EXPECT_LT(most_open, all.size() / 2);
+  auto sorted = [](std::vector<MapPoint> p) {
+    std::sort(p.begin(), p.end(), [](const MapPoint& a, const MapPoint& b) {
+      return std::make_tuple(a.position.x(), a.position.y(), a.position.z()) <
+             std::make_tuple(b.position.x(), b.position.y(), b.position.z());
+    });
+    return p;
+  };
+  const std::vector<MapPoint> a = sorted(all.points()), b = sorted(tiled.takePoints());
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].position, b[i].position) << i;
+    ASSERT_EQ(a[i].normal, b[i].normal) << i;
+    ASSERT_EQ(a[i].observations, b[i].observations) << i;
+    ASSERT_EQ(a[i].frames, b[i].frames) << i;
+    ASSERT_EQ(a[i].spread_m, b[i].spread_m) << i;
+  }
+  EXPECT_EQ(tiled.size(), 0u);  // taken
+
+  // Out and back: the first tiles were finished, so the way back opens them again.
+  VoxelAccumulator back(0.005);
+  for (int k : {0, 40, 80, 0}) {
+    back.integrate(cloud, pose(0.05 * k), 1);
+    back.finishOutOfReach({pose(0.05 * k).translation()});
+  }
+  EXPECT_GT(back.reopenedVoxels(), 0u);
 }
 
 }  // namespace
