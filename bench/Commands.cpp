@@ -16,6 +16,8 @@
 #include <map>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -167,11 +169,17 @@ struct ProcessOutput {
 
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
 /// detections.json into `out`, and the run's map to `map_path`. With `road`: the wheel-path
-/// profiles into `out`/road_profile.csv and their IRI into process.json.
+/// profiles into `out`/road_profile.csv and their IRI into process.json. `stream_map` (not with
+/// a prior or a road, which need the map whole): the map is written as its tiles are finished
+/// and the output's RunResult::map is empty.
 ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
                              const PointMap* prior, const std::string& out,
                              const std::string& map_path, const std::string& label,
-                             const RoadProfileOptions* road = nullptr, const SourceOptions& source = {}) {
+                             const RoadProfileOptions* road = nullptr, const SourceOptions& source = {},
+                             bool stream_map = false) {
+  if (stream_map && (prior || road)) throw std::invalid_argument("processDataset: a map compared or profiled is not streamed");
+  std::optional<PlyMapWriter> map_writer;
+  if (stream_map) map_writer.emplace(map_path);
   const std::unique_ptr<FrameSource> opened = openFrameSource(dataset, source);
   const FrameSource& reader = *opened;
   ProcessOutput o;
@@ -180,7 +188,9 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
   {
     Progress progress("process " + label);
     try {
-      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); });
+      MapSink sink;
+      if (map_writer) sink = [&](const std::vector<MapPoint>& points) { map_writer->append(points); };
+      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink);
     } catch (const InputError& e) {
       throw InputError(dataset + ": " + e.what());
     }
@@ -192,7 +202,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     writeTumTrajectory(out + "/" + calib.cameras[c].name + "/trajectory.txt", r.cameras[c],
                        "estimated camera pose in the map frame (" + std::string(prior ? "prior map" : "first cart pose") + ")");
   }
-  writePly(map_path, r.map);
+  if (map_writer) map_writer->commit();
+  else writePly(map_path, r.map);
   json roughness;
   if (road) {
     std::vector<std::string> names;
@@ -261,7 +272,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"frames", frames},
              {"failed_frames", r.failed_frames},
              {"map_partial_frames", r.map_partial_frames},
-             {"map_points", r.map.size()},
+             {"map_points", r.map_points},
              {"map_reopened_voxels", r.map_reopened_voxels},
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
@@ -744,8 +755,10 @@ int commandProcess(const ProcessArgs& args) {
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;
+  // A survey's map is written as it is built: memory stays that of the tiles around the cart.
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
-                                         out.path() + "/map.ply", "", args.road_profile ? &road : nullptr, source);
+                                         out.path() + "/map.ply", "", args.road_profile ? &road : nullptr, source,
+                                         !prior && !args.road_profile);
   // Trajectory metrics where the recording (or --truth) has a ground truth.
   if (truth.empty()) truth = o.truth;
   std::optional<TrajectoryMetrics> m;
@@ -765,7 +778,7 @@ int commandProcess(const ProcessArgs& args) {
   }
   out.commit();
   std::printf("%s: %zu frames, %d failed, %zu map points, %zu detections, %.1f ms/frame registration (median %.1f)\n",
-              args.out.c_str(), o.frames, o.result.failed_frames, o.result.map.size(),
+              args.out.c_str(), o.frames, o.result.failed_frames, o.result.map_points,
               o.result.detections.size(), o.result.registration_ms_per_frame, o.result.registration_ms_median);
   if (m)
     std::printf("%s: ATE %.2f mm RMSE over %d poses (%.2f m of path), RPE %.2f mm / %.3f deg per frame\n",

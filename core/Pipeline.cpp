@@ -7,6 +7,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 
 #include "core/Error.hpp"
 
@@ -113,7 +114,9 @@ RegistrationResult searchAlongTrack(const Eigen::Isometry3d& T_center, const Pip
 }  // namespace
 
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
-                     const PointMap* prior, const ProgressCallback& progress) {
+                     const PointMap* prior, const ProgressCallback& progress, const MapSink& map_sink) {
+  if (map_sink && prior && options.detect_changes)
+    throw std::invalid_argument("processRun: a streamed map cannot be compared with the prior");
   std::string error;
   if (!options.IsValid(&error)) throw InputError("pipeline options: " + error);
 
@@ -156,6 +159,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   // Each rig frame's clouds into the map; then the tiles out of every camera's reach (behind
   // the cart) are finished, so the open voxels stay those around the cart.
   std::vector<Eigen::Vector3d> origins;
+  std::size_t streamed = 0;  // points handed to map_sink so far
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
     origins.clear();
     for (std::size_t c = 0; c < view.clouds.size(); ++c) {
@@ -163,7 +167,11 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
       origins.push_back(T_map_cam.translation());
     }
-    map.finishOutOfReach(origins);
+    if (map.finishOutOfReach(origins) > 0 && map_sink) {
+      const std::vector<MapPoint> done = map.takeFinished();
+      streamed += done.size();
+      map_sink(done);
+    }
   };
 
   for (std::size_t i = 0; i < source.size(); ++i) {
@@ -439,6 +447,12 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   }
   result.map_reopened_voxels = map.reopenedVoxels();
   result.map = map.takePoints();
+  result.map_points = result.map.size();
+  if (map_sink) {
+    map_sink(result.map);
+    result.map_points = streamed + result.map.size();
+    result.map = {};
+  }
   if (prior && options.detect_changes)
     result.detections = options.change_method == "ours"
                             ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats)

@@ -109,7 +109,8 @@ struct RunResult {
   Trajectory cart;                           ///< T_map_cart per rig frame (time of camera 0)
   std::vector<Trajectory> cameras;           ///< T_map_camN per camera frame
   std::vector<FrameRegistration> frames;
-  std::vector<MapPoint> map;                 ///< the run's voxel map
+  std::vector<MapPoint> map;                 ///< the run's voxel map (empty when streamed)
+  std::size_t map_points = 0;                ///< its points (also when streamed)
   /// Voxels the map holds twice: the cart came back to a place whose tile it had finished.
   std::size_t map_reopened_voxels = 0;
   std::vector<Detection> detections;         ///< changes against the prior (if any)
@@ -129,13 +130,18 @@ struct RunResult {
 };
 
 using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;
+/// Takes the map's points as its tiles are finished (the order RunResult::map would hold them).
+using MapSink = std::function<void(const std::vector<MapPoint>& points)>;
 
 /// Processes a run. With `prior`, the run is localised in the prior map and compared with it.
+/// With `map_sink`, the map's points go there as they are finished and RunResult::map stays
+/// empty (a long run's map is never held whole; not with a prior, whose comparison needs it).
 /// Throws InputError for an empty frame or a frame that shares nothing with its predecessor
 /// (or, the first one, with the prior map); other registration failures fall back to the motion
 /// prior and are flagged in the result.
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
-                     const PointMap* prior = nullptr, const ProgressCallback& progress = {});
+                     const PointMap* prior = nullptr, const ProgressCallback& progress = {},
+                     const MapSink& map_sink = {});
 
 /// Prepares a rig frame for registration (organised clouds with normals).
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,

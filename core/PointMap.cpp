@@ -173,6 +173,12 @@ void VoxelAccumulator::appendOpen(std::uint32_t min_observations, std::vector<Ma
   for (const auto& [key, s] : sorted) out->push_back(toPoint(*s));
 }
 
+std::vector<MapPoint> VoxelAccumulator::takeFinished() {
+  std::vector<MapPoint> out = std::move(finished_);
+  finished_ = {};
+  return out;
+}
+
 std::vector<MapPoint> VoxelAccumulator::takePoints(std::uint32_t min_observations) {
   std::vector<MapPoint> out = std::move(finished_);
   finished_ = {};
@@ -244,15 +250,21 @@ void PointMap::within(const Eigen::Vector3d& query, double radius_m, std::vector
   for (const auto& f : found) out->push_back(f.first);
 }
 
-void writePly(const std::string& path, const std::vector<MapPoint>& points) {
-  AtomicOfstream file(path, true);
-  auto& out = file.stream();
-  out << "ply\nformat binary_little_endian 1.0\ncomment scanbench map\n"
-      << "element vertex " << points.size() << "\n"
-      << "property float x\nproperty float y\nproperty float z\n"
-      << "property float nx\nproperty float ny\nproperty float nz\n"
-      << "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-      << "property uint observations\nproperty float spread\nproperty uint frames\nend_header\n";
+namespace {
+
+/// The header for `count` vertices, always the same length (the comment takes up the count's
+/// digits), so that a streamed file's header is rewritten in place.
+std::string plyHeader(std::size_t count) {
+  const std::string n = std::to_string(count);
+  return "ply\nformat binary_little_endian 1.0\ncomment scanbench map" + std::string(20 - n.size(), ' ') +
+         "\nelement vertex " + n + "\n" +
+         "property float x\nproperty float y\nproperty float z\n"
+         "property float nx\nproperty float ny\nproperty float nz\n"
+         "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+         "property uint observations\nproperty float spread\nproperty uint frames\nend_header\n";
+}
+
+void writeVertices(std::ostream& out, const std::vector<MapPoint>& points) {
   std::vector<char> buf;
   buf.reserve(points.size() * 39);
   for (const auto& p : points) {
@@ -269,6 +281,36 @@ void writePly(const std::string& path, const std::vector<MapPoint>& points) {
     buf.insert(buf.end(), nb, nb + 4);
   }
   out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+}
+
+}  // namespace
+
+struct PlyMapWriter::File {
+  explicit File(const std::string& path) : out(path, true) {}
+  AtomicOfstream out;
+};
+
+PlyMapWriter::PlyMapWriter(const std::string& path) : file_(std::make_unique<File>(path)) {
+  file_->out.stream() << plyHeader(0);
+}
+PlyMapWriter::~PlyMapWriter() = default;
+
+void PlyMapWriter::append(const std::vector<MapPoint>& points) {
+  writeVertices(file_->out.stream(), points);
+  count_ += points.size();
+}
+
+void PlyMapWriter::commit() {
+  auto& out = file_->out.stream();
+  out.seekp(0);
+  out << plyHeader(count_);
+  file_->out.commit();
+}
+
+void writePly(const std::string& path, const std::vector<MapPoint>& points) {
+  AtomicOfstream file(path, true);
+  file.stream() << plyHeader(points.size());
+  writeVertices(file.stream(), points);
   file.commit();
 }
 

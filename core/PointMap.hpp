@@ -51,6 +51,9 @@ class VoxelAccumulator {
   /// The same points, the finished ones moved out (no second copy of a long run's map); the
   /// accumulator is empty after.
   std::vector<MapPoint> takePoints(std::uint32_t min_observations = 1);
+  /// The points of the tiles finished since the last call, moved out (a caller that streams
+  /// the map writes them, then the rest from takePoints()).
+  std::vector<MapPoint> takeFinished();
   std::size_t size() const { return finished_.size() + open_voxels_; }
   std::size_t openVoxels() const { return open_voxels_; }
   /// Voxels opened again in a tile already finished (the cart came back): each gives the map a
@@ -118,6 +121,25 @@ class PointMap {
 /// (uint), spread (float, metres) and frames (uint): scalar fields in CloudCompare. Written
 /// atomically.
 void writePly(const std::string& path, const std::vector<MapPoint>& points);
+
+/// The same PLY written as its points come (a long run's map never held whole): the header's
+/// vertex count is filled in on commit() (a comment pads the header to one length), and the
+/// file lands at `path` only then; destroyed without commit(), nothing is left.
+class PlyMapWriter {
+ public:
+  explicit PlyMapWriter(const std::string& path);
+  ~PlyMapWriter();
+  PlyMapWriter(const PlyMapWriter&) = delete;
+  PlyMapWriter& operator=(const PlyMapWriter&) = delete;
+  void append(const std::vector<MapPoint>& points);
+  std::size_t size() const { return count_; }
+  void commit();
+
+ private:
+  struct File;
+  std::unique_ptr<File> file_;
+  std::size_t count_ = 0;
+};
 /// Reads a PLY with at least x y z (float or double, binary or ASCII); normals, colors,
 /// observations, spread and frames when present. Throws InputError naming the file on malformed input.
 std::vector<MapPoint> readPly(const std::string& path);

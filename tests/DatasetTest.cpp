@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <tuple>
 #include <opencv2/imgcodecs.hpp>
 
@@ -273,6 +274,41 @@ TEST(PointMap, PlyRoundTripAndNearest) {
       << "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
          "property float y\nproperty float z\nend_header\n" << "short";
   EXPECT_THROW(readPly(path), InputError);
+}
+
+// A map written as its points come is the file writePly writes for them all at once, and
+// nothing lands before commit().
+TEST(PointMap, StreamedPlyIsTheSameFile) {
+  std::vector<MapPoint> pts(2500);
+  for (int i = 0; i < 2500; ++i) {
+    pts[i].position = Eigen::Vector3f(0.002f * i, 0.1f * (i % 7), -0.25f);
+    pts[i].normal = Eigen::Vector3f::UnitZ();
+    pts[i].rgb = {std::uint8_t(i % 251), 7, 200};
+    pts[i].observations = 1 + i;
+    pts[i].frames = 1 + i % 3;
+  }
+  const std::string dir = testing::tempDir("ply_stream");
+  writePly(dir + "/whole.ply", pts);
+  {
+    PlyMapWriter w(dir + "/streamed.ply");
+    for (std::size_t a = 0; a < pts.size(); a += 999)
+      w.append(std::vector<MapPoint>(pts.begin() + a, pts.begin() + std::min(pts.size(), a + 999)));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/streamed.ply"));
+    EXPECT_EQ(w.size(), pts.size());
+    w.commit();
+  }
+  auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(bytes(dir + "/streamed.ply"), bytes(dir + "/whole.ply"));
+  EXPECT_EQ(readPly(dir + "/streamed.ply").size(), pts.size());
+  {
+    PlyMapWriter abandoned(dir + "/abandoned.ply");
+    abandoned.append(pts);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/abandoned.ply"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/abandoned.ply.partial"));
 }
 
 // A voxel counts the frames whose points it averaged: each integrate() call is one frame, however
