@@ -157,17 +157,21 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     return registerPeer(options.method, view, target, T_target, T_init, options.peer, icp);
   };
   // Each rig frame's clouds into the map; then the tiles out of every camera's reach (behind
-  // the cart) are finished, so the open voxels stay those around the cart.
+  // the cart) are finished, so the open voxels stay those around the cart. A camera the rig
+  // frame lacks (cameras at their own rates) keeps the place of its last frame.
+  std::vector<std::optional<Eigen::Vector3d>> camera_origin(calib.cameras.size());
   std::vector<Eigen::Vector3d> origins;
   std::size_t streamed = 0;  // points handed to map_sink so far
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
-    origins.clear();
     for (std::size_t c = 0; c < view.clouds.size(); ++c) {
       const Eigen::Isometry3d T_map_cam = T * view.T_cart_cam[c];
       map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
-      origins.push_back(T_map_cam.translation());
+      camera_origin.at(static_cast<std::size_t>(view.cameras[c])) = T_map_cam.translation();
     }
-    if (map.finishOutOfReach(origins) > 0 && map_sink) {
+    origins.clear();
+    for (const auto& o : camera_origin)
+      if (o) origins.push_back(*o);
+    if (map.finishOutOfReach(origins, options.map_tile_margin_m) > 0 && map_sink) {
       const std::vector<MapPoint> done = map.takeFinished();
       streamed += done.size();
       map_sink(done);

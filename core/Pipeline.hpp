@@ -40,6 +40,9 @@ struct PipelineOptions {
     return o;
   }();
   double map_voxel_m = 0.005;
+  /// The map's tiles are finished once every camera is farther from them than any point has
+  /// yet lain from its camera, plus this margin (VoxelAccumulator::finishOutOfReach).
+  double map_tile_margin_m = 1.0;
   int integrate_stride_px = 2;
   /// Along-track search for the first pair (no motion prior yet) and for the first frame in a
   /// prior map: offsets of the cart's x axis tried, in metres, best residual kept.

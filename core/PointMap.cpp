@@ -7,6 +7,7 @@
 #include <map>
 #include <nanoflann.hpp>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
@@ -286,7 +287,8 @@ void writeVertices(std::ostream& out, const std::vector<MapPoint>& points) {
 }  // namespace
 
 struct PlyMapWriter::File {
-  explicit File(const std::string& path) : out(path, true) {}
+  explicit File(const std::string& p) : path(p), out(p, true) {}
+  std::string path;
   AtomicOfstream out;
 };
 
@@ -296,11 +298,15 @@ PlyMapWriter::PlyMapWriter(const std::string& path) : file_(std::make_unique<Fil
 PlyMapWriter::~PlyMapWriter() = default;
 
 void PlyMapWriter::append(const std::vector<MapPoint>& points) {
+  if (committed_) throw std::runtime_error(file_->path + ": append after commit");
   writeVertices(file_->out.stream(), points);
+  if (!file_->out.stream()) throw std::runtime_error(file_->path + ": write failed");
   count_ += points.size();
 }
 
 void PlyMapWriter::commit() {
+  if (committed_) throw std::runtime_error(file_->path + ": committed twice");
+  committed_ = true;
   auto& out = file_->out.stream();
   out.seekp(0);
   out << plyHeader(count_);

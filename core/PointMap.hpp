@@ -56,8 +56,8 @@ class VoxelAccumulator {
   std::vector<MapPoint> takeFinished();
   std::size_t size() const { return finished_.size() + open_voxels_; }
   std::size_t openVoxels() const { return open_voxels_; }
-  /// Voxels opened again in a tile already finished (the cart came back): each gives the map a
-  /// second point for its voxel.
+  /// Voxels opened in a tile already finished (the cart came back): at most this many voxels
+  /// have a second point in the map, each averaging only its own pass's points.
   std::size_t reopenedVoxels() const { return reopened_voxels_; }
   double voxelSize() const { return voxel_m_; }
 
@@ -131,6 +131,7 @@ class PlyMapWriter {
   ~PlyMapWriter();
   PlyMapWriter(const PlyMapWriter&) = delete;
   PlyMapWriter& operator=(const PlyMapWriter&) = delete;
+  /// Throws std::runtime_error on a failed write, or after commit().
   void append(const std::vector<MapPoint>& points);
   std::size_t size() const { return count_; }
   void commit();
@@ -139,6 +140,7 @@ class PlyMapWriter {
   struct File;
   std::unique_ptr<File> file_;
   std::size_t count_ = 0;
+  bool committed_ = false;
 };
 /// Reads a PLY with at least x y z (float or double, binary or ASCII); normals, colors,
 /// observations, spread and frames when present. Throws InputError naming the file on malformed input.

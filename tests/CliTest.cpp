@@ -15,6 +15,7 @@
 
 #include "TestWorlds.hpp"
 #include "core/Metrics.hpp"
+#include "core/Pipeline.hpp"
 #include "core/PointMap.hpp"
 #include "capture/Freenect2Recorder.hpp"
 #include "core/Calibration.hpp"
@@ -463,6 +464,30 @@ sensor: {color: false}
     // cam1's own trajectory against its truth, too.
     const TrajectoryMetrics m1 = evaluateTrajectory(readTumTrajectory(proc + "/cam1/trajectory.txt"), reader.groundTruth(1));
     EXPECT_LT(m1.ate_rmse_m, 1e-3) << mapping;
+    // Each camera's tiles stay open while it is still to come back to them.
+    EXPECT_EQ(process["map_reopened_voxels"], 0) << mapping;
+  }
+  // The map streamed as its tiles are finished (no margin, so this short run finishes many) is
+  // the map kept whole, point for point and in its order.
+  PipelineOptions po;
+  po.map_tile_margin_m = 0.0;
+  const RunResult whole = processRun(reader, po);
+  std::vector<MapPoint> streamed;
+  int batches = 0;
+  const RunResult s = processRun(reader, po, nullptr, {}, [&](const std::vector<MapPoint>& p) {
+    streamed.insert(streamed.end(), p.begin(), p.end());
+    ++batches;
+  });
+  EXPECT_TRUE(s.map.empty());
+  EXPECT_GE(batches, 3);  // tiles finished twice or more before the end, then the rest
+  EXPECT_EQ(whole.map_reopened_voxels, 0u);
+  EXPECT_EQ(s.map_points, whole.map.size());
+  EXPECT_EQ(whole.map_points, whole.map.size());
+  ASSERT_EQ(streamed.size(), whole.map.size());
+  for (std::size_t i = 0; i < streamed.size(); ++i) {
+    ASSERT_EQ(streamed[i].position, whole.map[i].position) << i;
+    ASSERT_EQ(streamed[i].observations, whole.map[i].observations) << i;
+    ASSERT_EQ(streamed[i].frames, whole.map[i].frames) << i;
   }
 }
 

@@ -385,6 +385,33 @@ TEST(VoxelAccumulator, FinishedTilesGiveTheSamePointsWithFewOpen) {
   }
   EXPECT_EQ(tiled.size(), 0u);  // taken
 
+  // Two cameras 1.5 m apart, the second at half the rate: finished against both cameras' last
+  // places, no tile is finished before the second camera is done with it; against the
+  // cameras of the frame alone, the second camera's tiles are finished under it.
+  for (const bool last_places : {true, false}) {
+    VoxelAccumulator rig(0.005), whole(0.005);
+    for (int k = 0; k <= 60; ++k) {
+      const Eigen::Isometry3d T0 = pose(0.05 * k);
+      Eigen::Isometry3d T1 = T0;
+      T1.translation().y() += 1.5;
+      std::vector<Eigen::Vector3d> origins = {T0.translation()};
+      rig.integrate(cloud, T0, 1), whole.integrate(cloud, T0, 1);
+      if (k % 2 == 0) {
+        rig.integrate(cloud, T1, 1), whole.integrate(cloud, T1, 1);
+        origins.push_back(T1.translation());
+      } else if (last_places) {
+        origins.push_back(pose(0.05 * (k - 1)).translation() + Eigen::Vector3d(0, 1.5, 0));
+      }
+      rig.finishOutOfReach(origins);
+    }
+    if (last_places) {
+      EXPECT_EQ(rig.reopenedVoxels(), 0u);
+      EXPECT_EQ(rig.points().size(), whole.size());
+    } else {
+      EXPECT_GT(rig.reopenedVoxels(), 0u);
+    }
+  }
+
   // Out and back: the first tiles were finished, so the way back opens them again.
   VoxelAccumulator back(0.005);
   for (int k : {0, 40, 80, 0}) {
