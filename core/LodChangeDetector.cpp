@@ -25,6 +25,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
     e = "missing height, displacement link and top surface limits out of range";
   else if (!(cluster_link_m > 0 && min_cluster_points >= 1 && spike_max_extent_m > 0 && fragment_link_m >= 0))
     e = "cluster link, size and spike extent must be > 0, fragment link >= 0";
+  else if (!(min_backed_fraction >= 0 && min_backed_fraction <= 1 && backing_depth_m > 0 && backing_radius_m > 0))
+    e = "min_backed_fraction must be in [0, 1], backing depth and radius > 0";
   if (!e.empty() && error) *error = e;
   return e.empty();
 }
@@ -228,6 +230,34 @@ std::vector<std::vector<int>> mergeFragments(const std::vector<Eigen::Vector3d>&
   return groups;
 }
 
+/// The fraction of the rays from `viewpoints` through (up to 40 of) `members` that meet the
+/// map behind them: within `radius` of the ray, from 4 mm to `depth` beyond the point. -1: no
+/// viewpoint saw them.
+double backedFraction(const std::vector<Eigen::Vector3f>& members, const PointMap& map,
+                      const std::vector<ChangeViewpoint>& viewpoints, double depth, double radius) {
+  const std::size_t step = std::max<std::size_t>(1, members.size() / 40);
+  std::size_t rays = 0, backed = 0;
+  std::size_t index;
+  double d2;
+  for (std::size_t m = 0; m < members.size(); m += step) {
+    const Eigen::Vector3d p = members[m].cast<double>();
+    for (const ChangeViewpoint& vp : viewpoints) {
+      const Eigen::Vector3d q = vp.R_map_cam.transpose() * (p - vp.origin);
+      if (q.z() < vp.min_range_m || q.z() > vp.max_range_m || std::abs(q.x()) > vp.tan_half_x * q.z() ||
+          std::abs(q.y()) > vp.tan_half_y * q.z())
+        continue;
+      const Eigen::Vector3d ray = (p - vp.origin).normalized();
+      ++rays;
+      for (double t = 0.004; t <= depth; t += 0.002)
+        if (map.nearest(p + t * ray, radius, &index, &d2)) {
+          ++backed;
+          break;
+        }
+    }
+  }
+  return rays == 0 ? -1.0 : double(backed) / double(rays);
+}
+
 double robustSpread(std::vector<double> v) {  // 1.4826 x median absolute value
   if (v.empty()) return 0.0;
   for (double& x : v) x = std::abs(x);
@@ -238,7 +268,8 @@ double robustSpread(std::vector<double> v) {  // 1.4826 x median absolute value
 }  // namespace
 
 std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, const PointMap& prior,
-                                        const LodChangeOptions& o, LodChangeStats* stats) {
+                                        const LodChangeOptions& o, LodChangeStats* stats,
+                                        const std::vector<ChangeViewpoint>& viewpoints) {
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument("change detection: " + error);
   LodChangeStats st;
@@ -322,6 +353,15 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
       d.points = int(members.size());
       for (int m : members) d.members.push_back(p[m].cast<float>());
       d.height_m = sign * height;
+      if (sign > 0 && o.min_backed_fraction > 0 && !viewpoints.empty()) {
+        // Material added: the map behind it (the survey saw past the place). Not for material
+        // gone: a part gone can leave a hole (a bolt's), with nothing behind it to see.
+        const double backed = backedFraction(d.members, prior, viewpoints, o.backing_depth_m, o.backing_radius_m);
+        if (backed >= 0 && backed < o.min_backed_fraction) {
+          ++st.unbacked;
+          continue;
+        }
+      }
       if (sign > 0) {
         if (colored > 0) rgb /= colored;
         const bool green = colored > 0 && rgb.y() > 1.15 * rgb.x() && rgb.y() > 1.15 * rgb.z();

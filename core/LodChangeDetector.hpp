@@ -9,6 +9,7 @@
 /// unchanged surface; it also stands in where a voxel has no spread); n the points each voxel
 /// averaged; reg the localisation error. Material added shows in the first direction, material
 /// gone in the second.
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
@@ -48,7 +49,26 @@ struct LodChangeOptions {
   /// radius (the railhead) is an object on it, not a spike.
   double top_surface_radius_m = 0.3;
   double top_surface_tolerance_m = 0.02;
+  /// Material added counts only where the rays from the inspection's cameras that see it meet
+  /// the map's surface behind it, in at least this fraction of those rays: the survey saw past
+  /// the place, so it was empty then. Where the map has nothing behind, the survey's view was
+  /// blocked (the rail's or a stone's occlusion shadow, seen from elsewhere now) and nothing is
+  /// known. Measured on the sweeps' rail: true spikes 0.91-1.00, false changes at 1-2 m/s
+  /// 0-0.77. Material gone is not tested (a part gone can leave a hole, a bolt's, with nothing
+  /// behind it). 0, or no viewpoints given: not tested.
+  double min_backed_fraction = 0.8;
+  double backing_depth_m = 0.10;         ///< how far behind the change the map is looked for
+  double backing_radius_m = 0.003;       ///< ... within this distance of the ray
   bool IsValid(std::string* error) const;
+};
+
+/// A camera of the inspection run, for the backing test: where it was, its axes in the map (z
+/// forward) and the tangents of its half fields of view.
+struct ChangeViewpoint {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_map_cam = Eigen::Matrix3d::Identity();
+  double tan_half_x = 0.7, tan_half_y = 0.58;
+  double min_range_m = 0.3, max_range_m = 4.5;
 };
 
 struct LodChangeStats {
@@ -57,6 +77,7 @@ struct LodChangeStats {
   double distance_spread_m = 0.0;        ///< robust std of the distances, both directions
   double median_lod_m = 0.0;
   std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
+  std::size_t unbacked = 0;              ///< material added dropped: the map not behind it (min_backed_fraction)
 };
 
 /// Detections in map coordinates; height_m is signed (material gone: negative). Types from
@@ -64,6 +85,7 @@ struct LodChangeStats {
 /// the railhead), vegetation (green); missing_spike (gone from low down: the tie plate),
 /// missing_bolt (from half way up: the rail's web). Deterministic.
 std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, const PointMap& prior,
-                                        const LodChangeOptions& options, LodChangeStats* stats = nullptr);
+                                        const LodChangeOptions& options, LodChangeStats* stats = nullptr,
+                                        const std::vector<ChangeViewpoint>& viewpoints = {});
 
 }  // namespace scanbench

@@ -457,10 +457,24 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     result.map_points = streamed + result.map.size();
     result.map = {};
   }
-  if (prior && options.detect_changes)
+  if (prior && options.detect_changes) {
+    // Every camera frame of the run, for ours's test that added material hides part of the map.
+    std::vector<ChangeViewpoint> viewpoints;
+    for (std::size_t c = 0; c < result.cameras.size(); ++c) {
+      const PinholeCamera& K = calib.cameras[c].intrinsics;
+      for (const TimedPose& pose : result.cameras[c]) {
+        ChangeViewpoint vp;
+        vp.origin = pose.T.translation();
+        vp.R_map_cam = pose.T.linear();
+        vp.tan_half_x = 0.5 * K.width / K.fx;
+        vp.tan_half_y = 0.5 * K.height / K.fy;
+        viewpoints.push_back(vp);
+      }
+    }
     result.detections = options.change_method == "ours"
-                            ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats)
+                            ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats, viewpoints)
                             : detectChanges(result.map, *prior, options.change, &result.change_stats);
+  }
   return result;
 }
 

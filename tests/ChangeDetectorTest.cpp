@@ -162,6 +162,33 @@ TEST(LodChangeDetector, SharedHolesFootprintEndsAndFragments) {
   }
 }
 
+// Material added counts where the map has surface behind it, seen from the inspection's
+// cameras: above a bump on ground the survey saw, yes; where the survey's view was blocked (the
+// map holds a hole right under the bump, its ring around still covering the cell), no.
+TEST(LodChangeDetector, AddedMaterialMustHideTheMap) {
+  const auto bump = [](double x, double y) { return inBox(x, y, 0.50, 0.52, 0.20, 0.22) ? 0.010 : 0.0; };
+  const PointMap seen(surface(0.0, 1.0, 0.0, 0.4, [](double, double) { return 0.0; }));
+  const PointMap shadowed(surface(0.0, 1.0, 0.0, 0.4, [](double x, double y) {
+    return inBox(x, y, 0.50, 0.515, 0.20, 0.215) ? std::nan("") : 0.0;
+  }));
+  ChangeViewpoint above;  // 0.6 m up, looking down
+  above.origin = Eigen::Vector3d(0.51, 0.21, 0.6);
+  above.R_map_cam = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  const auto next = surface(0.0, 1.0, 0.0, 0.4, bump);
+  EXPECT_EQ(detectChangesLod(next, seen, {}, nullptr, {above}).size(), 1u);
+  EXPECT_EQ(detectChangesLod(next, shadowed, {}).size(), 1u);  // no viewpoints: not tested
+  LodChangeStats st;
+  EXPECT_EQ(detectChangesLod(next, shadowed, {}, &st, {above}).size(), 0u);
+  EXPECT_EQ(st.unbacked, 1u);
+  LodChangeOptions off;
+  off.min_backed_fraction = 0;
+  EXPECT_EQ(detectChangesLod(next, shadowed, off, nullptr, {above}).size(), 1u);
+  // A camera that does not see the place leaves it untested.
+  ChangeViewpoint away = above;
+  away.origin.x() += 3.0;
+  EXPECT_EQ(detectChangesLod(next, shadowed, {}, nullptr, {away}).size(), 1u);
+}
+
 // Where the runs overlap little, much of a run is seen by one frame: its mixed pixels and motion
 // artifacts are not averaged, so places (3 x 3 cells of 2 cm) that only one frame of either run
 // saw are not compared (min_frames); maps that do not count frames (0) are compared as before.
