@@ -20,12 +20,14 @@ constexpr int kKeyBits = 21;
 constexpr std::int64_t kKeyOffset = std::int64_t{1} << (kKeyBits - 1);
 constexpr std::uint64_t kKeyMask = (std::uint64_t{1} << kKeyBits) - 1;
 
-std::uint64_t voxelKey(const Eigen::Vector3d& p, double inv_voxel) {
-  const auto k = [&](double x) {
-    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x * inv_voxel)) +
-                                      kKeyOffset) & kKeyMask;
-  };
-  return (k(p.x()) << (2 * kKeyBits)) | (k(p.y()) << kKeyBits) | k(p.z());
+/// A point's voxel cell indices.
+Eigen::Matrix<std::int64_t, 3, 1> cellOf(const Eigen::Vector3d& p, double inv_voxel) {
+  return (p * inv_voxel).array().floor().cast<std::int64_t>().matrix();
+}
+
+std::uint64_t voxelKey(const Eigen::Matrix<std::int64_t, 3, 1>& cell) {
+  const auto k = [](std::int64_t c) { return static_cast<std::uint64_t>(c + kKeyOffset) & kKeyMask; };
+  return (k(cell.x()) << (2 * kKeyBits)) | (k(cell.y()) << kKeyBits) | k(cell.z());
 }
 
 constexpr std::int64_t kTileOffset = std::int64_t{1} << 31;
@@ -34,12 +36,9 @@ constexpr std::int64_t kTileOffset = std::int64_t{1} << 31;
 inline std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
 /// The tile of a voxel, from its own cell indices (so a voxel never straddles two tiles).
-std::uint64_t tileKey(const Eigen::Vector3d& p, double inv_voxel, std::int64_t tile_voxels) {
-  const auto k = [&](double x) {
-    const std::int64_t cell = static_cast<std::int64_t>(std::floor(x * inv_voxel));
-    return static_cast<std::uint64_t>(floorDiv(cell, tile_voxels) + kTileOffset) & 0xFFFFFFFFu;
-  };
-  return (k(p.x()) << 32) | k(p.y());
+std::uint64_t tileKey(const Eigen::Matrix<std::int64_t, 3, 1>& cell, std::int64_t tile_voxels) {
+  const auto k = [&](std::int64_t c) { return static_cast<std::uint64_t>(floorDiv(c, tile_voxels) + kTileOffset) & 0xFFFFFFFFu; };
+  return (k(cell.x()) << 32) | k(cell.y());
 }
 
 }  // namespace
@@ -65,7 +64,8 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
       if (!cloud.has_normal[i] && !cloud.edge_normal[i]) continue;
       const Eigen::Vector3d p = T_map_cam * cloud.points[i].cast<double>();
       if (!(p.x() >= x_range.first && p.x() < x_range.second)) continue;
-      const std::uint64_t tk = tileKey(p, inv, tile_voxels_);
+      const Eigen::Matrix<std::int64_t, 3, 1> cell = cellOf(p, inv);  // once for the voxel, its tile and offset
+      const std::uint64_t tk = tileKey(cell, tile_voxels_);
       if (tk != tile_key || !tile) {
         const auto [it, inserted] = tiles_.try_emplace(tk);
         if (inserted && finished_tiles_.count(tk)) it->second.reopened = true;
@@ -73,14 +73,14 @@ void VoxelAccumulator::integrate(const OrganizedCloud& cloud, const Eigen::Isome
         tile_key = tk;
       }
       reach2 = std::max(reach2, (p.head<2>() - origin).squaredNorm());
-      const auto [vit, opened] = tile->voxels.try_emplace(voxelKey(p, inv));
+      const auto [vit, opened] = tile->voxels.try_emplace(voxelKey(cell));
       if (opened) {
         ++open_voxels_;
         if (tile->reopened) ++reopened_voxels_;
       }
       Sum& s = vit->second;
       s.position += p;
-      const Eigen::Vector3f q = (p - (p * inv).array().floor().matrix() * voxel_m_).cast<float>();
+      const Eigen::Vector3f q = (p - cell.cast<double>() * voxel_m_).cast<float>();
       s.moments[0] += q.x() * q.x(), s.moments[1] += q.x() * q.y(), s.moments[2] += q.x() * q.z();
       s.moments[3] += q.y() * q.y(), s.moments[4] += q.y() * q.z(), s.moments[5] += q.z() * q.z();
       s.offsets[0] += q.x(), s.offsets[1] += q.y(), s.offsets[2] += q.z();
@@ -119,15 +119,14 @@ std::size_t VoxelAccumulator::finishOutOfReach(const std::vector<Eigen::Vector3d
   }
   std::sort(done.begin(), done.end());
   std::size_t finished = 0;
-  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
+  std::vector<std::pair<std::uint64_t, const Sum*>> sums;
   for (const std::uint64_t key : done) {
     const auto it = tiles_.find(key);
-    sorted.clear();
-    for (const auto& [k, sum] : it->second.voxels) sorted.emplace_back(k, &sum);
-    std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [k, sum] : sorted) finished_.push_back(toPoint(*sum));
-    finished += sorted.size();
-    open_voxels_ -= sorted.size();
+    sums.clear();
+    for (const auto& [k, sum] : it->second.voxels) sums.emplace_back(k, &sum);
+    appendInKeyOrder(&sums, &finished_);
+    finished += sums.size();
+    open_voxels_ -= sums.size();
     finished_tiles_.insert(key);
     tiles_.erase(it);
   }
@@ -163,15 +162,20 @@ std::vector<MapPoint> VoxelAccumulator::points(std::uint32_t min_observations) c
   return out;
 }
 
+void VoxelAccumulator::appendInKeyOrder(std::vector<std::pair<std::uint64_t, const Sum*>>* sums,
+                                        std::vector<MapPoint>* out) {
+  std::sort(sums->begin(), sums->end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  out->reserve(out->size() + sums->size());
+  for (const auto& [key, s] : *sums) out->push_back(toPoint(*s));
+}
+
 void VoxelAccumulator::appendOpen(std::uint32_t min_observations, std::vector<MapPoint>* out) const {
-  std::vector<std::pair<std::uint64_t, const Sum*>> sorted;
-  sorted.reserve(open_voxels_);
+  std::vector<std::pair<std::uint64_t, const Sum*>> sums;
+  sums.reserve(open_voxels_);
   for (const auto& [tk, tile] : tiles_)
     for (const auto& [key, sum] : tile.voxels)
-      if (sum.count >= min_observations) sorted.emplace_back(key, &sum);
-  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  out->reserve(out->size() + sorted.size());
-  for (const auto& [key, s] : sorted) out->push_back(toPoint(*s));
+      if (sum.count >= min_observations) sums.emplace_back(key, &sum);
+  appendInKeyOrder(&sums, out);
 }
 
 std::vector<MapPoint> VoxelAccumulator::takeFinished() {

@@ -79,6 +79,8 @@ class VoxelAccumulator {
     bool reopened = false;  ///< finished once before
   };
   static MapPoint toPoint(const Sum& s);
+  /// Sorts `sums` by voxel key and appends their points to `out`.
+  static void appendInKeyOrder(std::vector<std::pair<std::uint64_t, const Sum*>>* sums, std::vector<MapPoint>* out);
   /// The open voxels' points (at least `min_observations`) in voxel key order, appended.
   void appendOpen(std::uint32_t min_observations, std::vector<MapPoint>* out) const;
   double voxel_m_;
