@@ -7,6 +7,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <complex>
@@ -364,12 +365,17 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   std::vector<RayHit>& sub_hits = sub_hits_tls;
   const float max_range = float(options_.max_range_m * 1.5);
   caster.castRays(origin, sub_dirs, max_range, sub_hits, true);
+  thread_local std::vector<int> edge_index_tls;
+  std::vector<int>& edge_index = edge_index_tls;
+  edge_index.assign(static_cast<std::size_t>(W) * H, -1);
+  for (std::size_t e = 0; e < edge_pixels.size(); ++e) edge_index[edge_pixels[e]] = static_cast<int>(e);
   // Each frequency's raw frames are captured at their own time: when the camera has moved in
-  // between, each pixel's return is taken again from where it was (the edge pixels stay those
+  // between, each pixel's returns are taken again from where it was (the edge pixels stay those
   // of the first). Unmoved, all three share the first cast. Moved by little (every surface
-  // point shifts by under motion_replane_m), a pixel's moved ray meets the tangent plane of its
-  // first hit, unless it lands beside a depth edge, where it is cast again; moved by more, the
-  // whole image is cast again.
+  // point shifts by under motion_replane_m), a moved ray (a pixel's, or an edge pixel's
+  // sub-ray) is met exactly with the triangle its first ray hit, or with the one the first
+  // capture saw where it lands, if the first capture's nearest sample there saw that very
+  // triangle; the rest are cast again. Moved by more, every ray is cast again.
   struct Capture {
     const std::vector<Eigen::Vector3f>* dirs;
     const std::vector<RayHit>* hits;
@@ -384,6 +390,64 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   auto& moved_sub_hits = moved_sub_hits_tls;
   auto& moved_dirs = moved_dirs_tls;
   auto& moved_sub_dirs = moved_sub_dirs_tls;
+  const Eigen::Isometry3f T_cam0_world = T_world_cam[0].inverse().cast<float>();
+  const FastProjector project(K);
+  // The first capture's sample nearest to where world point p lies in its image: an edge
+  // pixel's sub-ray (the quadrant p falls in), else the pixel's own ray; no hit outside the
+  // image or where the sample hit nothing.
+  struct Sample {
+    const RayHit* hit = nullptr;
+    bool at_edge = false;
+  };
+  const auto sampleAt = [&](const Eigen::Vector3f& p) {
+    Sample s;
+    const Eigen::Vector3f c = T_cam0_world * p;
+    float qu, qv;
+    if (c.z() <= 0 || !project(c, qu, qv) || !inImage(qu, qv, W, H)) return s;
+    const int pu = roundToInt(qu), pv = roundToInt(qv);
+    if (pu < 0 || pv < 0 || pu >= W || pv >= H) return s;
+    const int j = pv * W + pu;
+    const int e = edge_index[j];
+    s.at_edge = e >= 0;
+    s.hit = s.at_edge ? &sub_hits[std::size_t(e) * 4 + (qu >= float(pu) ? 1 : 0) + (qv >= float(pv) ? 2 : 0)] : &hits[j];
+    if (s.hit->range <= 0) s.hit = nullptr;
+    return s;
+  };
+  const auto same = [](const RayHit* a, const RayHit& b) { return a && a->triangle == b.triangle && a->mesh == b.mesh; };
+  // Beside a depth edge, a nearer surface the small baseline brings in front of the moved ray
+  // (ok, d) shows in the first capture's samples halfway and three quarters of the way to its
+  // hit on `h` at `range`.
+  const auto parallaxClear = [&](const Eigen::Vector3f& ok, const Eigen::Vector3f& d, float range, const RayHit& h) {
+    return same(sampleAt(ok + 0.5f * range * d).hit, h) && same(sampleAt(ok + 0.75f * range * d).hit, h);
+  };
+  // A pixel's ray (ok, d) in a later capture, from its first capture's hit `h0` along `d0`:
+  // into `out`, or false when it must be cast. Where it meets h0's plane tells which triangle
+  // the first capture saw there; the ray is met exactly with that triangle, and where that
+  // is not h0's, the first capture must have seen it where the ray meets it too. Beside a depth
+  // edge it must also pass the parallax samples.
+  const auto moveRay = [&](const Eigen::Vector3f& ok, const Eigen::Vector3f& d, const RayHit& h0,
+                           const Eigen::Vector3f& d0, RayHit& out) {
+    if (h0.range <= 0) return false;  // something may come into view
+    const float denom = h0.normal.dot(d);
+    if (std::abs(denom) < 1e-3f) return false;
+    const float tp = h0.normal.dot(origin + h0.range * d0 - ok) / denom;
+    if (tp <= 0) return false;
+    const Sample s = sampleAt(ok + tp * d);
+    if (!s.hit) return false;
+    const RayHit& seen = *s.hit;
+    const float t = caster.intersectTriangle(seen.mesh, seen.triangle, ok, d);
+    if (t <= 0) return false;
+    bool beside_edge = s.at_edge;
+    if (!same(&seen, h0)) {
+      const Sample s1 = sampleAt(ok + t * d);
+      if (!same(s1.hit, seen)) return false;
+      beside_edge |= s1.at_edge;
+    }
+    if (beside_edge && !parallaxClear(ok, d, t, seen)) return false;
+    out = seen;
+    out.range = t;
+    return true;
+  };
   for (int k = 0; k < 3; ++k) {
     if (k == 0 || T_world_cam[k].isApprox(T_world_cam[0], 1e-12)) {
       captures[k] = {&dirs0, &hits, &sub_hits, &sub_dirs, R};
@@ -393,50 +457,26 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     const Eigen::Vector3f ok = T_world_cam[k].translation().cast<float>();
     auto& dirs = moved_dirs[k - 1];
     rotateAll(Rk, rays_cam_, dirs);
+    auto& sdirs = moved_sub_dirs[k - 1];
+    subRays(Rk, subrays_cam_, edge_pixels, sdirs);
     const Eigen::Isometry3d T_k0 = T_world_cam[0].inverse() * T_world_cam[k];
     const double shift = T_k0.translation().norm() +
                          Eigen::AngleAxisd(T_k0.linear()).angle() * options_.max_range_m * 1.5;
     auto& moved = moved_hits[k - 1];
+    auto& moved_sub = moved_sub_hits[k - 1];
     if (shift > options_.motion_replane_m) {
       caster.castImage(ok, dirs, W, H, max_range, moved);
     } else {
       moved.resize(hits.size());
-      const Eigen::Isometry3f T_cam0_world = T_world_cam[0].inverse().cast<float>();
-      const FastProjector project(K);
       thread_local std::vector<std::uint8_t> recast_tls;
       std::vector<std::uint8_t>& recast = recast_tls;
       recast.assign(moved.size(), 0);
       tbb::parallel_for(0, H, [&](int v) {
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
-          RayHit& h = moved[i];
-          h = hits[i];
-          if (h.range <= 0) {
-            recast[i] = 1;  // something may come into view
-            continue;
-          }
-          const Eigen::Vector3f p0 = origin + h.range * dirs0[i];
-          const float denom = h.normal.dot(dirs[i]);
-          if (std::abs(denom) < 1e-3f) {
-            recast[i] = 1;
-            continue;
-          }
-          const float range = h.normal.dot(p0 - ok) / denom;
-          // Where the moved ray meets the plane, seen in the first capture's image.
-          const Eigen::Vector3f q = T_cam0_world * (ok + range * dirs[i]);
-          bool smooth = range > 0 && q.z() > 0;
-          if (smooth) {
-            float qu, qv;
-            const bool in_lens = project(q, qu, qv);
-            const bool seen = in_lens && inImage(qu, qv, W, H);
-            const int pu = seen ? roundToInt(qu) : -1, pv = seen ? roundToInt(qv) : -1;
-            // The pixel there sees the very triangle the plane belongs to: the moved ray meets
-            // that flat facet (a crease between facets, or a nearer surface, means casting again).
-            smooth = pu >= 0 && pv >= 0 && pu < W && pv < H && !edge[pv * W + pu] &&
-                     hits[pv * W + pu].triangle == h.triangle && hits[pv * W + pu].mesh == h.mesh;
-          }
-          if (smooth) h.range = range;
-          else recast[i] = 1;
+          // An edge pixel's own ray is not decoded (its sub-rays are): the first's stands.
+          if (edge_index[i] >= 0) moved[i] = hits[i];
+          else if (!moveRay(ok, dirs[i], hits[i], dirs0[i], moved[i])) recast[i] = 1;
         }
       });
       thread_local FlaggedCast again_tls;
@@ -444,15 +484,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
       for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
     }
-    auto& sdirs = moved_sub_dirs[k - 1];
-    subRays(Rk, subrays_cam_, edge_pixels, sdirs);
-    caster.castRays(ok, sdirs, max_range, moved_sub_hits[k - 1], true);
+    caster.castRays(ok, sdirs, max_range, moved_sub, true);
     captures[k] = {&moved_dirs[k - 1], &moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
   }
-  thread_local std::vector<int> edge_index_tls;
-  std::vector<int>& edge_index = edge_index_tls;
-  edge_index.assign(static_cast<std::size_t>(W) * H, -1);
-  for (std::size_t e = 0; e < edge_pixels.size(); ++e) edge_index[edge_pixels[e]] = static_cast<int>(e);
 
   // Multipath: from each pixel's surface point, secondary rays (cosine-distributed about its
   // normal) find the surfaces that light it indirectly; a surface the camera sees (and so the
@@ -583,22 +617,23 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const Eigen::Vector3f& dir = dirs0[i];
       const double cos_centre = std::abs(double(centre.normal.dot(dir)));
       // The pixel's returns, summed as phasors, each frequency from its own capture. One
-      // return (most pixels) needs no sum: its phase is its range's, its amplitude its own.
+      // return (most pixels) needs no sum: its phase is its range's, its amplitude its own,
+      // and its range (`single`) is kept for the decode.
       double amplitude_sum = 0;
-      std::array<double, 3> phase, magnitude;
+      std::array<double, 3> phase, magnitude, single;
       const int e = edge_index[i];
+      bool one_return = e < 0;
       for (int k = 0; k < 3; ++k) {
         const Capture& c = captures[k];
         if (e < 0) {
           const RayHit& h = (*c.hits)[i];
+          single[k] = h.range;
           if (k > 0 && c.hits == captures[0].hits) {  // the same return as the first capture's
-            phase[k] = tofPhase(h.range, kKinectFrequencies[k]);
             magnitude[k] = magnitude[0];
             continue;
           }
           const double cos_inc = std::abs(double(h.normal.dot((*c.dirs)[i])));
           const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
-          phase[k] = tofPhase(h.range, kKinectFrequencies[k]);
           magnitude[k] = a;
           if (k == 0) amplitude_sum = a;
           continue;
@@ -619,11 +654,20 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         phase[k] = std::atan2(im, re);
         magnitude[k] = std::sqrt(re * re + im * im);
       }
+      // Another return joins: the single return becomes a phasor too.
+      const auto toPhasors = [&] {
+        if (!one_return) return;
+        for (int k = 0; k < 3; ++k) phase[k] = tofPhase(single[k], kKinectFrequencies[k]);
+        one_return = false;
+      };
       if (paths > 0) {  // the indirect returns join each frequency's sum
-        for (int k = 0; k < 3; ++k) {
+        const std::size_t first = std::size_t(i) * paths;
+        if (std::any_of(path_amplitude.begin() + first, path_amplitude.begin() + first + paths, [](float a) { return a > 0; }))
+          toPhasors();
+        for (int k = 0; k < 3 && !one_return; ++k) {
           std::complex<double> S = std::polar(magnitude[k], phase[k]);
           for (int s = 0; s < paths; ++s) {
-            const std::size_t j = std::size_t(i) * paths + s;
+            const std::size_t j = first + s;
             if (path_amplitude[j] > 0) S += std::polar(double(path_amplitude[j]), tofPhase(path_range[j], kKinectFrequencies[k]));
           }
           phase[k] = std::arg(S);
@@ -632,6 +676,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       }
       double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
       if (interfering && foreign[i] > 0) {
+        toPhasors();
         ambient += foreign[i];
         for (int k = 0; k < 3; ++k) {
           const std::complex<double> S = std::polar(magnitude[k], phase[k]) + double(foreign[i]) * foreign_phase[k];
@@ -648,14 +693,25 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const double sigma_ref = kinectAxialSigma(options_, z_centre, acosUnit(std::min(1.0, cos_centre)));
       const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
       // Three normal deviates keyed by the pixel.
-      double normal[3];
+      std::array<double, 3> noise_rad{0.0, 0.0, 0.0};
       if (options_.noise)
-        for (int k = 0; k < 3; ++k) normal[k] = normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
-      for (int k = 0; k < 3; ++k)
-        if (options_.noise && magnitude[k] > 0)
-          phase[k] += sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] *
-                      std::sqrt(1.0 + ambient / magnitude[k]) * normal[k];
-      const TofDecoded d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
+        for (int k = 0; k < 3; ++k)
+          if (magnitude[k] > 0)
+            noise_rad[k] = sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] *
+                           std::sqrt(1.0 + ambient / magnitude[k]) *
+                           normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+      TofDecoded d;
+      bool decoded_pixel = false;
+      if (one_return) {  // the noisy phases' ranges, without the search when they agree
+        std::array<double, 3> noisy;
+        for (int k = 0; k < 3; ++k) noisy[k] = single[k] + noise_rad[k] * wrapRange(kKinectFrequencies[k]) / (2 * M_PI);
+        decoded_pixel = decodeTofRanges(noisy, options_.max_unwrap_residual_m, d);
+        if (!decoded_pixel)
+          for (int k = 0; k < 3; ++k) phase[k] = tofPhase(noisy[k], kKinectFrequencies[k]);
+      } else {
+        for (int k = 0; k < 3; ++k) phase[k] += noise_rad[k];
+      }
+      if (!decoded_pixel) d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
       if (!d.valid) continue;
       double range = d.range_m + systematic_m;
       if (options_.wiggling_amplitude_mm > 0)

@@ -75,9 +75,10 @@ struct KinectV2Options {
   /// a moving camera sees each frequency from elsewhere. 0: all at the frame's time.
   double subframe_interval_ms = 10.0;
   /// Motion within a frame that moves every surface point by less than this is rendered by
-  /// re-ranging each pixel on its first hit's tangent plane (and casting again beside depth
-  /// edges); more, and each capture is cast anew. The plane's error is about shift^2 / (2 x
-  /// radius of curvature): 0.1 mm for 3 mm on a 4 cm stone.
+  /// meeting each pixel's moved ray exactly with the triangle the first capture saw where it
+  /// lands, cast again where that cannot be trusted (no hit, a triangle seen elsewhere, a
+  /// depth edge the baseline may bring in front); edge pixels' sub-rays are always cast. More,
+  /// and each capture is cast anew: parallax at depth edges grows with the baseline.
   double motion_replane_m = 0.003;
 
   // Optional effects, all off by default (the noise above is calibrated on the device's output,

@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 #include <tbb/parallel_for.h>
 
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -29,6 +30,7 @@ RayCaster::RayCaster(const std::vector<const TriangleMesh*>& meshes) {
   rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
   for (const TriangleMesh* mesh : meshes) {
+    meshes_.push_back(mesh);
     if (mesh->triangles.empty()) {  // nothing to attach; the ids of the others stay their index
       materials_.push_back(&mesh->materials);
       objects_.push_back(nullptr);
@@ -189,6 +191,27 @@ RayHit RayCaster::castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3
   hit.material = (*materials_[hit.mesh])[hit.triangle];
   hit.object = objects_[hit.mesh] ? (*objects_[hit.mesh])[hit.triangle] : 0;
   return hit;
+}
+
+float RayCaster::intersectTriangle(unsigned mesh, unsigned triangle, const Eigen::Vector3f& origin,
+                                   const Eigen::Vector3f& direction) const {
+  // Moller-Trumbore, both faces.
+  const TriangleMesh& m = *meshes_[mesh];
+  const Eigen::Vector3i& t = m.triangles[triangle];
+  const Eigen::Vector3f& a = m.vertices[std::size_t(t[0])];
+  const Eigen::Vector3f e1 = m.vertices[std::size_t(t[1])] - a, e2 = m.vertices[std::size_t(t[2])] - a;
+  const Eigen::Vector3f p = direction.cross(e2);
+  const float det = e1.dot(p);
+  if (std::abs(det) < 1e-12f) return 0.0f;  // the ray runs in the triangle's plane
+  const float inv = 1.0f / det;
+  const Eigen::Vector3f s = origin - a;
+  const float b1 = s.dot(p) * inv;
+  if (b1 < 0.0f || b1 > 1.0f) return 0.0f;
+  const Eigen::Vector3f q = s.cross(e1);
+  const float b2 = direction.dot(q) * inv;
+  if (b2 < 0.0f || b1 + b2 > 1.0f) return 0.0f;
+  const float range = e2.dot(q) * inv;
+  return range > 0.0f ? range : 0.0f;
 }
 
 }  // namespace scanbench

@@ -53,6 +53,11 @@ class RayCaster {
   /// The first hit along one unit ray (range 0 if none within max_range).
   RayHit castRayHit(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction,
                     float max_range) const;
+  /// Where the unit ray meets one known triangle (either face; `mesh` and `triangle` as a hit
+  /// names them), or 0 if it passes beside it or behind the origin. No traversal: nothing
+  /// nearer is looked for. Not counted in raysCast().
+  float intersectTriangle(unsigned mesh, unsigned triangle, const Eigen::Vector3f& origin,
+                          const Eigen::Vector3f& direction) const;
 
  /// Rays cast so far by this caster (all threads), for throughput figures.
   std::uint64_t raysCast() const { return rays_cast_.load(std::memory_order_relaxed); }
@@ -71,6 +76,7 @@ class RayCaster {
   RTCSceneTy* scene_ = nullptr;
   mutable std::atomic<std::uint64_t> rays_cast_{0};
   std::string error_;  ///< last message of Embree's error callback
+  std::vector<const TriangleMesh*> meshes_;                  ///< as given (kept alive by the caller)
   std::vector<const std::vector<std::uint16_t>*> materials_;  ///< per mesh, per triangle
   std::vector<const std::vector<std::uint16_t>*> objects_;    ///< per mesh, per triangle (null: none)
 };

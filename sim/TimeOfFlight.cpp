@@ -1,5 +1,6 @@
 #include "sim/TimeOfFlight.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -72,6 +73,19 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   best.valid = best.residual_m <= max_residual_m;
   if (!best.valid) best.range_m = 0.0;
   return best;
+}
+
+bool decodeTofRanges(const std::array<double, 3>& d, double max_residual_m, TofDecoded& out) {
+  static const DecodeConstants c;
+  const double lo = std::min({d[0], d[1], d[2]}), hi = std::max({d[0], d[1], d[2]});
+  if (!(lo >= 0 && hi <= 9.0 && hi - lo <= 0.1)) return false;
+  const double mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
+  double cost = 0;
+  for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);
+  out.residual_m = std::sqrt(cost * c.inv_weight_sum);
+  out.valid = out.residual_m <= max_residual_m;
+  out.range_m = out.valid ? mean : 0.0;
+  return true;
 }
 
 }  // namespace scanbench

@@ -34,4 +34,11 @@ struct TofDecoded {
 /// disagree by more (phase noise or mixed returns too large for a confident wrap count).
 TofDecoded decodeTofPhases(const std::array<double, 3>& phases_rad, double max_residual_m);
 
+/// The decode of three phases whose unwrapped ranges are known (`ranges_m`, one per frequency:
+/// a single return's range, moved and noisy, as each capture saw it): when all lie in
+/// [0, 9 m] within 10 cm of one another, no other choice of wrap counts comes within 15 cm of
+/// agreeing, so decodeTofPhases would answer their weighted mean; that answer (to rounding) is
+/// written to `out` without the search. False, and `out` untouched, otherwise.
+bool decodeTofRanges(const std::array<double, 3>& ranges_m, double max_residual_m, TofDecoded& out);
+
 }  // namespace scanbench

@@ -346,10 +346,40 @@ TEST(KinectV2Model, MultipathPushesDepthAwayWhereAnotherSurfaceLightsIt) {
   EXPECT_GT(farther, 0.95 * n);  // a longer path only ever pulls the phase later
 }
 
-TEST(KinectV2Model, TangentPlaneMotionMatchesCastingEveryCaptureAnew) {
+TEST(RayCaster, ATriangleMetAgainIsWhereTraversalMetIt) {
+  TriangleMesh one;
+  one.addTriangle(one.addVertex({0, 0, 0}), one.addVertex({1, 0, 0}), one.addVertex({0, 1, 0}), 0);
+  const RayCaster single(one);
+  const Eigen::Vector3f down(0, 0, -1);
+  EXPECT_NEAR(single.intersectTriangle(0, 0, {0.2f, 0.2f, 1.0f}, down), 1.0f, 1e-6f);
+  EXPECT_NEAR(single.intersectTriangle(0, 0, {0.2f, 0.2f, -2.0f}, -down), 2.0f, 1e-6f);  // the back face
+  EXPECT_EQ(single.intersectTriangle(0, 0, {0.6f, 0.6f, 1.0f}, down), 0.0f);   // beside it
+  EXPECT_EQ(single.intersectTriangle(0, 0, {0.2f, 0.2f, -1.0f}, down), 0.0f);  // behind the origin
+  EXPECT_EQ(single.intersectTriangle(0, 0, {0.2f, 0.2f, 1.0f}, {1, 0, 0}), 0.0f);  // along its plane
+  // On the rail world, every hit of a camera's rays met again, from the same origin.
+  const World w = buildRailWorld(testing::tinyTrack(2.0));
+  const RayCaster caster(w.mesh);
+  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * testing::railRig(w).cameras[0].T_cart_cam;
+  const PinholeCamera K = KinectV2Options{}.intrinsics;
+  int hits = 0, agree = 0;
+  for (int v = 0; v < K.height; v += 4)
+    for (int u = 0; u < K.width; u += 4) {
+      const Eigen::Vector3f o = T.translation().cast<float>();
+      const Eigen::Vector3f d = (T.linear() * K.unproject(u, v, 1.0).normalized()).cast<float>();
+      const RayHit h = caster.castRayHit(o, d, 6.0f);
+      if (h.range <= 0) continue;
+      ++hits;
+      agree += std::abs(caster.intersectTriangle(h.mesh, h.triangle, o, d) - h.range) < 1e-5f * h.range;
+    }
+  ASSERT_GT(hits, 10000);
+  EXPECT_EQ(agree, hits);
+}
+
+TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
   // The rail seen by the rig's camera, moving along the track at 0.1 m/s between the three
-  // captures (1 and 2 mm): re-ranging on tangent planes (casting again beside depth edges)
-  // against casting every capture whole.
+  // captures (1 and 2 mm): each moved ray met exactly with the triangle the first capture saw
+  // where it lands (cast again where that cannot be trusted), against casting every capture
+  // whole.
   const World w = buildRailWorld(testing::tinyTrack(2.0));
   const RayCaster caster(w.mesh);
   const RigCalibration rig = testing::railRig(w);
@@ -357,23 +387,29 @@ TEST(KinectV2Model, TangentPlaneMotionMatchesCastingEveryCaptureAnew) {
   std::array<Eigen::Isometry3d, 3> at = {T, T, T};
   at[1].translation().x() += 0.001;
   at[2].translation().x() += 0.002;
-  KinectV2Options replane;
-  replane.noise = false;
-  KinectV2Options recast = replane;
+  KinectV2Options reuse;
+  reuse.noise = false;
+  KinectV2Options recast = reuse;
   recast.motion_replane_m = 0;
-  const cv::Mat a = KinectV2Model(replane).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  const std::uint64_t before = caster.raysCast();
+  const cv::Mat a = KinectV2Model(reuse).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  const std::uint64_t reused_rays = caster.raysCast() - before;
   const cv::Mat b = KinectV2Model(recast).render(caster, w, at, 0, 0, 1, 1).depth_m;
-  int both = 0, close = 0, one = 0;
+  const std::uint64_t all_rays = caster.raysCast() - before - reused_rays;
+  int both = 0, close = 0, same = 0, one = 0;
   for (int i = 0; i < int(a.total()); ++i) {
     const float za = a.at<float>(i), zb = b.at<float>(i);
     if ((za > 0) != (zb > 0)) ++one;
     if (za <= 0 || zb <= 0) continue;
     ++both;
     close += std::abs(za - zb) < 1e-4f;
+    same += std::abs(za - zb) < 1e-6f;
   }
   ASSERT_GT(both, 150000);
-  EXPECT_GT(close, 0.995 * both);  // within 0.1 mm
-  EXPECT_LT(one, 0.005 * both);    // valid in one and not the other: edge pixels only
+  EXPECT_GT(close, 0.997 * both);  // within 0.1 mm
+  EXPECT_GT(same, 0.99 * both);    // within a micrometre: the same triangle, met exactly
+  EXPECT_LT(one, 0.001 * both);    // valid in one and not the other: edge pixels only
+  EXPECT_LT(double(reused_rays), 0.75 * double(all_rays));
 }
 
 }  // namespace

@@ -68,6 +68,39 @@ TEST(TimeOfFlight, PhaseNoiseTurnsIntoRangeNoiseOfTheFinestFrequencies) {
   EXPECT_NEAR(sd, sigma_phi * kSpeedOfLight / (4 * M_PI * std::sqrt(f2)), 0.03 * sd);
 }
 
+TEST(TimeOfFlight, KnownRangesDecodeAsTheirPhasesDo) {
+  // Three ranges each capture saw (0.3-9 m, spread up to 10 cm by motion and noise): the
+  // shortcut answers what the search over wrap counts answers from their phases, valid or not.
+  std::uint64_t state = 99;
+  auto u = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return ((state >> 11) + 0.5) / 9007199254740992.0;
+  };
+  int decided = 0, valid = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const double r = 0.3 + 8.6 * u(), spread = i % 2 ? 0.1 : 0.004;
+    const std::array<double, 3> d = {r + spread * (u() - 0.5), r + spread * (u() - 0.5), r + spread * (u() - 0.5)};
+    TofDecoded fast;
+    if (!decodeTofRanges(d, 0.002, fast)) continue;
+    ++decided;
+    std::array<double, 3> phases;
+    for (int k = 0; k < 3; ++k) phases[k] = tofPhase(d[k], kKinectFrequencies[k]);
+    const TofDecoded full = decodeTofPhases(phases, 0.002);
+    ASSERT_EQ(fast.valid, full.valid) << d[0] << " " << d[1] << " " << d[2];
+    EXPECT_NEAR(fast.range_m, full.range_m, 1e-9);
+    EXPECT_NEAR(fast.residual_m, full.residual_m, 1e-9);
+    valid += fast.valid;
+  }
+  EXPECT_EQ(decided, 200000);
+  EXPECT_GT(valid, 90000);    // the close triples
+  EXPECT_LT(valid, 110000);  // not the spread ones
+  // Spread wider, or out of [0, 9 m]: left to the search.
+  TofDecoded out;
+  EXPECT_FALSE(decodeTofRanges({1.0, 1.0, 1.2}, 0.002, out));
+  EXPECT_FALSE(decodeTofRanges({9.5, 9.5, 9.5}, 0.002, out));
+  EXPECT_FALSE(decodeTofRanges({-0.01, 0.0, 0.0}, 0.002, out));
+}
+
 TEST(KeyedRandom, NormalDeviatesAreStandardNormalTailsIncluded) {
   // 4M deviates of consecutive keys: moments, the distribution function at nine points, and
   // the tails beyond 3, 3.5 (past the ziggurat's base layer, r = 3.44) and 4 sigma.
