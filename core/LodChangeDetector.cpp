@@ -329,8 +329,14 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
     const std::vector<MapPoint>& pts = sign > 0 ? new_run : prior.points();
     std::vector<Eigen::Vector3d> p;
     std::vector<int> index;
+    // Material gone: only what the survey saw in enough frames of its own (the distances
+    // above still calibrate the noise).
+    const auto seen_enough = [&](const MapPoint& m) {
+      return sign > 0 || m.frames == 0 || m.frames >= o.min_missing_frames;
+    };
     for (std::size_t i = 0; i < ds.d.size(); ++i)
-      if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i)) p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
+      if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i) && seen_enough(pts[i]))
+        p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
     (sign > 0 ? st.raised_points : st.missing_points) = p.size();
     std::vector<std::vector<int>> groups;
     for (auto& members : clusters(p, o.cluster_link_m))

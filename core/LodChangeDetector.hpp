@@ -32,6 +32,11 @@ struct LodChangeOptions {
   /// filtered), it is not compared: one view's mixed pixels and motion artifacts are not averaged out, and
   /// where the runs overlap little much of the track is seen by one frame only.
   std::uint32_t min_frames = 2;
+  /// Material gone counts only where the prior map's voxel was itself seen by at least this
+  /// many frames (0 or 1, or maps without the count: not tested). One survey frame's motion
+  /// artifacts at depth edges (phantom surfaces a later view sees through) are not evidence
+  /// that anything was there.
+  std::uint32_t min_missing_frames = 2;
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
   double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points

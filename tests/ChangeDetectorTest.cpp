@@ -219,6 +219,32 @@ TEST(LodChangeDetector, VoxelsSeenInOneFrameAreNotCompared) {
   EXPECT_FALSE(any.IsValid(&error));
 }
 
+// Material gone must have been there: a surface the survey saw in one frame alone may be that
+// frame's motion artifact (a phantom a later view sees through), so a bump gone from the map
+// counts only where the map's voxels were seen by min_missing_frames frames or more.
+TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
+  const auto flat = [](double, double) { return 0.0; };
+  const auto bump = [](double x, double y) { return inBox(x, y, 0.50, 0.52, 0.20, 0.22) ? 0.010 : 0.0; };
+  auto with_frames = [](std::vector<MapPoint> pts, std::uint32_t frames, std::uint32_t bump_frames) {
+    for (auto& m : pts) m.frames = m.position.z() > 0.005f ? bump_frames : frames;
+    return pts;
+  };
+  const auto next = with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3, 3);
+  const auto gone = [&](std::uint32_t bump_frames, const LodChangeOptions& o) {
+    const auto d = detectChangesLod(next, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 3, bump_frames)), o);
+    return d.size() == 1 && d[0].height_m < 0;
+  };
+  EXPECT_TRUE(gone(2, {}));
+  EXPECT_FALSE(gone(1, {}));
+  EXPECT_TRUE(gone(0, {}));  // a map that does not count frames
+  LodChangeOptions any;
+  any.min_missing_frames = 1;
+  EXPECT_TRUE(gone(1, any));
+  // Material added is not held to it: its own frames stand (min_frames, the backing test).
+  auto added = with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 3, 1);
+  EXPECT_EQ(detectChangesLod(added, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3, 3)), {}).size(), 1u);
+}
+
 TEST(ChangeDetector, RejectsInvalidOptions) {
   ChangeDetectorOptions o;
   o.max_distance_m = o.min_distance_m / 2;
