@@ -260,7 +260,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
       stats = {{"method", "ours"}, {"compared_new", ms.compared_new}, {"compared_map", ms.compared_map},
                {"noise_mm", ms.noise_m * 1e3}, {"distance_spread_mm", ms.distance_spread_m * 1e3},
                {"median_lod_mm", ms.median_lod_m * 1e3}, {"raised_points", ms.raised_points},
-               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}};
+               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once}};
     else
       stats = {{"method", "thesis"}, {"median_observations", cs.median_observations},
                {"min_observations_used", cs.min_observations_used}, {"new_voxel_points", cs.new_voxel_points},

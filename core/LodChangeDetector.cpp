@@ -329,14 +329,8 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
     const std::vector<MapPoint>& pts = sign > 0 ? new_run : prior.points();
     std::vector<Eigen::Vector3d> p;
     std::vector<int> index;
-    // Material gone: only what the survey saw in enough frames of its own (the distances
-    // above still calibrate the noise).
-    const auto seen_enough = [&](const MapPoint& m) {
-      return sign > 0 || m.frames == 0 || m.frames >= o.min_missing_frames;
-    };
     for (std::size_t i = 0; i < ds.d.size(); ++i)
-      if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i) && seen_enough(pts[i]))
-        p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
+      if (!std::isnan(ds.d[i]) && ds.d[i] > lod(ds, i)) p.push_back(pts[i].position.cast<double>()), index.push_back(int(i));
     (sign > 0 ? st.raised_points : st.missing_points) = p.size();
     std::vector<std::vector<int>> groups;
     for (auto& members : clusters(p, o.cluster_link_m))
@@ -345,6 +339,20 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
       double height = 0;
       for (int m : members) height = std::max(height, ds.d[index[m]]);
       if (sign < 0 && height < o.min_missing_height_m) continue;
+      if (sign < 0 && o.min_missing_frames > 1) {
+        // Material gone: the survey must have seen most of it in enough frames of its own (the
+        // median voxel; maps that do not count frames are not tested).
+        std::vector<std::uint32_t> frames;
+        for (int m : members)
+          if (pts[index[m]].frames > 0) frames.push_back(pts[index[m]].frames);
+        if (!frames.empty()) {
+          std::nth_element(frames.begin(), frames.begin() + frames.size() / 2, frames.end());
+          if (frames[frames.size() / 2] < o.min_missing_frames) {
+            ++st.seen_once;
+            continue;
+          }
+        }
+      }
       Detection d;
       Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo, sum = Eigen::Vector3d::Zero(), rgb = Eigen::Vector3d::Zero();
       int colored = 0;

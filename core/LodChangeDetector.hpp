@@ -32,10 +32,10 @@ struct LodChangeOptions {
   /// filtered), it is not compared: one view's mixed pixels and motion artifacts are not averaged out, and
   /// where the runs overlap little much of the track is seen by one frame only.
   std::uint32_t min_frames = 2;
-  /// Material gone counts only where the prior map's voxel was itself seen by at least this
-  /// many frames (0 or 1, or maps without the count: not tested). One survey frame's motion
-  /// artifacts at depth edges (phantom surfaces a later view sees through) are not evidence
-  /// that anything was there.
+  /// Material gone counts only where the prior map's voxels of it (their median) were seen by
+  /// at least this many frames (0 or 1, or maps without the count: not tested). One survey
+  /// frame's motion artifacts at depth edges (phantom surfaces a later view sees through) are
+  /// not evidence that anything was there.
   std::uint32_t min_missing_frames = 2;
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
@@ -83,6 +83,7 @@ struct LodChangeStats {
   double median_lod_m = 0.0;
   std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
   std::size_t unbacked = 0;              ///< material added dropped: the map not behind it (min_backed_fraction)
+  std::size_t seen_once = 0;             ///< material gone dropped: too few survey frames saw it (min_missing_frames)
 };
 
 /// Detections in map coordinates; height_m is signed (material gone: negative). Types from

@@ -372,10 +372,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // Each frequency's raw frames are captured at their own time: when the camera has moved in
   // between, each pixel's returns are taken again from where it was (the edge pixels stay those
   // of the first). Unmoved, all three share the first cast. Moved by little (every surface
-  // point shifts by under motion_replane_m), a moved ray (a pixel's, or an edge pixel's
-  // sub-ray) is met exactly with the triangle its first ray hit, or with the one the first
-  // capture saw where it lands, if the first capture's nearest sample there saw that very
-  // triangle; the rest are cast again. Moved by more, every ray is cast again.
+  // point shifts by under motion_replane_m), a pixel's moved ray is met exactly with the
+  // triangle the first capture saw where it lands (moveRay below), or cast again where that
+  // cannot be trusted; edge pixels' sub-rays are cast again. Moved by more, every ray is cast.
   struct Capture {
     const std::vector<Eigen::Vector3f>* dirs;
     const std::vector<RayHit>* hits;
@@ -407,9 +406,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     const int pu = roundToInt(qu), pv = roundToInt(qv);
     if (pu < 0 || pv < 0 || pu >= W || pv >= H) return s;
     const int j = pv * W + pu;
-    const int e = edge_index[j];
-    s.at_edge = e >= 0;
-    s.hit = s.at_edge ? &sub_hits[std::size_t(e) * 4 + (qu >= float(pu) ? 1 : 0) + (qv >= float(pv) ? 2 : 0)] : &hits[j];
+    const int e = edge_index[j];  // -1 also for edge pixels when there are no sub-rays
+    s.at_edge = edge[j] != 0;
+    s.hit = e >= 0 ? &sub_hits[std::size_t(e) * 4 + (qu >= float(pu) ? 1 : 0) + (qv >= float(pv) ? 2 : 0)] : &hits[j];
     if (s.hit->range <= 0) s.hit = nullptr;
     return s;
   };

@@ -236,6 +236,9 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
   };
   EXPECT_TRUE(gone(2, {}));
   EXPECT_FALSE(gone(1, {}));
+  LodChangeStats st;
+  detectChangesLod(next, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 3, 1)), {}, &st);
+  EXPECT_EQ(st.seen_once, 1u);
   EXPECT_TRUE(gone(0, {}));  // a map that does not count frames
   LodChangeOptions any;
   any.min_missing_frames = 1;

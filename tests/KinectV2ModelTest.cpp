@@ -86,19 +86,27 @@ TEST(KinectV2Model, SameSeedSameFrameOnAnyThreadCount) {
   const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
   Eigen::Isometry3d T_close = T;
   T_close.translation() += T.linear().col(0) * 0.01;  // the color exposure sees 1 cm of motion
-  Frame one, two;
+  // Moving at 0.1 m/s between the three captures: moved rays met with seen triangles.
+  std::array<Eigen::Isometry3d, 3> moving = {T, T, T};
+  moving[1].translation() += T.linear().col(0) * 0.001;
+  moving[2].translation() += T.linear().col(0) * 0.002;
+  Frame one, two, moved_one, moved_two;
   cv::Mat color_one, color_two;
   {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
     one = sensor.render(caster, w, T, 0, 0, 42, 3);
+    moved_one = sensor.render(caster, w, moving, 0, 0, 42, 3);
     color_one = sensor.renderColor(caster, w, T, T_close, 42, 3);
   }
   {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
     two = sensor.render(caster, w, T, 0, 0, 42, 3);
+    moved_two = sensor.render(caster, w, moving, 0, 0, 42, 3);
     color_two = sensor.renderColor(caster, w, T, T_close, 42, 3);
   }
   EXPECT_EQ(cv::norm(one.depth_m, two.depth_m, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(moved_one.depth_m, moved_two.depth_m, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(one.depth_m, moved_one.depth_m, cv::NORM_INF), 0.0);  // the motion matters
   EXPECT_EQ(cv::norm(color_one, color_two, cv::NORM_INF), 0.0);
   EXPECT_EQ(color_one.cols, 1920);
   EXPECT_EQ(color_one.rows, 1080);
