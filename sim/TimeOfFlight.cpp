@@ -41,6 +41,24 @@ inline double floorFast(double x) {
 }
 inline double roundFast(double x) { return floorFast(x + 0.5); }
 
+/// How well three unwrapped ranges agree: their f^2-weighted mean (into `mean`) and weighted
+/// mean square deviation from it.
+inline double agreement(const DecodeConstants& c, const std::array<double, 3>& d, double& mean) {
+  mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
+  double cost = 0;
+  for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);
+  return cost * c.inv_weight_sum;
+}
+
+/// The decode's answer for the best candidate: valid where its ranges agree within the residual.
+inline TofDecoded answer(double mean, double cost, double max_residual_m) {
+  TofDecoded out;
+  out.residual_m = std::sqrt(cost);
+  out.valid = out.residual_m <= max_residual_m;
+  out.range_m = out.valid ? mean : 0.0;
+  return out;
+}
+
 }  // namespace
 
 TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_residual_m) {
@@ -53,38 +71,26 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   // Coarse to fine: each wrap of the 16 MHz phase (9.4 m; two span the 18.7 m that 8 MHz, the
   // frequencies' common divisor, leaves unambiguous) places the 80 MHz wrap, which places the
   // 120 MHz one. The candidate whose three ranges agree best wins.
-  TofDecoded best;
-  double best_cost = std::numeric_limits<double>::max();
+  double best_mean = 0, best_cost = std::numeric_limits<double>::max();
   for (int n = 0; n < c.coarse_wraps; ++n) {
     std::array<double, 3> d;
     d[1] = wrapped[1] + n * c.range[1];
     d[0] = wrapped[0] + roundFast((d[1] - wrapped[0]) * c.inv_range[0]) * c.range[0];
     d[2] = wrapped[2] + roundFast((d[0] - wrapped[2]) * c.inv_range[2]) * c.range[2];
-    const double mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
-    double cost = 0;
-    for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);
-    cost *= c.inv_weight_sum;
-    if (cost < best_cost) {
-      best_cost = cost;
-      best.range_m = mean;
-    }
+    double mean;
+    const double cost = agreement(c, d, mean);
+    if (cost < best_cost) best_cost = cost, best_mean = mean;
   }
-  best.residual_m = std::sqrt(best_cost);
-  best.valid = best.residual_m <= max_residual_m;
-  if (!best.valid) best.range_m = 0.0;
-  return best;
+  return answer(best_mean, best_cost, max_residual_m);
 }
 
 bool decodeTofRanges(const std::array<double, 3>& d, double max_residual_m, TofDecoded& out) {
   static const DecodeConstants c;
   const double lo = std::min({d[0], d[1], d[2]}), hi = std::max({d[0], d[1], d[2]});
   if (!(lo >= 0 && hi <= 9.0 && hi - lo <= 0.1)) return false;
-  const double mean = (c.weight[0] * d[0] + c.weight[1] * d[1] + c.weight[2] * d[2]) * c.inv_weight_sum;
-  double cost = 0;
-  for (int k = 0; k < 3; ++k) cost += c.weight[k] * (d[k] - mean) * (d[k] - mean);
-  out.residual_m = std::sqrt(cost * c.inv_weight_sum);
-  out.valid = out.residual_m <= max_residual_m;
-  out.range_m = out.valid ? mean : 0.0;
+  double mean;
+  const double cost = agreement(c, d, mean);
+  out = answer(mean, cost, max_residual_m);
   return true;
 }
 
