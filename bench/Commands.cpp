@@ -139,27 +139,47 @@ void writeRoadProfileCsv(const std::string& path, const RoadProfiles& rp) {
 
 /// The run's map with its changed points in red and the points of material gone (from the
 /// prior map) added in blue: CloudCompare and MeshLab show the changes over the track.
-void writeChangesPly(const std::string& path, const std::vector<MapPoint>& map, const std::vector<Detection>& detections) {
-  auto key = [](const Eigen::Vector3f& p) { return std::array<float, 3>{p.x(), p.y(), p.z()}; };
-  std::set<std::array<float, 3>> added;  // the points exactly: they are the map's own
-  std::vector<MapPoint> out = map;
-  for (const auto& d : detections)
-    for (const auto& m : d.members) {
-      if (d.height_m >= 0) {
-        added.insert(key(m));
-        continue;
-      }
-      MapPoint p;
-      p.position = m;
-      p.normal = Eigen::Vector3f::UnitZ();
-      p.rgb = {0, 64, 255};
-      p.observations = 1;
-      out.push_back(p);
+/// changes.ply, written as the batches are compared: each batch's map points, red where they
+/// are material added (in anything the batch found), then the material gone (blue) of every
+/// detection at the end.
+class ChangesPlyWriter {
+ public:
+  explicit ChangesPlyWriter(const std::string& path) : ply_(path) {}
+  void batch(const std::vector<MapPoint>& points, const std::vector<Detection>& found) {
+    auto key = [](const Eigen::Vector3f& p) { return std::array<float, 3>{p.x(), p.y(), p.z()}; };
+    std::set<std::array<float, 3>> added;  // the points exactly: they are the map's own
+    for (const auto& d : found)
+      if (d.height_m >= 0)
+        for (const auto& m : d.members) added.insert(key(m));
+    if (added.empty()) return ply_.append(points);
+    std::vector<MapPoint> out;  // a block at a time: no second copy of a batch
+    for (std::size_t a = 0; a < points.size(); a += std::size_t{1} << 16) {
+      out.assign(points.begin() + std::ptrdiff_t(a),
+                 points.begin() + std::ptrdiff_t(std::min(points.size(), a + (std::size_t{1} << 16))));
+      for (MapPoint& p : out)
+        if (added.count(key(p.position))) p.rgb = {255, 0, 0};
+      ply_.append(out);
     }
-  for (std::size_t i = 0; i < map.size(); ++i)
-    if (added.count(key(map[i].position))) out[i].rgb = {255, 0, 0};
-  writePly(path, out);
-}
+  }
+  void commit(const std::vector<Detection>& detections) {
+    std::vector<MapPoint> gone;
+    for (const auto& d : detections)
+      if (d.height_m < 0)
+        for (const auto& m : d.members) {
+          MapPoint p;
+          p.position = m;
+          p.normal = Eigen::Vector3f::UnitZ();
+          p.rgb = {0, 64, 255};
+          p.observations = 1;
+          gone.push_back(p);
+        }
+    ply_.append(gone);
+    ply_.commit();
+  }
+
+ private:
+  PlyMapWriter ply_;
+};
 
 struct ProcessOutput {
   RunResult result;
@@ -168,18 +188,22 @@ struct ProcessOutput {
 };
 
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
-/// detections.json into `out`, and the run's map to `map_path`. With `road`: the wheel-path
-/// profiles into `out`/road_profile.csv and their IRI into process.json. `stream_map` (not with
-/// a prior or a road, which need the map whole): the map is written as its tiles are finished
-/// and the output's RunResult::map is empty.
+/// detections.json and changes.ply into `out`, and the run's map to `map_path`. With `road`: the
+/// wheel-path profiles into `out`/road_profile.csv and their IRI into process.json.
+/// `stream_map` (not with a road, whose profiles need the map whole), or a run compared with its
+/// prior: the map is written as its tiles are finished (or its batches compared), and the
+/// output's RunResult::map is empty.
 ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
-                             const PointMap* prior, const std::string& out,
+                             const PriorMap* prior, const std::string& out,
                              const std::string& map_path, const std::string& label,
                              const RoadProfileOptions* road = nullptr, const SourceOptions& source = {},
                              bool stream_map = false) {
-  if (stream_map && (prior || road)) throw std::invalid_argument("processDataset: a map compared or profiled is not streamed");
+  const bool compared = prior && options.detect_changes && !road;
+  if (stream_map && road) throw std::invalid_argument("processDataset: a map profiled is not streamed");
   std::optional<PlyMapWriter> map_writer;
-  if (stream_map) map_writer.emplace(map_path);
+  std::optional<ChangesPlyWriter> changes_writer;
+  if (stream_map || compared) map_writer.emplace(map_path);
+  if (compared) changes_writer.emplace(out + "/changes.ply");
   const std::unique_ptr<FrameSource> opened = openFrameSource(dataset, source);
   const FrameSource& reader = *opened;
   ProcessOutput o;
@@ -189,8 +213,14 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     Progress progress("process " + label);
     try {
       MapSink sink;
+      ChangeSink changes;
       if (map_writer) sink = [&](const std::vector<MapPoint>& points) { map_writer->append(points); };
-      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink);
+      if (changes_writer)
+        changes = [&](const std::vector<MapPoint>& points, const std::vector<Detection>& found) {
+          changes_writer->batch(points, found);
+        };
+      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink,
+                            changes);
     } catch (const InputError& e) {
       throw InputError(dataset + ": " + e.what());
     }
@@ -260,13 +290,15 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
       stats = {{"method", "ours"}, {"compared_new", ms.compared_new}, {"compared_map", ms.compared_map},
                {"noise_mm", ms.noise_m * 1e3}, {"distance_spread_mm", ms.distance_spread_m * 1e3},
                {"median_lod_mm", ms.median_lod_m * 1e3}, {"raised_points", ms.raised_points},
-               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once}};
+               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once},
+               {"batches", r.change_batches}, {"peak_batch_points", r.change_peak_points}};
     else
       stats = {{"method", "thesis"}, {"median_observations", cs.median_observations},
                {"min_observations_used", cs.min_observations_used}, {"new_voxel_points", cs.new_voxel_points},
-               {"changed_points", cs.changed_points}};
+               {"changed_points", cs.changed_points}, {"batches", r.change_batches},
+               {"peak_batch_points", r.change_peak_points}};
     writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}, {"stats", stats}});
-    if (!road) writeChangesPly(out + "/changes.ply", r.map, r.detections);
+    if (changes_writer) changes_writer->commit(r.detections);
   }
   json process = {{"dataset", dataset},
              {"frames", frames},
@@ -274,6 +306,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"map_partial_frames", r.map_partial_frames},
              {"map_points", r.map_points},
              {"map_reopened_voxels", r.map_reopened_voxels},
+             {"prior_loads", r.prior_loads},
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
                                {"skip_edges", r.skip_edges},
@@ -294,15 +327,6 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
   if (road) process["roughness"] = roughness;
   writeJson(out + "/" + kProcessMarker, process);
   return o;
-}
-
-PointMap loadPriorMap(const std::string& path) {
-  std::vector<MapPoint> points = readPly(path);
-  if (points.empty()) throw InputError(path + ": prior map has no points");
-  for (const auto& p : points)
-    if (p.normal.squaredNorm() < 0.5)
-      throw InputError(path + ": prior map needs unit normals (nx, ny, nz) on every point");
-  return PointMap(std::move(points));
 }
 
 /// `frames`: the rig frames registered (with cameras at their own rates more than camera 0's
@@ -737,8 +761,8 @@ SourceOptions sourceOptions(const std::string& calibration, const std::vector<do
 }  // namespace
 
 int commandProcess(const ProcessArgs& args) {
-  std::optional<PointMap> prior;
-  if (!args.prior_map.empty()) prior.emplace(loadPriorMap(args.prior_map));
+  std::optional<PriorMap> prior;
+  if (!args.prior_map.empty()) prior.emplace(PriorMap::open(args.prior_map));
   SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
   source.rig_tolerance_s = args.rig_tolerance_ms * 1e-3;
   Trajectory truth;
@@ -758,7 +782,7 @@ int commandProcess(const ProcessArgs& args) {
   // A survey's map is written as it is built: memory stays that of the tiles around the cart.
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
                                          out.path() + "/map.ply", "", args.road_profile ? &road : nullptr, source,
-                                         !prior && !args.road_profile);
+                                         !args.road_profile);
   // Trajectory metrics where the recording (or --truth) has a ground truth.
   if (truth.empty()) truth = o.truth;
   std::optional<TrajectoryMetrics> m;
@@ -922,7 +946,8 @@ int commandRun(const RunArgs& args) {
   ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
                                         d + "/survey_estimate", d + "/map.ply", "survey");
   // The survey's map moves into the prior (one copy of it, not two).
-  const PointMap prior(std::move(survey.result.map));
+  const PriorMap prior(std::move(survey.result.map));
+  const std::vector<MapPoint>& survey_map = *prior.heldPoints();
   // A road's distresses are in the survey too: they come from the inspection map itself.
   PipelineOptions inspection = sc.pipeline;
   inspection.detect_changes = sc.world_type != "road";
@@ -931,8 +956,8 @@ int commandRun(const RunArgs& args) {
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
-  report["map"] = mapAccuracy(prior.points(), worldFromMap(survey_score), sc, true);
-  report["meshes"] = writeMapMeshes(prior.points(), sc.pipeline.map_voxel_m, d);
+  report["map"] = mapAccuracy(survey_map, worldFromMap(survey_score), sc, true);
+  report["meshes"] = writeMapMeshes(survey_map, sc.pipeline.map_voxel_m, d);
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
                       {"map_points", prior.size()},
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};

@@ -6,6 +6,7 @@ add_library(scanbench_core
   ColorRegistration.cpp
   DepthExr.cpp
   FrameSource.cpp
+  ChangeBatches.cpp
   ChangeDetector.cpp
   HeightFieldMesh.cpp
   LodChangeDetector.cpp
@@ -16,6 +17,7 @@ add_library(scanbench_core
   Pipeline.cpp
   PeerRegistration.cpp
   PointMap.cpp
+  PriorMap.cpp
   PoseGraph.cpp
   Pose.cpp
   Registration.cpp

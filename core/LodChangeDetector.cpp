@@ -27,6 +27,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
     e = "cluster link, size and spike extent must be > 0, fragment link >= 0";
   else if (!(min_backed_fraction >= 0 && min_backed_fraction <= 1 && backing_depth_m > 0 && backing_radius_m > 0))
     e = "min_backed_fraction must be in [0, 1], backing depth and radius > 0";
+  else if (!(fallback_noise_m >= 0))
+    e = "fallback_noise_m must be >= 0";
   if (!e.empty() && error) *error = e;
   return e.empty();
 }
@@ -302,6 +304,7 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
     st.compared_map = all.size() - st.compared_new;
     st.distance_spread_m = robustSpread(all);
     st.noise_m = all.empty() ? 0.0 : st.distance_spread_m / std::sqrt(inv_sum / double(all.size()));
+    if (o.fallback_noise_m > 0 && all.size() < o.min_calibration_distances) st.noise_m = o.fallback_noise_m;
   }
   // Each voxel's own spread where it has one (flying pixels at an edge widen it), never less
   // than half the calibrated noise; Lague et al. 2013, eq. 1.

@@ -37,6 +37,11 @@ struct LodChangeOptions {
   /// frame's motion artifacts at depth edges (phantom surfaces a later view sees through) are
   /// not evidence that anything was there.
   std::uint32_t min_missing_frames = 2;
+  /// Compared a batch at a time (ChangeBatcher), a batch with fewer distances than this keeps
+  /// `fallback_noise_m` (the batch before's) as its s0 rather than calibrate its own (0: always
+  /// calibrate).
+  std::size_t min_calibration_distances = 20000;
+  double fallback_noise_m = 0.0;
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
   double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points

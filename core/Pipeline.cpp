@@ -21,6 +21,11 @@ bool PipelineOptions::IsValid(std::string* error) const {
     if (error) *error = "change_method must be thesis or ours";
     return false;
   }
+  if (!batches.IsValid(error)) return false;
+  if (!(prior_margin_m >= 0 && prior_reach_m >= 0 && prior_window_m >= 0)) {
+    if (error) *error = "prior_margin_m, prior_reach_m and prior_window_m must be >= 0";
+    return false;
+  }
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
       !(initial_search_step_m > 0) || !(initial_search_fine_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
@@ -111,12 +116,55 @@ RegistrationResult searchAlongTrack(const Eigen::Isometry3d& T_center, const Pip
   return *best;
 }
 
+/// (x, y) bounds in the map of a view's points placed by `T_map_cart` (every 8th pixel each way).
+Eigen::AlignedBox2d viewBox(const RigView& view, const Eigen::Isometry3d& T_map_cart) {
+  Eigen::AlignedBox2d box;
+  for (std::size_t c = 0; c < view.clouds.size(); ++c) {
+    const OrganizedCloud& cloud = view.clouds[c];
+    const Eigen::Isometry3d T = T_map_cart * view.T_cart_cam[c];
+    for (int v = 0; v < cloud.height; v += 8)
+      for (int u = 0; u < cloud.width; u += 8) {
+        const int i = cloud.index(u, v);
+        if (cloud.valid[i]) box.extend((T * cloud.points[i].cast<double>()).head<2>());
+      }
+  }
+  return box;
+}
+
+/// The prior map around the frames, as a k-d-tree map: read anew where a frame's points reach
+/// beyond the part read. The parts depend on the poses alone (deterministic), and a query
+/// within the needed bounds finds what it would in the whole map.
+class PriorWindow {
+ public:
+  PriorWindow(const PriorMap& prior, double grow_m) : prior_(prior), grow_m_(grow_m) {}
+  const PointMap& around(Eigen::AlignedBox2d needed, double reach_m) {
+    if (needed.isEmpty()) needed = Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero());
+    needed.min().array() -= reach_m;
+    needed.max().array() += reach_m;
+    if (!map_ || !loaded_.contains(needed)) {
+      loaded_ = needed;
+      loaded_.min().array() -= grow_m_;
+      loaded_.max().array() += grow_m_;
+      map_.emplace(prior_.region(loaded_));
+      ++loads_;
+    }
+    return *map_;
+  }
+  std::size_t loads() const { return loads_; }
+
+ private:
+  const PriorMap& prior_;
+  double grow_m_;
+  Eigen::AlignedBox2d loaded_;
+  std::optional<PointMap> map_;
+  std::size_t loads_ = 0;
+};
+
 }  // namespace
 
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
-                     const PointMap* prior, const ProgressCallback& progress, const MapSink& map_sink) {
-  if (map_sink && prior && options.detect_changes)
-    throw std::invalid_argument("processRun: a streamed map cannot be compared with the prior");
+                     const PriorMap* prior, const ProgressCallback& progress, const MapSink& map_sink,
+                     const ChangeSink& change_sink) {
   std::string error;
   if (!options.IsValid(&error)) throw InputError("pipeline options: " + error);
 
@@ -162,16 +210,92 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::vector<std::optional<Eigen::Vector3d>> camera_origin(calib.cameras.size());
   std::vector<Eigen::Vector3d> origins;
   std::size_t streamed = 0;  // points handed to map_sink so far
+
+  std::optional<PriorWindow> prior_window;
+  if (prior) prior_window.emplace(*prior, options.prior_window_m);
+  // Compared with the prior: the finished map goes to the batches, and from them to the sinks.
+  std::optional<ChangeBatcher> batcher;
+  std::vector<ChangeViewpoint> viewpoints;  // every camera frame integrated, for ours's backing test
+  double last_noise_m = 0.0;                // the last batch's calibrated s0 (ours)
+  double lod_weight = 0.0, thesis_weight = 0.0;
+  if (prior && options.detect_changes) {
+    auto detect = [&](const ChangeBatch& b) {
+      Eigen::AlignedBox2d box = b.box;
+      box.min().array() -= options.prior_margin_m;
+      box.max().array() += options.prior_margin_m;
+      const PointMap local(prior->region(box));
+      if (options.change_method != "ours") {
+        ChangeDetectorStats cs;
+        std::vector<Detection> found = detectChanges(b.run, local, options.change, &cs);
+        // Counts summed; the per-voxel medians as their mean by the batch's points.
+        ChangeDetectorStats& t = result.change_stats;
+        const double w = double(b.own);
+        auto mean = [&](std::uint32_t a, std::uint32_t v) {
+          return std::uint32_t(std::lround((a * thesis_weight + v * w) / std::max(1.0, thesis_weight + w)));
+        };
+        t.median_observations = mean(t.median_observations, cs.median_observations);
+        t.min_observations_used = mean(t.min_observations_used, cs.min_observations_used);
+        t.new_voxel_points += cs.new_voxel_points;
+        t.changed_points += cs.changed_points;
+        thesis_weight += w;
+        return found;
+      }
+      // The cameras that could have seen the batch's points.
+      std::vector<ChangeViewpoint> near;
+      const double reach = map.reach();
+      for (const ChangeViewpoint& vp : viewpoints)
+        if (b.box.squaredExteriorDistance(vp.origin.head<2>()) <= reach * reach) near.push_back(vp);
+      LodChangeOptions lod = options.lod;
+      lod.fallback_noise_m = last_noise_m;
+      LodChangeStats st;
+      std::vector<Detection> found = detectChangesLod(b.run, local, lod, &st, near);
+      LodChangeStats& t = result.lod_stats;
+      const double w = double(st.compared_new + st.compared_map);
+      auto mean = [&](double a, double v) { return w + lod_weight > 0 ? (a * lod_weight + v * w) / (lod_weight + w) : 0.0; };
+      t.noise_m = mean(t.noise_m, st.noise_m);
+      t.distance_spread_m = mean(t.distance_spread_m, st.distance_spread_m);
+      t.median_lod_m = mean(t.median_lod_m, st.median_lod_m);
+      t.compared_new += st.compared_new, t.compared_map += st.compared_map;
+      t.raised_points += st.raised_points, t.missing_points += st.missing_points;
+      t.unbacked += st.unbacked, t.seen_once += st.seen_once;
+      lod_weight += w;
+      if (st.noise_m > 0) last_noise_m = st.noise_m;
+      return found;
+    };
+    auto done = [&](const std::vector<MapPoint>& own, const std::vector<Detection>& found) {
+      result.map_points += own.size();
+      if (map_sink) map_sink(own);
+      if (change_sink) change_sink(own, found);
+      if (!map_sink && !change_sink) result.map.insert(result.map.end(), own.begin(), own.end());
+    };
+    batcher.emplace(options.batches, detect, done);
+  }
+
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
     for (std::size_t c = 0; c < view.clouds.size(); ++c) {
       const Eigen::Isometry3d T_map_cam = T * view.T_cart_cam[c];
       map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
       camera_origin.at(static_cast<std::size_t>(view.cameras[c])) = T_map_cam.translation();
+      if (batcher) {
+        const PinholeCamera& K = view.intrinsics[c];
+        ChangeViewpoint vp;
+        vp.origin = T_map_cam.translation();
+        vp.R_map_cam = T_map_cam.linear();
+        vp.tan_half_x = 0.5 * K.width / K.fx;
+        vp.tan_half_y = 0.5 * K.height / K.fy;
+        viewpoints.push_back(vp);
+      }
     }
     origins.clear();
     for (const auto& o : camera_origin)
       if (o) origins.push_back(*o);
-    if (map.finishOutOfReach(origins, options.map_tile_margin_m) > 0 && map_sink) {
+    const std::size_t finished = map.finishOutOfReach(origins, options.map_tile_margin_m);
+    if (batcher) {
+      // A batch cell farther than this from every camera lies in no open tile (a tile within
+      // the cell's reach is no farther than its diagonal beyond it).
+      if (finished > 0) batcher->add(map.takeFinished());
+      batcher->advance(origins, map.reach() + options.map_tile_margin_m + std::sqrt(2.0) * map.tileSize());
+    } else if (finished > 0 && map_sink) {
       const std::vector<MapPoint> done = map.takeFinished();
       streamed += done.size();
       map_sink(done);
@@ -217,13 +341,15 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     }
     if (window.empty()) {
       if (prior) {
+        const PointMap& local = prior_window->around(viewBox(view, Eigen::Isometry3d::Identity()),
+                                                     options.initial_search_m + options.prior_reach_m);
         RegistrationResult r = searchAlongTrack(
             Eigen::Isometry3d::Identity(), options,
-            [&](const Eigen::Isometry3d& Ti) { return registerToMap(view, *prior, Ti, options.localisation); });
+            [&](const Eigen::Isometry3d& Ti) { return registerToMap(view, local, Ti, options.localisation); });
         // Where the map's geometry leaves directions open, the search cannot tell its offsets
         // apart: those directions start where the map does.
         if (r.partial()) {
-          RegistrationResult at_origin = registerToMap(view, *prior, Eigen::Isometry3d::Identity(), options.localisation);
+          RegistrationResult at_origin = registerToMap(view, local, Eigen::Isometry3d::Identity(), options.localisation);
           if (at_origin.partial() || at_origin.ok) r = std::move(at_origin);
         }
         if (r.inlier_ratio < options.min_overlap_ratio)
@@ -314,7 +440,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       }
       if (prior && pair && r.ok) {
         // Localise in the prior map from the odometry estimate.
-        const RegistrationResult rm = registerToMap(view, *prior, r.T_map_cart, options.localisation);
+        const PointMap& local = prior_window->around(viewBox(view, r.T_map_cart), options.prior_reach_m);
+        const RegistrationResult rm = registerToMap(view, local, r.T_map_cart, options.localisation);
         if (rm.ok) {
           map_result = rm;
           r = rm;
@@ -450,30 +577,25 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     }
   }
   result.map_reopened_voxels = map.reopenedVoxels();
+  if (prior_window) result.prior_loads = prior_window->loads();
+  prior_window.reset();  // localised: the part of the prior read for it goes before the last batch
+  if (batcher) {
+    batcher->add(map.takePoints());
+    batcher->finish();
+    result.detections = batcher->detections();
+    std::sort(result.detections.begin(), result.detections.end(), [](const Detection& a, const Detection& b) {
+      return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
+    });
+    result.change_batches = batcher->batches();
+    result.change_peak_points = batcher->peakHeldPoints();
+    return result;
+  }
   result.map = map.takePoints();
   result.map_points = result.map.size();
   if (map_sink) {
     map_sink(result.map);
     result.map_points = streamed + result.map.size();
     result.map = {};
-  }
-  if (prior && options.detect_changes) {
-    // Every camera frame of the run, for ours's test that added material hides part of the map.
-    std::vector<ChangeViewpoint> viewpoints;
-    for (std::size_t c = 0; c < result.cameras.size(); ++c) {
-      const PinholeCamera& K = calib.cameras[c].intrinsics;
-      for (const TimedPose& pose : result.cameras[c]) {
-        ChangeViewpoint vp;
-        vp.origin = pose.T.translation();
-        vp.R_map_cam = pose.T.linear();
-        vp.tan_half_x = 0.5 * K.width / K.fx;
-        vp.tan_half_y = 0.5 * K.height / K.fy;
-        viewpoints.push_back(vp);
-      }
-    }
-    result.detections = options.change_method == "ours"
-                            ? detectChangesLod(result.map, *prior, options.lod, &result.lod_stats, viewpoints)
-                            : detectChanges(result.map, *prior, options.change, &result.change_stats);
   }
   return result;
 }

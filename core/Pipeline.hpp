@@ -7,12 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "core/ChangeBatches.hpp"
 #include "core/ChangeDetector.hpp"
 #include "core/LodChangeDetector.hpp"
 #include "core/FrameSource.hpp"
 #include "core/PeerRegistration.hpp"
 #include "core/PointMap.hpp"
 #include "core/PoseGraph.hpp"
+#include "core/PriorMap.hpp"
 #include "core/Pose.hpp"
 #include "core/Registration.hpp"
 
@@ -86,6 +88,16 @@ struct PipelineOptions {
   LodChangeOptions lod;              ///< `ours`: distances beyond the level of detection
   std::string change_method = "thesis";  ///< thesis | ours
   bool detect_changes = true;    ///< with a prior map: compare the run with it (else localise only)
+  /// The run is compared with the prior a batch of its finished map at a time (ChangeBatcher).
+  ChangeBatchOptions batches;
+  /// The prior's points this far beyond a batch's come along (surfaces around, the rays behind).
+  double prior_margin_m = 0.5;
+  /// Localisation reads the prior around the frame: its points' (x, y) bounds under the start
+  /// pose, grown by the search along the track and `prior_reach_m` (what registration may
+  /// move), must lie in the part read; else the part around them, grown by `prior_window_m`
+  /// more, is read anew.
+  double prior_reach_m = 0.2;
+  double prior_window_m = 2.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -112,13 +124,18 @@ struct RunResult {
   Trajectory cart;                           ///< T_map_cart per rig frame (time of camera 0)
   std::vector<Trajectory> cameras;           ///< T_map_camN per camera frame
   std::vector<FrameRegistration> frames;
-  std::vector<MapPoint> map;                 ///< the run's voxel map (empty when streamed)
+  /// The run's voxel map (empty when streamed). Compared with a prior, in the batches' order:
+  /// each batch's points by cell.
+  std::vector<MapPoint> map;
   std::size_t map_points = 0;                ///< its points (also when streamed)
   /// Voxels the map holds twice: the cart came back to a place whose tile it had finished.
   std::size_t map_reopened_voxels = 0;
   std::vector<Detection> detections;         ///< changes against the prior (if any)
   ChangeDetectorStats change_stats;          ///< thesis change detection
-  LodChangeStats lod_stats;                      ///< ours
+  LodChangeStats lod_stats;                  ///< ours (counts summed over batches; noise, spread and LoD their mean by voxels compared)
+  std::size_t change_batches = 0;            ///< batches compared with the prior
+  std::size_t change_peak_points = 0;        ///< the most of the run's points held for them at once
+  std::size_t prior_loads = 0;               ///< parts of the prior read for localisation
   int failed_frames = 0;
   int map_partial_frames = 0;                ///< see FrameRegistration::map_open_directions
   PoseGraphSummary graph;                    ///< pose graph only
@@ -135,16 +152,20 @@ struct RunResult {
 using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;
 /// Takes the map's points as its tiles are finished (the order RunResult::map would hold them).
 using MapSink = std::function<void(const std::vector<MapPoint>& points)>;
+/// Compared with a prior: takes each batch's own points and everything the batch found (its
+/// context's detections too: the points they cover to colour), batch by batch.
+using ChangeSink = std::function<void(const std::vector<MapPoint>& points, const std::vector<Detection>& found)>;
 
-/// Processes a run. With `prior`, the run is localised in the prior map and compared with it.
-/// With `map_sink`, the map's points go there as they are finished and RunResult::map stays
-/// empty (a long run's map is never held whole; not with a prior, whose comparison needs it).
+/// Processes a run. With `prior`, the run is localised in the prior map (read around each
+/// frame) and, with detect_changes, compared with it batch by batch as its map is finished.
+/// With `map_sink` (or, compared, `change_sink`), the map's points go there as they are
+/// finished and RunResult::map stays empty: a long run's map is never held whole.
 /// Throws InputError for an empty frame or a frame that shares nothing with its predecessor
 /// (or, the first one, with the prior map); other registration failures fall back to the motion
 /// prior and are flagged in the result.
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
-                     const PointMap* prior = nullptr, const ProgressCallback& progress = {},
-                     const MapSink& map_sink = {});
+                     const PriorMap* prior = nullptr, const ProgressCallback& progress = {},
+                     const MapSink& map_sink = {}, const ChangeSink& change_sink = {});
 
 /// Prepares a rig frame for registration (organised clouds with normals).
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,

@@ -356,23 +356,36 @@ double readBinaryValue(const char* p, const std::string& t) {
 
 }  // namespace
 
-std::vector<MapPoint> readPly(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open PLY file");
-  std::string line;
-  if (!std::getline(in, line) || line.rfind("ply", 0) != 0)
-    throw InputError(path + ": not a PLY file (no 'ply' magic)");
+struct PlyVertexReader::State {
+  std::string path;
+  std::ifstream in;
   std::string format;
-  std::size_t vertex_count = 0;
-  bool in_vertex = false, seen_vertex = false;
+  std::size_t count = 0, next = 0;
   std::vector<PlyProperty> props;
-  while (std::getline(in, line)) {
+  std::vector<std::size_t> offsets;
+  std::size_t stride = 0;
+  int ix = -1, iy = -1, iz = -1, inx = -1, iny = -1, inz = -1, ir = -1, ig = -1, ib = -1;
+  int iobs = -1, ispread = -1, iframes = -1;
+  std::vector<double> values;
+  std::vector<char> rows;
+};
+
+PlyVertexReader::PlyVertexReader(const std::string& path) : s_(std::make_unique<State>()) {
+  State& s = *s_;
+  s.path = path;
+  s.in.open(path, std::ios::binary);
+  if (!s.in) throw InputError(path + ": cannot open PLY file");
+  std::string line;
+  if (!std::getline(s.in, line) || line.rfind("ply", 0) != 0)
+    throw InputError(path + ": not a PLY file (no 'ply' magic)");
+  bool in_vertex = false, seen_vertex = false;
+  while (std::getline(s.in, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ss(line);
     std::string word;
     ss >> word;
     if (word == "format") {
-      ss >> format;
+      ss >> s.format;
     } else if (word == "element") {
       std::string name;
       std::size_t count = 0;
@@ -381,78 +394,98 @@ std::vector<MapPoint> readPly(const std::string& path) {
       in_vertex = name == "vertex";
       if (in_vertex) {
         seen_vertex = true;
-        vertex_count = count;
+        s.count = count;
       }
     } else if (word == "property" && in_vertex) {
       PlyProperty p;
       ss >> p.type;
       if (p.type == "list") throw InputError(path + ": list properties on vertices unsupported");
       ss >> p.name;
-      props.push_back(p);
+      s.props.push_back(p);
     } else if (word == "end_header") {
       break;
     }
   }
   if (line.rfind("end_header", 0) != 0) {
     // Header ended early at a non-vertex element: skip to end_header.
-    while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {}
+    while (std::getline(s.in, line) && line.rfind("end_header", 0) != 0) {}
   }
   if (!seen_vertex) throw InputError(path + ": PLY has no vertex element");
+  if (s.format != "binary_little_endian" && s.format != "ascii")
+    throw InputError(path + ": unsupported PLY format '" + s.format + "'");
   auto find = [&](const char* n) {
-    for (std::size_t i = 0; i < props.size(); ++i)
-      if (props[i].name == n) return static_cast<int>(i);
+    for (std::size_t i = 0; i < s.props.size(); ++i)
+      if (s.props[i].name == n) return static_cast<int>(i);
     return -1;
   };
-  const int ix = find("x"), iy = find("y"), iz = find("z");
-  if (ix < 0 || iy < 0 || iz < 0) throw InputError(path + ": PLY vertices lack x, y, z");
-  const int inx = find("nx"), iny = find("ny"), inz = find("nz");
-  const int ir = find("red"), ig = find("green"), ib = find("blue");
-  const int iobs = find("observations"), ispread = find("spread"), iframes = find("frames");
-  std::vector<MapPoint> points(vertex_count);
-  std::vector<double> values(props.size());
-  if (format == "binary_little_endian") {
-    std::vector<std::size_t> offsets;
-    std::size_t stride = 0;
-    for (const auto& p : props) {
-      offsets.push_back(stride);
-      stride += plyTypeSize(p.type, path);
+  s.ix = find("x"), s.iy = find("y"), s.iz = find("z");
+  if (s.ix < 0 || s.iy < 0 || s.iz < 0) throw InputError(path + ": PLY vertices lack x, y, z");
+  s.inx = find("nx"), s.iny = find("ny"), s.inz = find("nz");
+  s.ir = find("red"), s.ig = find("green"), s.ib = find("blue");
+  s.iobs = find("observations"), s.ispread = find("spread"), s.iframes = find("frames");
+  s.values.resize(s.props.size());
+  for (const auto& p : s.props) {
+    s.offsets.push_back(s.stride);
+    s.stride += plyTypeSize(p.type, path);
+  }
+}
+
+PlyVertexReader::~PlyVertexReader() = default;
+
+std::size_t PlyVertexReader::size() const { return s_->count; }
+std::size_t PlyVertexReader::position() const { return s_->next; }
+
+PlyVertexReader::Mark PlyVertexReader::mark() { return {std::streamoff(s_->in.tellg()), s_->next}; }
+
+void PlyVertexReader::seek(const Mark& m) {
+  s_->in.clear();
+  s_->in.seekg(m.offset);
+  s_->next = m.vertex;
+}
+
+std::size_t PlyVertexReader::read(std::size_t max, std::vector<MapPoint>* out) {
+  State& s = *s_;
+  out->clear();
+  const std::size_t n = std::min(max, s.count - s.next);
+  out->resize(n);
+  auto fill = [&](MapPoint& p) {
+    const auto& v = s.values;
+    p.position = Eigen::Vector3f(v[s.ix], v[s.iy], v[s.iz]);
+    if (!p.position.allFinite())
+      throw InputError(s.path + ": PLY has non-finite coordinates (vertex " + std::to_string(s.next) + ")");
+    if (s.inx >= 0 && s.iny >= 0 && s.inz >= 0) p.normal = Eigen::Vector3f(v[s.inx], v[s.iny], v[s.inz]);
+    if (s.ir >= 0 && s.ig >= 0 && s.ib >= 0) p.rgb = {std::uint8_t(v[s.ir]), std::uint8_t(v[s.ig]), std::uint8_t(v[s.ib])};
+    p.observations = s.iobs >= 0 ? std::uint32_t(std::clamp(v[s.iobs], 1.0, 4294967295.0)) : 1;
+    if (s.ispread >= 0) p.spread_m = float(v[s.ispread]);
+    if (s.iframes >= 0) p.frames = std::uint32_t(std::clamp(v[s.iframes], 0.0, 4294967295.0));
+  };
+  if (s.format == "binary_little_endian") {
+    s.rows.resize(n * s.stride);
+    if (!s.in.read(s.rows.data(), static_cast<std::streamsize>(s.rows.size()))) {
+      const std::size_t got = std::size_t(s.in.gcount()) / std::max<std::size_t>(1, s.stride);
+      throw InputError(s.path + ": truncated at vertex " + std::to_string(s.next + got) + " of " +
+                       std::to_string(s.count));
     }
-    std::vector<char> row(stride);
-    for (std::size_t n = 0; n < vertex_count; ++n) {
-      if (!in.read(row.data(), static_cast<std::streamsize>(stride)))
-        throw InputError(path + ": truncated at vertex " + std::to_string(n) + " of " +
-                         std::to_string(vertex_count));
-      for (std::size_t k = 0; k < props.size(); ++k)
-        values[k] = readBinaryValue(row.data() + offsets[k], props[k].type);
-      auto& p = points[n];
-      p.position = Eigen::Vector3f(values[ix], values[iy], values[iz]);
-      if (inx >= 0 && iny >= 0 && inz >= 0)
-        p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
-      if (ir >= 0 && ig >= 0 && ib >= 0)
-        p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = iobs >= 0 ? std::uint32_t(std::clamp(values[iobs], 1.0, 4294967295.0)) : 1;
-      if (ispread >= 0) p.spread_m = float(values[ispread]);
-      if (iframes >= 0) p.frames = std::uint32_t(std::clamp(values[iframes], 0.0, 4294967295.0));
-    }
-  } else if (format == "ascii") {
-    for (std::size_t n = 0; n < vertex_count; ++n) {
-      for (auto& v : values)
-        if (!(in >> v)) throw InputError(path + ": truncated at vertex " + std::to_string(n));
-      auto& p = points[n];
-      p.position = Eigen::Vector3f(values[ix], values[iy], values[iz]);
-      if (inx >= 0 && iny >= 0 && inz >= 0)
-        p.normal = Eigen::Vector3f(values[inx], values[iny], values[inz]);
-      if (ir >= 0 && ig >= 0 && ib >= 0)
-        p.rgb = {std::uint8_t(values[ir]), std::uint8_t(values[ig]), std::uint8_t(values[ib])};
-      p.observations = iobs >= 0 ? std::uint32_t(std::clamp(values[iobs], 1.0, 4294967295.0)) : 1;
-      if (ispread >= 0) p.spread_m = float(values[ispread]);
-      if (iframes >= 0) p.frames = std::uint32_t(std::clamp(values[iframes], 0.0, 4294967295.0));
+    for (std::size_t j = 0; j < n; ++j, ++s.next) {
+      const char* row = s.rows.data() + j * s.stride;
+      for (std::size_t k = 0; k < s.props.size(); ++k) s.values[k] = readBinaryValue(row + s.offsets[k], s.props[k].type);
+      fill((*out)[j]);
     }
   } else {
-    throw InputError(path + ": unsupported PLY format '" + format + "'");
+    for (std::size_t j = 0; j < n; ++j, ++s.next) {
+      for (auto& v : s.values)
+        if (!(s.in >> v)) throw InputError(s.path + ": truncated at vertex " + std::to_string(s.next));
+      fill((*out)[j]);
+    }
   }
-  for (const auto& p : points)
-    if (!p.position.allFinite()) throw InputError(path + ": PLY has non-finite coordinates");
+  return n;
+}
+
+std::vector<MapPoint> readPly(const std::string& path) {
+  PlyVertexReader reader(path);
+  std::vector<MapPoint> points, block;
+  points.reserve(reader.size());
+  while (reader.read(std::size_t{1} << 18, &block) > 0) points.insert(points.end(), block.begin(), block.end());
   return points;
 }
 

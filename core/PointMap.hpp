@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <ios>
 #include <limits>
 #include <memory>
 #include <string>
@@ -60,6 +61,9 @@ class VoxelAccumulator {
   /// have a second point in the map, each averaging only its own pass's points.
   std::size_t reopenedVoxels() const { return reopened_voxels_; }
   double voxelSize() const { return voxel_m_; }
+  double tileSize() const { return tile_m_; }
+  /// The farthest in (x, y) any point so far lay from the camera that saw it.
+  double reach() const { return reach_m_; }
 
  private:
   struct Sum {
@@ -144,6 +148,32 @@ class PlyMapWriter {
   std::size_t count_ = 0;
   bool committed_ = false;
 };
+/// Reads a PLY's vertices in their order, a block at a time, so that a long run's map need not
+/// be held whole. The header is read on construction; throws InputError naming the file on
+/// malformed input (also on read: truncation, non-finite coordinates).
+class PlyVertexReader {
+ public:
+  explicit PlyVertexReader(const std::string& path);
+  ~PlyVertexReader();
+  PlyVertexReader(const PlyVertexReader&) = delete;
+  PlyVertexReader& operator=(const PlyVertexReader&) = delete;
+  std::size_t size() const;      ///< vertices in the file
+  std::size_t position() const;  ///< the next vertex read
+  /// The next `max` vertices or the rest, into `out` (replaced). Returns how many.
+  std::size_t read(std::size_t max, std::vector<MapPoint>* out);
+  /// A place in the file to come back to with seek().
+  struct Mark {
+    std::streamoff offset = 0;
+    std::size_t vertex = 0;
+  };
+  Mark mark();
+  void seek(const Mark& m);
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
+};
+
 /// Reads a PLY with at least x y z (float or double, binary or ASCII); normals, colors,
 /// observations, spread and frames when present. Throws InputError naming the file on malformed input.
 std::vector<MapPoint> readPly(const std::string& path);

@@ -5,9 +5,11 @@
 #include <cmath>
 
 #include "TestWorlds.hpp"
+#include "core/ChangeBatches.hpp"
 #include "core/ChangeDetector.hpp"
 #include "core/LodChangeDetector.hpp"
 #include "core/PointMap.hpp"
+#include "core/PriorMap.hpp"
 
 namespace scanbench {
 namespace {
@@ -246,6 +248,58 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
   // Material added is not held to it: its own frames stand (min_frames, the backing test).
   auto added = with_frames(surface(0.0, 1.0, 0.0, 0.4, bump), 3, 1);
   EXPECT_EQ(detectChangesLod(added, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3, 3)), {}).size(), 1u);
+}
+
+// A long run compared a batch at a time as its map is finished finds what comparing it whole
+// does: bumps inside a batch, bumps across two batches' edge (found once, by the batch that
+// holds their centre), material gone; every point passes through once, and far fewer are held
+// at a time than the run has.
+TEST(ChangeBatcher, BatchesFindWhatTheWholeRunDoes) {
+  const auto bumps = [](double x, double y) {
+    for (double c : {0.51, 2.0, 3.5, 4.995})
+      if (inBox(x, y, c - 0.01, c + 0.01, 0.20, 0.22)) return 0.010;
+    return 0.0;
+  };
+  const auto was = [](double x, double y) { return inBox(x, y, 4.20, 4.23, 0.10, 0.13) ? 0.012 : 0.0; };
+  const std::vector<MapPoint> prior_points = surface(0.0, 6.0, 0.0, 0.4, was);
+  const std::vector<MapPoint> run = surface(0.0, 6.0, 0.0, 0.4, bumps);
+  const auto whole = detectChangesLod(run, PointMap(prior_points), {});
+  ASSERT_EQ(whole.size(), 5u);
+
+  const PriorMap prior(prior_points);
+  ChangeBatchOptions o;
+  o.cell_m = 0.5, o.context_m = 0.25, o.batch_points = 15000;
+  std::size_t passed = 0;
+  ChangeBatcher batcher(
+      o,
+      [&](const ChangeBatch& b) {
+        Eigen::AlignedBox2d box = b.box;
+        box.min().array() -= 0.5, box.max().array() += 0.5;
+        return detectChangesLod(b.run, PointMap(prior.region(box)), {});
+      },
+      [&](const std::vector<MapPoint>& own, const std::vector<Detection>&) { passed += own.size(); });
+  // The run's points come in x order, 0.25 m at a time, those 0.5 m behind the camera (the
+  // limit: what is nearer may still change).
+  for (double x = 0.0; x < 6.0; x += 0.25) {
+    std::vector<MapPoint> finished;
+    for (const MapPoint& m : run)
+      if (m.position.x() >= x && m.position.x() < x + 0.25) finished.push_back(m);
+    batcher.add(finished);
+    batcher.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
+  }
+  batcher.finish();
+  EXPECT_EQ(passed, run.size());
+  EXPECT_GE(batcher.batches(), 4u);
+  EXPECT_LT(batcher.peakHeldPoints(), run.size() / 2);
+  auto found = batcher.detections();
+  std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.position.x() < b.position.x(); });
+  ASSERT_EQ(found.size(), whole.size());
+  for (std::size_t i = 0; i < found.size(); ++i) {
+    EXPECT_EQ(found[i].type, whole[i].type) << i;
+    EXPECT_LT((found[i].position - whole[i].position).norm(), 0.002) << i;
+    EXPECT_NEAR(found[i].height_m, whole[i].height_m, 0.001) << i;
+    EXPECT_EQ(found[i].points, whole[i].points) << i;
+  }
 }
 
 TEST(ChangeDetector, RejectsInvalidOptions) {

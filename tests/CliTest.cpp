@@ -17,6 +17,8 @@
 #include "core/Metrics.hpp"
 #include "core/Pipeline.hpp"
 #include "core/PointMap.hpp"
+#include "core/FrameSource.hpp"
+#include "core/PriorMap.hpp"
 #include "capture/Freenect2Recorder.hpp"
 #include "core/Calibration.hpp"
 #include "core/TumDataset.hpp"
@@ -901,6 +903,37 @@ defects:
               8);
   }
   EXPECT_EQ(ours_detections[0], ours_detections[1]);
+
+  // Localised in parts of the prior read as the frames need them (anew at every frame, or once
+  // whole) and compared with it in batches (several on this short run, or one): the same poses
+  // bit for bit, the same map, the same detections.
+  {
+    const std::unique_ptr<FrameSource> source = openFrameSource(out + "/inspection");
+    const PriorMap prior = PriorMap::open(out + "/map.ply");
+    PipelineOptions whole;
+    whole.change_method = "ours";
+    whole.prior_window_m = 1000;
+    whole.batches.batch_points = std::size_t{1} << 40;
+    whole.map_tile_margin_m = 0.0;  // tiles finished soon after the cameras pass: batches on 3 m
+    PipelineOptions parts = whole;
+    parts.prior_window_m = 0;
+    parts.batches.batch_points = 500;  // the cameras reach 1.2 m: little is out of reach before the end
+    parts.batches.cell_m = 0.25;
+    parts.batches.context_m = 0.25;
+    const RunResult a = processRun(*source, whole, &prior), b = processRun(*source, parts, &prior);
+    EXPECT_EQ(a.prior_loads, 1u);
+    EXPECT_GT(b.prior_loads, a.cart.size() / 2);
+    EXPECT_EQ(a.change_batches, 1u);
+    EXPECT_GE(b.change_batches, 3u);
+    ASSERT_EQ(a.cart.size(), b.cart.size());
+    for (std::size_t i = 0; i < a.cart.size(); ++i) ASSERT_TRUE(a.cart[i].T.matrix() == b.cart[i].T.matrix()) << i;
+    EXPECT_EQ(a.map_points, a.map.size());
+    EXPECT_EQ(b.map_points, a.map_points);
+    ASSERT_EQ(a.detections.size(), 1u);
+    ASSERT_EQ(b.detections.size(), a.detections.size());
+    EXPECT_EQ(b.detections[0].type, a.detections[0].type);
+    EXPECT_LT((b.detections[0].position - a.detections[0].position).norm(), 0.002);
+  }
 
   // score re-scores the same directory to the same figures.
   const Outcome s = runCli("score " + out + " --truth " + out + "/inspection");

@@ -12,6 +12,7 @@
 #include "TestWorlds.hpp"
 #include "core/Error.hpp"
 #include "core/PointMap.hpp"
+#include "core/PriorMap.hpp"
 #include "core/TumDataset.hpp"
 
 namespace scanbench {
@@ -309,6 +310,69 @@ TEST(PointMap, StreamedPlyIsTheSameFile) {
   }
   EXPECT_FALSE(std::filesystem::exists(dir + "/abandoned.ply"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/abandoned.ply.partial"));
+}
+
+// A prior map read by region from its PLY gives what filtering all its points would, in the
+// map's order; read in the order scanbench writes (along the track), a region reads only the
+// blocks around it, in any other order more of them but the same points. Malformed maps are
+// refused naming the file.
+TEST(PriorMap, RegionsReadFromThePlyAreTheMapsOwn) {
+  const std::size_t n = 5 * PriorMap::kBlockPoints + 123;
+  std::vector<MapPoint> along(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    along[i].position = Eigen::Vector3f(1e-4f * float(i), 0.01f * float(i % 37), 0.001f * float(i % 5));
+    along[i].normal = Eigen::Vector3f::UnitZ();
+    along[i].observations = std::uint32_t(1 + i % 9);
+    along[i].frames = std::uint32_t(i % 4);
+  }
+  std::vector<MapPoint> shuffled(n);  // from both ends in turn: every block spans the map
+  for (std::size_t i = 0; i < n; ++i) shuffled[i] = along[i % 2 == 0 ? i / 2 : n - 1 - i / 2];
+  const std::string dir = testing::tempDir("prior_map");
+  const Eigen::AlignedBox2d box(Eigen::Vector2d(10.0, 0.05), Eigen::Vector2d(17.5, 0.2));
+  std::size_t reads[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    const std::vector<MapPoint>& pts = k == 0 ? along : shuffled;
+    writePly(dir + "/map.ply", pts);
+    const PriorMap file = PriorMap::open(dir + "/map.ply");
+    const PriorMap held(pts);
+    EXPECT_EQ(file.size(), n);
+    EXPECT_EQ(file.heldPoints(), nullptr);
+    ASSERT_NE(held.heldPoints(), nullptr);
+    EXPECT_NEAR(file.bounds().max().x(), 1e-4 * double(n - 1), 1e-4);
+    std::vector<MapPoint> expected;
+    for (const MapPoint& p : pts)
+      if (box.contains(p.position.head<2>().cast<double>())) expected.push_back(p);
+    ASSERT_GT(expected.size(), 1000u);
+    for (const PriorMap* m : {&file, &held}) {
+      const std::vector<MapPoint> got = m->region(box);
+      ASSERT_EQ(got.size(), expected.size());
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        ASSERT_EQ(got[i].position, expected[i].position) << i;
+        ASSERT_EQ(got[i].observations, expected[i].observations) << i;
+        ASSERT_EQ(got[i].frames, expected[i].frames) << i;
+      }
+    }
+    reads[k] = file.blocksRead();
+    std::size_t all = 0;
+    file.forEachBlock([&](const std::vector<MapPoint>& b) { all += b.size(); });
+    EXPECT_EQ(all, n);
+  }
+  EXPECT_LE(reads[0], 2u);  // 7.5 m of the 60 m: the one or two blocks it spans
+  EXPECT_EQ(reads[1], 6u);
+  // No normals, no points, not a PLY: refused, naming the file.
+  std::ofstream(dir + "/bare.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                                      "property float z\nend_header\n0 0 0\n";
+  std::ofstream(dir + "/empty.ply") << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                                       "property float z\nend_header\n";
+  std::ofstream(dir + "/junk.ply") << "not a ply";
+  for (const char* f : {"bare.ply", "empty.ply", "junk.ply", "absent.ply"}) {
+    try {
+      PriorMap::open(dir + "/" + f);
+      ADD_FAILURE() << f << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
+    }
+  }
 }
 
 // A voxel counts the frames whose points it averaged: each integrate() call is one frame, however

@@ -1,0 +1,85 @@
+#pragma once
+/// Change detection while the run's map is built: the run's finished points are grouped in
+/// (x, y) cells, and once the cells no camera can reach any more hold enough points, they are
+/// compared with the prior map as one batch. The run's points around the batch come along as
+/// context (a cluster across the batch's edge is seen whole), and a detection belongs to the
+/// batch whose own point is the nearest run point to its centre. So a long run is compared a stretch at a time, in memory
+/// of about a batch; a run smaller than a batch is compared whole, as one batch.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/ChangeDetector.hpp"
+#include "core/PointMap.hpp"
+
+namespace scanbench {
+
+struct ChangeBatchOptions {
+  std::size_t batch_points = 2'000'000;  ///< the run's points a batch waits for (the last: the rest)
+  double cell_m = 1.0;                   ///< (x, y) cells the run's points are grouped in
+  /// The run's points this near a batch's cells join it as context: more than a detection's
+  /// reach (clusters, fragments joined, material gone beside material added).
+  double context_m = 0.5;
+  bool IsValid(std::string* error) const;
+};
+
+/// One batch for the detector: its own points, then the context's.
+struct ChangeBatch {
+  std::vector<MapPoint> run;
+  std::size_t own = 0;          ///< the first `own` of `run` are the batch's
+  Eigen::AlignedBox2d box;      ///< (x, y) bounds of `run`
+};
+
+class ChangeBatcher {
+ public:
+  /// `detect` compares a batch with the prior and returns what it found (the context's too);
+  /// `done` is given each batch's own points and those detections, batch by batch.
+  using Detect = std::function<std::vector<Detection>(const ChangeBatch&)>;
+  using Done = std::function<void(const std::vector<MapPoint>& own, const std::vector<Detection>& found)>;
+  ChangeBatcher(const ChangeBatchOptions& options, Detect detect, Done done = {});
+
+  /// Finished points of the run (their final values, in the map's order).
+  void add(const std::vector<MapPoint>& points);
+  /// After each frame: a cell farther than `limit_m` + context in (x, y) from every one of
+  /// `origins` has all its points (no camera can reach it); such cells are compared once they
+  /// hold a batch's points between them.
+  void advance(const std::vector<Eigen::Vector3d>& origins, double limit_m);
+  /// Compares what is left as the last batch.
+  void finish();
+
+  /// The detections that are the batches' own, batch by batch.
+  const std::vector<Detection>& detections() const { return detections_; }
+  std::size_t batches() const { return batches_; }
+  /// The most points held at once (waiting, or kept as a later batch's context).
+  std::size_t peakHeldPoints() const { return peak_held_; }
+
+ private:
+  using Key = std::pair<std::int64_t, std::int64_t>;
+  struct Cell {
+    std::vector<MapPoint> waiting;   ///< not compared yet
+    std::vector<MapPoint> compared;  ///< kept as context for the cells around
+  };
+  Key keyOf(const Eigen::Vector3f& p) const;
+  Eigen::AlignedBox2d rectOf(const Key& k) const;
+  bool ready(const Key& k) const;
+  void run(const std::vector<Key>& core);
+  bool neededLater(const Key& k) const;
+  void release();
+  ChangeBatchOptions o_;
+  Detect detect_;
+  Done done_;
+  std::int64_t ring_ = 1;  ///< cells within this many of a batch's may hold its context
+  std::map<Key, Cell> cells_;
+  std::vector<Eigen::Vector3d> origins_;
+  double limit_m_ = 0.0;
+  bool finished_ = false;
+  std::size_t held_ = 0, peak_held_ = 0, batches_ = 0;
+  std::vector<Detection> detections_;
+};
+
+}  // namespace scanbench
