@@ -190,16 +190,19 @@ struct ProcessOutput {
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
 /// detections.json and changes.ply into `out`, and the run's map to `map_path`. With `road`: the
 /// wheel-path profiles into `out`/road_profile.csv and their IRI into process.json.
-/// `stream_map` (not with a road, whose profiles need the map whole), or a run compared with its
-/// prior: the map is written as its tiles are finished (or its batches compared), and the
-/// output's RunResult::map is empty.
+/// `stream_map`, or a run compared with its prior: the map is written as its tiles are finished
+/// (or its batches compared), and the output's RunResult::map is empty.
 ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& options,
                              const PriorMap* prior, const std::string& out,
                              const std::string& map_path, const std::string& label,
                              const RoadProfileOptions* road = nullptr, const SourceOptions& source = {},
                              bool stream_map = false) {
   const bool compared = prior && options.detect_changes && !road;
-  if (stream_map && road) throw std::invalid_argument("processDataset: a map profiled is not streamed");
+  PipelineOptions po = options;
+  if (road) {
+    po.road_profile = true;
+    po.road = *road;
+  }
   std::optional<PlyMapWriter> map_writer;
   std::optional<ChangesPlyWriter> changes_writer;
   if (stream_map || compared) map_writer.emplace(map_path);
@@ -219,8 +222,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
         changes = [&](const std::vector<MapPoint>& points, const std::vector<Detection>& found) {
           changes_writer->batch(points, found);
         };
-      o.result = processRun(reader, options, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink,
-                            changes);
+      o.result = processRun(reader, po, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink, changes);
     } catch (const InputError& e) {
       throw InputError(dataset + ": " + e.what());
     }
@@ -236,23 +238,14 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
   else writePly(map_path, r.map);
   json roughness;
   if (road) {
-    std::vector<std::string> names;
-    for (const auto& c : calib.cameras) names.push_back(c.name);
-    RoadProfiles rp;
-    try {
-      rp = measureRoadProfiles(r.map, r.cameras, names, *road);
-    } catch (const InputError& e) {
-      throw InputError(dataset + ": " + e.what());
-    }
+    const RoadProfiles& rp = *r.profiles;
     roughness = roadProfilesJson(rp);
+    roughness["max_track_offset_m"] = rp.max_track_offset_m;
+    roughness["profile_points"] = r.profile_points;
     writeRoadProfileCsv(out + "/road_profile.csv", rp);
-    RoadDistressStats ds;
-    RoadDistressOptions distress;
-    distress.cell_m = options.map_voxel_m;
-    const std::vector<Detection> found = detectRoadDistress(r.map, rp.plane, distress, &ds);
-    o.result.detections.insert(o.result.detections.end(), found.begin(), found.end());
+    const RoadDistressStats& ds = r.distress;
     roughness["distress"] = {{"cells", ds.cells}, {"sunk_cells", ds.sunk_cells}, {"raised_cells", ds.raised_cells},
-                             {"residual_rms_mm", ds.residual_rms_m * 1e3}};
+                             {"residual_rms_mm", ds.residual_rms_m * 1e3}, {"batches", r.distress_batches}};
   }
   json frames = json::array();
   for (const auto& f : r.frames) {
@@ -782,7 +775,7 @@ int commandProcess(const ProcessArgs& args) {
   // A survey's map is written as it is built: memory stays that of the tiles around the cart.
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
                                          out.path() + "/map.ply", "", args.road_profile ? &road : nullptr, source,
-                                         !args.road_profile);
+                                         true);
   // Trajectory metrics where the recording (or --truth) has a ground truth.
   if (truth.empty()) truth = o.truth;
   std::optional<TrajectoryMetrics> m;
@@ -952,7 +945,7 @@ int commandRun(const RunArgs& args) {
   PipelineOptions inspection = sc.pipeline;
   inspection.detect_changes = sc.world_type != "road";
   processDataset(d + "/inspection", inspection, &prior, d, d + "/inspection_map.ply", "inspection",
-                 sc.world_type == "road" ? &sc.road_profile : nullptr);
+                 sc.world_type == "road" ? &sc.road_profile : nullptr, {}, true);
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
@@ -1082,7 +1075,7 @@ int commandRoadRoughness(const RoadRoughnessArgs& args) {
     const Scenario& sc = scenarios[c];
     const std::string k = args.classes[c], dir = d + "/" + k;
     simulateOne(sc, true, dir + "/data", "class " + k);
-    processDataset(dir + "/data", sc.pipeline, nullptr, dir, dir + "/map.ply", "class " + k, &sc.road_profile);
+    processDataset(dir + "/data", sc.pipeline, nullptr, dir, dir + "/map.ply", "class " + k, &sc.road_profile, {}, true);
     const json report = scoreDirectory(dir, dir + "/data", sc.match_tolerance_m);
     const json process = readJson(dir + "/process.json");
     const json& r = report.at("roughness");

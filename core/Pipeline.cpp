@@ -270,12 +270,36 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     };
     batcher.emplace(options.batches, detect, done);
   }
+  // A road: the profiles' points and plane as the map comes; the distresses a batch at a time.
+  std::optional<RoadProfileBuilder> profile;
+  std::optional<ChangeBatcher> distress;
+  double distress_sq = 0.0;  // residual_rms^2 x cells, summed
+  if (options.road_profile) {
+    profile.emplace(options.road);
+    RoadDistressOptions o = options.distress;
+    o.cell_m = options.map_voxel_m;
+    distress.emplace(options.distress_batches, [&, o](const ChangeBatch& b) {
+      RoadDistressStats ds;
+      std::vector<Detection> found = detectRoadDistress(b.run, fitReferencePlane(b.run), o, &ds);
+      RoadDistressStats& t = result.distress;
+      t.cells += ds.cells, t.sunk_cells += ds.sunk_cells, t.raised_cells += ds.raised_cells;
+      distress_sq += ds.residual_rms_m * ds.residual_rms_m * double(ds.cells);
+      t.residual_rms_m = t.cells > 0 ? std::sqrt(distress_sq / double(t.cells)) : 0.0;
+      return found;
+    });
+  }
+  std::vector<MapPoint> held;  // finished points taken out for the road's analyses, when not streamed
+  auto feed = [&](const std::vector<MapPoint>& points) {
+    if (profile) profile->add(points);
+    if (distress) distress->add(points);
+  };
 
   auto integrate = [&](const RigView& view, const Eigen::Isometry3d& T) {
     for (std::size_t c = 0; c < view.clouds.size(); ++c) {
       const Eigen::Isometry3d T_map_cam = T * view.T_cart_cam[c];
       map.integrate(view.clouds[c], T_map_cam, options.integrate_stride_px);
       camera_origin.at(static_cast<std::size_t>(view.cameras[c])) = T_map_cam.translation();
+      if (profile) profile->addCameraPosition(static_cast<std::size_t>(view.cameras[c]), T_map_cam.translation());
       if (batcher) {
         const PinholeCamera& K = view.intrinsics[c];
         ChangeViewpoint vp;
@@ -290,16 +314,23 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     for (const auto& o : camera_origin)
       if (o) origins.push_back(*o);
     const std::size_t finished = map.finishOutOfReach(origins, options.map_tile_margin_m);
-    if (batcher) {
-      // A batch cell farther than this from every camera lies in no open tile (a tile within
-      // the cell's reach is no farther than its diagonal beyond it).
-      if (finished > 0) batcher->add(map.takeFinished());
-      batcher->advance(origins, map.reach() + options.map_tile_margin_m + std::sqrt(2.0) * map.tileSize());
-    } else if (finished > 0 && map_sink) {
+    if (finished > 0 && (batcher || profile || map_sink)) {
       const std::vector<MapPoint> done = map.takeFinished();
-      streamed += done.size();
-      map_sink(done);
+      feed(done);
+      if (batcher) {
+        batcher->add(done);
+      } else if (map_sink) {
+        streamed += done.size();
+        map_sink(done);
+      } else {
+        held.insert(held.end(), done.begin(), done.end());
+      }
     }
+    // A batch cell farther than this from every camera lies in no open tile (a tile within the
+    // cell's reach is no farther than its diagonal beyond it).
+    const double limit = map.reach() + options.map_tile_margin_m + std::sqrt(2.0) * map.tileSize();
+    if (batcher) batcher->advance(origins, limit);
+    if (distress) distress->advance(origins, limit);
   };
 
   for (std::size_t i = 0; i < source.size(); ++i) {
@@ -579,23 +610,42 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   result.map_reopened_voxels = map.reopenedVoxels();
   if (prior_window) result.prior_loads = prior_window->loads();
   prior_window.reset();  // localised: the part of the prior read for it goes before the last batch
-  if (batcher) {
-    batcher->add(map.takePoints());
-    batcher->finish();
-    result.detections = batcher->detections();
-    std::sort(result.detections.begin(), result.detections.end(), [](const Detection& a, const Detection& b) {
+  {
+    std::vector<MapPoint> rest = map.takePoints();
+    feed(rest);
+    if (batcher) {
+      batcher->add(rest);
+      rest = {};
+      batcher->finish();
+      result.detections = batcher->detections();
+      std::sort(result.detections.begin(), result.detections.end(), [](const Detection& a, const Detection& b) {
+        return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
+      });
+      result.change_batches = batcher->batches();
+      result.change_peak_points = batcher->peakHeldPoints();
+    } else if (map_sink) {
+      map_sink(rest);
+      result.map_points = streamed + rest.size();
+    } else {
+      held.insert(held.end(), rest.begin(), rest.end());
+      result.map = std::move(held);
+      result.map_points = result.map.size();
+    }
+  }
+  if (distress) {
+    distress->finish();
+    std::vector<Detection> found = distress->detections();
+    std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) {
       return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
     });
-    result.change_batches = batcher->batches();
-    result.change_peak_points = batcher->peakHeldPoints();
-    return result;
+    result.detections.insert(result.detections.end(), found.begin(), found.end());
+    result.distress_batches = distress->batches();
   }
-  result.map = map.takePoints();
-  result.map_points = result.map.size();
-  if (map_sink) {
-    map_sink(result.map);
-    result.map_points = streamed + result.map.size();
-    result.map = {};
+  if (profile) {
+    std::vector<std::string> names;
+    for (const auto& c : calib.cameras) names.push_back(c.name);
+    result.profile_points = profile->keptPoints();
+    result.profiles = profile->finish(result.cameras, names);
   }
   return result;
 }

@@ -4,6 +4,7 @@
 /// map of the run, and change detection against the prior. Frames are streamed: one rig frame
 /// and its predecessor are held at a time.
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,8 @@
 #include "core/PriorMap.hpp"
 #include "core/Pose.hpp"
 #include "core/Registration.hpp"
+#include "core/RoadDistress.hpp"
+#include "core/RoadProfile.hpp"
 
 namespace scanbench {
 
@@ -92,6 +95,17 @@ struct PipelineOptions {
   ChangeBatchOptions batches;
   /// The prior's points this far beyond a batch's come along (surfaces around, the rays behind).
   double prior_margin_m = 0.5;
+  /// A road: the wheel paths' profiles and their IRI (RoadProfileBuilder, the map's points kept
+  /// along the cameras' tracks) and the distresses, found a batch of the map at a time (the
+  /// batches' context wider than the distress's reference surface reaches).
+  bool road_profile = false;
+  RoadProfileOptions road;
+  RoadDistressOptions distress;  ///< its cell_m is the map's voxel
+  ChangeBatchOptions distress_batches = [] {
+    ChangeBatchOptions o;
+    o.context_m = 1.0;
+    return o;
+  }();
   /// Localisation reads the prior around the frame: its points' (x, y) bounds under the start
   /// pose, grown by the search along the track and `prior_reach_m` (what registration may
   /// move), must lie in the part read; else the part around them, grown by `prior_window_m`
@@ -136,6 +150,10 @@ struct RunResult {
   std::size_t change_batches = 0;            ///< batches compared with the prior
   std::size_t change_peak_points = 0;        ///< the most of the run's points held for them at once
   std::size_t prior_loads = 0;               ///< parts of the prior read for localisation
+  std::optional<RoadProfiles> profiles;      ///< road_profile
+  RoadDistressStats distress;                ///< road_profile (summed over batches; the residual their RMS)
+  std::size_t distress_batches = 0;
+  std::size_t profile_points = 0;            ///< the map's points kept for the profiles
   int failed_frames = 0;
   int map_partial_frames = 0;                ///< see FrameRegistration::map_open_directions
   PoseGraphSummary graph;                    ///< pose graph only

@@ -77,8 +77,11 @@ std::vector<Detection> detectRoadDistress(const std::vector<MapPoint>& map, cons
   for (const auto& p : map) lo = lo.cwiseMin(p.position.head<2>()), hi = hi.cwiseMax(p.position.head<2>());
   const double cell = o.cell_m;
   // Cells on the voxel grid of the map (multiples of the cell), so that a voxel's point falls in
-  // its own cell when the two sizes agree.
-  lo = (lo.cast<double>() / cell).array().floor().matrix().cast<float>() * float(cell);
+  // its own cell when the two sizes agree; and the reference surface's blocks on a grid of
+  // their own size, so that a place has the same blocks in any part of the map (a long run's
+  // map is searched a batch at a time).
+  const int bc = std::max(1, int(std::lround(o.block_m / cell)));
+  lo = (lo.cast<double>() / (bc * cell)).array().floor().matrix().cast<float>() * float(bc * cell);
   const int nx = int(std::floor((hi.x() - lo.x()) / cell)) + 1, ny = int(std::floor((hi.y() - lo.y()) / cell)) + 1;
   cv::Mat sum(ny, nx, CV_32F, cv::Scalar(0)), count(ny, nx, CV_32S, cv::Scalar(0)),
       observations(ny, nx, CV_32S, cv::Scalar(0));
@@ -107,7 +110,6 @@ std::vector<Detection> detectRoadDistress(const std::vector<MapPoint>& map, cons
 
   // Reference surface: the median of each block, then the median of the blocks around each
   // (a window wider than twice a pothole, so a pothole's blocks stay the minority).
-  const int bc = std::max(1, int(std::lround(o.block_m / cell)));
   const int bx = (nx + bc - 1) / bc, by = (ny + bc - 1) / bc;
   std::vector<float> block(std::size_t(bx) * by, std::nanf(""));
   {

@@ -33,9 +33,11 @@ namespace {
 
 constexpr double kPathStep_m = 0.1;        ///< centre path vertex spacing
 constexpr double kPathSmoothing_m = 0.5;   ///< ... each the mean of the path within this
+constexpr double kPathEnd_m = 1.0;         ///< and it goes on straight this far at both ends
 
-/// Least-squares plane z = a + b x + c y through the map (about the centroid, for conditioning).
-Eigen::Vector3d fitPlane(const std::vector<MapPoint>& map) {
+}  // namespace
+
+Eigen::Vector3d fitReferencePlane(const std::vector<MapPoint>& map) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : map) mean += p.position.cast<double>();
   mean /= double(map.size());
@@ -50,6 +52,8 @@ Eigen::Vector3d fitPlane(const std::vector<MapPoint>& map) {
   const Eigen::Vector3d k = A.ldlt().solve(b);  // about the centroid
   return {mean.z() + k(0) - k(1) * mean.x() - k(2) * mean.y(), k(1), k(2)};
 }
+
+namespace {
 
 /// The rig's centre path on the plane as a polyline with arc length, extended 1 m straight at
 /// both ends so that ground seen before the first frame and after the last has a station.
@@ -77,22 +81,22 @@ double median(std::vector<float>& v) {
   return m;
 }
 
-}  // namespace
-
-RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::vector<Trajectory>& camera_paths,
-                                 const std::vector<std::string>& camera_names, const RoadProfileOptions& options) {
+/// The profiles from the map's points near the wheel paths (`map`: all of them, or at least
+/// those) and the map's plane.
+RoadProfiles measure(const std::vector<Eigen::Vector3f>& map, const Eigen::Vector3d& plane,
+                     const std::vector<Trajectory>& camera_paths, const std::vector<std::string>& camera_names,
+                     const RoadProfileOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("road profile: " + error);
   if (camera_paths.empty() || camera_paths.size() != camera_names.size())
     throw std::invalid_argument("road profile: one name per camera path");
-  if (map.size() < 3) throw InputError("road profile: the map has fewer than 3 points");
   const std::size_t frames = camera_paths[0].size();
   if (frames < 2) throw InputError("road profile: fewer than 2 frames");
   for (const auto& p : camera_paths)
     if (p.size() != frames) throw InputError("road profile: the cameras' trajectories differ in length");
 
   RoadProfiles out;
-  out.plane = fitPlane(map);
+  out.plane = plane;
   out.sample_m = options.sample_m;
   const double a = out.plane(0), b = out.plane(1), c = out.plane(2);
   auto residual = [&](const Eigen::Vector3f& p) { return p.z() - (a + b * p.x() + c * p.y()); };
@@ -145,10 +149,10 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
     const std::size_t n = path.xy.size();
     const Eigen::Vector2d t0 = (path.xy[1] - path.xy[0]).normalized();
     const Eigen::Vector2d t1 = (path.xy[n - 1] - path.xy[n - 2]).normalized();
-    path.xy.insert(path.xy.begin(), path.xy.front() - t0);
-    path.s.insert(path.s.begin(), -1.0);
-    path.xy.push_back(path.xy.back() + t1);
-    path.s.push_back(path.s.back() + 1.0);
+    path.xy.insert(path.xy.begin(), path.xy.front() - kPathEnd_m * t0);
+    path.s.insert(path.s.begin(), -kPathEnd_m);
+    path.xy.push_back(path.xy.back() + kPathEnd_m * t1);
+    path.s.push_back(path.s.back() + kPathEnd_m);
   }
   const std::size_t segments = path.xy.size() - 1;
   const double reach = max_offset + kPathSmoothing_m + options.band_half_width_m;
@@ -183,7 +187,8 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
     return true;
   };
 
-  // Each camera's wheel path: its mean offset from the centre path.
+  // Each camera's wheel path: its mean offset from the centre path; and how far the camera
+  // strays from it.
   std::vector<double> lateral(camera_paths.size(), 0.0);
   for (std::size_t cam = 0; cam < camera_paths.size(); ++cam) {
     int counted = 0;
@@ -192,6 +197,11 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
       if (project(pose.T.translation().head<2>(), &s, &d)) lateral[cam] += d, ++counted;
     }
     lateral[cam] /= std::max(1, counted);
+    for (const auto& pose : camera_paths[cam]) {
+      double s = 0, d = 0;
+      if (project(pose.T.translation().head<2>(), &s, &d))
+        out.max_track_offset_m = std::max(out.max_track_offset_m, std::abs(d - lateral[cam]));
+    }
   }
 
   // Every map point near a wheel path: its station and elevation above the plane.
@@ -202,10 +212,10 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
   std::vector<std::vector<Sample>> near(camera_paths.size());
   for (const auto& p : map) {
     double s = 0, d = 0;
-    if (!project(p.position.head<2>().cast<double>(), &s, &d)) continue;
+    if (!project(p.head<2>().cast<double>(), &s, &d)) continue;
     for (std::size_t cam = 0; cam < lateral.size(); ++cam)
       if (std::abs(d - lateral[cam]) <= options.band_half_width_m)
-        near[cam].push_back({s, static_cast<float>(residual(p.position))});
+        near[cam].push_back({s, static_cast<float>(residual(p))});
   }
 
   // Stations: every sample_m over the span all wheel paths saw.
@@ -262,6 +272,88 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
   }
   std::stable_sort(out.paths.begin(), out.paths.end(),
                    [](const WheelPathProfile& l, const WheelPathProfile& r) { return l.lateral_m > r.lateral_m; });
+  return out;
+}
+
+std::uint64_t gridKey(long i, long j) { return (std::uint64_t(std::uint32_t(i)) << 32) | std::uint32_t(j); }
+constexpr double kTrackCell_m = 0.5;
+
+}  // namespace
+
+RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::vector<Trajectory>& camera_paths,
+                                 const std::vector<std::string>& camera_names, const RoadProfileOptions& options) {
+  if (map.size() < 3) throw InputError("road profile: the map has fewer than 3 points");
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(map.size());
+  for (const auto& p : map) points.push_back(p.position);
+  return measure(points, fitReferencePlane(map), camera_paths, camera_names, options);
+}
+
+RoadProfileBuilder::RoadProfileBuilder(const RoadProfileOptions& options, double keep_m) : o_(options), keep_m_(keep_m) {
+  std::string error;
+  if (!o_.IsValid(&error)) throw std::invalid_argument("road profile: " + error);
+  if (!(keep_m_ > o_.band_half_width_m)) throw std::invalid_argument("road profile: keep_m must exceed the band");
+}
+
+void RoadProfileBuilder::addCameraPosition(std::size_t camera, const Eigen::Vector3d& position) {
+  if (tracks_.size() <= camera) tracks_.resize(camera + 1);
+  auto& track = tracks_[camera];
+  const Eigen::Vector2d q = position.head<2>();
+  if (!track.empty() && (q - track.back()).norm() < 1e-4) return;
+  track.push_back(q);
+  // The segment to the new position (or the position alone) under every cell within keep_m.
+  const Eigen::Vector2d a = track.size() > 1 ? track[track.size() - 2] : q;
+  const Eigen::Vector2d lo = a.cwiseMin(q).array() - keep_m_, hi = a.cwiseMax(q).array() + keep_m_;
+  const std::uint32_t segment = std::uint32_t(track.size() - 1);
+  for (long i = long(std::floor(lo.x() / kTrackCell_m)); i <= long(std::floor(hi.x() / kTrackCell_m)); ++i)
+    for (long j = long(std::floor(lo.y() / kTrackCell_m)); j <= long(std::floor(hi.y() / kTrackCell_m)); ++j)
+      grid_[gridKey(i, j)].emplace_back(std::uint32_t(camera), segment);
+}
+
+bool RoadProfileBuilder::nearTrack(const Eigen::Vector2d& q) const {
+  auto near = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    const Eigen::Vector2d e = b - a;
+    const double l2 = e.squaredNorm();
+    const double u = l2 > 0 ? std::clamp((q - a).dot(e) / l2, 0.0, 1.0) : 0.0;
+    return (q - a - u * e).squaredNorm() <= keep_m_ * keep_m_;
+  };
+  const auto it = grid_.find(gridKey(long(std::floor(q.x() / kTrackCell_m)), long(std::floor(q.y() / kTrackCell_m))));
+  if (it != grid_.end())
+    for (const auto& [cam, k] : it->second)
+      if (near(k > 0 ? tracks_[cam][k - 1] : tracks_[cam][k], tracks_[cam][k])) return true;
+  // The ground seen before a track's first position and after its last: the profile's centre
+  // path goes on straight there (measure()), so the tracks do here.
+  for (const auto& t : tracks_) {
+    if (t.size() < 2) continue;
+    const Eigen::Vector2d t0 = (t[1] - t[0]).normalized(), t1 = (t.back() - t[t.size() - 2]).normalized();
+    if (near(t[0] - kPathEnd_m * t0, t[0]) || near(t.back(), t.back() + kPathEnd_m * t1)) return true;
+  }
+  return false;
+}
+
+void RoadProfileBuilder::add(const std::vector<MapPoint>& points) {
+  for (const MapPoint& p : points) {
+    if (count_ == 0) origin_ = p.position.cast<double>();
+    const Eigen::Vector3d q = p.position.cast<double>() - origin_;
+    const Eigen::Vector3d row(1.0, q.x(), q.y());
+    A_ += row * row.transpose();
+    b_ += row * q.z();
+    ++count_;
+    if (nearTrack(p.position.head<2>().cast<double>())) kept_.push_back(p.position);
+  }
+}
+
+RoadProfiles RoadProfileBuilder::finish(const std::vector<Trajectory>& camera_paths,
+                                        const std::vector<std::string>& camera_names) const {
+  if (count_ < 3) throw InputError("road profile: the map has fewer than 3 points");
+  const Eigen::Vector3d k = A_.ldlt().solve(b_);  // about the first point
+  const Eigen::Vector3d plane(origin_.z() + k(0) - k(1) * origin_.x() - k(2) * origin_.y(), k(1), k(2));
+  RoadProfiles out = measure(kept_, plane, camera_paths, camera_names, o_);
+  // A point the wheel path takes lies within the band of it, and so within the band and the
+  // camera's stray of the camera's track: every such point was kept while that fits keep_m.
+  if (out.max_track_offset_m + o_.band_half_width_m > keep_m_)
+    throw InputError("road profile: a camera strays " + std::to_string(out.max_track_offset_m) +
+                     " m from its wheel path, beyond the " + std::to_string(keep_m_) + " m of map kept along its track");
   return out;
 }
 

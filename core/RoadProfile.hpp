@@ -4,7 +4,10 @@
 /// path (the ground under each down-looking camera), and the International Roughness Index of
 /// each profile, overall and per segment.
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
+#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "core/PointMap.hpp"
@@ -39,6 +42,39 @@ struct RoadProfiles {
   double sample_m = 0.0;
   std::vector<Eigen::Vector3d> centre_map;  ///< the centre path's point (on the plane) per station
   std::vector<WheelPathProfile> paths;      ///< left first (largest lateral offset)
+  double max_track_offset_m = 0.0;          ///< the farthest a camera strayed from its wheel path
+};
+
+/// Least-squares plane z = a + b x + c y through the map's points: (a, b, c).
+Eigen::Vector3d fitReferencePlane(const std::vector<MapPoint>& map);
+
+/// The profiles of a map that comes a part at a time (a long run's map is never held whole):
+/// the reference plane's sums take every point; of the points only those within `keep_m` in
+/// (x, y) of a camera's track are kept (12 bytes each), which the wheel paths are sampled from
+/// in the end. Camera positions come before the points their frames saw.
+class RoadProfileBuilder {
+ public:
+  explicit RoadProfileBuilder(const RoadProfileOptions& options, double keep_m = 0.12);
+  void addCameraPosition(std::size_t camera, const Eigen::Vector3d& position_map);
+  void add(const std::vector<MapPoint>& points);
+  /// See measureRoadProfiles. Throws InputError where the wheel paths stray from the tracks
+  /// the points were kept along by more than keep_m allows.
+  RoadProfiles finish(const std::vector<Trajectory>& camera_paths, const std::vector<std::string>& camera_names) const;
+  std::size_t keptPoints() const { return kept_.size(); }
+  std::size_t points() const { return count_; }
+
+ private:
+  bool nearTrack(const Eigen::Vector2d& q) const;
+  RoadProfileOptions o_;
+  double keep_m_;
+  std::vector<std::vector<Eigen::Vector2d>> tracks_;  ///< per camera
+  std::unordered_map<std::uint64_t, std::vector<std::pair<std::uint32_t, std::uint32_t>>> grid_;  ///< (camera, segment)
+  std::vector<Eigen::Vector3f> kept_;
+  // Plane sums about the first point (conditioning): rows (1, x, y) and z.
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d A_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b_ = Eigen::Vector3d::Zero();
+  std::size_t count_ = 0;
 };
 
 /// Samples the profile under each camera's path. `camera_paths[c]` is camera c's trajectory in

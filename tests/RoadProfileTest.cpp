@@ -87,6 +87,52 @@ TEST_P(RoadProfileTest, RecoversTheWheelPathProfilesAndTheirIri) {
 
 INSTANTIATE_TEST_SUITE_P(Headings, RoadProfileTest, ::testing::Values(0.0, 0.6));
 
+// Built as the map comes a metre at a time (the cameras ahead of it), keeping only the points
+// along the cameras' tracks: the profiles the whole map gives, from a fifth of its points; a
+// camera straying from its wheel path farther than the points were kept along is an error.
+TEST(RoadProfile, BuiltAsTheMapComesIsTheWholeMapsProfile) {
+  const SyntheticRoad road = makeRoad(0.6);
+  const RoadProfiles whole = measureRoadProfiles(road.map, road.cameras, {"cam0", "cam1"}, {});
+  std::size_t kept = 0;
+  auto build = [&](const std::vector<Trajectory>& cameras) {
+    RoadProfileBuilder builder(RoadProfileOptions{});
+    std::size_t next_pose = 0;
+    std::vector<MapPoint> part;
+    const Eigen::Rotation2Dd R(0.6);
+    auto along = [&](const Eigen::Vector3f& p) { return (R.inverse() * p.head<2>().cast<double>()).x(); };
+    for (double u = -0.4; u < 14.5; u += 1.0) {
+      for (; next_pose < cameras[0].size() && along(cameras[0][next_pose].T.translation().cast<float>()) <= u + 2.2;
+           ++next_pose)
+        for (std::size_t c = 0; c < cameras.size(); ++c) builder.addCameraPosition(c, cameras[c][next_pose].T.translation());
+      part.clear();
+      for (const MapPoint& p : road.map) {
+        const double a = along(p.position);
+        if ((a >= u || u < 0) && (a < u + 1.0 || u + 1.0 >= 14.5)) part.push_back(p);
+      }
+      builder.add(part);
+    }
+    EXPECT_EQ(builder.points(), road.map.size());
+    kept = builder.keptPoints();
+    return builder.finish(cameras, {"cam0", "cam1"});
+  };
+  const RoadProfiles built = build(road.cameras);
+  EXPECT_LT(kept, road.map.size() / 5);
+  EXPECT_NEAR(built.plane(1), whole.plane(1), 1e-9);
+  EXPECT_EQ(built.station0_m, whole.station0_m);
+  ASSERT_EQ(built.paths.size(), 2u);
+  for (int w = 0; w < 2; ++w) {
+    ASSERT_EQ(built.paths[w].z_m.size(), whole.paths[w].z_m.size());
+    for (std::size_t i = 0; i < whole.paths[w].z_m.size(); ++i)
+      ASSERT_NEAR(built.paths[w].z_m[i], whole.paths[w].z_m[i], 1e-7) << w << " " << i;
+    EXPECT_NEAR(built.paths[w].iri_m_per_km, whole.paths[w].iri_m_per_km, 1e-6);
+  }
+  // cam0 weaves 15 cm either side of its line: its points were not kept far enough out.
+  std::vector<Trajectory> weaving = road.cameras;
+  for (std::size_t k = 0; k < weaving[0].size(); ++k)
+    weaving[0][k].T.translation() += (Eigen::Rotation2Dd(0.6) * Eigen::Vector2d(0.0, k % 2 ? 0.15 : -0.15)).homogeneous().cwiseProduct(Eigen::Vector3d(1, 1, 0));
+  EXPECT_THROW(build(weaving), InputError);
+}
+
 TEST(RoadProfile, TooLittleInputIsAnInputError) {
   SyntheticRoad road = makeRoad(0.0);
   EXPECT_THROW(measureRoadProfiles({}, road.cameras, {"cam0", "cam1"}, {}), InputError);
