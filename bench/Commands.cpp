@@ -421,73 +421,151 @@ struct SurfaceDeviations {
   std::vector<Eigen::Vector3f> p_world;
   std::vector<double> d;
 };
+
+/// Scores map points against the true world surface a world tile at a time (the tile and its
+/// neighbours built; tiles asked for in increasing order build each once).
+class SurfaceScorer {
+ public:
+  SurfaceScorer(const Scenario& sc, const Eigen::Isometry3d& T_world_map, bool survey)
+      : sc_(sc),
+        T_world_map_(T_world_map),
+        road_(sc.world_type == "road"),
+        rail_(survey ? sc.world : sc.inspectionWorld()),
+        alignment_(rail_.alignment, rail_.length_m),
+        tiling_(road_ ? sc.road.length_m : rail_.length_m, WorldWindowOptions{}.tile_m,
+                road_ ? 0.0 : kRailWorldMargin_m) {}
+  int tiles() const { return tiling_.count(); }
+  int tileOf(const MapPoint& m) const {
+    const Eigen::Vector3d p = T_world_map_ * m.position.cast<double>();
+    return tiling_.tileOf(road_ ? p.x() : alignment_.station(p));
+  }
+  /// The points of tile `k`: each one's world position, and its deviation along its normal
+  /// (NaN where nothing is hit).
+  SurfaceDeviations deviations(const std::vector<const MapPoint*>& points, int k) {
+    for (auto it = worlds_.begin(); it != worlds_.end();) it = it->first < k - 1 ? worlds_.erase(it) : std::next(it);
+    for (int j = std::max(0, k - 1); j <= std::min(tiling_.count() - 1, k + 1); ++j)
+      if (!worlds_.count(j)) {
+        const auto [x0, x1] = tiling_.bounds(j);
+        worlds_[j] = std::make_unique<World>(road_ ? buildRoadWorldTile(sc_.road, x0, x1, false)
+                                                   : buildRailWorldTile(rail_, x0, x1));
+      }
+    std::vector<const TriangleMesh*> meshes;
+    for (const auto& [j, w] : worlds_) meshes.push_back(&w->mesh);
+    const RayCaster caster(meshes);
+    SurfaceDeviations out;
+    out.p_world.resize(points.size());
+    out.d.assign(points.size(), std::nan(""));
+    tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+      const MapPoint& m = *points[i];
+      out.p_world[i] = (T_world_map_ * m.position.cast<double>()).cast<float>();
+      const Eigen::Vector3f n = (T_world_map_.linear() * m.normal.cast<double>()).normalized().cast<float>();
+      const float range = caster.castRay(out.p_world[i] + 0.02f * n, -n, 0.04f);
+      if (range > 0) out.d[i] = 0.02 - range;
+    });
+    return out;
+  }
+
+ private:
+  const Scenario& sc_;
+  Eigen::Isometry3d T_world_map_;
+  bool road_;
+  RailWorldOptions rail_;
+  TrackAlignment alignment_;
+  WorldTiling tiling_;
+  std::map<int, std::unique_ptr<World>> worlds_;
+};
+
+/// Each map point taken to the world by the trajectory alignment and ray-cast along its normal
+/// (from 2 cm outside to 2 cm inside) into the world's tiles about it; NaN where nothing is hit.
 SurfaceDeviations surfaceDeviations(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map,
                                     const Scenario& sc, bool survey) {
-  const bool road = sc.world_type == "road";
-  const RailWorldOptions rail = survey ? sc.world : sc.inspectionWorld();
-  const double length = road ? sc.road.length_m : rail.length_m;
-  const TrackAlignment alignment(rail.alignment, rail.length_m);
-  const WorldTiling tiling(length, WorldWindowOptions{}.tile_m, road ? 0.0 : kRailWorldMargin_m);
-  std::vector<std::vector<std::size_t>> in_tile(tiling.count());
+  SurfaceScorer scorer(sc, T_world_map, survey);
+  std::vector<std::vector<std::size_t>> in_tile(scorer.tiles());
+  for (std::size_t i = 0; i < map.size(); ++i) in_tile[scorer.tileOf(map[i])].push_back(i);
   SurfaceDeviations out;
   out.p_world.resize(map.size());
   out.d.assign(map.size(), std::nan(""));
-  std::vector<Eigen::Vector3f> n_world(map.size());
-  for (std::size_t i = 0; i < map.size(); ++i) {
-    const Eigen::Vector3d p = T_world_map * map[i].position.cast<double>();
-    out.p_world[i] = p.cast<float>();
-    n_world[i] = (T_world_map.linear() * map[i].normal.cast<double>()).normalized().cast<float>();
-    in_tile[tiling.tileOf(road ? p.x() : alignment.station(p))].push_back(i);
-  }
-  auto build = [&](int k) {
-    const auto [x0, x1] = tiling.bounds(k);
-    return std::make_unique<World>(road ? buildRoadWorldTile(sc.road, x0, x1, false) : buildRailWorldTile(rail, x0, x1));
-  };
-  std::map<int, std::unique_ptr<World>> tiles;  // the tile and its neighbours
-  for (int k = 0; k < tiling.count(); ++k) {
+  std::vector<const MapPoint*> points;
+  for (int k = 0; k < scorer.tiles(); ++k) {
     if (in_tile[k].empty()) continue;
-    for (auto it = tiles.begin(); it != tiles.end();) it = it->first < k - 1 ? tiles.erase(it) : std::next(it);
-    for (int j = std::max(0, k - 1); j <= std::min(tiling.count() - 1, k + 1); ++j)
-      if (!tiles.count(j)) tiles[j] = build(j);
-    std::vector<const TriangleMesh*> meshes;
-    for (const auto& [j, w] : tiles) meshes.push_back(&w->mesh);
-    const RayCaster caster(meshes);
-    tbb::parallel_for(std::size_t(0), in_tile[k].size(), [&](std::size_t m) {
-      const std::size_t i = in_tile[k][m];
-      const float range = caster.castRay(out.p_world[i] + 0.02f * n_world[i], -n_world[i], 0.04f);
-      if (range > 0) out.d[i] = 0.02 - range;
-    });
+    points.clear();
+    for (std::size_t i : in_tile[k]) points.push_back(&map[i]);
+    const SurfaceDeviations dev = scorer.deviations(points, k);
+    for (std::size_t m = 0; m < points.size(); ++m) out.p_world[in_tile[k][m]] = dev.p_world[m], out.d[in_tile[k][m]] = dev.d[m];
   }
   return out;
 }
+
+/// rms, mean, median and p95 of the deviations hit (|d| kept as floats: 4 bytes a point).
+class AccuracyStats {
+ public:
+  void add(double d) {
+    if (std::isnan(d)) return;
+    sq_ += d * d, sum_ += d;
+    abs_.push_back(float(std::abs(d)));
+  }
+  json toJson(std::size_t points) {
+    json out = {{"points", points}, {"within_20mm", abs_.size()}};
+    if (abs_.empty()) return out;
+    std::sort(abs_.begin(), abs_.end());
+    out["rms_mm"] = std::sqrt(sq_ / double(abs_.size())) * 1e3;
+    out["mean_mm"] = sum_ / double(abs_.size()) * 1e3;
+    out["median_abs_mm"] = double(abs_[abs_.size() / 2]) * 1e3;
+    out["p95_abs_mm"] = double(abs_[abs_.size() * 95 / 100]) * 1e3;
+    return out;
+  }
+
+ private:
+  double sq_ = 0, sum_ = 0;
+  std::vector<float> abs_;
+};
 
 /// The map against the true world surface: rms, mean, median and p95 of the deviations.
 json mapAccuracy(const std::vector<MapPoint>& map, const Eigen::Isometry3d& T_world_map, const Scenario& sc,
                  bool survey) {
-  const SurfaceDeviations dev = surfaceDeviations(map, T_world_map, sc, survey);
-  std::vector<double> hit;
-  for (double v : dev.d)
-    if (!std::isnan(v)) hit.push_back(v);
-  json out = {{"points", map.size()}, {"within_20mm", hit.size()}};
-  if (hit.empty()) return out;
-  double sq = 0, mean = 0;
-  for (double v : hit) sq += v * v, mean += v;
-  std::vector<double> a;
-  for (double v : hit) a.push_back(std::abs(v));
-  std::sort(a.begin(), a.end());
-  out["rms_mm"] = std::sqrt(sq / hit.size()) * 1e3;
-  out["mean_mm"] = mean / hit.size() * 1e3;
-  out["median_abs_mm"] = a[a.size() / 2] * 1e3;
-  out["p95_abs_mm"] = a[a.size() * 95 / 100] * 1e3;
-  return out;
+  AccuracyStats stats;
+  for (double v : surfaceDeviations(map, T_world_map, sc, survey).d) stats.add(v);
+  return stats.toJson(map.size());
+}
+
+/// The same of a map read from its PLY: its blocks' world tiles found in one pass, then each
+/// tile's points read from the blocks that hold some.
+json mapAccuracy(const PriorMap& map, const Eigen::Isometry3d& T_world_map, const Scenario& sc, bool survey) {
+  SurfaceScorer scorer(sc, T_world_map, survey);
+  std::vector<std::pair<int, int>> span(map.blocks());  // each block's first and last tile
+  std::vector<MapPoint> block;
+  for (std::size_t b = 0; b < map.blocks(); ++b) {
+    map.readBlock(b, &block);
+    span[b] = {scorer.tiles(), -1};
+    for (const MapPoint& m : block) {
+      const int k = scorer.tileOf(m);
+      span[b] = {std::min(span[b].first, k), std::max(span[b].second, k)};
+    }
+  }
+  AccuracyStats stats;
+  std::vector<MapPoint> in_tile;
+  std::vector<const MapPoint*> points;
+  for (int k = 0; k < scorer.tiles(); ++k) {
+    in_tile.clear();
+    for (std::size_t b = 0; b < map.blocks(); ++b) {
+      if (k < span[b].first || k > span[b].second) continue;
+      map.readBlock(b, &block);
+      for (const MapPoint& m : block)
+        if (scorer.tileOf(m) == k) in_tile.push_back(m);
+    }
+    if (in_tile.empty()) continue;
+    points.clear();
+    for (const MapPoint& m : in_tile) points.push_back(&m);
+    for (double v : scorer.deviations(points, k).d) stats.add(v);
+  }
+  return stats.toJson(map.size());
 }
 
 /// The thesis's height-field meshes of the prior map: 50 cm over all of it, 1 cm over its first
 /// 10 m, and over 1 m in its middle the finest the map holds (1 mm with mapping.voxel_mm 1).
-json writeMapMeshes(const std::vector<MapPoint>& map, double voxel_m, const std::string& dir) {
-  if (map.empty()) return json::array();
-  float x_lo = map[0].position.x(), x_hi = x_lo;
-  for (const auto& p : map) x_lo = std::min(x_lo, p.position.x()), x_hi = std::max(x_hi, p.position.x());
+json writeMapMeshes(const PriorMap& map, double voxel_m, const std::string& dir) {
+  if (map.size() == 0) return json::array();
+  const double x_lo = map.bounds().min().x(), x_hi = map.bounds().max().x();
   const double fine = std::max(0.001, voxel_m), mid = 0.5 * (x_lo + x_hi);
   struct Spec {
     double cell, x0, x1;
@@ -503,8 +581,8 @@ json writeMapMeshes(const std::vector<MapPoint>& map, double voxel_m, const std:
     char name[64];
     std::snprintf(name, sizeof name, "mesh_%gmm.ply", sp.cell * 1e3);
     writeMeshPly(dir + "/" + name, mesh, palette);
-    out.push_back({{"file", name}, {"cell_m", sp.cell}, {"x0_m", std::max(double(x_lo), sp.x0)},
-                   {"x1_m", std::min(double(x_hi), sp.x1)}, {"vertices", mesh.vertices.size()},
+    out.push_back({{"file", name}, {"cell_m", sp.cell}, {"x0_m", std::max(x_lo, sp.x0)},
+                   {"x1_m", std::min(x_hi, sp.x1)}, {"vertices", mesh.vertices.size()},
                    {"triangles", mesh.triangles.size()}});
   }
   return out;
@@ -935,12 +1013,11 @@ int commandRun(const RunArgs& args) {
   const SimulationStats s1 = simulateOne(sc, true, d + "/survey", "survey");
   const SimulationStats s2 = simulateOne(sc, false, d + "/inspection", "inspection");
 
-  // Survey: build the prior map. Inspection: localise in it and compare.
-  ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr,
-                                        d + "/survey_estimate", d + "/map.ply", "survey");
-  // The survey's map moves into the prior (one copy of it, not two).
-  const PriorMap prior(std::move(survey.result.map));
-  const std::vector<MapPoint>& survey_map = *prior.heldPoints();
+  // Survey: build the prior map (written as it is built), then read it back by region.
+  // Inspection: localise in it and compare.
+  ProcessOutput survey = processDataset(d + "/survey", sc.pipeline, nullptr, d + "/survey_estimate", d + "/map.ply",
+                                        "survey", nullptr, {}, true);
+  const PriorMap prior = PriorMap::open(d + "/map.ply");
   // A road's distresses are in the survey too: they come from the inspection map itself.
   PipelineOptions inspection = sc.pipeline;
   inspection.detect_changes = sc.world_type != "road";
@@ -949,8 +1026,8 @@ int commandRun(const RunArgs& args) {
 
   json report = scoreDirectory(d, d + "/inspection", sc.match_tolerance_m);
   const json survey_score = scoreDirectory(d + "/survey_estimate", d + "/survey", sc.match_tolerance_m);
-  report["map"] = mapAccuracy(survey_map, worldFromMap(survey_score), sc, true);
-  report["meshes"] = writeMapMeshes(survey_map, sc.pipeline.map_voxel_m, d);
+  report["map"] = mapAccuracy(prior, worldFromMap(survey_score), sc, true);
+  report["meshes"] = writeMapMeshes(prior, sc.pipeline.map_voxel_m, d);
   report["survey"] = {{"trajectory", survey_score["trajectory"]},
                       {"map_points", prior.size()},
                       {"registration_ms_per_frame", survey.result.registration_ms_per_frame}};

@@ -757,6 +757,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   rp.band_half_width_m = r.number("roughness.band_half_width_mm", rp.band_half_width_m * 1e3, 1.0, 200.0) * 1e-3;
   rp.min_points = r.integer("roughness.min_points", rp.min_points, 1, 10000);
   rp.segment_m = r.number("roughness.segment_m", rp.segment_m, 1.0, 1000.0);
+  rp.keep_m = r.number("roughness.keep_mm", rp.keep_m * 1e3, 10.0, 2000.0) * 1e-3;
+  if (!(rp.keep_m > rp.band_half_width_m)) r.fail("roughness.keep_mm", "must exceed roughness.band_half_width_mm");
 
   if (sc.world_type == "road" && !sc.simulation.camera_fps.empty())
     r.fail("cameras.fps", "one rate for both cameras on a road: the wheel-path profiles take the two cameras together");

@@ -6,7 +6,7 @@ add_library(scanbench_core
   ColorRegistration.cpp
   DepthExr.cpp
   FrameSource.cpp
-  ChangeBatches.cpp
+  MapBatches.cpp
   ChangeDetector.cpp
   HeightFieldMesh.cpp
   LodChangeDetector.cpp

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/PointMap.hpp"
+#include "core/PriorMap.hpp"
 #include "core/TriangleMesh.hpp"
 
 namespace scanbench {
@@ -24,6 +25,9 @@ struct HeightFieldOptions {
 /// The mesh (materials index `heightFieldPalette()`: the cell's color at 5 bits a channel).
 /// Throws InputError if no map point lies in the range.
 TriangleMesh heightFieldMesh(const std::vector<MapPoint>& map, const HeightFieldOptions& options);
+/// The same mesh of a map read by region, `strip_m` of it along x at a time (each cell's vertex
+/// comes from its own points alone).
+TriangleMesh heightFieldMesh(const PriorMap& map, const HeightFieldOptions& options, double strip_m = 10.0);
 
 /// 32768 colors: material m is (r, g, b) = 5-bit fields of m, scaled to 0..255.
 std::vector<std::array<std::uint8_t, 3>> heightFieldPalette();

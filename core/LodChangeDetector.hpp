@@ -37,7 +37,7 @@ struct LodChangeOptions {
   /// frame's motion artifacts at depth edges (phantom surfaces a later view sees through) are
   /// not evidence that anything was there.
   std::uint32_t min_missing_frames = 2;
-  /// Compared a batch at a time (ChangeBatcher), a batch with fewer distances than this keeps
+  /// Compared a batch at a time (MapBatcher), a batch with fewer distances than this keeps
   /// `fallback_noise_m` (the batch before's) as its s0 rather than calibrate its own (0: always
   /// calibrate).
   std::size_t min_calibration_distances = 20000;

@@ -21,7 +21,8 @@ bool PipelineOptions::IsValid(std::string* error) const {
     if (error) *error = "change_method must be thesis or ours";
     return false;
   }
-  if (!batches.IsValid(error)) return false;
+  if (!batches.IsValid(error) || !distress_batches.IsValid(error)) return false;
+  if (road_profile && (!road.IsValid(error) || !distress.IsValid(error))) return false;
   if (!(prior_margin_m >= 0 && prior_reach_m >= 0 && prior_window_m >= 0)) {
     if (error) *error = "prior_margin_m, prior_reach_m and prior_window_m must be >= 0";
     return false;
@@ -114,6 +115,13 @@ RegistrationResult searchAlongTrack(const Eigen::Isometry3d& T_center, const Pip
   if (best->photometric_correspondences > 0 && o.initial_search_fine_step_m < o.initial_search_step_m)
     search(o.initial_search_fine_step_m);
   return *best;
+}
+
+/// Detections in the order the detectors give theirs: by x, then y.
+void sortAlongX(std::vector<Detection>* d) {
+  std::sort(d->begin(), d->end(), [](const Detection& a, const Detection& b) {
+    return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
+  });
 }
 
 /// (x, y) bounds in the map of a view's points placed by `T_map_cart` (every 8th pixel each way).
@@ -214,12 +222,12 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::optional<PriorWindow> prior_window;
   if (prior) prior_window.emplace(*prior, options.prior_window_m);
   // Compared with the prior: the finished map goes to the batches, and from them to the sinks.
-  std::optional<ChangeBatcher> batcher;
+  std::optional<MapBatcher> batcher;
   std::vector<ChangeViewpoint> viewpoints;  // every camera frame integrated, for ours's backing test
   double last_noise_m = 0.0;                // the last batch's calibrated s0 (ours)
   double lod_weight = 0.0, thesis_weight = 0.0;
   if (prior && options.detect_changes) {
-    auto detect = [&](const ChangeBatch& b) {
+    auto detect = [&](const MapBatch& b) {
       Eigen::AlignedBox2d box = b.box;
       box.min().array() -= options.prior_margin_m;
       box.max().array() += options.prior_margin_m;
@@ -272,13 +280,13 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   }
   // A road: the profiles' points and plane as the map comes; the distresses a batch at a time.
   std::optional<RoadProfileBuilder> profile;
-  std::optional<ChangeBatcher> distress;
+  std::optional<MapBatcher> distress;
   double distress_sq = 0.0;  // residual_rms^2 x cells, summed
   if (options.road_profile) {
     profile.emplace(options.road);
     RoadDistressOptions o = options.distress;
     o.cell_m = options.map_voxel_m;
-    distress.emplace(options.distress_batches, [&, o](const ChangeBatch& b) {
+    distress.emplace(options.distress_batches, [&, o](const MapBatch& b) {
       RoadDistressStats ds;
       std::vector<Detection> found = detectRoadDistress(b.run, fitReferencePlane(b.run), o, &ds);
       RoadDistressStats& t = result.distress;
@@ -618,9 +626,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       rest = {};
       batcher->finish();
       result.detections = batcher->detections();
-      std::sort(result.detections.begin(), result.detections.end(), [](const Detection& a, const Detection& b) {
-        return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
-      });
+      sortAlongX(&result.detections);
       result.change_batches = batcher->batches();
       result.change_peak_points = batcher->peakHeldPoints();
     } else if (map_sink) {
@@ -635,9 +641,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   if (distress) {
     distress->finish();
     std::vector<Detection> found = distress->detections();
-    std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) {
-      return a.position.x() != b.position.x() ? a.position.x() < b.position.x() : a.position.y() < b.position.y();
-    });
+    sortAlongX(&found);
     result.detections.insert(result.detections.end(), found.begin(), found.end());
     result.distress_batches = distress->batches();
   }

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/ChangeBatches.hpp"
+#include "core/MapBatches.hpp"
 #include "core/ChangeDetector.hpp"
 #include "core/LodChangeDetector.hpp"
 #include "core/FrameSource.hpp"
@@ -91,19 +91,23 @@ struct PipelineOptions {
   LodChangeOptions lod;              ///< `ours`: distances beyond the level of detection
   std::string change_method = "thesis";  ///< thesis | ours
   bool detect_changes = true;    ///< with a prior map: compare the run with it (else localise only)
-  /// The run is compared with the prior a batch of its finished map at a time (ChangeBatcher).
-  ChangeBatchOptions batches;
+  /// The run is compared with the prior a batch of its finished map at a time (MapBatcher).
+  MapBatchOptions batches;
   /// The prior's points this far beyond a batch's come along (surfaces around, the rays behind).
   double prior_margin_m = 0.5;
   /// A road: the wheel paths' profiles and their IRI (RoadProfileBuilder, the map's points kept
-  /// along the cameras' tracks) and the distresses, found a batch of the map at a time (the
-  /// batches' context wider than the distress's reference surface reaches).
+  /// along the cameras' tracks) and the distresses, found a batch of the map at a time. A
+  /// cell's reference surface reaches (reference_blocks + 1.5) blocks and two Gaussian passes
+  /// (3 sigma each) from it, 1.37 m by default: the context takes 1.5 m. The height grid is
+  /// dense over a batch's (x, y) bounds: 1 M points a batch, about 90 MB of grid on a road
+  /// along x.
   bool road_profile = false;
   RoadProfileOptions road;
   RoadDistressOptions distress;  ///< its cell_m is the map's voxel
-  ChangeBatchOptions distress_batches = [] {
-    ChangeBatchOptions o;
-    o.context_m = 1.0;
+  MapBatchOptions distress_batches = [] {
+    MapBatchOptions o;
+    o.batch_points = 1'000'000;
+    o.context_m = 1.5;
     return o;
   }();
   /// Localisation reads the prior around the frame: its points' (x, y) bounds under the start
@@ -168,7 +172,8 @@ struct RunResult {
 };
 
 using ProgressCallback = std::function<void(std::size_t done, std::size_t total)>;
-/// Takes the map's points as its tiles are finished (the order RunResult::map would hold them).
+/// Takes the map's points as its tiles are finished, or compared with a prior as its batches
+/// are (the order RunResult::map would hold them).
 using MapSink = std::function<void(const std::vector<MapPoint>& points)>;
 /// Compared with a prior: takes each batch's own points and everything the batch found (its
 /// context's detections too: the points they cover to colour), batch by batch.

@@ -428,6 +428,16 @@ PlyVertexReader::PlyVertexReader(const std::string& path) : s_(std::make_unique<
     s.offsets.push_back(s.stride);
     s.stride += plyTypeSize(p.type, path);
   }
+  if (s.format == "binary_little_endian") {
+    // A count the file cannot hold is a truncated or corrupt file (not an allocation to try).
+    const std::streamoff header = s.in.tellg();
+    s.in.seekg(0, std::ios::end);
+    const std::streamoff size = s.in.tellg();
+    s.in.seekg(header);
+    if (header < 0 || size < header || double(s.count) * double(s.stride) > double(size - header))
+      throw InputError(path + ": truncated: the header says " + std::to_string(s.count) + " vertices, the file holds " +
+                       std::to_string(s.stride > 0 && size >= header ? std::size_t(size - header) / s.stride : 0));
+  }
 }
 
 PlyVertexReader::~PlyVertexReader() = default;

@@ -13,16 +13,18 @@ bool inside(const Eigen::AlignedBox2d& box, const MapPoint& p) {
 
 }  // namespace
 
+void PriorMap::addBlock(const MapPoint* first, std::size_t n, const PlyVertexReader::Mark& mark) {
+  Block b;
+  b.mark = mark;
+  b.count = n;
+  for (const MapPoint* p = first; p != first + n; ++p) b.bounds.extend(p->position.head<2>().cast<double>());
+  bounds_.extend(b.bounds);
+  blocks_.push_back(b);
+}
+
 PriorMap::PriorMap(std::vector<MapPoint> points) : points_(std::move(points)) {
-  for (std::size_t i = 0; i < points_.size(); i += kBlockPoints) {
-    const std::size_t n = std::min(kBlockPoints, points_.size() - i);
-    Block b;
-    b.mark.vertex = i;
-    b.count = n;
-    for (std::size_t k = i; k < i + n; ++k) b.bounds.extend(points_[k].position.head<2>().cast<double>());
-    bounds_.extend(b.bounds);
-    blocks_.push_back(b);
-  }
+  for (std::size_t i = 0; i < points_.size(); i += kBlockPoints)
+    addBlock(points_.data() + i, std::min(kBlockPoints, points_.size() - i), {0, i});
   size_ = points_.size();
 }
 
@@ -39,12 +41,7 @@ PriorMap PriorMap::open(const std::string& path) {
     for (const MapPoint& p : block)
       if (p.normal.squaredNorm() < 0.5)
         throw InputError(path + ": prior map needs unit normals (nx, ny, nz) on every point");
-    Block b;
-    b.mark = mark;
-    b.count = block.size();
-    for (const MapPoint& p : block) b.bounds.extend(p.position.head<2>().cast<double>());
-    m.bounds_.extend(b.bounds);
-    m.blocks_.push_back(b);
+    m.addBlock(block.data(), block.size(), mark);
   }
   return m;
 }

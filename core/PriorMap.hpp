@@ -32,13 +32,17 @@ class PriorMap {
   /// (x, y) bounds of all points.
   const Eigen::AlignedBox2d& bounds() const { return bounds_; }
   /// The points whose (x, y) lie in `box` (edges included), in the map's order. Not for two
-  /// threads at once (a file is read).
+  /// threads at once (a file is read, blocks are counted).
   std::vector<MapPoint> region(const Eigen::AlignedBox2d& box) const;
   /// Every point, block by block in the map's order.
   void forEachBlock(const std::function<void(const std::vector<MapPoint>&)>& f) const;
+  std::size_t blocks() const { return blocks_.size(); }
+  /// Block `b`'s points (replacing `out`'s).
+  void readBlock(std::size_t b, std::vector<MapPoint>* out) const { readBlock(blocks_.at(b), out); }
   /// The points when the map is held in memory; nullptr when it is read from a file.
   const std::vector<MapPoint>* heldPoints() const { return file_ ? nullptr : &points_; }
-  /// Blocks read by region() so far (a measure of how well the map's order suits regions).
+  /// Blocks read so far (by region(), forEachBlock() and readBlock(): a measure of how well the
+  /// map's order suits regions).
   std::size_t blocksRead() const { return blocks_read_; }
 
  private:
@@ -49,6 +53,7 @@ class PriorMap {
     std::size_t count = 0;
   };
   void readBlock(const Block& b, std::vector<MapPoint>* out) const;
+  void addBlock(const MapPoint* first, std::size_t n, const PlyVertexReader::Mark& mark);
   std::vector<MapPoint> points_;
   std::unique_ptr<PlyVertexReader> file_;
   std::string path_;

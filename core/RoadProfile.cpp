@@ -16,6 +16,7 @@ bool RoadProfileOptions::IsValid(std::string* error) const {
   else if (!(band_half_width_m > 0 && band_half_width_m <= 0.2)) e = "band_half_width_m must be in (0, 0.2]";
   else if (min_points < 1) e = "min_points must be >= 1";
   else if (!(segment_m > 0)) e = "segment_m must be > 0";
+  else if (!(keep_m > band_half_width_m && keep_m <= 2.0)) e = "keep_m must exceed band_half_width_m and be at most 2 m";
   else if (!iri.IsValid(&e)) e = "iri: " + e;
   if (!e.empty() && error) *error = e;
   return e.empty();
@@ -37,20 +38,24 @@ constexpr double kPathEnd_m = 1.0;         ///< and it goes on straight this far
 
 }  // namespace
 
+void PlaneSums::add(const Eigen::Vector3f& p) {
+  if (n == 0) origin = p.cast<double>();
+  const Eigen::Vector3d q = p.cast<double>() - origin;
+  const Eigen::Vector3d row(1.0, q.x(), q.y());
+  A += row * row.transpose();
+  b += row * q.z();
+  ++n;
+}
+
+Eigen::Vector3d PlaneSums::plane() const {
+  const Eigen::Vector3d k = A.ldlt().solve(b);  // about the first point
+  return {origin.z() + k(0) - k(1) * origin.x() - k(2) * origin.y(), k(1), k(2)};
+}
+
 Eigen::Vector3d fitReferencePlane(const std::vector<MapPoint>& map) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : map) mean += p.position.cast<double>();
-  mean /= double(map.size());
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const auto& p : map) {
-    const Eigen::Vector3d q = p.position.cast<double>() - mean;
-    const Eigen::Vector3d row(1.0, q.x(), q.y());
-    A += row * row.transpose();
-    b += row * q.z();
-  }
-  const Eigen::Vector3d k = A.ldlt().solve(b);  // about the centroid
-  return {mean.z() + k(0) - k(1) * mean.x() - k(2) * mean.y(), k(1), k(2)};
+  PlaneSums sums;
+  for (const auto& p : map) sums.add(p.position);
+  return sums.plane();
 }
 
 namespace {
@@ -289,10 +294,9 @@ RoadProfiles measureRoadProfiles(const std::vector<MapPoint>& map, const std::ve
   return measure(points, fitReferencePlane(map), camera_paths, camera_names, options);
 }
 
-RoadProfileBuilder::RoadProfileBuilder(const RoadProfileOptions& options, double keep_m) : o_(options), keep_m_(keep_m) {
+RoadProfileBuilder::RoadProfileBuilder(const RoadProfileOptions& options) : o_(options) {
   std::string error;
   if (!o_.IsValid(&error)) throw std::invalid_argument("road profile: " + error);
-  if (!(keep_m_ > o_.band_half_width_m)) throw std::invalid_argument("road profile: keep_m must exceed the band");
 }
 
 void RoadProfileBuilder::addCameraPosition(std::size_t camera, const Eigen::Vector3d& position) {
@@ -303,7 +307,7 @@ void RoadProfileBuilder::addCameraPosition(std::size_t camera, const Eigen::Vect
   track.push_back(q);
   // The segment to the new position (or the position alone) under every cell within keep_m.
   const Eigen::Vector2d a = track.size() > 1 ? track[track.size() - 2] : q;
-  const Eigen::Vector2d lo = a.cwiseMin(q).array() - keep_m_, hi = a.cwiseMax(q).array() + keep_m_;
+  const Eigen::Vector2d lo = a.cwiseMin(q).array() - o_.keep_m, hi = a.cwiseMax(q).array() + o_.keep_m;
   const std::uint32_t segment = std::uint32_t(track.size() - 1);
   for (long i = long(std::floor(lo.x() / kTrackCell_m)); i <= long(std::floor(hi.x() / kTrackCell_m)); ++i)
     for (long j = long(std::floor(lo.y() / kTrackCell_m)); j <= long(std::floor(hi.y() / kTrackCell_m)); ++j)
@@ -315,7 +319,7 @@ bool RoadProfileBuilder::nearTrack(const Eigen::Vector2d& q) const {
     const Eigen::Vector2d e = b - a;
     const double l2 = e.squaredNorm();
     const double u = l2 > 0 ? std::clamp((q - a).dot(e) / l2, 0.0, 1.0) : 0.0;
-    return (q - a - u * e).squaredNorm() <= keep_m_ * keep_m_;
+    return (q - a - u * e).squaredNorm() <= o_.keep_m * o_.keep_m;
   };
   const auto it = grid_.find(gridKey(long(std::floor(q.x() / kTrackCell_m)), long(std::floor(q.y() / kTrackCell_m))));
   if (it != grid_.end())
@@ -325,7 +329,11 @@ bool RoadProfileBuilder::nearTrack(const Eigen::Vector2d& q) const {
   // path goes on straight there (measure()), so the tracks do here.
   for (const auto& t : tracks_) {
     if (t.size() < 2) continue;
-    const Eigen::Vector2d t0 = (t[1] - t[0]).normalized(), t1 = (t.back() - t[t.size() - 2]).normalized();
+    // Each end's direction over half a metre of track, as the smoothed centre path has it.
+    std::size_t a = 1, b = t.size() - 2;
+    while (a + 1 < t.size() && (t[a] - t[0]).norm() < kPathSmoothing_m) ++a;
+    while (b > 0 && (t.back() - t[b]).norm() < kPathSmoothing_m) --b;
+    const Eigen::Vector2d t0 = (t[a] - t[0]).normalized(), t1 = (t.back() - t[b]).normalized();
     if (near(t[0] - kPathEnd_m * t0, t[0]) || near(t.back(), t.back() + kPathEnd_m * t1)) return true;
   }
   return false;
@@ -333,27 +341,21 @@ bool RoadProfileBuilder::nearTrack(const Eigen::Vector2d& q) const {
 
 void RoadProfileBuilder::add(const std::vector<MapPoint>& points) {
   for (const MapPoint& p : points) {
-    if (count_ == 0) origin_ = p.position.cast<double>();
-    const Eigen::Vector3d q = p.position.cast<double>() - origin_;
-    const Eigen::Vector3d row(1.0, q.x(), q.y());
-    A_ += row * row.transpose();
-    b_ += row * q.z();
-    ++count_;
+    sums_.add(p.position);
     if (nearTrack(p.position.head<2>().cast<double>())) kept_.push_back(p.position);
   }
 }
 
 RoadProfiles RoadProfileBuilder::finish(const std::vector<Trajectory>& camera_paths,
                                         const std::vector<std::string>& camera_names) const {
-  if (count_ < 3) throw InputError("road profile: the map has fewer than 3 points");
-  const Eigen::Vector3d k = A_.ldlt().solve(b_);  // about the first point
-  const Eigen::Vector3d plane(origin_.z() + k(0) - k(1) * origin_.x() - k(2) * origin_.y(), k(1), k(2));
-  RoadProfiles out = measure(kept_, plane, camera_paths, camera_names, o_);
+  if (sums_.n < 3) throw InputError("road profile: the map has fewer than 3 points");
+  RoadProfiles out = measure(kept_, sums_.plane(), camera_paths, camera_names, o_);
   // A point the wheel path takes lies within the band of it, and so within the band and the
   // camera's stray of the camera's track: every such point was kept while that fits keep_m.
-  if (out.max_track_offset_m + o_.band_half_width_m > keep_m_)
+  if (out.max_track_offset_m + o_.band_half_width_m > o_.keep_m)
     throw InputError("road profile: a camera strays " + std::to_string(out.max_track_offset_m) +
-                     " m from its wheel path, beyond the " + std::to_string(keep_m_) + " m of map kept along its track");
+                     " m from its wheel path, beyond the " + std::to_string(o_.keep_m) +
+                     " m of map kept along its track (roughness.keep_mm)");
   return out;
 }
 

@@ -21,6 +21,9 @@ struct RoadProfileOptions {
   double band_half_width_m = 0.02;   ///< map points this close to a wheel path's line count
   int min_points = 3;                ///< a sample needs this many points (else interpolated)
   double segment_m = 10.0;           ///< IRI per segment of this length
+  /// Built as the map comes (RoadProfileBuilder): the points within this of a camera's track
+  /// are kept. More than the band and the most a camera strays from its wheel path.
+  double keep_m = 0.12;
   IriOptions iri;
   bool IsValid(std::string* error) const;
 };
@@ -45,36 +48,42 @@ struct RoadProfiles {
   double max_track_offset_m = 0.0;          ///< the farthest a camera strayed from its wheel path
 };
 
+/// Least-squares plane z = a + b x + c y through points given one at a time (about the first,
+/// for conditioning).
+struct PlaneSums {
+  void add(const Eigen::Vector3f& p);
+  Eigen::Vector3d plane() const;  ///< (a, b, c)
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();  ///< of the rows (1, x, y)
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+};
+
 /// Least-squares plane z = a + b x + c y through the map's points: (a, b, c).
 Eigen::Vector3d fitReferencePlane(const std::vector<MapPoint>& map);
 
 /// The profiles of a map that comes a part at a time (a long run's map is never held whole):
-/// the reference plane's sums take every point; of the points only those within `keep_m` in
+/// the reference plane's sums take every point; of the points only those within keep_m in
 /// (x, y) of a camera's track are kept (12 bytes each), which the wheel paths are sampled from
 /// in the end. Camera positions come before the points their frames saw.
 class RoadProfileBuilder {
  public:
-  explicit RoadProfileBuilder(const RoadProfileOptions& options, double keep_m = 0.12);
+  explicit RoadProfileBuilder(const RoadProfileOptions& options);
   void addCameraPosition(std::size_t camera, const Eigen::Vector3d& position_map);
   void add(const std::vector<MapPoint>& points);
-  /// See measureRoadProfiles. Throws InputError where the wheel paths stray from the tracks
-  /// the points were kept along by more than keep_m allows.
+  /// See measureRoadProfiles. Throws InputError where a camera strays from its wheel path by
+  /// more than keep_m allows (points the path takes may not have been kept).
   RoadProfiles finish(const std::vector<Trajectory>& camera_paths, const std::vector<std::string>& camera_names) const;
   std::size_t keptPoints() const { return kept_.size(); }
-  std::size_t points() const { return count_; }
+  std::size_t points() const { return sums_.n; }
 
  private:
   bool nearTrack(const Eigen::Vector2d& q) const;
   RoadProfileOptions o_;
-  double keep_m_;
   std::vector<std::vector<Eigen::Vector2d>> tracks_;  ///< per camera
   std::unordered_map<std::uint64_t, std::vector<std::pair<std::uint32_t, std::uint32_t>>> grid_;  ///< (camera, segment)
   std::vector<Eigen::Vector3f> kept_;
-  // Plane sums about the first point (conditioning): rows (1, x, y) and z.
-  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d A_ = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b_ = Eigen::Vector3d::Zero();
-  std::size_t count_ = 0;
+  PlaneSums sums_;
 };
 
 /// Samples the profile under each camera's path. `camera_paths[c]` is camera c's trajectory in

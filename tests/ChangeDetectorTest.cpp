@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "TestWorlds.hpp"
-#include "core/ChangeBatches.hpp"
+#include "core/MapBatches.hpp"
 #include "core/ChangeDetector.hpp"
 #include "core/LodChangeDetector.hpp"
 #include "core/PointMap.hpp"
@@ -254,7 +254,7 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
 // does: bumps inside a batch, bumps across two batches' edge (found once, by the batch that
 // holds their centre), material gone; every point passes through once, and far fewer are held
 // at a time than the run has.
-TEST(ChangeBatcher, BatchesFindWhatTheWholeRunDoes) {
+TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
   const auto bumps = [](double x, double y) {
     for (double c : {0.51, 2.0, 3.5, 4.995})
       if (inBox(x, y, c - 0.01, c + 0.01, 0.20, 0.22)) return 0.010;
@@ -267,12 +267,12 @@ TEST(ChangeBatcher, BatchesFindWhatTheWholeRunDoes) {
   ASSERT_EQ(whole.size(), 5u);
 
   const PriorMap prior(prior_points);
-  ChangeBatchOptions o;
+  MapBatchOptions o;
   o.cell_m = 0.5, o.context_m = 0.25, o.batch_points = 15000;
   std::size_t passed = 0;
-  ChangeBatcher batcher(
+  MapBatcher batcher(
       o,
-      [&](const ChangeBatch& b) {
+      [&](const MapBatch& b) {
         Eigen::AlignedBox2d box = b.box;
         box.min().array() -= 0.5, box.max().array() += 0.5;
         return detectChangesLod(b.run, PointMap(prior.region(box)), {});

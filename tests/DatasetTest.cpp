@@ -365,7 +365,9 @@ TEST(PriorMap, RegionsReadFromThePlyAreTheMapsOwn) {
   std::ofstream(dir + "/empty.ply") << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
                                        "property float z\nend_header\n";
   std::ofstream(dir + "/junk.ply") << "not a ply";
-  for (const char* f : {"bare.ply", "empty.ply", "junk.ply", "absent.ply"}) {
+  std::ofstream(dir + "/huge.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+                                      "property float x\nproperty float y\nproperty float z\nend_header\n0123456789ab";
+  for (const char* f : {"bare.ply", "empty.ply", "junk.ply", "absent.ply", "huge.ply"}) {
     try {
       PriorMap::open(dir + "/" + f);
       ADD_FAILURE() << f << " accepted";

@@ -46,5 +46,24 @@ TEST(HeightFieldMesh, SamplesTheTopSurfaceOnTheGrid) {
   EXPECT_THROW(heightFieldMesh(map, o), std::invalid_argument);
 }
 
+// A map read by region, a strip at a time (strips a cell wide, and a few cells), meshes to the
+// mesh of the map whole, vertex for vertex.
+TEST(HeightFieldMesh, MeshedAStripAtATimeIsTheWholeMapsMesh) {
+  const std::vector<MapPoint> map = planeWithBox();
+  const PriorMap held(map);
+  for (double cell : {0.02, 0.005}) {
+    HeightFieldOptions o;
+    o.cell_m = cell, o.x0_m = 0.3, o.x1_m = 1.7;
+    const TriangleMesh whole = heightFieldMesh(map, o);
+    for (double strip : {cell, 0.13}) {
+      const TriangleMesh parts = heightFieldMesh(held, o, strip);
+      ASSERT_EQ(parts.vertices.size(), whole.vertices.size()) << cell << " " << strip;
+      for (std::size_t i = 0; i < whole.vertices.size(); ++i) ASSERT_EQ(parts.vertices[i], whole.vertices[i]) << i;
+      ASSERT_EQ(parts.triangles, whole.triangles);
+      EXPECT_EQ(parts.materials, whole.materials);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace scanbench

@@ -1,10 +1,11 @@
 #pragma once
-/// Change detection while the run's map is built: the run's finished points are grouped in
-/// (x, y) cells, and once the cells no camera can reach any more hold enough points, they are
-/// compared with the prior map as one batch. The run's points around the batch come along as
-/// context (a cluster across the batch's edge is seen whole), and a detection belongs to the
-/// batch whose own point is the nearest run point to its centre. So a long run is compared a stretch at a time, in memory
-/// of about a batch; a run smaller than a batch is compared whole, as one batch.
+/// A run's finished map searched a batch at a time as it is built (changes against the prior,
+/// a road's distresses): the finished points are grouped in (x, y) cells, and once the cells no
+/// camera can reach any more hold enough points, they are searched as one batch. The run's
+/// points around the batch come along as context (a cluster across the batch's edge, up to the
+/// context's size, is seen whole), and a detection belongs to the batch whose own point is the
+/// nearest run point to its centre. So a long run is searched a stretch at a time, in memory of
+/// about a batch; a run smaller than a batch is searched whole, as one batch.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -19,7 +20,7 @@
 
 namespace scanbench {
 
-struct ChangeBatchOptions {
+struct MapBatchOptions {
   std::size_t batch_points = 2'000'000;  ///< the run's points a batch waits for (the last: the rest)
   double cell_m = 1.0;                   ///< (x, y) cells the run's points are grouped in
   /// The run's points this near a batch's cells join it as context: more than a detection's
@@ -29,19 +30,19 @@ struct ChangeBatchOptions {
 };
 
 /// One batch for the detector: its own points, then the context's.
-struct ChangeBatch {
+struct MapBatch {
   std::vector<MapPoint> run;
   std::size_t own = 0;          ///< the first `own` of `run` are the batch's
   Eigen::AlignedBox2d box;      ///< (x, y) bounds of `run`
 };
 
-class ChangeBatcher {
+class MapBatcher {
  public:
-  /// `detect` compares a batch with the prior and returns what it found (the context's too);
+  /// `detect` searches a batch and returns what it found (the context's too);
   /// `done` is given each batch's own points and those detections, batch by batch.
-  using Detect = std::function<std::vector<Detection>(const ChangeBatch&)>;
+  using Detect = std::function<std::vector<Detection>(const MapBatch&)>;
   using Done = std::function<void(const std::vector<MapPoint>& own, const std::vector<Detection>& found)>;
-  ChangeBatcher(const ChangeBatchOptions& options, Detect detect, Done done = {});
+  MapBatcher(const MapBatchOptions& options, Detect detect, Done done = {});
 
   /// Finished points of the run (their final values, in the map's order).
   void add(const std::vector<MapPoint>& points);
@@ -49,7 +50,7 @@ class ChangeBatcher {
   /// `origins` has all its points (no camera can reach it); such cells are compared once they
   /// hold a batch's points between them.
   void advance(const std::vector<Eigen::Vector3d>& origins, double limit_m);
-  /// Compares what is left as the last batch.
+  /// Searches what is left as the last batch.
   void finish();
 
   /// The detections that are the batches' own, batch by batch.
@@ -70,7 +71,7 @@ class ChangeBatcher {
   void run(const std::vector<Key>& core);
   bool neededLater(const Key& k) const;
   void release();
-  ChangeBatchOptions o_;
+  MapBatchOptions o_;
   Detect detect_;
   Done done_;
   std::int64_t ring_ = 1;  ///< cells within this many of a batch's may hold its context

@@ -1,36 +1,37 @@
-#include "core/ChangeBatches.hpp"
+#include "core/MapBatches.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
+#include <tuple>
 #include <stdexcept>
 
 namespace scanbench {
 
-bool ChangeBatchOptions::IsValid(std::string* error) const {
+bool MapBatchOptions::IsValid(std::string* error) const {
   if (batch_points >= 1 && cell_m > 0 && context_m >= 0) return true;
   if (error) *error = "change batches: batch_points >= 1, cell_m > 0 and context_m >= 0 required";
   return false;
 }
 
-ChangeBatcher::ChangeBatcher(const ChangeBatchOptions& options, Detect detect, Done done)
+MapBatcher::MapBatcher(const MapBatchOptions& options, Detect detect, Done done)
     : o_(options), detect_(std::move(detect)), done_(std::move(done)) {
   std::string error;
   if (!o_.IsValid(&error)) throw std::invalid_argument(error);
   ring_ = std::max<std::int64_t>(1, std::int64_t(std::ceil(o_.context_m / o_.cell_m)));
 }
 
-ChangeBatcher::Key ChangeBatcher::keyOf(const Eigen::Vector3f& p) const {
+MapBatcher::Key MapBatcher::keyOf(const Eigen::Vector3f& p) const {
   return {std::int64_t(std::floor(double(p.x()) / o_.cell_m)), std::int64_t(std::floor(double(p.y()) / o_.cell_m))};
 }
 
-Eigen::AlignedBox2d ChangeBatcher::rectOf(const Key& k) const {
+Eigen::AlignedBox2d MapBatcher::rectOf(const Key& k) const {
   const Eigen::Vector2d lo(double(k.first) * o_.cell_m, double(k.second) * o_.cell_m);
   return {lo, lo + Eigen::Vector2d::Constant(o_.cell_m)};
 }
 
-bool ChangeBatcher::ready(const Key& k) const {
+bool MapBatcher::ready(const Key& k) const {
   if (finished_) return true;
   if (origins_.empty()) return false;
   const Eigen::AlignedBox2d r = rectOf(k);
@@ -40,8 +41,8 @@ bool ChangeBatcher::ready(const Key& k) const {
   return true;
 }
 
-void ChangeBatcher::add(const std::vector<MapPoint>& points) {
-  if (finished_) throw std::logic_error("ChangeBatcher::add after finish");
+void MapBatcher::add(const std::vector<MapPoint>& points) {
+  if (finished_) throw std::logic_error("MapBatcher::add after finish");
   // Each cell grown once, to its size (no doubling slack on a batch's points).
   std::map<Key, std::size_t> counts;
   for (const MapPoint& p : points) ++counts[keyOf(p.position)];
@@ -54,7 +55,7 @@ void ChangeBatcher::add(const std::vector<MapPoint>& points) {
   peak_held_ = std::max(peak_held_, held_);
 }
 
-void ChangeBatcher::advance(const std::vector<Eigen::Vector3d>& origins, double limit_m) {
+void MapBatcher::advance(const std::vector<Eigen::Vector3d>& origins, double limit_m) {
   origins_ = origins;
   limit_m_ = limit_m;
   std::vector<Key> core;
@@ -64,7 +65,7 @@ void ChangeBatcher::advance(const std::vector<Eigen::Vector3d>& origins, double 
   if (!core.empty() && points >= o_.batch_points) run(core);
 }
 
-void ChangeBatcher::finish() {
+void MapBatcher::finish() {
   if (finished_) return;
   finished_ = true;
   std::vector<Key> core;
@@ -75,8 +76,8 @@ void ChangeBatcher::finish() {
   held_ = 0;
 }
 
-void ChangeBatcher::run(const std::vector<Key>& core) {
-  ChangeBatch batch;
+void MapBatcher::run(const std::vector<Key>& core) {
+  MapBatch batch;
   const std::set<Key> in_core(core.begin(), core.end());
   // Context: the points of the cells around within context_m of one of the batch's cells.
   std::set<Key> around;
@@ -87,7 +88,7 @@ void ChangeBatcher::run(const std::vector<Key>& core) {
         if (!in_core.count(n) && cells_.count(n)) around.insert(n);
       }
   std::size_t total = 0;  // at most: no doubling slack on a batch's points
-  for (const Key& k : core) total += cells_.at(k).waiting.size();
+  for (const Key& k : core) total += cells_.at(k).waiting.size() + cells_.at(k).compared.size();
   for (const Key& n : around) total += cells_.at(n).waiting.size() + cells_.at(n).compared.size();
   batch.run.reserve(total);
   std::vector<std::size_t> starts;  // where each core cell's points begin in batch.run
@@ -98,6 +99,11 @@ void ChangeBatcher::run(const std::vector<Key>& core) {
     c.waiting = {};
   }
   batch.own = batch.run.size();
+  // A cell compared before and come back to (a reopened tile) has its earlier points as context.
+  for (const Key& k : core) {
+    const Cell& c = cells_.at(k);
+    batch.run.insert(batch.run.end(), c.compared.begin(), c.compared.end());
+  }
   const double c2 = o_.context_m * o_.context_m;
   for (const Key& n : around) {
     std::vector<Eigen::AlignedBox2d> near;
@@ -121,13 +127,18 @@ void ChangeBatcher::run(const std::vector<Key>& core) {
   // point is one batch's own, and the nearest lies within the context of that batch wherever the
   // centre is within half the context of the run (material gone lies on the map's surface
   // within max_distance of the run's).
+  // Ties go to the lowest position, so that two batches tie the same way.
+  auto before = [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
+  };
   for (const Detection& d : found) {
     const Eigen::Vector3f c = d.position.cast<float>();
     std::size_t best = 0;
     float best_d2 = std::numeric_limits<float>::infinity();
     for (std::size_t i = 0; i < batch.run.size(); ++i) {
       const float d2 = (batch.run[i].position - c).squaredNorm();
-      if (d2 < best_d2) best_d2 = d2, best = i;
+      if (d2 < best_d2 || (d2 == best_d2 && before(batch.run[i].position, batch.run[best].position)))
+        best_d2 = d2, best = i;
     }
     if (best < batch.own) detections_.push_back(d);
   }
@@ -138,15 +149,16 @@ void ChangeBatcher::run(const std::vector<Key>& core) {
     if (finished_ || !neededLater(core[i])) continue;
     const std::size_t end = i + 1 < core.size() ? starts[i + 1] : batch.own;
     Cell& c = cells_.at(core[i]);
-    c.compared.assign(batch.run.begin() + std::ptrdiff_t(starts[i]), batch.run.begin() + std::ptrdiff_t(end));
-    held_ += c.compared.size();
+    c.compared.insert(c.compared.end(), batch.run.begin() + std::ptrdiff_t(starts[i]),
+                      batch.run.begin() + std::ptrdiff_t(end));
+    held_ += end - starts[i];
   }
   if (done_) done_(batch.run, found);
   ++batches_;
   release();
 }
 
-bool ChangeBatcher::neededLater(const Key& k) const {
+bool MapBatcher::neededLater(const Key& k) const {
   // Some cell around still to be compared (waiting), or still within a camera's reach.
   for (std::int64_t dx = -ring_; dx <= ring_; ++dx)
     for (std::int64_t dy = -ring_; dy <= ring_; ++dy) {
@@ -157,7 +169,7 @@ bool ChangeBatcher::neededLater(const Key& k) const {
   return false;
 }
 
-void ChangeBatcher::release() {
+void MapBatcher::release() {
   // A compared cell is let go once no cell around it can be compared later.
   std::vector<Key> drop;
   for (const auto& [k, c] : cells_)
