@@ -479,8 +479,14 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       }
       if (prior && pair && r.ok) {
         // Localise in the prior map from the odometry estimate.
-        const PointMap& local = prior_window->around(viewBox(view, r.T_map_cart), options.prior_reach_m);
-        const RegistrationResult rm = registerToMap(view, local, r.T_map_cart, options.localisation);
+        RegistrationResult rm = registerToMap(
+            view, prior_window->around(viewBox(view, r.T_map_cart), options.prior_reach_m), r.T_map_cart,
+            options.localisation);
+        // Moved beyond half the reach the part read allows: again from there, in the part
+        // around where it ended (so that no query fell outside what was read).
+        if ((rm.T_map_cart.translation() - r.T_map_cart.translation()).norm() > 0.5 * options.prior_reach_m)
+          rm = registerToMap(view, prior_window->around(viewBox(view, rm.T_map_cart), options.prior_reach_m),
+                             rm.T_map_cart, options.localisation);
         if (rm.ok) {
           map_result = rm;
           r = rm;

@@ -23,7 +23,7 @@ struct RoadProfileOptions {
   double segment_m = 10.0;           ///< IRI per segment of this length
   /// Built as the map comes (RoadProfileBuilder): the points within this of a camera's track
   /// are kept. More than the band and the most a camera strays from its wheel path.
-  double keep_m = 0.12;
+  double keep_m = 0.08;
   IriOptions iri;
   bool IsValid(std::string* error) const;
 };
