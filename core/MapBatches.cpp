@@ -140,7 +140,16 @@ void MapBatcher::run(const std::vector<Key>& core) {
       if (d2 < best_d2 || (d2 == best_d2 && before(batch.run[i].position, batch.run[best].position)))
         best_d2 = d2, best = i;
     }
-    if (best < batch.own) detections_.push_back(d);
+    if (best >= batch.own) continue;
+    detections_.push_back(d);
+    // A member within a few centimetres of the context's edge: the detection may go on beyond
+    // it, unseen by this batch (and be reported by the next one too).
+    const double edge = std::max(0.0, o_.context_m - kEdgeMargin_m);
+    for (const Eigen::Vector3f& m : d.members)
+      if (distanceToCore(m, in_core) > edge) {
+        ++truncated_;
+        break;
+      }
   }
   batch.run.resize(batch.own);  // the context is done with
   held_ -= batch.own;
@@ -156,6 +165,18 @@ void MapBatcher::run(const std::vector<Key>& core) {
   if (done_) done_(batch.run, found);
   ++batches_;
   release();
+}
+
+double MapBatcher::distanceToCore(const Eigen::Vector3f& p, const std::set<Key>& core) const {
+  const Key k = keyOf(p);
+  const Eigen::Vector2d q = p.head<2>().cast<double>();
+  double best = std::numeric_limits<double>::infinity();
+  for (std::int64_t dx = -ring_; dx <= ring_; ++dx)
+    for (std::int64_t dy = -ring_; dy <= ring_; ++dy) {
+      const Key n{k.first + dx, k.second + dy};
+      if (core.count(n)) best = std::min(best, std::sqrt(rectOf(n).squaredExteriorDistance(q)));
+    }
+  return best;
 }
 
 bool MapBatcher::neededLater(const Key& k) const {

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -58,6 +59,9 @@ class MapBatcher {
   std::size_t batches() const { return batches_; }
   /// The most points held at once (waiting, or kept as a later batch's context).
   std::size_t peakHeldPoints() const { return peak_held_; }
+  /// Detections kept with a point within 2 cm of their batch's context edge: they may reach
+  /// beyond what the batch saw (and be reported by the next batch as well).
+  std::size_t truncated() const { return truncated_; }
 
  private:
   using Key = std::pair<std::int64_t, std::int64_t>;
@@ -70,6 +74,9 @@ class MapBatcher {
   bool ready(const Key& k) const;
   void run(const std::vector<Key>& core);
   bool neededLater(const Key& k) const;
+  /// (x, y) distance of `p` from the nearest of `core`'s cells (infinity beyond the ring).
+  double distanceToCore(const Eigen::Vector3f& p, const std::set<Key>& core) const;
+  static constexpr double kEdgeMargin_m = 0.02;
   void release();
   MapBatchOptions o_;
   Detect detect_;
@@ -79,7 +86,7 @@ class MapBatcher {
   std::vector<Eigen::Vector3d> origins_;
   double limit_m_ = 0.0;
   bool finished_ = false;
-  std::size_t held_ = 0, peak_held_ = 0, batches_ = 0;
+  std::size_t held_ = 0, peak_held_ = 0, batches_ = 0, truncated_ = 0;
   std::vector<Detection> detections_;
 };
 

@@ -635,6 +635,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       sortAlongX(&result.detections);
       result.change_batches = batcher->batches();
       result.change_peak_points = batcher->peakHeldPoints();
+      result.change_truncated = batcher->truncated();
     } else if (map_sink) {
       map_sink(rest);
       result.map_points = streamed + rest.size();
@@ -650,6 +651,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     sortAlongX(&found);
     result.detections.insert(result.detections.end(), found.begin(), found.end());
     result.distress_batches = distress->batches();
+    result.distress_truncated = distress->truncated();
   }
   if (profile) {
     std::vector<std::string> names;

@@ -288,6 +288,7 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
     batcher.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
   }
   batcher.finish();
+  EXPECT_EQ(batcher.truncated(), 0u);
   EXPECT_EQ(passed, run.size());
   EXPECT_GE(batcher.batches(), 4u);
   EXPECT_LT(batcher.peakHeldPoints(), run.size() / 2);
@@ -300,6 +301,23 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
     EXPECT_NEAR(found[i].height_m, whole[i].height_m, 0.001) << i;
     EXPECT_EQ(found[i].points, whole[i].points) << i;
   }
+  // A ridge 1.3 m long, longer than a batch sees of it: counted as reaching its batch's edge.
+  const auto ridge = [](double x, double y) { return inBox(x, y, 2.6, 3.9, 0.20, 0.22) ? 0.010 : 0.0; };
+  const std::vector<MapPoint> long_run = surface(0.0, 6.0, 0.0, 0.4, ridge);
+  MapBatcher ridges(o, [&](const MapBatch& b) {
+    Eigen::AlignedBox2d box = b.box;
+    box.min().array() -= 0.5, box.max().array() += 0.5;
+    return detectChangesLod(b.run, PointMap(prior.region(box)), {});
+  });
+  for (double x = 0.0; x < 6.0; x += 0.25) {
+    std::vector<MapPoint> finished;
+    for (const MapPoint& m : long_run)
+      if (m.position.x() >= x && m.position.x() < x + 0.25) finished.push_back(m);
+    ridges.add(finished);
+    ridges.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
+  }
+  ridges.finish();
+  EXPECT_GE(ridges.truncated(), 1u);
 }
 
 TEST(ChangeDetector, RejectsInvalidOptions) {
