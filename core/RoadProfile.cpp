@@ -308,6 +308,14 @@ void RoadProfileBuilder::addCameraPosition(std::size_t camera, const Eigen::Vect
   // The segment to the new position (or the position alone) under every cell within keep_m.
   const Eigen::Vector2d a = track.size() > 1 ? track[track.size() - 2] : q;
   const Eigen::Vector2d lo = a.cwiseMin(q).array() - o_.keep_m, hi = a.cwiseMax(q).array() + o_.keep_m;
+  // Each end's direction over half a metre of track, as the smoothed centre path has it.
+  if (ends_.size() < tracks_.size()) ends_.resize(tracks_.size());
+  if (track.size() >= 2) {
+    std::size_t a = 1, b = track.size() - 2;
+    while (a + 1 < track.size() && (track[a] - track[0]).norm() < kPathSmoothing_m) ++a;
+    while (b > 0 && (track.back() - track[b]).norm() < kPathSmoothing_m) --b;
+    ends_[camera] = {(track[a] - track[0]).normalized(), (track.back() - track[b]).normalized()};
+  }
   const std::uint32_t segment = std::uint32_t(track.size() - 1);
   for (long i = long(std::floor(lo.x() / kTrackCell_m)); i <= long(std::floor(hi.x() / kTrackCell_m)); ++i)
     for (long j = long(std::floor(lo.y() / kTrackCell_m)); j <= long(std::floor(hi.y() / kTrackCell_m)); ++j)
@@ -327,13 +335,10 @@ bool RoadProfileBuilder::nearTrack(const Eigen::Vector2d& q) const {
       if (near(k > 0 ? tracks_[cam][k - 1] : tracks_[cam][k], tracks_[cam][k])) return true;
   // The ground seen before a track's first position and after its last: the profile's centre
   // path goes on straight there (measure()), so the tracks do here.
-  for (const auto& t : tracks_) {
+  for (std::size_t cam = 0; cam < tracks_.size(); ++cam) {
+    const auto& t = tracks_[cam];
     if (t.size() < 2) continue;
-    // Each end's direction over half a metre of track, as the smoothed centre path has it.
-    std::size_t a = 1, b = t.size() - 2;
-    while (a + 1 < t.size() && (t[a] - t[0]).norm() < kPathSmoothing_m) ++a;
-    while (b > 0 && (t.back() - t[b]).norm() < kPathSmoothing_m) --b;
-    const Eigen::Vector2d t0 = (t[a] - t[0]).normalized(), t1 = (t.back() - t[b]).normalized();
+    const auto& [t0, t1] = ends_[cam];
     if (near(t[0] - kPathEnd_m * t0, t[0]) || near(t.back(), t.back() + kPathEnd_m * t1)) return true;
   }
   return false;

@@ -81,6 +81,7 @@ class RoadProfileBuilder {
   bool nearTrack(const Eigen::Vector2d& q) const;
   RoadProfileOptions o_;
   std::vector<std::vector<Eigen::Vector2d>> tracks_;  ///< per camera
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> ends_;  ///< per camera: its first and last direction
   std::unordered_map<std::uint64_t, std::vector<std::pair<std::uint32_t, std::uint32_t>>> grid_;  ///< (camera, segment)
   std::vector<Eigen::Vector3f> kept_;
   PlaneSums sums_;

@@ -269,25 +269,26 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
   const PriorMap prior(prior_points);
   MapBatchOptions o;
   o.cell_m = 0.5, o.context_m = 0.25, o.batch_points = 15000;
-  std::size_t passed = 0;
-  MapBatcher batcher(
-      o,
-      [&](const MapBatch& b) {
-        Eigen::AlignedBox2d box = b.box;
-        box.min().array() -= 0.5, box.max().array() += 0.5;
-        return detectChangesLod(b.run, PointMap(prior.region(box)), {});
-      },
-      [&](const std::vector<MapPoint>& own, const std::vector<Detection>&) { passed += own.size(); });
+  const auto detect = [&](const MapBatch& b) {
+    Eigen::AlignedBox2d box = b.box;
+    box.min().array() -= 0.5, box.max().array() += 0.5;
+    return detectChangesLod(b.run, PointMap(prior.region(box)), {});
+  };
   // The run's points come in x order, 0.25 m at a time, those 0.5 m behind the camera (the
   // limit: what is nearer may still change).
-  for (double x = 0.0; x < 6.0; x += 0.25) {
-    std::vector<MapPoint> finished;
-    for (const MapPoint& m : run)
-      if (m.position.x() >= x && m.position.x() < x + 0.25) finished.push_back(m);
-    batcher.add(finished);
-    batcher.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
-  }
-  batcher.finish();
+  const auto feed = [](MapBatcher& batcher, const std::vector<MapPoint>& points) {
+    for (double x = 0.0; x < 6.0; x += 0.25) {
+      std::vector<MapPoint> finished;
+      for (const MapPoint& m : points)
+        if (m.position.x() >= x && m.position.x() < x + 0.25) finished.push_back(m);
+      batcher.add(finished);
+      batcher.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
+    }
+    batcher.finish();
+  };
+  std::size_t passed = 0;
+  MapBatcher batcher(o, detect, [&](const std::vector<MapPoint>& own, const std::vector<Detection>&) { passed += own.size(); });
+  feed(batcher, run);
   EXPECT_EQ(batcher.truncated(), 0u);
   EXPECT_EQ(passed, run.size());
   EXPECT_GE(batcher.batches(), 4u);
@@ -304,19 +305,8 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
   // A ridge 1.3 m long, longer than a batch sees of it: counted as reaching its batch's edge.
   const auto ridge = [](double x, double y) { return inBox(x, y, 2.6, 3.9, 0.20, 0.22) ? 0.010 : 0.0; };
   const std::vector<MapPoint> long_run = surface(0.0, 6.0, 0.0, 0.4, ridge);
-  MapBatcher ridges(o, [&](const MapBatch& b) {
-    Eigen::AlignedBox2d box = b.box;
-    box.min().array() -= 0.5, box.max().array() += 0.5;
-    return detectChangesLod(b.run, PointMap(prior.region(box)), {});
-  });
-  for (double x = 0.0; x < 6.0; x += 0.25) {
-    std::vector<MapPoint> finished;
-    for (const MapPoint& m : long_run)
-      if (m.position.x() >= x && m.position.x() < x + 0.25) finished.push_back(m);
-    ridges.add(finished);
-    ridges.advance({Eigen::Vector3d(x + 0.75, 0.2, 1.0)}, 0.5);
-  }
-  ridges.finish();
+  MapBatcher ridges(o, detect);
+  feed(ridges, long_run);
   EXPECT_GE(ridges.truncated(), 1u);
 }
 
