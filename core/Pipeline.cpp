@@ -117,6 +117,32 @@ RegistrationResult searchAlongTrack(const Eigen::Isometry3d& T_center, const Pip
   return *best;
 }
 
+/// A batch's stats into the run's: counts summed, the rest as their mean weighted by the
+/// voxels compared (`weight`: theirs so far).
+void mergeBatchStats(const LodChangeStats& b, LodChangeStats* t, double* weight) {
+  const double w = double(b.compared_new + b.compared_map);
+  auto mean = [&](double a, double v) { return w + *weight > 0 ? (a * *weight + v * w) / (*weight + w) : 0.0; };
+  t->noise_m = mean(t->noise_m, b.noise_m);
+  t->distance_spread_m = mean(t->distance_spread_m, b.distance_spread_m);
+  t->median_lod_m = mean(t->median_lod_m, b.median_lod_m);
+  t->compared_new += b.compared_new, t->compared_map += b.compared_map;
+  t->raised_points += b.raised_points, t->missing_points += b.missing_points;
+  t->unbacked += b.unbacked, t->seen_once += b.seen_once;
+  *weight += w;
+}
+
+/// The same for the thesis detector's: the per-voxel medians weighted by the batch's own points.
+void mergeBatchStats(const ChangeDetectorStats& b, double own_points, ChangeDetectorStats* t, double* weight) {
+  auto mean = [&](std::uint32_t a, std::uint32_t v) {
+    return std::uint32_t(std::lround((a * *weight + v * own_points) / std::max(1.0, *weight + own_points)));
+  };
+  t->median_observations = mean(t->median_observations, b.median_observations);
+  t->min_observations_used = mean(t->min_observations_used, b.min_observations_used);
+  t->new_voxel_points += b.new_voxel_points;
+  t->changed_points += b.changed_points;
+  *weight += own_points;
+}
+
 /// Detections in the order the detectors give theirs: by x, then y.
 void sortAlongX(std::vector<Detection>* d) {
   std::sort(d->begin(), d->end(), [](const Detection& a, const Detection& b) {
@@ -225,7 +251,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::optional<MapBatcher> batcher;
   std::vector<ChangeViewpoint> viewpoints;  // every camera frame integrated, for ours's backing test
   double last_noise_m = 0.0;                // the last batch's calibrated s0 (ours)
-  double lod_weight = 0.0, thesis_weight = 0.0;
+  double stats_weight = 0.0;                // what the batches' merged stats are weighted by so far
   if (prior && options.detect_changes) {
     auto detect = [&](const MapBatch& b) {
       Eigen::AlignedBox2d box = b.box;
@@ -235,17 +261,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       if (options.change_method != "ours") {
         ChangeDetectorStats cs;
         std::vector<Detection> found = detectChanges(b.run, local, options.change, &cs);
-        // Counts summed; the per-voxel medians as their mean by the batch's points.
-        ChangeDetectorStats& t = result.change_stats;
-        const double w = double(b.own);
-        auto mean = [&](std::uint32_t a, std::uint32_t v) {
-          return std::uint32_t(std::lround((a * thesis_weight + v * w) / std::max(1.0, thesis_weight + w)));
-        };
-        t.median_observations = mean(t.median_observations, cs.median_observations);
-        t.min_observations_used = mean(t.min_observations_used, cs.min_observations_used);
-        t.new_voxel_points += cs.new_voxel_points;
-        t.changed_points += cs.changed_points;
-        thesis_weight += w;
+        mergeBatchStats(cs, double(b.own), &result.change_stats, &stats_weight);
         return found;
       }
       // The cameras that could have seen the batch's points.
@@ -257,16 +273,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       lod.fallback_noise_m = last_noise_m;
       LodChangeStats st;
       std::vector<Detection> found = detectChangesLod(b.run, local, lod, &st, near);
-      LodChangeStats& t = result.lod_stats;
-      const double w = double(st.compared_new + st.compared_map);
-      auto mean = [&](double a, double v) { return w + lod_weight > 0 ? (a * lod_weight + v * w) / (lod_weight + w) : 0.0; };
-      t.noise_m = mean(t.noise_m, st.noise_m);
-      t.distance_spread_m = mean(t.distance_spread_m, st.distance_spread_m);
-      t.median_lod_m = mean(t.median_lod_m, st.median_lod_m);
-      t.compared_new += st.compared_new, t.compared_map += st.compared_map;
-      t.raised_points += st.raised_points, t.missing_points += st.missing_points;
-      t.unbacked += st.unbacked, t.seen_once += st.seen_once;
-      lod_weight += w;
+      mergeBatchStats(st, &result.lod_stats, &stats_weight);
       if (st.noise_m > 0) last_noise_m = st.noise_m;
       return found;
     };
