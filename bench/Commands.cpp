@@ -246,7 +246,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     const RoadDistressStats& ds = r.distress;
     roughness["distress"] = {{"cells", ds.cells}, {"sunk_cells", ds.sunk_cells}, {"raised_cells", ds.raised_cells},
                              {"residual_rms_mm", ds.residual_rms_m * 1e3}, {"batches", r.distress_batches},
-                             {"truncated", r.distress_truncated}};
+                             {"truncated", r.distress_truncated}, {"deferred_cells", r.distress_deferred}};
   }
   json frames = json::array();
   for (const auto& f : r.frames) {
@@ -286,12 +286,13 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                {"median_lod_mm", ms.median_lod_m * 1e3}, {"raised_points", ms.raised_points},
                {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once},
                {"batches", r.change_batches}, {"peak_batch_points", r.change_peak_points},
-               {"truncated", r.change_truncated}};
+               {"truncated", r.change_truncated}, {"deferred_cells", r.change_deferred}};
     else
       stats = {{"method", "thesis"}, {"median_observations", cs.median_observations},
                {"min_observations_used", cs.min_observations_used}, {"new_voxel_points", cs.new_voxel_points},
                {"changed_points", cs.changed_points}, {"batches", r.change_batches},
-               {"peak_batch_points", r.change_peak_points}, {"truncated", r.change_truncated}};
+               {"peak_batch_points", r.change_peak_points}, {"truncated", r.change_truncated},
+               {"deferred_cells", r.change_deferred}};
     writeJson(out + "/detections.json", {{"frame", "map"}, {"detections", dets}, {"stats", stats}});
     if (changes_writer) changes_writer->commit(r.detections);
   }

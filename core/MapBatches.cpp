@@ -10,8 +10,8 @@
 namespace scanbench {
 
 bool MapBatchOptions::IsValid(std::string* error) const {
-  if (batch_points >= 1 && cell_m > 0 && context_m >= 0) return true;
-  if (error) *error = "change batches: batch_points >= 1, cell_m > 0 and context_m >= 0 required";
+  if (batch_points >= 1 && cell_m > 0 && context_m >= 0 && max_deferrals >= 0) return true;
+  if (error) *error = "change batches: batch_points >= 1, cell_m > 0, context_m >= 0 and max_deferrals >= 0 required";
   return false;
 }
 
@@ -59,10 +59,13 @@ void MapBatcher::advance(const std::vector<Eigen::Vector3d>& origins, double lim
   origins_ = origins;
   limit_m_ = limit_m;
   std::vector<Key> core;
-  std::size_t points = 0;
+  std::size_t fresh = 0;  // points put back wait for a batch of new ones
   for (const auto& [k, c] : cells_)
-    if (!c.waiting.empty() && ready(k)) core.push_back(k), points += c.waiting.size();
-  if (!core.empty() && points >= o_.batch_points) run(core);
+    if (!c.waiting.empty() && ready(k)) {
+      core.push_back(k);
+      if (!c.requeued) fresh += c.waiting.size();
+    }
+  if (!core.empty() && fresh >= o_.batch_points) run(core);
 }
 
 void MapBatcher::finish() {
@@ -131,8 +134,9 @@ void MapBatcher::run(const std::vector<Key>& core) {
   auto before = [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
     return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
   };
-  for (const Detection& d : found) {
-    const Eigen::Vector3f c = d.position.cast<float>();
+  std::vector<std::size_t> owner(found.size());
+  for (std::size_t j = 0; j < found.size(); ++j) {
+    const Eigen::Vector3f c = found[j].position.cast<float>();
     std::size_t best = 0;
     float best_d2 = std::numeric_limits<float>::infinity();
     for (std::size_t i = 0; i < batch.run.size(); ++i) {
@@ -140,31 +144,72 @@ void MapBatcher::run(const std::vector<Key>& core) {
       if (d2 < best_d2 || (d2 == best_d2 && before(batch.run[i].position, batch.run[best].position)))
         best_d2 = d2, best = i;
     }
-    if (best >= batch.own) continue;
-    detections_.push_back(d);
-    // A member within a few centimetres of the context's edge: the detection may go on beyond
-    // it, unseen by this batch (and be reported by the next one too).
-    const double edge = std::max(0.0, o_.context_m - kEdgeMargin_m);
-    for (const Eigen::Vector3f& m : d.members)
-      if (distanceToCore(m, in_core) > edge) {
-        ++truncated_;
-        break;
-      }
+    owner[j] = best;
+  }
+  // A detection that reaches the context's edge may go on beyond it, unseen: the batch's cells
+  // it lies in (and its owner's) are put back, to be searched again with the next batch, which
+  // then has this batch's other cells as context and sees it whole. Each cell at most
+  // max_deferrals times; the last batch has all there is.
+  std::vector<bool> at_edge(found.size());
+  std::set<Key> again;
+  for (std::size_t j = 0; j < found.size(); ++j) {
+    at_edge[j] = reachesEdge(found[j], in_core);
+    if (!at_edge[j] || finished_) continue;
+    std::set<Key> mine;
+    for (const Eigen::Vector3f& m : found[j].members)
+      if (in_core.count(keyOf(m))) mine.insert(keyOf(m));
+    if (owner[j] < batch.own) mine.insert(keyOf(batch.run[owner[j]].position));
+    bool can = true;
+    for (const Key& k : mine) can = can && cells_.at(k).deferrals < o_.max_deferrals;
+    if (can) again.insert(mine.begin(), mine.end());
+  }
+  for (std::size_t j = 0; j < found.size(); ++j) {
+    if (owner[j] >= batch.own || again.count(keyOf(batch.run[owner[j]].position))) continue;
+    detections_.push_back(found[j]);
+    if (at_edge[j]) ++truncated_;
   }
   batch.run.resize(batch.own);  // the context is done with
   held_ -= batch.own;
-  // The cells a later batch may take as context keep their points; the rest go now.
-  for (std::size_t i = 0; i < core.size(); ++i) {
-    if (finished_ || !neededLater(core[i])) continue;
+  // The cells put back wait again; those a later batch may take as context keep their points;
+  // the rest go now.
+  auto range = [&](std::size_t i) {
     const std::size_t end = i + 1 < core.size() ? starts[i + 1] : batch.own;
+    return std::make_pair(batch.run.begin() + std::ptrdiff_t(starts[i]), batch.run.begin() + std::ptrdiff_t(end));
+  };
+  for (std::size_t i = 0; i < core.size(); ++i) {
     Cell& c = cells_.at(core[i]);
-    c.compared.insert(c.compared.end(), batch.run.begin() + std::ptrdiff_t(starts[i]),
-                      batch.run.begin() + std::ptrdiff_t(end));
-    held_ += end - starts[i];
+    c.requeued = again.count(core[i]) > 0;
+    if (!c.requeued) continue;
+    const auto [from, to] = range(i);
+    c.waiting.assign(from, to);
+    ++c.deferrals;
+    held_ += std::size_t(to - from);
+    ++deferred_cells_, deferred_points_ += std::size_t(to - from);
   }
+  std::vector<MapPoint> kept;  // the batch's own points less those put back
+  if (!again.empty()) kept.reserve(batch.own);
+  for (std::size_t i = 0; i < core.size(); ++i) {
+    if (again.count(core[i])) continue;
+    const auto [from, to] = range(i);
+    if (!again.empty()) kept.insert(kept.end(), from, to);
+    if (finished_ || !neededLater(core[i])) continue;
+    Cell& c = cells_.at(core[i]);
+    c.compared.insert(c.compared.end(), from, to);
+    held_ += std::size_t(to - from);
+  }
+  if (!again.empty()) batch.run = std::move(kept);
+  peak_held_ = std::max(peak_held_, held_);
   if (done_) done_(batch.run, found);
   ++batches_;
   release();
+}
+
+bool MapBatcher::reachesEdge(const Detection& d, const std::set<Key>& core) const {
+  // A member within a few centimetres of the context's edge: the detection may go on beyond it.
+  const double edge = std::max(0.0, o_.context_m - kEdgeMargin_m);
+  for (const Eigen::Vector3f& m : d.members)
+    if (distanceToCore(m, core) > edge) return true;
+  return false;
 }
 
 double MapBatcher::distanceToCore(const Eigen::Vector3f& p, const std::set<Key>& core) const {

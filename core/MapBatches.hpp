@@ -4,8 +4,11 @@
 /// camera can reach any more hold enough points, they are searched as one batch. The run's
 /// points around the batch come along as context (a cluster across the batch's edge, up to the
 /// context's size, is seen whole), and a detection belongs to the batch whose own point is the
-/// nearest run point to its centre. So a long run is searched a stretch at a time, in memory of
-/// about a batch; a run smaller than a batch is searched whole, as one batch.
+/// nearest run point to its centre. A detection that reaches the context's edge (longer than
+/// the context: a crack of metres on a road) is not cut there: the batch's cells it lies in are
+/// put back and searched again with the next batch, where it is seen whole. So a long run is
+/// searched a stretch at a time, in memory of about a batch; a run smaller than a batch is
+/// searched whole, as one batch.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -27,6 +30,9 @@ struct MapBatchOptions {
   /// The run's points this near a batch's cells join it as context: more than a detection's
   /// reach (clusters, fragments joined, material gone beside material added).
   double context_m = 0.5;
+  /// A cell holding part of a detection that reaches the context's edge is searched again with
+  /// the next batch, at most this many times (then the detection is kept as seen, `truncated`).
+  int max_deferrals = 2;
   bool IsValid(std::string* error) const;
 };
 
@@ -59,21 +65,29 @@ class MapBatcher {
   std::size_t batches() const { return batches_; }
   /// The most points held at once (waiting, or kept as a later batch's context).
   std::size_t peakHeldPoints() const { return peak_held_; }
-  /// Detections kept with a point within 2 cm of their batch's context edge: they may reach
-  /// beyond what the batch saw (and be reported by the next batch as well).
+  /// Detections kept with a point within 2 cm of their batch's context edge, once their cells
+  /// had been put back max_deferrals times: they may reach beyond what the batch saw (and be
+  /// reported by the next batch as well).
   std::size_t truncated() const { return truncated_; }
+  /// Cells put back to be searched again with the next batch, and their points.
+  std::size_t deferredCells() const { return deferred_cells_; }
+  std::size_t deferredPoints() const { return deferred_points_; }
 
  private:
   using Key = std::pair<std::int64_t, std::int64_t>;
   struct Cell {
     std::vector<MapPoint> waiting;   ///< not compared yet
     std::vector<MapPoint> compared;  ///< kept as context for the cells around
+    int deferrals = 0;               ///< times its points were put back for the next batch
+    bool requeued = false;           ///< `waiting` holds points put back, not new ones
   };
   Key keyOf(const Eigen::Vector3f& p) const;
   Eigen::AlignedBox2d rectOf(const Key& k) const;
   bool ready(const Key& k) const;
   void run(const std::vector<Key>& core);
   bool neededLater(const Key& k) const;
+  /// A member of `d` within kEdgeMargin_m of the context's outer edge.
+  bool reachesEdge(const Detection& d, const std::set<Key>& core) const;
   /// (x, y) distance of `p` from the nearest of `core`'s cells (infinity beyond the ring).
   double distanceToCore(const Eigen::Vector3f& p, const std::set<Key>& core) const;
   static constexpr double kEdgeMargin_m = 0.02;
@@ -87,6 +101,7 @@ class MapBatcher {
   double limit_m_ = 0.0;
   bool finished_ = false;
   std::size_t held_ = 0, peak_held_ = 0, batches_ = 0, truncated_ = 0;
+  std::size_t deferred_cells_ = 0, deferred_points_ = 0;
   std::vector<Detection> detections_;
 };
 

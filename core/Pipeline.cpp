@@ -643,6 +643,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       result.change_batches = batcher->batches();
       result.change_peak_points = batcher->peakHeldPoints();
       result.change_truncated = batcher->truncated();
+      result.change_deferred = batcher->deferredCells();
     } else if (map_sink) {
       map_sink(rest);
       result.map_points = streamed + rest.size();
@@ -659,6 +660,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     result.detections.insert(result.detections.end(), found.begin(), found.end());
     result.distress_batches = distress->batches();
     result.distress_truncated = distress->truncated();
+    result.distress_deferred = distress->deferredCells();
   }
   if (profile) {
     std::vector<std::string> names;

@@ -154,11 +154,13 @@ struct RunResult {
   std::size_t change_batches = 0;            ///< batches compared with the prior
   std::size_t change_peak_points = 0;        ///< the most of the run's points held for them at once
   std::size_t change_truncated = 0;          ///< detections reaching their batch's context edge (MapBatcher::truncated)
+  std::size_t change_deferred = 0;           ///< cells searched again with the next batch (MapBatcher::deferredCells)
   std::size_t prior_loads = 0;               ///< parts of the prior read for localisation
   std::optional<RoadProfiles> profiles;      ///< road_profile
   RoadDistressStats distress;                ///< road_profile (summed over batches; the residual their RMS)
   std::size_t distress_batches = 0;
   std::size_t distress_truncated = 0;
+  std::size_t distress_deferred = 0;
   std::size_t profile_points = 0;            ///< the map's points kept for the profiles
   int failed_frames = 0;
   int map_partial_frames = 0;                ///< see FrameRegistration::map_open_directions

@@ -302,12 +302,33 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
     EXPECT_NEAR(found[i].height_m, whole[i].height_m, 0.001) << i;
     EXPECT_EQ(found[i].points, whole[i].points) << i;
   }
-  // A ridge 1.3 m long, longer than a batch sees of it: counted as reaching its batch's edge.
+  // A ridge 1.3 m long, longer than the context: the batch that reaches it first sees it to its
+  // context's edge, puts its cells back, and the next batch sees it whole: one detection, the
+  // whole run's. Without putting back, it is reported cut, and counted as such.
   const auto ridge = [](double x, double y) { return inBox(x, y, 2.6, 3.9, 0.20, 0.22) ? 0.010 : 0.0; };
   const std::vector<MapPoint> long_run = surface(0.0, 6.0, 0.0, 0.4, ridge);
-  MapBatcher ridges(o, detect);
+  const auto whole_ridge = detectChangesLod(long_run, PointMap(prior_points), {});
+  ASSERT_EQ(whole_ridge.size(), 2u);  // the ridge, and the material gone
+  std::size_t ridge_passed = 0;
+  MapBatcher ridges(o, detect, [&](const std::vector<MapPoint>& own, const std::vector<Detection>&) { ridge_passed += own.size(); });
   feed(ridges, long_run);
-  EXPECT_GE(ridges.truncated(), 1u);
+  EXPECT_EQ(ridge_passed, long_run.size());
+  EXPECT_GE(ridges.deferredCells(), 1u);
+  EXPECT_EQ(ridges.truncated(), 0u);
+  auto ridge_found = ridges.detections();
+  std::sort(ridge_found.begin(), ridge_found.end(), [](const Detection& a, const Detection& b) { return a.position.x() < b.position.x(); });
+  ASSERT_EQ(ridge_found.size(), whole_ridge.size());
+  for (std::size_t i = 0; i < ridge_found.size(); ++i) {
+    EXPECT_EQ(ridge_found[i].points, whole_ridge[i].points) << i;
+    EXPECT_LT((ridge_found[i].position - whole_ridge[i].position).norm(), 0.002) << i;
+  }
+  MapBatchOptions cut = o;
+  cut.max_deferrals = 0;
+  MapBatcher cut_ridges(cut, detect);
+  feed(cut_ridges, long_run);
+  EXPECT_EQ(cut_ridges.deferredCells(), 0u);
+  EXPECT_GE(cut_ridges.truncated(), 1u);
+  EXPECT_GT(cut_ridges.detections().size(), whole_ridge.size());
 }
 
 TEST(ChangeDetector, RejectsInvalidOptions) {
