@@ -29,6 +29,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
     e = "min_backed_fraction must be in [0, 1], backing depth and radius > 0";
   else if (!(fallback_noise_m >= 0))
     e = "fallback_noise_m must be >= 0";
+  else if (!(tail_ratio >= 0 && tail_ratio <= 1 && max_tail_fraction >= 0 && max_tail_fraction <= 1 && voxel_m > 0))
+    e = "tail ratio and fraction must be in [0, 1], voxel_m > 0";
   if (!e.empty() && error) *error = e;
   return e.empty();
 }
@@ -260,6 +262,22 @@ double backedFraction(const std::vector<Eigen::Vector3f>& members, const PointMa
   return rays == 0 ? -1.0 : double(backed) / double(rays);
 }
 
+/// Whether the voxel `p` of `cloud` (its points `observations`) is the noise's tail of a
+/// surface voxel of the same cloud just below it (LodChangeOptions::tail_ratio).
+bool noiseTail(const Eigen::Vector3d& p, std::uint32_t observations, const PointMap& cloud, const LodChangeOptions& o,
+               std::vector<std::size_t>* scratch) {
+  const double lo = 0.4 * o.voxel_m, hi = 1.6 * o.voxel_m, across = 0.7 * o.voxel_m;
+  cloud.within(p, std::hypot(across, hi), scratch);
+  for (std::size_t j : *scratch) {
+    const Eigen::Vector3d q = cloud.point(j);
+    const double below = p.z() - q.z();
+    if (below < lo || below > hi || (p - q).head<2>().norm() > across) continue;
+    if (o.tail_ratio * double(cloud.points()[j].observations) >= double(std::max<std::uint32_t>(1, observations)))
+      return true;
+  }
+  return false;
+}
+
 double robustSpread(std::vector<double> v) {  // 1.4826 x median absolute value
   if (v.empty()) return 0.0;
   for (double& x : v) x = std::abs(x);
@@ -342,6 +360,16 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
       double height = 0;
       for (int m : members) height = std::max(height, ds.d[index[m]]);
       if (sign < 0 && height < o.min_missing_height_m) continue;
+      if (o.max_tail_fraction > 0 && o.tail_ratio > 0) {
+        const PointMap& own = sign > 0 ? fresh : prior;
+        std::vector<std::size_t> scratch;
+        std::size_t tails = 0;
+        for (int m : members) tails += noiseTail(p[m], pts[index[m]].observations, own, o, &scratch);
+        if (double(tails) > o.max_tail_fraction * double(members.size())) {
+          ++st.noise_tails;
+          continue;
+        }
+      }
       if (sign < 0 && o.min_missing_frames > 1) {
         // Material gone: the survey must have seen most of it in enough frames of its own (the
         // median voxel; maps that do not count frames are not tested).

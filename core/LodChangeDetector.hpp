@@ -45,6 +45,16 @@ struct LodChangeOptions {
   double coverage_cell_m = 0.02;         ///< a change counts only where the other cloud covers
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
   double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points
+  /// A voxel is the noise's tail of a surface just below it when a voxel of its own cloud 0.4
+  /// to 1.6 voxels lower and within 0.7 of a voxel horizontally (its column's or the next's centroid) averaged 1 / tail_ratio times
+  /// its points or more: a surface seen in many frames straddles voxel layers, and the few
+  /// points that scatter into the layer above make voxels of their own, a few millimetres up.
+  /// A detection of more than max_tail_fraction such voxels is no change (0: not tested).
+  /// Measured on the 100 m rail preset's inspection: the five false 4-5 mm raised spikes 0.75-1
+  /// such voxels, the nine true spikes 0-0.09, material gone beside them 0-0.22.
+  double tail_ratio = 0.25;
+  double max_tail_fraction = 0.5;
+  double voxel_m = 0.005;                ///< the maps' voxel size
   double cluster_link_m = 0.012;         ///< changed voxels this close join one detection
   int min_cluster_points = 8;
   /// Detections whose points come this near horizontally, and no wider together than a spike,
@@ -89,6 +99,7 @@ struct LodChangeStats {
   std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
   std::size_t unbacked = 0;              ///< material added dropped: the map not behind it (min_backed_fraction)
   std::size_t seen_once = 0;             ///< material gone dropped: too few survey frames saw it (min_missing_frames)
+  std::size_t noise_tails = 0;           ///< detections dropped: the noise's tail of a surface below (max_tail_fraction)
 };
 
 /// Detections in map coordinates; height_m is signed (material gone: negative). Types from

@@ -127,7 +127,7 @@ void mergeBatchStats(const LodChangeStats& b, LodChangeStats* t, double* weight)
   t->median_lod_m = mean(t->median_lod_m, b.median_lod_m);
   t->compared_new += b.compared_new, t->compared_map += b.compared_map;
   t->raised_points += b.raised_points, t->missing_points += b.missing_points;
-  t->unbacked += b.unbacked, t->seen_once += b.seen_once;
+  t->unbacked += b.unbacked, t->seen_once += b.seen_once, t->noise_tails += b.noise_tails;
   *weight += w;
 }
 
@@ -271,6 +271,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         if (b.box.squaredExteriorDistance(vp.origin.head<2>()) <= reach * reach) near.push_back(vp);
       LodChangeOptions lod = options.lod;
       lod.fallback_noise_m = last_noise_m;
+      lod.voxel_m = options.map_voxel_m;
       LodChangeStats st;
       std::vector<Detection> found = detectChangesLod(b.run, local, lod, &st, near);
       mergeBatchStats(st, &result.lod_stats, &stats_weight);

@@ -250,6 +250,45 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
   EXPECT_EQ(detectChangesLod(added, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3, 3)), {}).size(), 1u);
 }
 
+// A surface seen in many frames straddles voxel layers: the few points that scatter into the
+// layer above make voxels of their own, a few millimetres up. A patch of them is the noise's
+// tail, no change; a bump whose top was seen in as few frames, with no surface just below it,
+// is one.
+TEST(LodChangeDetector, NoiseTailsOfASurfaceAreNoChange) {
+  const auto flat = [](double, double) { return 0.0; };
+  auto with_observations = [](std::vector<MapPoint> pts, std::uint32_t n) {
+    for (auto& m : pts) m.observations = n;
+    return pts;
+  };
+  const PointMap prior(with_observations(surface(0.0, 1.0, 0.0, 0.4, flat), 12));
+  // The run: the same surface, and over 3 x 3 cm a layer of voxels 4.5 mm above it, each
+  // averaged from a quarter of the points of the voxel below.
+  std::vector<MapPoint> run = with_observations(surface(0.0, 1.0, 0.0, 0.4, flat), 12);
+  for (const MapPoint& m : std::vector<MapPoint>(run))
+    if (inBox(m.position.x(), m.position.y(), 0.50, 0.53, 0.20, 0.23)) {
+      MapPoint t = m;
+      t.position.z() += 0.0045f;
+      t.observations = 3;
+      run.push_back(t);
+    }
+  LodChangeOptions untested;
+  untested.max_tail_fraction = 0;
+  ASSERT_EQ(detectChangesLod(run, prior, untested).size(), 1u);  // beyond the LoD, were it not a tail
+  LodChangeStats st;
+  EXPECT_EQ(detectChangesLod(run, prior, {}, &st).size(), 0u);
+  EXPECT_EQ(st.noise_tails, 1u);
+  // A 5 mm bump over the same 3 x 3 cm, its top seen as rarely: there is no surface just below
+  // it (the bump hides the ground), so it is a change.
+  std::vector<MapPoint> bump = with_observations(
+      surface(0.0, 1.0, 0.0, 0.4, [](double x, double y) { return inBox(x, y, 0.50, 0.53, 0.20, 0.23) ? 0.005 : 0.0; }), 12);
+  for (auto& m : bump)
+    if (m.position.z() > 0.003f) m.observations = 3;
+  const auto found = detectChangesLod(bump, prior, {}, &st);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_GT(found[0].height_m, 0.004);
+  EXPECT_EQ(st.noise_tails, 0u);
+}
+
 // A long run compared a batch at a time as its map is finished finds what comparing it whole
 // does: bumps inside a batch, bumps across two batches' edge (found once, by the batch that
 // holds their centre), material gone; every point passes through once, and far fewer are held
