@@ -332,15 +332,18 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
   EXPECT_EQ(passed, run.size());
   EXPECT_GE(batcher.batches(), 4u);
   EXPECT_LT(batcher.peakHeldPoints(), run.size() / 2);
-  auto found = batcher.detections();
-  std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.position.x() < b.position.x(); });
-  ASSERT_EQ(found.size(), whole.size());
-  for (std::size_t i = 0; i < found.size(); ++i) {
-    EXPECT_EQ(found[i].type, whole[i].type) << i;
-    EXPECT_LT((found[i].position - whole[i].position).norm(), 0.002) << i;
-    EXPECT_NEAR(found[i].height_m, whole[i].height_m, 0.001) << i;
-    EXPECT_EQ(found[i].points, whole[i].points) << i;
-  }
+  // The batches' detections, in x order, are the whole run's: type, points, place, height.
+  const auto expect_whole = [](std::vector<Detection> found, const std::vector<Detection>& whole) {
+    std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.position.x() < b.position.x(); });
+    ASSERT_EQ(found.size(), whole.size());
+    for (std::size_t i = 0; i < found.size(); ++i) {
+      EXPECT_EQ(found[i].type, whole[i].type) << i;
+      EXPECT_LT((found[i].position - whole[i].position).norm(), 0.002) << i;
+      EXPECT_NEAR(found[i].height_m, whole[i].height_m, 0.001) << i;
+      EXPECT_EQ(found[i].points, whole[i].points) << i;
+    }
+  };
+  expect_whole(batcher.detections(), whole);
   // A ridge 1.3 m long, longer than the context: the batch that reaches it first sees it to its
   // context's edge, puts its cells back, and the next batch sees it whole: one detection, the
   // whole run's. Without putting back, it is reported cut, and counted as such.
@@ -354,13 +357,7 @@ TEST(MapBatcher, BatchesFindWhatTheWholeRunDoes) {
   EXPECT_EQ(ridge_passed, long_run.size());
   EXPECT_GE(ridges.deferredCells(), 1u);
   EXPECT_EQ(ridges.truncated(), 0u);
-  auto ridge_found = ridges.detections();
-  std::sort(ridge_found.begin(), ridge_found.end(), [](const Detection& a, const Detection& b) { return a.position.x() < b.position.x(); });
-  ASSERT_EQ(ridge_found.size(), whole_ridge.size());
-  for (std::size_t i = 0; i < ridge_found.size(); ++i) {
-    EXPECT_EQ(ridge_found[i].points, whole_ridge[i].points) << i;
-    EXPECT_LT((ridge_found[i].position - whole_ridge[i].position).norm(), 0.002) << i;
-  }
+  expect_whole(ridges.detections(), whole_ridge);
   MapBatchOptions cut = o;
   cut.max_deferrals = 0;
   MapBatcher cut_ridges(cut, detect);
