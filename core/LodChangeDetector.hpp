@@ -46,9 +46,10 @@ struct LodChangeOptions {
   int coverage_margin_cells = 2;         ///< ... its (x, y) cell, and within this many cells
   double coverage_min_fraction = 0.95;   ///< ... the cells of this fraction of this cloud's points
   /// A voxel is the noise's tail of a surface just below it when a voxel of its own cloud 0.4
-  /// to 1.6 voxels lower and within 0.7 of a voxel horizontally (its column's or the next's centroid) averaged 1 / tail_ratio times
-  /// its points or more: a surface seen in many frames straddles voxel layers, and the few
-  /// points that scatter into the layer above make voxels of their own, a few millimetres up.
+  /// to 1.6 voxels lower and within 0.7 of a voxel horizontally (its column's, or the next
+  /// column's centroid) averaged 1 / tail_ratio times its points or more: a surface seen in
+  /// many frames straddles voxel layers, and the few points that scatter into the layer above
+  /// make voxels of their own, a few millimetres up.
   /// A detection of more than max_tail_fraction such voxels is no change (0: not tested).
   /// Measured on the 100 m rail preset's inspection: the five false 4-5 mm raised spikes 0.75-1
   /// such voxels, the nine true spikes 0-0.09, material gone beside them 0-0.22.
