@@ -1134,6 +1134,132 @@ int commandErrorAccumulation(const ErrorAccumulationArgs& args) {
   return 0;
 }
 
+int commandPairBias(const PairBiasArgs& args) {
+  if (args.step < 1) throw InputError("--step: expected 1 or more");
+  if (args.gaps.empty()) throw InputError("--gaps: expected at least one gap");
+  for (int g : args.gaps)
+    if (g < 1) throw InputError("--gaps: " + std::to_string(g) + " is not 1 or more");
+  const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset);
+  const RigCalibration& calibration = source->calibration();
+  const int cameras = static_cast<int>(calibration.cameras.size());
+  if (args.camera >= cameras)
+    throw InputError("--camera: " + std::to_string(args.camera) + " but " + args.dataset + " has " +
+                     std::to_string(cameras) + " cameras");
+  // The rig's true pose at each rig frame: the truth of the first of its cameras that has one
+  // at the frame's time stamp, less that camera's extrinsic.
+  std::vector<Trajectory> truth(cameras);
+  for (int c = 0; c < cameras; ++c) truth[c] = source->groundTruth(c);
+  const auto trueRigPose = [&](const RigFrame& rig, std::size_t index) {
+    for (const Frame& f : rig.frames) {
+      const Trajectory& tr = truth.at(f.camera);
+      const auto it = std::min_element(tr.begin(), tr.end(), [&](const TimedPose& a, const TimedPose& b) {
+        return std::abs(a.t - f.t) < std::abs(b.t - f.t);
+      });
+      if (it != tr.end() && std::abs(it->t - f.t) < 1e-3)
+        return Eigen::Isometry3d(it->T * calibration.cameras.at(f.camera).T_cart_cam.inverse());
+    }
+    throw InputError(args.dataset + ": rig frame " + std::to_string(index) +
+                     " has no ground-truth pose (camN/groundtruth.txt at its time stamp)");
+  };
+  const std::size_t frames = source->size();
+  const int max_gap = *std::max_element(args.gaps.begin(), args.gaps.end());
+  if (frames <= std::size_t(max_gap))
+    throw InputError(args.dataset + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
+                     std::to_string(max_gap));
+  if (args.max_plane_residual_mm < 0) throw InputError("--max-plane-residual-mm: expected a positive value");
+  if (args.finest_gate_mm < 0) throw InputError("--finest-gate-mm: expected a positive value");
+  PipelineOptions po;
+  if (args.max_plane_residual_mm > 0) po.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
+  IcpOptions icp = po.odometry;
+  icp.subpixel_target = args.subpixel_target;
+  if (args.finest_gate_mm > 0) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
+  // From the truth the first step is the bias itself, far below the pipeline's stopping step:
+  // converge fully, so that the pose is the objective's minimum.
+  icp.convergence_step = 1e-10;
+  icp.max_iterations_per_level = 50;
+  const auto view = [&](const RigFrame& rig) {
+    RigView v = makeRigView(rig, calibration, po.normals);
+    if (args.camera < 0) return v;
+    RigView one;
+    for (std::size_t k = 0; k < v.clouds.size(); ++k)
+      if (v.cameras[k] == args.camera) {
+        one.clouds.push_back(v.clouds[k]);
+        one.intrinsics.push_back(v.intrinsics[k]);
+        one.T_cart_cam.push_back(v.T_cart_cam[k]);
+        one.cameras.push_back(v.cameras[k]);
+      }
+    return one;
+  };
+  StagedDirectory out(args.out, "pair_bias.csv");
+  const std::string d = out.path();
+  std::string csv = "gap,frame,distance_m,baseline_m,ok,ex_um,ey_um,ez_um,roll_urad,pitch_urad,yaw_urad\n";
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  std::map<int, std::vector<Vec6>> errors;
+  std::map<int, double> baseline_m;
+  std::map<int, int> failed;
+  const Eigen::Isometry3d start = trueRigPose(source->read(0), 0);
+  Progress progress("pair-bias");
+  std::size_t opened = 0, total = (frames - 1) / std::size_t(args.step) + 1;
+  for (std::size_t i = 0; i < frames; i += std::size_t(args.step), ++opened) {
+    progress(opened, total);
+    const RigFrame target = source->read(i);
+    const RigView tv = view(target);
+    const Eigen::Isometry3d T_target = trueRigPose(target, i);
+    for (int gap : args.gaps) {
+      if (i + std::size_t(gap) >= frames) continue;
+      const RigFrame src = source->read(i + std::size_t(gap));
+      const RigView sv = view(src);
+      if (sv.clouds.empty() || sv.clouds.size() != tv.clouds.size()) continue;  // cameras at their own rates
+      const Eigen::Isometry3d T_source = trueRigPose(src, i + std::size_t(gap));
+      const RegistrationResult r = registerToFrame(sv, tv, T_target, T_source, icp);
+      // The estimate's relative pose against the true one, in the target's cart frame.
+      const Eigen::Isometry3d true_rel = T_target.inverse() * T_source;
+      const Eigen::Isometry3d E = true_rel.inverse() * (T_target.inverse() * r.T_map_cart);
+      const Eigen::AngleAxisd aa(E.linear());
+      Vec6 e;
+      e.head<3>() = true_rel.linear() * E.translation() * 1e6;
+      e.tail<3>() = true_rel.linear() * (aa.axis() * aa.angle()) * 1e6;
+      errors[gap].push_back(e);
+      baseline_m[gap] += true_rel.translation().norm();
+      if (!r.ok) ++failed[gap];
+      char row[256];
+      std::snprintf(row, sizeof row, "%d,%zu,%.4f,%.4f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", gap, i,
+                    (T_target.translation() - start.translation()).norm(), true_rel.translation().norm(),
+                    r.ok ? 1 : 0, e[0], e[1], e[2], e[3], e[4], e[5]);
+      csv += row;
+    }
+  }
+  progress(total, total);
+  json runs = json::array();
+  std::printf("%4s %6s %9s | %-48s | %-48s\n", "gap", "pairs", "baseline", "mean error: x y z (um), roll pitch yaw (urad)",
+              "standard error of the mean");
+  for (const auto& [gap, list] : errors) {
+    const double n = double(list.size());
+    Vec6 mean = Vec6::Zero(), sq = Vec6::Zero();
+    for (const Vec6& e : list) mean += e, sq += e.cwiseProduct(e);
+    mean /= n;
+    const Vec6 sd = (sq / n - mean.cwiseProduct(mean)).cwiseMax(0.0).cwiseSqrt();
+    const Vec6 sem = sd / std::sqrt(std::max(1.0, n - 1));
+    const auto arr = [](const Vec6& v) { return std::vector<double>(v.data(), v.data() + 6); };
+    runs.push_back({{"gap", gap}, {"pairs", int(n)}, {"failed", failed[gap]},
+                    {"baseline_m", baseline_m[gap] / n},
+                    {"axes", {"x_um", "y_um", "z_um", "roll_urad", "pitch_urad", "yaw_urad"}},
+                    {"mean", arr(mean)}, {"std", arr(sd)}, {"sem", arr(sem)}});
+    std::printf("%4d %6d %7.3f m | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap,
+                int(n), baseline_m[gap] / n, mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sem[0], sem[1],
+                sem[2], sem[3], sem[4], sem[5]);
+  }
+  writeText(d + "/pair_bias.csv", csv);
+  writeJson(d + "/pair_bias.json", {{"dataset", args.dataset}, {"step", args.step},
+                                    {"subpixel_target", args.subpixel_target}, {"camera", args.camera},
+                                    {"max_plane_residual_mm", po.normals.max_plane_residual_m * 1e3},
+                                    {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
+                                    {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
+                                    {"gaps", runs}});
+  out.commit();
+  return 0;
+}
+
 int commandRoadRoughness(const RoadRoughnessArgs& args) {
   if (args.classes.empty()) throw InputError("--classes: at least one ISO 8608 class");
   for (std::size_t i = 0; i < args.classes.size(); ++i)

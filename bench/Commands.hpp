@@ -104,6 +104,24 @@ struct MeshesArgs {
 /// 1 mm voxel), each written as PLY and a height image, and scored against the true surface.
 int commandMeshes(const MeshesArgs& args);
 
+/// Each frame pair of a recording with ground truth registered by ours from its true relative
+/// pose: where the registration's minimum lies from the truth, per axis of the target's cart
+/// frame. The mean over many pairs is the per-pair bias that chaining (and a pose graph whose
+/// edges share it) turns into drift; its standard error says how well it is known.
+struct PairBiasArgs {
+  std::string dataset;
+  std::string out;
+  int step = 4;                        ///< every step-th frame opens a pair
+  std::vector<int> gaps = {1, 2, 4};   ///< pair frame i with frame i + gap (the pose graph's spans)
+  bool subpixel_target = false;
+  int camera = -1;                     ///< register this camera alone (-1: the rig jointly)
+  /// In place of the defaults (NormalOptions::max_plane_residual_m, the finest level's
+  /// correspondence gate) when positive: which windows and correspondences bias the minimum.
+  double max_plane_residual_mm = 0;
+  double finest_gate_mm = 0;
+};
+int commandPairBias(const PairBiasArgs& args);
+
 /// The thesis's fig. 5.5: the error of each pair and how it accumulates along the run, chained
 /// and after the pose graph, per registration method, on one simulated survey run.
 int commandErrorAccumulation(const ErrorAccumulationArgs& args);

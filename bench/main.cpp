@@ -161,6 +161,19 @@ int main(int argc, char** argv) {
   c_accumulation->add_option("--methods", accumulation.methods, "registration methods (ours thesis)");
   c_accumulation->add_option("--set", accumulation.sets, "override a scenario key: key=value");
 
+  PairBiasArgs bias;
+  auto* c_bias = c_exp->add_subcommand(
+      "pair-bias", "each frame pair registered from its true pose: the per-pair bias per axis (CSV + JSON)");
+  c_bias->add_option("dataset", bias.dataset, "a recording with ground truth (camN/groundtruth.txt)")->required();
+  c_bias->add_option("--out", bias.out, "output directory")->required();
+  c_bias->add_option("--step", bias.step, "every N-th frame opens a pair (4)");
+  c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4)");
+  c_bias->add_flag("--subpixel-target", bias.subpixel_target, "the target interpolated where each point projects");
+  c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)");
+  c_bias->add_option("--max-plane-residual-mm", bias.max_plane_residual_mm,
+                     "planar windows: RMS off their plane at most this (default 2.5)");
+  c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)");
+
   MeshesArgs meshes;
   auto* c_meshes = c_exp->add_subcommand(
       "meshes", "the thesis's figs. 5.6 / 6.9: height-field meshes at 50 cm, 1 cm and 1 mm (PLY + PNG + CSV)");
@@ -212,6 +225,7 @@ int main(int argc, char** argv) {
     if (*c_speed) return commandDepthSpeed(speed);
     if (*c_railhead) return commandRailheadReliability(railhead);
     if (*c_accumulation) return commandErrorAccumulation(accumulation);
+    if (*c_bias) return commandPairBias(bias);
     if (*c_roughness) return commandRoadRoughness(roughness);
     if (*c_meshes) return commandMeshes(meshes);
   } catch (const InputError& e) {

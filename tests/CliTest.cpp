@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -786,6 +787,82 @@ vehicle: {speed_mps: 0.2}
   expectCleanFailure(runCli("experiment error-accumulation --out " + dir + "/bad --scenario " + path +
                             " --methods nonsense"),
                      dir + "/bad", {"nonsense"});
+}
+
+/// Six noise-free rig frames 5 cm apart with their true poses (a dataset as `simulate` writes).
+std::string fiveCmDataset(const std::string& dir) {
+  const World rail = buildRailWorld(testing::tinyTrack(2.5));
+  const RigCalibration rig = testing::railRig(rail);
+  KinectV2Options ko;
+  ko.model = "gaussian";
+  ko.noise = false;
+  const KinectV2Model sensor{ko};
+  const RayCaster caster(rail.mesh);
+  TumDatasetWriter writer(dir, rig);
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
+    std::vector<Eigen::Isometry3d> poses;
+    for (const auto& c : rig.cameras) poses.push_back(T * c.T_cart_cam);
+    writer.write(testing::renderRig(rail, caster, sensor, rig, T, k), &poses);
+  }
+  writer.finish();
+  return dir;
+}
+
+/// The per-pair errors of pair_bias.csv: (gap, frame) -> (baseline m, x error um).
+std::map<std::pair<int, int>, std::pair<double, double>> pairErrors(const std::string& csv_path) {
+  std::ifstream csv(csv_path);
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "gap,frame,distance_m,baseline_m,ok,ex_um,ey_um,ez_um,roll_urad,pitch_urad,yaw_urad");
+  std::map<std::pair<int, int>, std::pair<double, double>> out;
+  while (std::getline(csv, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+    if (v.size() == 11) out[{int(v[0]), int(v[1])}] = {v[3], v[5]};
+  }
+  return out;
+}
+
+TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
+  const std::string dir = testing::tempDir("cli_pair_bias");
+  const std::string ds = fiveCmDataset(dir + "/ds");
+  const Outcome o = runCli("experiment pair-bias " + ds + " --out " + dir + "/b --step 1 --gaps 1 2");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/b/pair_bias.json"));
+  ASSERT_EQ(j["gaps"].size(), 2u);
+  EXPECT_EQ(j["gaps"][0]["pairs"].get<int>(), 5);
+  EXPECT_EQ(j["gaps"][1]["pairs"].get<int>(), 4);
+  EXPECT_NEAR(j["gaps"][1]["baseline_m"].get<double>(), 0.10, 1e-6);
+  // Exact frames: the minimum lies within tens of micrometres and microradians of the truth.
+  for (const auto& g : j["gaps"])
+    for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(g["mean"][a].get<double>()), 40.0) << g.dump();
+  // The same frames read with depths 0.1 % short (depth_scale 5005 for 5000): the scene is the
+  // true one scaled about the camera, so each motion comes out 0.0999 % short along the track.
+  const std::string scaled = dir + "/scaled";
+  std::filesystem::copy(ds, scaled, std::filesystem::copy_options::recursive);
+  RigCalibration calibration = readCalibration(scaled + "/calibration.yaml");
+  calibration.depth_scale = 5005.0;
+  writeCalibration(scaled + "/calibration.yaml", calibration);
+  ASSERT_EQ(runCli("experiment pair-bias " + scaled + " --out " + dir + "/s --step 1 --gaps 1 2").code, 0);
+  const auto truth = pairErrors(dir + "/b/pair_bias.csv"), short_ = pairErrors(dir + "/s/pair_bias.csv");
+  ASSERT_EQ(truth.size(), 9u);
+  ASSERT_EQ(short_.size(), 9u);
+  for (const auto& [key, t] : truth) {
+    const double expected = -(1.0 - 5000.0 / 5005.0) * t.first * 1e6;  // -50 um at 5 cm
+    EXPECT_NEAR(short_.at(key).second - t.second, expected, 0.15 * std::abs(expected))
+        << "gap " << key.first << " frame " << key.second;
+  }
+  // Bad input: a gap of nothing, a gap beyond the run, a camera it lacks, no truth.
+  expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 0"), dir + "/bad", {"--gaps"});
+  expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 6"), dir + "/bad",
+                     {ds, "6 rig frames"});
+  expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --camera 2"), dir + "/bad",
+                     {"--camera", "2 cameras"});
+  for (const char* cam : {"cam0", "cam1"}) std::filesystem::remove(scaled + "/" + cam + "/groundtruth.txt");
+  expectCleanFailure(runCli("experiment pair-bias " + scaled + " --out " + dir + "/bad"), dir + "/bad",
+                     {scaled, "no ground-truth pose"});
 }
 
 TEST(Cli, MeshesExperimentWritesTheThreeResolutionsAndScoresThem) {
