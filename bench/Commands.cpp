@@ -851,6 +851,7 @@ int commandProcess(const ProcessArgs& args) {
   options.use_odometry = !args.no_odometry;
   options.use_imu = !args.no_imu;
   options.odometry.subpixel_target = args.subpixel_target;
+  if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;

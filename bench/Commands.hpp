@@ -43,6 +43,8 @@ struct ProcessArgs {
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
   bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target
+  /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
+  double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
   // A recording's own files may not say everything (a plain TUM directory, a bag):

@@ -62,6 +62,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_flag("--subpixel-target", proc.subpixel_target,
                    "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
+  c_proc->add_option("--max-plane-residual-mm", proc.max_plane_residual_mm,
+                     "ours: the points registered lie on windows within this RMS of their plane (2.5)")
+      ->check(CLI::Range(0.05, 50.0));
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,

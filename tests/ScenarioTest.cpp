@@ -36,6 +36,10 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_THROW(loadScenario(path, {"registration.photometric_weight_mm=-1"}), InputError);
   EXPECT_FALSE(sc.pipeline.odometry.subpixel_target);
   EXPECT_TRUE(loadScenario(path, {"registration.subpixel_target=true"}).pipeline.odometry.subpixel_target);
+  EXPECT_DOUBLE_EQ(sc.pipeline.normals.max_plane_residual_m, 0.0025);
+  EXPECT_DOUBLE_EQ(loadScenario(path, {"registration.max_plane_residual_mm=1.8"}).pipeline.normals.max_plane_residual_m,
+                   0.0018);
+  EXPECT_THROW(loadScenario(path, {"registration.max_plane_residual_mm=0"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }
