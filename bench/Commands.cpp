@@ -1201,17 +1201,24 @@ int commandPairBias(const PairBiasArgs& args) {
   const Eigen::Isometry3d start = trueRigPose(source->read(0), 0);
   Progress progress("pair-bias");
   std::size_t opened = 0, total = (frames - 1) / std::size_t(args.step) + 1;
+  // Each rig frame read and prepared once, with its true pose, while some pair still needs it.
+  std::map<std::size_t, std::pair<RigView, Eigen::Isometry3d>> prepared;
+  const auto frameAt = [&](std::size_t k) -> const std::pair<RigView, Eigen::Isometry3d>& {
+    auto it = prepared.find(k);
+    if (it == prepared.end()) {
+      const RigFrame rig = source->read(k);
+      it = prepared.emplace(k, std::make_pair(view(rig), trueRigPose(rig, k))).first;
+    }
+    return it->second;
+  };
   for (std::size_t i = 0; i < frames; i += std::size_t(args.step), ++opened) {
     progress(opened, total);
-    const RigFrame target = source->read(i);
-    const RigView tv = view(target);
-    const Eigen::Isometry3d T_target = trueRigPose(target, i);
+    prepared.erase(prepared.begin(), prepared.lower_bound(i));
+    const auto& [tv, T_target] = frameAt(i);
     for (int gap : args.gaps) {
       if (i + std::size_t(gap) >= frames) continue;
-      const RigFrame src = source->read(i + std::size_t(gap));
-      const RigView sv = view(src);
+      const auto& [sv, T_source] = frameAt(i + std::size_t(gap));
       if (sv.clouds.empty() || sv.clouds.size() != tv.clouds.size()) continue;  // cameras at their own rates
-      const Eigen::Isometry3d T_source = trueRigPose(src, i + std::size_t(gap));
       const RegistrationResult r = registerToFrame(sv, tv, T_target, T_source, icp);
       // The estimate's relative pose against the true one, in the target's cart frame.
       const Eigen::Isometry3d true_rel = T_target.inverse() * T_source;
