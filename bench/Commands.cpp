@@ -786,8 +786,11 @@ int commandSimulate(const SimulateArgs& args) {
   if (args.format != "tum" && args.format != "rosbag")
     throw InputError("--format '" + args.format + "': expected tum or rosbag");
   if (args.format == "rosbag" && args.vehicle_only) throw InputError("--format rosbag: needs camera frames (not --vehicle-only)");
+  if (args.format == "tum" && !args.depth_encoding.empty())
+    throw InputError("--depth-encoding: only with --format rosbag (a dataset's depth is 16-bit PNG; its float depth "
+                     "too: --set output.exr=true)");
   RosbagWriteOptions bag_options;
-  bag_options.depth_encoding = args.depth_encoding;
+  bag_options.depth_encoding = args.depth_encoding.empty() ? "16UC1" : args.depth_encoding;
   if (bag_options.depth_encoding != "16UC1" && bag_options.depth_encoding != "32FC1")
     throw InputError("--depth-encoding '" + args.depth_encoding + "': expected 16UC1 or 32FC1");
   SimulationStats st = simulateOne(sc, args.run == "survey", out.path(), args.run, args.vehicle_only);

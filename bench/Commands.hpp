@@ -21,7 +21,7 @@ struct SimulateArgs {
   std::string run = "inspection";  ///< survey | inspection
   bool vehicle_only = false;       ///< cart/ streams and truth only
   std::string format = "tum";      ///< tum | rosbag (DIR/run.bag beside the truth files)
-  std::string depth_encoding = "16UC1";  ///< rosbag: 16UC1 (mm) | 32FC1 (m)
+  std::string depth_encoding;  ///< rosbag: 16UC1 (mm, the default) | 32FC1 (m); none for a TUM dataset
 };
 struct ConvertArgs {
   std::string input;               ///< a bag, or a directory of bags

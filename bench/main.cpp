@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
                   "simulate the vehicle alone: cart/ streams (truth, IMU, encoders) and truth/, no camera frames");
   c_sim->add_option("--format", sim.format, "frames as a TUM RGB-D dataset or a ROS bag (DIR/run.bag)")
       ->check(CLI::IsMember({"tum", "rosbag"}));
-  c_sim->add_option("--depth-encoding", sim.depth_encoding, "rosbag depth: 16UC1 (mm, as kinect2_bridge) or 32FC1 (m)")
+  c_sim->add_option("--depth-encoding", sim.depth_encoding, "with --format rosbag: 16UC1 (mm, as kinect2_bridge; the default) or 32FC1 (m)")
       ->check(CLI::IsMember({"16UC1", "32FC1"}));
 
   ProcessArgs proc;

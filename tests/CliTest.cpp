@@ -560,6 +560,9 @@ world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
 output: {depth_scale: 1000}
 )");
   ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/tum").code, 0);
+  // A dataset's depth is PNG whatever the bag's encoding would be: the option is refused there.
+  expectCleanFailure(runCli("simulate " + path + " --out " + dir + "/bad --depth-encoding 32FC1"), dir + "/bad",
+                     {"--depth-encoding", "--format rosbag", "output.exr"});
   const Outcome b = runCli("simulate " + path + " --out " + dir + "/bag --format rosbag");
   ASSERT_EQ(b.code, 0) << b.output;
   EXPECT_TRUE(std::filesystem::exists(dir + "/bag/run.bag"));
