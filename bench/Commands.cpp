@@ -1155,10 +1155,9 @@ int commandPairBias(const PairBiasArgs& args) {
   for (int c = 0; c < cameras; ++c) truth[c] = source->groundTruth(c);
   const auto trueRigPose = [&](const RigFrame& rig, std::size_t index) {
     for (const Frame& f : rig.frames) {
-      const Trajectory& tr = truth.at(f.camera);
-      const auto it = std::min_element(tr.begin(), tr.end(), [&](const TimedPose& a, const TimedPose& b) {
-        return std::abs(a.t - f.t) < std::abs(b.t - f.t);
-      });
+      const Trajectory& tr = truth.at(f.camera);  // in time order: the stamp nearest f.t
+      auto it = std::lower_bound(tr.begin(), tr.end(), f.t, [](const TimedPose& p, double t) { return p.t < t; });
+      if (it != tr.begin() && (it == tr.end() || f.t - (it - 1)->t <= it->t - f.t)) --it;
       if (it != tr.end() && std::abs(it->t - f.t) < 1e-3)
         return Eigen::Isometry3d(it->T * calibration.cameras.at(f.camera).T_cart_cam.inverse());
     }
