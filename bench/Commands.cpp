@@ -1169,13 +1169,11 @@ int commandPairBias(const PairBiasArgs& args) {
   if (frames <= std::size_t(max_gap))
     throw InputError(args.dataset + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
                      std::to_string(max_gap));
-  if (args.max_plane_residual_mm < 0) throw InputError("--max-plane-residual-mm: expected a positive value");
-  if (args.finest_gate_mm < 0) throw InputError("--finest-gate-mm: expected a positive value");
   PipelineOptions po;
-  if (args.max_plane_residual_mm > 0) po.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
+  if (!std::isnan(args.max_plane_residual_mm)) po.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   IcpOptions icp = po.odometry;
   icp.subpixel_target = args.subpixel_target;
-  if (args.finest_gate_mm > 0) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
+  if (!std::isnan(args.finest_gate_mm)) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   // From the truth the first step is the bias itself, far below the pipeline's stopping step:
   // converge fully, so that the pose is the objective's minimum.
   icp.convergence_step = 1e-10;

@@ -118,9 +118,9 @@ struct PairBiasArgs {
   bool subpixel_target = false;
   int camera = -1;                     ///< register this camera alone (-1: the rig jointly)
   /// In place of the defaults (NormalOptions::max_plane_residual_m, the finest level's
-  /// correspondence gate) when positive: which windows and correspondences bias the minimum.
-  double max_plane_residual_mm = 0;
-  double finest_gate_mm = 0;
+  /// correspondence gate) unless NaN: which windows and correspondences bias the minimum.
+  double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
+  double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
 };
 int commandPairBias(const PairBiasArgs& args);
 

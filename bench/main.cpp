@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
   c_sweep->add_option("--out", sweep.out, "output directory (an interrupted sweep continues where it stopped)")->required();
   c_sweep->add_option("--jobs", sweep.jobs, "cases at once (default: one per core)")->check(CLI::Range(1, 1024));
   c_sweep->add_option("--case", sweep.case_index, "run only this case (0-based; what each Slurm array task does)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 63));
   c_sweep->add_flag("--emit-slurm", sweep.emit_slurm, "write DIR/sweep.sbatch (one array task per case) and stop");
   c_sweep->add_flag("--slurm", sweep.slurm, "submit DIR/sweep.sbatch with sbatch --wait, then assemble results.csv");
 
@@ -172,10 +172,13 @@ int main(int argc, char** argv) {
   c_bias->add_option("--step", bias.step, "every N-th frame opens a pair (4)");
   c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4)");
   c_bias->add_flag("--subpixel-target", bias.subpixel_target, "the target interpolated where each point projects");
-  c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)");
+  c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)")
+      ->check(CLI::Range(0, 63));
   c_bias->add_option("--max-plane-residual-mm", bias.max_plane_residual_mm,
-                     "planar windows: RMS off their plane at most this (default 2.5)");
-  c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)");
+                     "planar windows: RMS off their plane at most this (default 2.5)")
+      ->check(CLI::Range(0.05, 50.0));
+  c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)")
+      ->check(CLI::Range(0.05, 100.0));
 
   MeshesArgs meshes;
   auto* c_meshes = c_exp->add_subcommand(

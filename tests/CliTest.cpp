@@ -863,6 +863,9 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
                      {ds, "6 rig frames"});
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --camera 2"), dir + "/bad",
                      {"--camera", "2 cameras"});
+  for (const char* option : {"--camera -2", "--max-plane-residual-mm 0", "--finest-gate-mm -1"})
+    EXPECT_EQ(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad " + option).code, 2) << option;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/bad"));
   for (const char* cam : {"cam0", "cam1"}) std::filesystem::remove(scaled + "/" + cam + "/groundtruth.txt");
   expectCleanFailure(runCli("experiment pair-bias " + scaled + " --out " + dir + "/bad"), dir + "/bad",
                      {scaled, "no ground-truth pose"});
