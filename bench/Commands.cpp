@@ -30,6 +30,7 @@
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
 #include "core/Error.hpp"
+#include "core/ExtrinsicCalibration.hpp"
 #include "core/HeightFieldMesh.hpp"
 #include "core/Metrics.hpp"
 #include "core/RoadDistress.hpp"
@@ -187,6 +188,151 @@ struct ProcessOutput {
   Trajectory truth;  ///< the recording's ground truth of camera 0, if it has one
 };
 
+/// The rig's true extrinsics, where a recording has the truth of the cart and of each camera
+/// (`cart/groundtruth.txt`, camN/groundtruth.txt): the camera's true pose in the cart's at each
+/// of its frames, averaged (a rigid mount: one pose). nullopt for a camera without.
+std::vector<std::optional<Eigen::Isometry3d>> trueExtrinsics(const std::string& dataset, const FrameSource& source) {
+  const RigCalibration& calibration = source.calibration();
+  std::vector<std::optional<Eigen::Isometry3d>> truth(calibration.cameras.size());
+  const std::string cart_truth = dataset + "/cart/groundtruth.txt";
+  if (!fs::is_regular_file(cart_truth)) return truth;
+  const Trajectory cart = readTumTrajectory(cart_truth);
+  for (std::size_t c = 0; c < truth.size() && !cart.empty(); ++c) {
+    Eigen::Vector3d w = Eigen::Vector3d::Zero(), t = Eigen::Vector3d::Zero();
+    std::optional<Eigen::Matrix3d> R0;
+    int n = 0;
+    for (const TimedPose& p : source.groundTruth(int(c))) {
+      const double tc = p.t - calibration.cameras[c].clock_offset_s;
+      if (tc < cart.front().t || tc > cart.back().t) continue;
+      const Eigen::Isometry3d X = interpolatePose(cart, tc).inverse() * p.T;
+      if (!R0) R0 = X.linear();
+      const Eigen::AngleAxisd aa(X.linear() * R0->transpose());
+      w += aa.axis() * aa.angle();
+      t += X.translation();
+      ++n;
+    }
+    if (n == 0) continue;
+    w /= n;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = (w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                               : Eigen::Matrix3d::Identity()) * *R0;
+    X.translation() = t / n;
+    truth[c] = X;
+  }
+  return truth;
+}
+
+/// Writes `dir`/`calibration_file` (`nominal` with the refined extrinsics) and
+/// `dir`/extrinsics.json, and returns the latter's content: per camera the nominal and refined
+/// extrinsic, the correction and its std per axis (roll, pitch, yaw about the cart's axes in
+/// degrees, then x, y, z in mm), which axes the run observes, and against `truth`, where
+/// known, the error before and after.
+json writeExtrinsics(const std::string& dir, const std::string& calibration_file, const std::string& dataset,
+                     const RigCalibration& nominal, const ExtrinsicCalibrationResult& r,
+                     const ExtrinsicCalibrationOptions& options,
+                     const std::vector<std::optional<Eigen::Isometry3d>>& truth) {
+  RigCalibration refined = nominal;
+  for (std::size_t c = 0; c < refined.cameras.size(); ++c)
+    refined.cameras[c].T_cart_cam = r.refinement.cameras.at(c).T_cart_cam;
+  writeCalibration(dir + "/" + calibration_file, refined);
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  // The pose's error against the truth, the rotation on the cart side.
+  const auto errorOf = [](const Eigen::Isometry3d& X, const Eigen::Isometry3d& X_true) {
+    const Eigen::AngleAxisd aa(X.linear() * X_true.linear().transpose());
+    Vec6 e;
+    e.head<3>() = aa.axis() * aa.angle() * 180 / M_PI;
+    e.tail<3>() = (X.translation() - X_true.translation()) * 1e3;
+    return e;
+  };
+  const auto scaled = [](const Vec6& v) {  // (rad, m) to (deg, mm)
+    Vec6 s;
+    s.head<3>() = v.head<3>() * 180 / M_PI;
+    s.tail<3>() = v.tail<3>() * 1e3;
+    return s;
+  };
+  const auto arr = [](const Vec6& v) {
+    json a = json::array();
+    for (int k = 0; k < 6; ++k) a.push_back(std::isfinite(v[k]) ? json(v[k]) : json(nullptr));
+    return a;
+  };
+  const auto poseJson = [](const Eigen::Isometry3d& X) {
+    const Eigen::Quaterniond q(X.linear());
+    return json{{"t_m", {X.translation().x(), X.translation().y(), X.translation().z()}},
+                {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+  };
+  const ExtrinsicRefinementOptions& ro = options.refine;
+  const Vec6 prior = (Vec6() << Eigen::Vector3d::Constant(ro.prior_rotation_deg),
+                      Eigen::Vector3d::Constant(ro.prior_translation_mm)).finished();
+  // An axis the run observes: the refinement's own test (min_information_gain) on that axis.
+  const double observed_ratio = 1.0 / std::sqrt(1.0 + ro.min_information_gain);
+  json cams = json::array();
+  for (std::size_t c = 0; c < refined.cameras.size(); ++c) {
+    const ExtrinsicEstimate& e = r.refinement.cameras[c];
+    const Vec6 sd = scaled(e.sigma);
+    std::vector<bool> observed(6);
+    for (int k = 0; k < 6; ++k) observed[k] = std::isfinite(sd[k]) && sd[k] <= observed_ratio * prior[k];
+    json cj = {{"camera", nominal.cameras[c].name},
+               {"motions", e.motions},
+               {"nominal", poseJson(nominal.cameras[c].T_cart_cam)},
+               {"refined", poseJson(e.T_cart_cam)},
+               {"correction", arr(scaled(e.correction))},
+               {"std", arr(sd)},
+               {"observed", observed}};
+    if (c < truth.size() && truth[c]) {
+      cj["truth"] = poseJson(*truth[c]);
+      cj["error_before"] = arr(errorOf(nominal.cameras[c].T_cart_cam, *truth[c]));
+      cj["error_after"] = arr(errorOf(e.T_cart_cam, *truth[c]));
+    }
+    cams.push_back(cj);
+  }
+  const json report = {
+      {"dataset", dataset},
+      {"calibration", calibration_file},
+      {"gap", options.gap},
+      {"step", options.step},
+      {"prior", {{"rotation_deg", ro.prior_rotation_deg}, {"translation_mm", ro.prior_translation_mm}}},
+      {"heading_sigma_mm_per_m", ro.heading_sigma_mm_per_m},
+      {"min_information_gain", ro.min_information_gain},
+      {"pairs", r.pairs},
+      {"pairs_failed", r.pairs_failed},
+      {"camera_motions", r.camera_motions},
+      {"camera_motions_failed", r.camera_motions_failed},
+      {"observed_directions", r.refinement.observed_directions},
+      {"iterations", r.refinement.iterations},
+      {"converged", r.refinement.converged},
+      {"initial_cost", r.refinement.initial_cost},
+      {"final_cost", r.refinement.final_cost},
+      {"axes", {"roll_deg", "pitch_deg", "yaw_deg", "x_mm", "y_mm", "z_mm"}},
+      {"frame", "rotation about the cart's x, y, z (R = Exp(correction) R_nominal), then position along them; "
+                "the std is the run's before the unobserved directions are held at the nominal"},
+      {"cameras", cams}};
+  writeJson(dir + "/extrinsics.json", report);
+  return report;
+}
+
+/// extrinsics.json's table on stdout.
+void printExtrinsics(const json& report) {
+  const char* axes[6] = {"roll", "pitch", "yaw", "x", "y", "z"};
+  const bool truth = !report["cameras"].empty() && report["cameras"][0].contains("error_after");
+  std::printf("%-6s %-5s %12s %10s %9s %8s", "camera", "axis", "correction", "std", "observed", "motions");
+  if (truth) std::printf(" %14s %14s", "error before", "error after");
+  std::printf("   (deg / mm, cart axes)\n");
+  const auto num = [](const json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
+  for (const auto& cj : report["cameras"])
+    for (int k = 0; k < 6; ++k) {
+      std::printf("%-6s %-5s %12.4f %10.4f %9s %8d", cj["camera"].get<std::string>().c_str(), axes[k],
+                  num(cj["correction"][k]), num(cj["std"][k]), cj["observed"][k].get<bool>() ? "yes" : "no",
+                  cj["motions"].get<int>());
+      if (truth && cj.contains("error_after"))
+        std::printf(" %14.4f %14.4f", num(cj["error_before"][k]), num(cj["error_after"][k]));
+      std::printf("\n");
+    }
+  std::printf("%d pairs (%d failed), %d camera motions (%d failed), %d of %zu directions observed, %s\n",
+              report["pairs"].get<int>(), report["pairs_failed"].get<int>(), report["camera_motions"].get<int>(),
+              report["camera_motions_failed"].get<int>(), report["observed_directions"].get<int>(),
+              6 * report["cameras"].size(), report["converged"].get<bool>() ? "converged" : "not converged");
+}
+
 /// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
 /// detections.json and changes.ply into `out`, and the run's map to `map_path`. With `road`: the
 /// wheel-path profiles into `out`/road_profile.csv and their IRI into process.json.
@@ -322,6 +468,15 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
                          {"registration_ms_median", r.registration_ms_median}}}};
   if (road) process["roughness"] = roughness;
+  if (r.extrinsics) {
+    // The run was processed with these (not calibration.yaml: a run's directory is no dataset).
+    const json ext = writeExtrinsics(out, "refined_calibration.yaml", dataset, calib, *r.extrinsics, po.extrinsics,
+                                     trueExtrinsics(dataset, reader));
+    process["extrinsics"] = {{"refined", true},
+                             {"report", "extrinsics.json"},
+                             {"calibration", "refined_calibration.yaml"},
+                             {"observed_directions", ext["observed_directions"]}};
+  }
   writeJson(out + "/" + kProcessMarker, process);
   return o;
 }
@@ -854,6 +1009,7 @@ int commandProcess(const ProcessArgs& args) {
   options.use_odometry = !args.no_odometry;
   options.use_imu = !args.no_imu;
   options.odometry.subpixel_target = args.subpixel_target;
+  options.refine_extrinsics = args.refine_extrinsics;
   if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
@@ -1264,6 +1420,31 @@ int commandPairBias(const PairBiasArgs& args) {
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
                                     {"gaps", runs}});
+  out.commit();
+  return 0;
+}
+
+int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args) {
+  const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset, sourceOptions(args.calibration, {}, 0));
+  ExtrinsicCalibrationOptions options;
+  options.gap = args.gap;
+  options.step = args.step;
+  options.refine.prior_rotation_deg = args.prior_deg;
+  options.refine.prior_translation_mm = args.prior_mm;
+  options.refine.heading_sigma_mm_per_m = args.heading_sigma_mm_per_m;
+  std::string error;
+  if (!options.IsValid(&error)) throw InputError(error);
+  const auto truth = trueExtrinsics(args.dataset, *source);
+  StagedDirectory out(args.out, "extrinsics.json");
+  ExtrinsicCalibrationResult r;
+  {
+    Progress progress("calibrate-extrinsics");
+    const PipelineOptions pipeline;
+    r = calibrateExtrinsics(*source, options, pipeline.normals, pipeline.odometry, std::ref(progress));
+  }
+  const json report =
+      writeExtrinsics(out.path(), "calibration.yaml", args.dataset, source->calibration(), r, options, truth);
+  printExtrinsics(report);
   out.commit();
   return 0;
 }

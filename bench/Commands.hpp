@@ -43,6 +43,7 @@ struct ProcessArgs {
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
   bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target
+  bool refine_extrinsics = false;   ///< PipelineOptions::refine_extrinsics (the prior's std: the core's default)
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
@@ -123,6 +124,23 @@ struct PairBiasArgs {
   double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
 };
 int commandPairBias(const PairBiasArgs& args);
+
+/// The rig's camera extrinsics refined from a recording's own motion (core/ExtrinsicCalibration):
+/// writes DIR/calibration.yaml (the recording's calibration with the refined extrinsics, for
+/// `process --calibration`) and DIR/extrinsics.json (per camera the nominal and refined
+/// extrinsic, the correction and its std per axis, and, where the recording has ground truth
+/// (cart/groundtruth.txt and camN/groundtruth.txt), the error before and after).
+struct CalibrateExtrinsicsArgs {
+  std::string dataset;
+  std::string out;
+  std::string calibration;   ///< in place of the recording's own (as `process --calibration`)
+  int gap = 2;               ///< rig frame i paired with i + gap
+  int step = 1;              ///< every step-th rig frame opens a pair
+  double prior_deg = 0.5;    ///< the nominal calibration's uncertainty per axis (a rig measured by hand)
+  double prior_mm = 5.0;
+  double heading_sigma_mm_per_m = 1.0;  ///< the cart's motion off its heading, per metre between the frames
+};
+int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args);
 
 /// The thesis's fig. 5.5: the error of each pair and how it accumulates along the run, chained
 /// and after the pose graph, per registration method, on one simulated survey run.

@@ -472,6 +472,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sim.capture_offset_s = 1e-3 * r.number("cameras.capture_offset_ms", 0.0, -1000.0, 1000.0);
   sim.clock_offset_s = 1e-3 * r.number("cameras.clock_offset_ms", 0.0, -1e6, 1e6);
   sim.clock_jitter_s = 1e-3 * r.number("cameras.clock_jitter_ms", 0.0, 0.0, 2.0);
+  sim.extrinsic_error_deg = r.number("cameras.extrinsic_error_deg", 0.0, 0.0, 10.0);
+  sim.extrinsic_error_mm = r.number("cameras.extrinsic_error_mm", 0.0, 0.0, 100.0);
+  sim.calibration_seed = sc.seed;
   sim.output.exr = r.get<bool>("output.exr", sim.output.exr);
   sim.output.color_format = r.choice("output.color_format", sim.output.color_format, {"jpg", "png"});
   sim.output.depth_scale = r.number("output.depth_scale", sim.output.depth_scale, 100.0, 10000.0);
@@ -724,6 +727,11 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.mapping_global = r.choice("mapping.global", "chain", {"chain", "posegraph"});
   sc.pipeline.pose_graph = sc.mapping_global == "posegraph";
   sc.pipeline.pose_graph_span = r.integer("mapping.posegraph_span", sc.pipeline.pose_graph_span, 1, 32);
+  sc.pipeline.refine_extrinsics = r.get<bool>("mapping.refine_extrinsics", sc.pipeline.refine_extrinsics);
+  ExtrinsicCalibrationOptions& ext = sc.pipeline.extrinsics;
+  ext.gap = r.integer("mapping.extrinsic_gap", ext.gap, 1, 64);
+  ext.refine.prior_rotation_deg = r.number("mapping.extrinsic_prior_deg", ext.refine.prior_rotation_deg, 0.01, 30.0);
+  ext.refine.prior_translation_mm = r.number("mapping.extrinsic_prior_mm", ext.refine.prior_translation_mm, 0.1, 500.0);
   sc.pipeline.skip_edge_blur_exponent =
       r.number("mapping.skip_edge_blur_exponent", sc.pipeline.skip_edge_blur_exponent, 0.0, 3.0);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;

@@ -60,6 +60,8 @@ int main(int argc, char** argv) {
   c_proc->add_option("--photometric-weight-mm", proc.photometric_weight_mm,
                      "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
       ->check(CLI::Range(0.0, 1000.0));
+  c_proc->add_flag("--refine-extrinsics", proc.refine_extrinsics,
+                   "refine the cameras' extrinsics from the run's own motion first, and process with them");
   c_proc->add_flag("--subpixel-target", proc.subpixel_target,
                    "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
   c_proc->add_option("--max-plane-residual-mm", proc.max_plane_residual_mm,
@@ -200,6 +202,25 @@ int main(int argc, char** argv) {
   c_calibrate->add_option("measured", calibrate.measured_csv, "CSV: distance_m,std_mm[,angle_deg]")->required();
   c_calibrate->add_option("--out", calibrate.out, "also write the keys to this YAML file");
 
+  CalibrateExtrinsicsArgs extrinsics;
+  auto* c_extrinsics = app.add_subcommand(
+      "calibrate-extrinsics",
+      "refine the cameras' extrinsics from a recording's own motion (calibration.yaml + extrinsics.json)");
+  c_extrinsics->add_option("dataset", extrinsics.dataset, "a recording (dataset directory, TUM directory, ROS bag)")
+      ->required();
+  c_extrinsics->add_option("--out", extrinsics.out, "output directory")->required();
+  c_extrinsics->add_option("--calibration", extrinsics.calibration,
+                           "calibration.yaml, a ROS camera_info YAML, or an iai_kinect2 calibration folder");
+  c_extrinsics->add_option("--gap", extrinsics.gap, "pair rig frame i with i + gap (2)")->check(CLI::Range(1, 64));
+  c_extrinsics->add_option("--step", extrinsics.step, "every N-th rig frame opens a pair (1)")->check(CLI::Range(1, 1000));
+  c_extrinsics->add_option("--prior-deg", extrinsics.prior_deg, "the nominal rotation's std per axis (0.5)")
+      ->check(CLI::Range(0.01, 30.0));
+  c_extrinsics->add_option("--prior-mm", extrinsics.prior_mm, "the nominal position's std per axis (5)")
+      ->check(CLI::Range(0.1, 500.0));
+  c_extrinsics->add_option("--heading-sigma-mm-per-m", extrinsics.heading_sigma_mm_per_m,
+                           "the cart's motion off its heading, mm per metre between the paired frames (1)")
+      ->check(CLI::Range(0.0, 1000.0));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -228,6 +249,7 @@ int main(int argc, char** argv) {
     if (*c_scene) return commandScene(scene);
     if (*c_precision) return commandDepthPrecision(precision);
     if (*c_calibrate) return commandCalibrateNoise(calibrate);
+    if (*c_extrinsics) return commandCalibrateExtrinsics(extrinsics);
     if (*c_speed) return commandDepthSpeed(speed);
     if (*c_railhead) return commandRailheadReliability(railhead);
     if (*c_accumulation) return commandErrorAccumulation(accumulation);

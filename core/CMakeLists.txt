@@ -5,6 +5,7 @@ add_library(scanbench_core
   CameraModel.cpp
   ColorRegistration.cpp
   DepthExr.cpp
+  ExtrinsicCalibration.cpp
   FrameSource.cpp
   MapBatches.cpp
   ChangeDetector.cpp

@@ -22,6 +22,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
     return false;
   }
   if (!batches.IsValid(error) || !distress_batches.IsValid(error)) return false;
+  if (refine_extrinsics && !extrinsics.IsValid(error)) return false;
   if (road_profile && (!road.IsValid(error) || !distress.IsValid(error))) return false;
   if (!(prior_margin_m >= 0 && prior_reach_m >= 0 && prior_window_m >= 0)) {
     if (error) *error = "prior_margin_m, prior_reach_m and prior_window_m must be >= 0";
@@ -202,13 +203,27 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::string error;
   if (!options.IsValid(&error)) throw InputError("pipeline options: " + error);
 
-  const RigCalibration& calib = source.calibration();
   RunResult result;
+  const bool graph_mode = options.pose_graph;
+  // Progress: one pass, or two with the pose graph (registration, then mapping); one more
+  // before them where the extrinsics are refined.
+  const std::size_t passes = (graph_mode ? 2 : 1) + (options.refine_extrinsics ? 1 : 0);
+  const std::size_t total = source.size() * passes;
+  std::size_t done_before = 0;  // frames of the passes before this one, for progress
+  RigCalibration refined;
+  if (options.refine_extrinsics) {
+    result.extrinsics = calibrateExtrinsics(source, options.extrinsics, options.normals, options.odometry,
+                                            [&](std::size_t k, std::size_t n) {
+      if (progress && n > 0) progress(k * source.size() / n, total);
+    });
+    refined = source.calibration();
+    for (std::size_t c = 0; c < refined.cameras.size(); ++c)
+      refined.cameras[c].T_cart_cam = result.extrinsics->refinement.cameras.at(c).T_cart_cam;
+    done_before = source.size();
+  }
+  const RigCalibration& calib = options.refine_extrinsics ? refined : source.calibration();
   result.cameras.resize(calib.cameras.size());
   VoxelAccumulator map(options.map_voxel_m);
-  const bool graph_mode = options.pose_graph;
-  // Progress: one pass, or two with the pose graph (registration, then mapping).
-  const std::size_t total = source.size() * (graph_mode ? 2 : 1);
 
   // The last frames (newest at the back) with their poses: the previous one is the pair's
   // target; with the pose graph, older ones give the skip edges.
@@ -602,7 +617,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     window.emplace_back(std::move(view_ptr), T);
     previous_t = fr.t;
     if (window.size() > window_size) window.pop_front();
-    if (progress) progress(i + 1, total);
+    if (progress) progress(done_before + i + 1, total);
   }
   result.registration_ms_per_frame = registration_ms / std::max<std::size_t>(1, source.size());
   {
@@ -626,7 +641,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       const RigFrame rig = source.read(i);
       for (const Frame& f : rig.frames) result.cameras[f.camera][camera_frame[f.camera]++].T = T * calib.cameras[f.camera].T_cart_cam;
       integrate(makeRigView(rig, calib, options.normals), T);
-      if (progress) progress(source.size() + i + 1, total);
+      if (progress) progress(done_before + source.size() + i + 1, total);
     }
   }
   result.map_reopened_voxels = map.reopenedVoxels();

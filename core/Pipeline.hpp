@@ -10,6 +10,7 @@
 
 #include "core/MapBatches.hpp"
 #include "core/ChangeDetector.hpp"
+#include "core/ExtrinsicCalibration.hpp"
 #include "core/LodChangeDetector.hpp"
 #include "core/FrameSource.hpp"
 #include "core/PeerRegistration.hpp"
@@ -72,6 +73,12 @@ struct PipelineOptions {
   /// at 0, 6.52 at 2 (chained 4.69). Rail frames do not use the color term.
   double skip_edge_blur_exponent = 2.0;
   PoseGraphOptions graph;
+  /// A pass over the run before registering it refines the cameras' extrinsics from their own
+  /// motion (calibrateExtrinsics, with these options' normals and frame-to-frame ICP), and
+  /// the run is processed with them: the source's calibration as measured by hand, corrected
+  /// where the run observes it (on straight track each camera's pitch and yaw).
+  bool refine_extrinsics = false;
+  ExtrinsicCalibrationOptions extrinsics;
   /// Wheel odometry, where the source has it: the distance between frames sets the start's
   /// along-track motion (so the first pair needs no search) and, in the pose graph, adds an
   /// edge along the track with std odometry_sigma_fraction x distance + odometry_sigma_floor_m
@@ -165,6 +172,8 @@ struct RunResult {
   int failed_frames = 0;
   int map_partial_frames = 0;                ///< see FrameRegistration::map_open_directions
   PoseGraphSummary graph;                    ///< pose graph only
+  /// refine_extrinsics: the refinement; the run was processed with its extrinsics.
+  std::optional<ExtrinsicCalibrationResult> extrinsics;
   int skip_edges = 0;                        ///< pose graph: skip registrations used
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
   int odometry_edges = 0;                    ///< pose graph: wheel odometry edges

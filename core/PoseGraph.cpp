@@ -28,15 +28,13 @@ bool PoseGraphOptions::IsValid(std::string* error) const {
   return true;
 }
 
-namespace {
-
-/// Upper-triangular square root of an information matrix (regularised so that a direction
-/// the measurement does not see gets no weight rather than a failed factorisation).
 Information6 sqrtInformation(const Information6& info) {
   const double floor = 1e-9 * std::max(1.0, info.diagonal().maxCoeff());
   const Information6 L = (info + floor * Information6::Identity()).llt().matrixL();
   return L.transpose();
 }
+
+namespace {
 
 /// A measured pose Z with its information: the residual of an estimate (q, t) against it.
 struct PoseMeasurement {

@@ -19,6 +19,10 @@ using Information6 = Eigen::Matrix<double, 6, 6>;
 Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_map_cart,
                              double rmse_m, double rmse_floor_m = 5e-4, double correlation = 16.0);
 
+/// Upper-triangular square root S of an information matrix (S^T S = info), regularised so that
+/// a direction the measurement does not see gets no weight rather than a failed factorisation.
+Information6 sqrtInformation(const Information6& info);
+
 struct PoseGraphOptions {
   double huber = 3.0;        ///< robust loss scale, in standard deviations of an edge's residual
   int max_iterations = 50;

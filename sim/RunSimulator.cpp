@@ -53,6 +53,10 @@ bool SimulationOptions::IsValid(std::string* error) const {
         if (n[i] != n[j]) min_gap_s = std::min(min_gap_s, double(std::gcd(n[i], n[j])) / 30.0);
   }
   if (!imu.IsValid(error) || !odometry.IsValid(error)) return false;
+  if (!(extrinsic_error_deg >= 0 && extrinsic_error_deg <= 10 && extrinsic_error_mm >= 0 && extrinsic_error_mm <= 100)) {
+    if (error) *error = "extrinsic_error_deg in [0, 10], extrinsic_error_mm in [0, 100]";
+    return false;
+  }
   if (!(std::abs(capture_offset_s) <= 1.0 && std::abs(clock_offset_s) <= 1e6 && clock_jitter_s >= 0 &&
         clock_jitter_s <= 0.002)) {
     if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.002]";
@@ -138,6 +142,25 @@ bool observes(const RayCaster& caster, const KinectV2Options& sensor,
   return hit > 0 && hit > distance - 0.003;
 }
 
+/// The calibration the dataset carries: the true one, each camera's extrinsic off by the
+/// options' calibration error (rotation on the cart side, about the camera's own centre).
+RigCalibration writtenCalibration(const RigCalibration& truth, const SimulationOptions& o) {
+  RigCalibration written = truth;
+  if (o.extrinsic_error_deg == 0 && o.extrinsic_error_mm == 0) return written;
+  for (std::size_t c = 0; c < written.cameras.size(); ++c) {
+    Eigen::Vector3d w, t;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint64_t key = splitmix64(o.calibration_seed * 0x2545f4914f6cdd1dULL + c * 8 + k);
+      w[k] = normalDeviate(key) * o.extrinsic_error_deg * M_PI / 180;
+      t[k] = normalDeviate(splitmix64(key + 3)) * o.extrinsic_error_mm * 1e-3;
+    }
+    Eigen::Isometry3d& T = written.cameras[c].T_cart_cam;
+    if (w.norm() > 0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+    T.translation() += t;
+  }
+  return written;
+}
+
 /// What a run needs of its world and vehicle: the window of geometry, the vehicle, the
 /// cameras on it, where along the world a position is, and where the recording ends.
 struct RunSetup {
@@ -168,7 +191,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
   }
   // Vehicle-only runs write the vehicle's streams and the truth, no camera frames.
   std::optional<TumDatasetWriter> writer;
-  if (!o.vehicle_only) writer.emplace(dataset_dir, calibration, o.output);
+  if (!o.vehicle_only) writer.emplace(dataset_dir, writtenCalibration(calibration, o), o.output);
   else std::filesystem::create_directories(dataset_dir);
   double write_s = 0;
 

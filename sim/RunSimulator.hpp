@@ -45,6 +45,13 @@ struct SimulationOptions {
   double capture_offset_s = 0.0;
   double clock_offset_s = 0.0;
   double clock_jitter_s = 0.0;
+  /// The calibration written with the frames is the rig's true one off by this much: each
+  /// camera's rotation about each cart axis and its position along each, Gaussian with these
+  /// std, drawn from `calibration_seed` (a rig measured by hand; both runs of a scenario share
+  /// it). The frames and the ground truth keep the true mounts.
+  double extrinsic_error_deg = 0.0;
+  double extrinsic_error_mm = 0.0;
+  std::uint64_t calibration_seed = 1;
   double settle_s = 2.0;           ///< recording starts once the cart is at speed
   double end_margin_m = 0.6;       ///< stop when the cart is this close to the track's end
   std::uint64_t noise_seed = 1;

@@ -5,6 +5,7 @@ add_executable(scanbench_tests
   ChangeDetectorTest.cpp
   CliTest.cpp
   DatasetTest.cpp
+  ExtrinsicCalibrationTest.cpp
   ColorCameraTest.cpp
   HeightFieldMeshTest.cpp
   KinectV2ModelTest.cpp

@@ -871,6 +871,144 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
                      {scaled, "no ground-truth pose"});
 }
 
+TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
+  // Fourteen noise-free rig frames 5 cm apart along a straight track, with wheel odometry and
+  // the cart's truth; the calibration the recording carries is off by tenths of a degree and
+  // millimetres. Moving straight along the track shows each camera's pitch and yaw against
+  // the travel, and nothing else: the rest must stay as given.
+  const std::string dir = testing::tempDir("cli_extrinsics");
+  const std::string ds = dir + "/ds";
+  const World rail = buildRailWorld(testing::tinyTrack(3.2));
+  const RigCalibration rig = testing::railRig(rail);
+  KinectV2Options ko;
+  ko.model = "gaussian";
+  ko.noise = false;
+  const KinectV2Model sensor{ko};
+  const RayCaster caster(rail.mesh);
+  Trajectory cart;
+  {
+    TumDatasetWriter writer(ds, rig);
+    for (int k = 0; k < 14; ++k) {
+      const Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
+      std::vector<Eigen::Isometry3d> poses;
+      for (const auto& c : rig.cameras) poses.push_back(T * c.T_cart_cam);
+      writer.write(testing::renderRig(rail, caster, sensor, rig, T, k), &poses);
+      cart.push_back({0.5 * k, T});
+    }
+    writer.finish();
+  }
+  std::filesystem::create_directories(ds + "/cart");
+  writeTumTrajectory(ds + "/cart/groundtruth.txt", cart);
+  {
+    std::ofstream odo(ds + "/cart/odometry.txt");
+    for (int k = 0; k < 14; ++k) odo << 0.5 * k << " 0 0 " << 0.05 * k * 1.005 << "\n";
+  }
+  RigCalibration nominal = rig;
+  const double deg = M_PI / 180;
+  const Eigen::Vector3d turn[2] = {{0.2 * deg, -0.4 * deg, 0.5 * deg}, {-0.3 * deg, 0.3 * deg, -0.35 * deg}};
+  const Eigen::Vector3d shift[2] = {{3e-3, -2e-3, 1e-3}, {-1e-3, 4e-3, -3e-3}};
+  for (int c = 0; c < 2; ++c) {
+    Eigen::Isometry3d& X = nominal.cameras[c].T_cart_cam;
+    X.linear() = Eigen::AngleAxisd(turn[c].norm(), turn[c].normalized()).toRotationMatrix() * X.linear();
+    X.translation() += shift[c];
+  }
+  writeCalibration(ds + "/calibration.yaml", nominal);
+
+  const Outcome o = runCli("calibrate-extrinsics " + ds + " --out " + dir + "/x");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/x/extrinsics.json"));
+  EXPECT_EQ(j["pairs"].get<int>(), 12);
+  EXPECT_EQ(j["pairs_failed"].get<int>(), 0);
+  EXPECT_EQ(j["camera_motions"].get<int>(), 24);
+  const RigCalibration refined = readCalibration(dir + "/x/calibration.yaml");
+  ASSERT_EQ(j["cameras"].size(), 2u);
+  for (int c = 0; c < 2; ++c) {
+    SCOPED_TRACE("camera " + std::to_string(c));
+    const auto& cj = j["cameras"][c];
+    ASSERT_TRUE(cj.contains("error_after")) << cj.dump();
+    for (int k = 0; k < 6; ++k) {
+      const double before = cj["error_before"][k].get<double>(), after = cj["error_after"][k].get<double>();
+      // The truth the command found is the rig's own.
+      const double given = k < 3 ? turn[c][k] / deg : shift[c][k - 3] * 1e3;
+      EXPECT_NEAR(before, given, k < 3 ? 1e-3 : 1e-3) << "axis " << k;
+      if (k == 1 || k == 2) {  // pitch, yaw (deg)
+        EXPECT_TRUE(cj["observed"][k].get<bool>());
+        EXPECT_LT(std::abs(after), 0.03) << "axis " << k;
+      } else {  // held at the nominal
+        EXPECT_FALSE(cj["observed"][k].get<bool>()) << "axis " << k;
+        EXPECT_NEAR(after, before, k < 3 ? 1e-4 : 1e-3) << "axis " << k;
+      }
+    }
+    // calibration.yaml carries the refined extrinsic.
+    const auto& t = cj["refined"]["t_m"];
+    const Eigen::Vector3d written = refined.cameras[c].T_cart_cam.translation();
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(written[k], t[k].get<double>(), 1e-9);
+    EXPECT_LT(Eigen::AngleAxisd(refined.cameras[c].T_cart_cam.linear().transpose() * rig.cameras[c].T_cart_cam.linear())
+                      .angle(),
+              Eigen::AngleAxisd(nominal.cameras[c].T_cart_cam.linear().transpose() * rig.cameras[c].T_cart_cam.linear())
+                      .angle());
+  }
+  // Bad input: too few frames for the gap, an option out of range, no such recording.
+  expectCleanFailure(runCli("calibrate-extrinsics " + ds + " --out " + dir + "/bad --gap 14"), dir + "/bad",
+                     {ds, "14 rig frames"});
+  EXPECT_EQ(runCli("calibrate-extrinsics " + ds + " --out " + dir + "/bad --prior-deg 0").code, 2);
+  expectCleanFailure(runCli("calibrate-extrinsics " + dir + "/none --out " + dir + "/bad"), dir + "/bad", {dir + "/none"});
+}
+
+TEST(Cli, ARigMeasuredByHandIsRefinedFromItsOwnRun) {
+  // A simulated survey whose calibration.yaml is the rig's true one off by about 0.5 deg and
+  // 5 mm an axis (cameras.extrinsic_error_*), while its frames and truth keep the true mounts.
+  const std::string dir = testing::tempDir("cli_hand_rig");
+  const std::string path = writeScenario(dir, "rig.yaml", R"(seed: 9
+world: {length_m: 2.0, first_joint_x_m: 100}
+sensor: {color: false}
+cameras: {extrinsic_error_deg: 0.5, extrinsic_error_mm: 5}
+)");
+  const std::string ds = dir + "/ds";
+  ASSERT_EQ(runCli("simulate " + path + " --out " + ds + " --run survey").code, 0);
+  const Outcome c = runCli("calibrate-extrinsics " + ds + " --out " + dir + "/cal");
+  ASSERT_EQ(c.code, 0) << c.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/cal/extrinsics.json"));
+  for (const auto& cj : j["cameras"]) {
+    SCOPED_TRACE(cj["camera"].get<std::string>());
+    ASSERT_TRUE(cj.contains("error_before")) << cj.dump();
+    Eigen::Vector3d turn, shift;
+    for (int k = 0; k < 3; ++k) turn[k] = cj["error_before"][k], shift[k] = cj["error_before"][k + 3];
+    EXPECT_GT(turn.norm(), 0.1);  // deg
+    EXPECT_LT(turn.norm(), 2.5);
+    EXPECT_GT(shift.norm(), 0.5);  // mm
+    EXPECT_LT(shift.norm(), 25.0);
+    for (int k = 0; k < 6; ++k) {
+      const double before = cj["error_before"][k], after = cj["error_after"][k];
+      if (k == 1 || k == 2) {
+        EXPECT_LT(std::abs(after), 0.05) << "axis " << k;
+        EXPECT_LT(std::abs(after), std::abs(before) / 4) << "axis " << k;
+      } else {
+        EXPECT_NEAR(after, before, 0.01) << "axis " << k;
+      }
+    }
+  }
+  // The core refining them first, as part of processing the run: the same extrinsics, and a
+  // steadier trajectory than with the calibration as given.
+  const Outcome given = runCli("process " + ds + " --out " + dir + "/given");
+  const Outcome refined = runCli("process " + ds + " --out " + dir + "/refined --refine-extrinsics");
+  ASSERT_EQ(given.code, 0) << given.output;
+  ASSERT_EQ(refined.code, 0) << refined.output;
+  const auto process = nlohmann::json::parse(std::ifstream(dir + "/refined/process.json"));
+  EXPECT_TRUE(process["extrinsics"]["refined"].get<bool>());
+  EXPECT_EQ(process["extrinsics"]["observed_directions"].get<int>(), 4);
+  const RigCalibration a = readCalibration(dir + "/cal/calibration.yaml");
+  const RigCalibration b = readCalibration(dir + "/refined/refined_calibration.yaml");
+  for (int k = 0; k < 2; ++k)
+    EXPECT_TRUE(a.cameras[k].T_cart_cam.isApprox(b.cameras[k].T_cart_cam, 1e-12)) << k;
+  const auto rpe = [&](const std::string& out) {
+    return nlohmann::json::parse(std::ifstream(dir + "/" + out + "/report.json"))["trajectory"]["rpe_trans_rmse_m"]
+        .get<double>();
+  };
+  EXPECT_LT(rpe("refined"), 0.6 * rpe("given"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/given/extrinsics.json"));
+}
+
 TEST(Cli, MeshesExperimentWritesTheThreeResolutionsAndScoresThem) {
   const std::string dir = testing::tempDir("cli_meshes");
   const std::string path = writeScenario(dir, "rail.yaml", R"(seed: 5

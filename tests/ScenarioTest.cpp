@@ -40,6 +40,21 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(loadScenario(path, {"registration.max_plane_residual_mm=1.8"}).pipeline.normals.max_plane_residual_m,
                    0.0018);
   EXPECT_THROW(loadScenario(path, {"registration.max_plane_residual_mm=0"}), InputError);
+  // A rig measured by hand, and its extrinsics refined from the run.
+  EXPECT_EQ(sc.simulation.extrinsic_error_deg, 0.0);
+  EXPECT_FALSE(sc.pipeline.refine_extrinsics);
+  const Scenario hand = loadScenario(path, {"cameras.extrinsic_error_deg=0.5", "cameras.extrinsic_error_mm=5",
+                                            "mapping.refine_extrinsics=true", "mapping.extrinsic_prior_deg=1",
+                                            "mapping.extrinsic_prior_mm=8", "mapping.extrinsic_gap=4"});
+  EXPECT_DOUBLE_EQ(hand.simulation.extrinsic_error_deg, 0.5);
+  EXPECT_DOUBLE_EQ(hand.simulation.extrinsic_error_mm, 5.0);
+  EXPECT_EQ(hand.simulation.calibration_seed, hand.seed);
+  EXPECT_TRUE(hand.pipeline.refine_extrinsics);
+  EXPECT_DOUBLE_EQ(hand.pipeline.extrinsics.refine.prior_rotation_deg, 1.0);
+  EXPECT_DOUBLE_EQ(hand.pipeline.extrinsics.refine.prior_translation_mm, 8.0);
+  EXPECT_EQ(hand.pipeline.extrinsics.gap, 4);
+  EXPECT_THROW(loadScenario(path, {"cameras.extrinsic_error_deg=11"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"mapping.extrinsic_prior_deg=0"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
 }

@@ -1,0 +1,394 @@
+#include "core/ExtrinsicCalibration.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <map>
+#include <stdexcept>
+
+#include "core/Error.hpp"
+#include "core/FrameSource.hpp"
+#include "core/Pipeline.hpp"
+
+namespace scanbench {
+
+bool ExtrinsicRefinementOptions::IsValid(std::string* error) const {
+  const auto fail = [error](const std::string& what) {
+    if (error) *error = "extrinsic refinement: " + what;
+    return false;
+  };
+  if (!(prior_rotation_deg > 0) || !(prior_translation_mm > 0)) return fail("the prior's std must be > 0");
+  if (!(heading_sigma_mm_per_m >= 0) || !(heading_sigma_floor_mm > 0))
+    return fail("heading std: per metre >= 0 and floor > 0 required");
+  if (!(odometry_sigma_fraction >= 0) || !(odometry_sigma_floor_mm > 0))
+    return fail("odometry std: fraction >= 0 and floor > 0 required");
+  if (!(huber > 0) || max_iterations < 1) return fail("huber > 0 and max_iterations >= 1 required");
+  if (!(min_information_gain >= 0)) return fail("min_information_gain must be >= 0");
+  return true;
+}
+
+bool ExtrinsicCalibrationOptions::IsValid(std::string* error) const {
+  if (gap < 1 || step < 1) {
+    if (error) *error = "extrinsic calibration: gap and step must be 1 or more";
+    return false;
+  }
+  return refine.IsValid(error);
+}
+
+namespace {
+
+/// A 6-vector (rotation vector, translation) as a rotation matrix (column-major) and vector.
+template <typename T>
+void toTransform(const T* p, Eigen::Matrix<T, 3, 3>& R, Eigen::Matrix<T, 3, 1>& t) {
+  ceres::AngleAxisToRotationMatrix(p, R.data());
+  t << p[3], p[4], p[5];
+}
+
+/// A camera's measured motion Z against the estimate X^-1 M X, X = Exp(d) X_nominal (d on the
+/// cart side): sqrt_info * (Log of the rotation of Z^-1 E, its translation).
+struct CameraMotionError {
+  Eigen::Matrix3d R_nominal;
+  Eigen::Vector3d t_nominal;
+  Eigen::Matrix3d R_z;
+  Eigen::Vector3d t_z;
+  Information6 sqrt_info;
+
+  template <typename T>
+  bool operator()(const T* d, const T* m, T* out) const {
+    using M3 = Eigen::Matrix<T, 3, 3>;
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    M3 R_d, R_m;
+    V3 t_d, t_m;
+    toTransform(d, R_d, t_d);
+    toTransform(m, R_m, t_m);
+    const M3 R_x = R_d * R_nominal.cast<T>();
+    const V3 t_x = t_nominal.cast<T>() + t_d;
+    const M3 R_e = R_x.transpose() * R_m * R_x;
+    const V3 t_e = R_x.transpose() * (R_m * t_x + t_m - t_x);
+    const M3 R_r = R_z.transpose().cast<T>() * R_e;
+    Eigen::Matrix<T, 6, 1> r;
+    ceres::RotationMatrixToAngleAxis(R_r.data(), r.data());
+    r.template tail<3>() = R_z.transpose().cast<T>() * (t_e - t_z.cast<T>());
+    Eigen::Map<Eigen::Matrix<T, 6, 1>>{out} = sqrt_info.cast<T>() * r;
+    return true;
+  }
+};
+
+/// The rig's motion along its heading half-way through it (x rotated by half the motion's
+/// rotation): the offset across it, and, with the odometry, the distance along it.
+struct HeadingError {
+  double inv_sigma_across;
+  double odometry_m;  ///< NaN: none
+  double inv_sigma_along;
+
+  template <typename T>
+  bool operator()(const T* m, T* out) const {
+    const T half[3] = {T(0.5) * m[0], T(0.5) * m[1], T(0.5) * m[2]};
+    const T x[3] = {T(1), T(0), T(0)};
+    T u[3];
+    ceres::AngleAxisRotatePoint(half, x, u);
+    const T along = u[0] * m[3] + u[1] * m[4] + u[2] * m[5];
+    for (int k = 0; k < 3; ++k) out[k] = (m[3 + k] - along * u[k]) * T(inv_sigma_across);
+    out[3] = std::isnan(odometry_m) ? T(0) : (along - T(odometry_m)) * T(inv_sigma_along);
+    return true;
+  }
+};
+
+/// The correction's prior: zero, with its std.
+struct PriorError {
+  double inv_sigma_rotation, inv_sigma_translation;
+  template <typename T>
+  bool operator()(const T* d, T* out) const {
+    for (int k = 0; k < 3; ++k) out[k] = d[k] * T(inv_sigma_rotation);
+    for (int k = 3; k < 6; ++k) out[k] = d[k] * T(inv_sigma_translation);
+    return true;
+  }
+};
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+/// Rows A of weights on the cameras' corrections stacked: residual A [d_0; d_1; ...].
+class LinearHold : public ceres::CostFunction {
+ public:
+  LinearHold(Eigen::MatrixXd A, int cameras) : A_(std::move(A)) {
+    set_num_residuals(static_cast<int>(A_.rows()));
+    for (int c = 0; c < cameras; ++c) mutable_parameter_block_sizes()->push_back(6);
+  }
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    const int cameras = static_cast<int>(A_.cols()) / 6;
+    Eigen::Map<Eigen::VectorXd> r(residuals, A_.rows());
+    r.setZero();
+    for (int c = 0; c < cameras; ++c) {
+      r += A_.middleCols<6>(6 * c) * Eigen::Map<const Vec6>(p[c]);
+      if (jacobians && jacobians[c])
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>>(jacobians[c], A_.rows(), 6) =
+            A_.middleCols<6>(6 * c);
+    }
+    return true;
+  }
+
+ private:
+  Eigen::MatrixXd A_;
+};
+
+/// The corrections' joint covariance at the solution (the loss applied): their block of the
+/// inverse of J^T J, by a sparse factorisation (the motions are many). nullopt if singular.
+std::optional<Eigen::MatrixXd> correctionCovariance(ceres::Problem& problem, const std::vector<double*>& motions,
+                                                    const std::vector<double*>& corrections) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = motions;
+  eo.parameter_blocks.insert(eo.parameter_blocks.end(), corrections.begin(), corrections.end());
+  eo.apply_loss_function = true;
+  eo.num_threads = 1;
+  ceres::CRSMatrix J;
+  if (!problem.Evaluate(eo, nullptr, nullptr, nullptr, &J)) return std::nullopt;
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(J.values.size());
+  for (int r = 0; r < J.num_rows; ++r)
+    for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) entries.emplace_back(r, J.cols[k], J.values[k]);
+  Eigen::SparseMatrix<double> Js(J.num_rows, J.num_cols);
+  Js.setFromTriplets(entries.begin(), entries.end());
+  const Eigen::SparseMatrix<double> H = Js.transpose() * Js;
+  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
+  if (ldlt.info() != Eigen::Success) return std::nullopt;
+  const int n = 6 * static_cast<int>(corrections.size());
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(J.num_cols, n);
+  rhs.bottomRows(n).setIdentity();
+  const Eigen::MatrixXd X = ldlt.solve(rhs);
+  if (!X.allFinite()) return std::nullopt;
+  const Eigen::MatrixXd C = X.bottomRows(n);
+  return Eigen::MatrixXd(0.5 * (C + C.transpose()));
+}
+
+Vec6 toVector(const Eigen::Isometry3d& T) {
+  Vec6 v;
+  const Eigen::AngleAxisd aa(T.linear());
+  v.head<3>() = aa.axis() * aa.angle();
+  v.tail<3>() = T.translation();
+  return v;
+}
+
+}  // namespace
+
+ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nominal,
+                                     const std::vector<RigMotion>& motions,
+                                     const std::vector<CameraMotion>& camera_motions,
+                                     const ExtrinsicRefinementOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument(error);
+  for (const CameraMotion& c : camera_motions)
+    if (c.motion < 0 || c.motion >= int(motions.size()) || c.camera < 0 || c.camera >= int(nominal.size()))
+      throw std::invalid_argument("refineExtrinsics: a camera motion names no rig motion or camera");
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  ceres::HuberLoss loss(options.huber);
+  std::vector<Vec6> d(nominal.size(), Vec6::Zero()), m(motions.size());
+  std::vector<int> used(nominal.size(), 0);
+  for (std::size_t k = 0; k < motions.size(); ++k) m[k] = toVector(motions[k].T_cartI_cartJ);
+  const double deg = M_PI / 180;
+  for (auto& dc : d)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorError, 6, 6>(new PriorError{
+                                 1.0 / (options.prior_rotation_deg * deg), 1e3 / options.prior_translation_mm}),
+                             nullptr, dc.data());
+  std::vector<bool> observed(motions.size(), false);
+  for (const CameraMotion& c : camera_motions) {
+    const Eigen::Isometry3d& X = nominal[c.camera];
+    auto* cost = new ceres::AutoDiffCostFunction<CameraMotionError, 6, 6, 6>(new CameraMotionError{
+        X.linear(), X.translation(), c.T_camI_camJ.linear(), c.T_camI_camJ.translation(),
+        sqrtInformation(c.information)});
+    problem.AddResidualBlock(cost, &loss, d[c.camera].data(), m[c.motion].data());
+    observed[c.motion] = true;
+    ++used[c.camera];
+  }
+  for (std::size_t k = 0; k < motions.size(); ++k) {
+    if (!observed[k]) continue;
+    const double odo = motions[k].odometry_m;
+    const double distance = std::isnan(odo) ? motions[k].T_cartI_cartJ.translation().norm() : std::abs(odo);
+    const double sigma_along =
+        std::isnan(odo) ? 1.0 : options.odometry_sigma_fraction * distance + options.odometry_sigma_floor_mm * 1e-3;
+    const double sigma_across =
+        std::max(options.heading_sigma_mm_per_m * distance, options.heading_sigma_floor_mm) * 1e-3;
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HeadingError, 4, 6>(
+                                 new HeadingError{1.0 / sigma_across, odo, 1.0 / sigma_along}),
+                             nullptr, m[k].data());
+  }
+  // The rig motions are eliminated first: the reduced system is the cameras' corrections alone.
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (std::size_t k = 0; k < motions.size(); ++k)
+    if (observed[k]) ordering->AddElementToGroup(m[k].data(), 0);
+  for (auto& dc : d) ordering->AddElementToGroup(dc.data(), 1);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.linear_solver_ordering.reset(ordering);
+  so.max_num_iterations = options.max_iterations;
+  so.num_threads = 1;  // same answer on any machine
+  so.logging_type = ceres::SILENT;
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  ExtrinsicRefinement out;
+  out.rig_motions = static_cast<int>(std::count(observed.begin(), observed.end(), true));
+  out.initial_cost = summary.initial_cost;
+  out.iterations = static_cast<int>(summary.iterations.size());
+  // The corrections' joint covariance, and the information the run adds to the prior's, in
+  // units of the prior (whitened): a direction with gain g has its std cut by sqrt(1 + g).
+  const int n = 6 * static_cast<int>(nominal.size());
+  std::vector<double*> motion_blocks;
+  for (std::size_t k = 0; k < motions.size(); ++k)
+    if (observed[k]) motion_blocks.push_back(m[k].data());
+  std::vector<double*> correction_blocks;
+  for (auto& dc : d) correction_blocks.push_back(dc.data());
+  const std::optional<Eigen::MatrixXd> C = correctionCovariance(problem, motion_blocks, correction_blocks);
+  Eigen::VectorXd prior_sd(n);
+  for (int c = 0; c < n / 6; ++c)
+    prior_sd.segment<6>(6 * c) << Eigen::Vector3d::Constant(options.prior_rotation_deg * deg),
+        Eigen::Vector3d::Constant(options.prior_translation_mm * 1e-3);
+  Eigen::MatrixXd hold;  // rows: the directions held at the nominal, whitened
+  if (C) {
+    const Eigen::MatrixXd Cw = prior_sd.asDiagonal().inverse() * *C * prior_sd.asDiagonal().inverse();
+    const Eigen::MatrixXd gain = Cw.inverse() - Eigen::MatrixXd::Identity(n, n);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (gain + gain.transpose()));
+    for (int k = 0; k < n; ++k)
+      if (es.eigenvalues()(k) < options.min_information_gain) {
+        hold.conservativeResize(hold.rows() + 1, n);
+        hold.row(hold.rows() - 1) = es.eigenvectors().col(k).transpose() * prior_sd.asDiagonal().inverse();
+      }
+    out.observed_directions = n - static_cast<int>(hold.rows());
+  }
+  // Solved again with those directions held: the run moves only what it observes.
+  if (hold.rows() > 0) {
+    problem.AddResidualBlock(new LinearHold(1e6 * hold, static_cast<int>(nominal.size())), nullptr, correction_blocks);
+    ceres::Solve(so, &problem, &summary);
+    out.iterations += static_cast<int>(summary.iterations.size());
+  }
+  out.final_cost = summary.final_cost;
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  std::vector<Vec6> sigma(nominal.size(), Vec6::Constant(std::numeric_limits<double>::quiet_NaN()));
+  if (C)
+    for (std::size_t c = 0; c < nominal.size(); ++c)
+      sigma[c] = C->block<6, 6>(6 * c, 6 * c).diagonal().cwiseMax(0.0).cwiseSqrt();
+  for (std::size_t c = 0; c < nominal.size(); ++c) {
+    ExtrinsicEstimate e;
+    e.correction = d[c];
+    e.sigma = sigma[c];
+    e.motions = used[c];
+    const double angle = d[c].head<3>().norm();
+    const Eigen::Matrix3d R_d =
+        angle > 0 ? Eigen::AngleAxisd(angle, d[c].head<3>() / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    e.T_cart_cam.linear() = R_d * nominal[c].linear();
+    e.T_cart_cam.translation() = nominal[c].translation() + d[c].tail<3>();
+    out.cameras.push_back(e);
+  }
+  return out;
+}
+
+ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const ExtrinsicCalibrationOptions& options,
+                                               const NormalOptions& normals, const IcpOptions& icp,
+                                               const std::function<void(std::size_t, std::size_t)>& progress) {
+  std::string error;
+  if (!options.IsValid(&error) || !icp.IsValid(&error)) throw std::invalid_argument(error);
+  const RigCalibration& calibration = source.calibration();
+  const std::size_t cameras = calibration.cameras.size();
+  const std::size_t frames = source.size();
+  if (frames <= std::size_t(options.gap))
+    throw InputError(source.describe() + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
+                     std::to_string(options.gap));
+  std::vector<Eigen::Isometry3d> nominal;
+  for (const auto& c : calibration.cameras) nominal.push_back(c.T_cart_cam);
+  const WheelOdometry* odometry = source.odometry();
+  struct Prepared {
+    RigView view;
+    double t = 0;  ///< on the cart's clock
+    bool whole = false;
+  };
+  std::map<std::size_t, Prepared> prepared;
+  const auto frameAt = [&](std::size_t k) -> const Prepared& {
+    auto it = prepared.find(k);
+    if (it == prepared.end()) {
+      const RigFrame rig = source.read(k);
+      Prepared p;
+      p.whole = rig.frames.size() == cameras;
+      if (!rig.frames.empty()) {
+        p.t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
+        p.view = makeRigView(rig, calibration, normals);
+      }
+      it = prepared.emplace(k, std::move(p)).first;
+    }
+    return it->second;
+  };
+  // A camera's cloud as a view of its own: the camera is its own cart.
+  const auto alone = [](const RigView& v, std::size_t k) {
+    RigView one;
+    one.clouds.push_back(v.clouds[k]);
+    one.intrinsics.push_back(v.intrinsics[k]);
+    one.T_cart_cam.push_back(Eigen::Isometry3d::Identity());
+    one.cameras.push_back(v.cameras[k]);
+    return one;
+  };
+  ExtrinsicCalibrationResult result;
+  std::vector<RigMotion> motions;
+  std::vector<CameraMotion> camera_motions;
+  std::optional<Eigen::Isometry3d> last;  // the last pair's motion: the start without odometry
+  const std::size_t total = (frames - 1 - std::size_t(options.gap)) / std::size_t(options.step) + 1;
+  std::size_t opened = 0;
+  for (std::size_t i = 0; i + std::size_t(options.gap) < frames; i += std::size_t(options.step), ++opened) {
+    if (progress) progress(opened, total);
+    prepared.erase(prepared.begin(), prepared.lower_bound(i));
+    const Prepared& a = frameAt(i);
+    const Prepared& b = frameAt(i + std::size_t(options.gap));
+    if (!a.whole || !b.whole) continue;
+    ++result.pairs;
+    RigMotion motion;
+    Eigen::Isometry3d start = last.value_or(Eigen::Isometry3d::Identity());
+    if (odometry) {
+      const auto d0 = odometry->at(a.t), d1 = odometry->at(b.t);
+      if (d0 && d1) {
+        motion.odometry_m = *d1 - *d0;
+        start = Eigen::Isometry3d::Identity();
+        start.translation().x() = motion.odometry_m;
+      }
+    }
+    const RegistrationResult joint =
+        registerToFrame(b.view, a.view, Eigen::Isometry3d::Identity(), start, icp);
+    if (!joint.ok && !joint.partial()) {
+      ++result.pairs_failed;
+      continue;
+    }
+    last = joint.T_map_cart;
+    motion.T_cartI_cartJ = joint.T_map_cart;
+    const int index = static_cast<int>(motions.size());
+    int seen = 0;
+    for (std::size_t k = 0; k < b.view.clouds.size(); ++k) {
+      const int camera = b.view.cameras[k];
+      if (a.view.cameras.at(k) != camera) continue;
+      const Eigen::Isometry3d& X = nominal.at(camera);
+      const RegistrationResult r = registerToFrame(alone(b.view, k), alone(a.view, k), Eigen::Isometry3d::Identity(),
+                                                   X.inverse() * joint.T_map_cart * X, icp);
+      if (!r.ok && !r.partial()) {
+        ++result.camera_motions_failed;
+        continue;
+      }
+      camera_motions.push_back({index, camera, r.T_map_cart, bodyInformation(r.H, r.T_map_cart, r.rmse_m)});
+      ++seen;
+    }
+    if (seen > 0) motions.push_back(motion);
+    result.camera_motions += seen;
+  }
+  if (progress) progress(total, total);
+  if (camera_motions.empty())
+    throw InputError(source.describe() + ": no pair of rig frames " + std::to_string(options.gap) +
+                     " apart registered: nothing to calibrate from");
+  result.refinement = refineExtrinsics(nominal, motions, camera_motions, options.refine);
+  return result;
+}
+
+}  // namespace scanbench
