@@ -297,6 +297,8 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"pairs_failed", r.pairs_failed},
       {"camera_motions", r.camera_motions},
       {"camera_motions_failed", r.camera_motions_failed},
+      {"ground_planes", r.ground_planes},
+      {"passes", r.passes},
       {"observed_directions", r.refinement.observed_directions},
       {"iterations", r.refinement.iterations},
       {"converged", r.refinement.converged},
@@ -1432,6 +1434,7 @@ int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args) {
   options.refine.prior_rotation_deg = args.prior_deg;
   options.refine.prior_translation_mm = args.prior_mm;
   options.refine.heading_sigma_mm_per_m = args.heading_sigma_mm_per_m;
+  options.ground_plane = !args.no_ground_plane;
   std::string error;
   if (!options.IsValid(&error)) throw InputError(error);
   const auto truth = trueExtrinsics(args.dataset, *source);

@@ -139,6 +139,7 @@ struct CalibrateExtrinsicsArgs {
   double prior_deg = 0.5;    ///< the nominal calibration's uncertainty per axis (a rig measured by hand)
   double prior_mm = 5.0;
   double heading_sigma_mm_per_m = 1.0;  ///< the cart's motion off its heading, per metre between the frames
+  bool no_ground_plane = false;  ///< ExtrinsicCalibrationOptions::ground_plane off
 };
 int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args);
 

@@ -220,6 +220,8 @@ int main(int argc, char** argv) {
   c_extrinsics->add_option("--heading-sigma-mm-per-m", extrinsics.heading_sigma_mm_per_m,
                            "the cart's motion off its heading, mm per metre between the paired frames (1)")
       ->check(CLI::Range(0.0, 1000.0));
+  c_extrinsics->add_flag("--no-ground-plane", extrinsics.no_ground_plane,
+                         "do not take the ground (rail: the ties' tops) as parallel to the cart's x-y plane");
 
   try {
     app.parse(argc, argv);

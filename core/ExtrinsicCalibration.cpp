@@ -11,6 +11,7 @@
 #include <optional>
 #include <map>
 #include <stdexcept>
+#include <tuple>
 
 #include "core/Error.hpp"
 #include "core/FrameSource.hpp"
@@ -24,18 +25,19 @@ bool ExtrinsicRefinementOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!(prior_rotation_deg > 0) || !(prior_translation_mm > 0)) return fail("the prior's std must be > 0");
-  if (!(heading_sigma_mm_per_m >= 0) || !(heading_sigma_floor_mm > 0))
+  if (!(heading_sigma_mm_per_m >= 0) || !(heading_sigma_floor_mm > 0) || !(heading_roll_lever_m >= 0))
     return fail("heading std: per metre >= 0 and floor > 0 required");
   if (!(odometry_sigma_fraction >= 0) || !(odometry_sigma_floor_mm > 0))
     return fail("odometry std: fraction >= 0 and floor > 0 required");
   if (!(huber > 0) || max_iterations < 1) return fail("huber > 0 and max_iterations >= 1 required");
   if (!(min_information_gain >= 0)) return fail("min_information_gain must be >= 0");
+  if (!(ground_sigma_deg > 0) || !(ground_height_sigma_mm > 0)) return fail("the ground's std must be > 0");
   return true;
 }
 
 bool ExtrinsicCalibrationOptions::IsValid(std::string* error) const {
-  if (gap < 1 || step < 1) {
-    if (error) *error = "extrinsic calibration: gap and step must be 1 or more";
+  if (gap < 1 || step < 1 || max_passes < 1 || !(pass_tolerance_deg > 0) || !(pass_tolerance_mm > 0)) {
+    if (error) *error = "extrinsic calibration: gap, step and max_passes >= 1 and pass tolerances > 0 required";
     return false;
   }
   return refine.IsValid(error);
@@ -96,6 +98,39 @@ struct HeadingError {
     const T along = u[0] * m[3] + u[1] * m[4] + u[2] * m[5];
     for (int k = 0; k < 3; ++k) out[k] = (m[3 + k] - along * u[k]) * T(inv_sigma_across);
     out[3] = std::isnan(odometry_m) ? T(0) : (along - T(odometry_m)) * T(inv_sigma_along);
+    return true;
+  }
+};
+
+/// A camera's ground plane normal (its own axes) through X = Exp(d) X_nominal: its y in the
+/// cart's axes, zero for a plane level across the cart. Only across: along the track the ground
+/// under a camera slopes against the cart wherever the cant changes (a curve's transition
+/// twists the track), and the motion observes the pitch far better anyway.
+struct GroundNormalError {
+  Eigen::Vector3d n_nominal;  ///< R_nominal n
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* d, T* out) const {
+    const T n[3] = {T(n_nominal.x()), T(n_nominal.y()), T(n_nominal.z())};
+    T r[3];
+    ceres::AngleAxisRotatePoint(d, n, r);
+    out[0] = r[1] * T(inv_sigma);
+    return true;
+  }
+};
+
+/// Two cameras' ground in one frame at one height: the cart-z of each plane's centroid.
+struct GroundHeightError {
+  Eigen::Vector3d p_a, p_b;  ///< R_nominal p (about the camera) of each
+  Eigen::Vector3d t_a, t_b;  ///< t_nominal of each
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* da, const T* db, T* out) const {
+    const T pa[3] = {T(p_a.x()), T(p_a.y()), T(p_a.z())}, pb[3] = {T(p_b.x()), T(p_b.y()), T(p_b.z())};
+    T ra[3], rb[3];
+    ceres::AngleAxisRotatePoint(da, pa, ra);
+    ceres::AngleAxisRotatePoint(db, pb, rb);
+    out[0] = ((ra[2] + T(t_a.z()) + da[5]) - (rb[2] + T(t_b.z()) + db[5])) * T(inv_sigma);
     return true;
   }
 };
@@ -179,17 +214,25 @@ Vec6 toVector(const Eigen::Isometry3d& T) {
 ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nominal,
                                      const std::vector<RigMotion>& motions,
                                      const std::vector<CameraMotion>& camera_motions,
-                                     const ExtrinsicRefinementOptions& options) {
+                                     const ExtrinsicRefinementOptions& options,
+                                     const std::vector<GroundPlane>& ground,
+                                     const std::vector<Eigen::Matrix<double, 6, 1>>& start) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   for (const CameraMotion& c : camera_motions)
     if (c.motion < 0 || c.motion >= int(motions.size()) || c.camera < 0 || c.camera >= int(nominal.size()))
       throw std::invalid_argument("refineExtrinsics: a camera motion names no rig motion or camera");
+  for (const GroundPlane& g : ground)
+    if (g.camera < 0 || g.camera >= int(nominal.size()))
+      throw std::invalid_argument("refineExtrinsics: a ground plane names no camera");
   ceres::Problem::Options po;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(po);
   ceres::HuberLoss loss(options.huber);
-  std::vector<Vec6> d(nominal.size(), Vec6::Zero()), m(motions.size());
+  if (!start.empty() && start.size() != nominal.size())
+    throw std::invalid_argument("refineExtrinsics: one start correction per camera required");
+  std::vector<Vec6> d = start.empty() ? std::vector<Vec6>(nominal.size(), Vec6::Zero()) : start;
+  std::vector<Vec6> m(motions.size());
   std::vector<int> used(nominal.size(), 0);
   for (std::size_t k = 0; k < motions.size(); ++k) m[k] = toVector(motions[k].T_cartI_cartJ);
   const double deg = M_PI / 180;
@@ -213,11 +256,31 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
     const double distance = std::isnan(odo) ? motions[k].T_cartI_cartJ.translation().norm() : std::abs(odo);
     const double sigma_along =
         std::isnan(odo) ? 1.0 : options.odometry_sigma_fraction * distance + options.odometry_sigma_floor_mm * 1e-3;
+    const double roll = std::abs(Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).angle() *
+                                 Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).axis().x());
     const double sigma_across =
-        std::max(options.heading_sigma_mm_per_m * distance, options.heading_sigma_floor_mm) * 1e-3;
+        std::max(options.heading_sigma_mm_per_m * distance, options.heading_sigma_floor_mm) * 1e-3 +
+        options.heading_roll_lever_m * roll;
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HeadingError, 4, 6>(
                                  new HeadingError{1.0 / sigma_across, odo, 1.0 / sigma_along}),
                              nullptr, m[k].data());
+  }
+  // The ground: each plane level across the cart, and the first camera's and each other's of
+  // one frame at one height.
+  std::map<int, const GroundPlane*> first_in_frame;
+  for (const GroundPlane& g : ground) {
+    const Eigen::Isometry3d& X = nominal[g.camera];
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GroundNormalError, 1, 6>(new GroundNormalError{
+                                 X.linear() * g.normal, 1.0 / (options.ground_sigma_deg * deg)}),
+                             &loss, d[g.camera].data());
+    auto [it, first] = first_in_frame.emplace(g.frame, &g);
+    if (first || it->second->camera == g.camera) continue;
+    const GroundPlane& a = *it->second;
+    const Eigen::Isometry3d& Xa = nominal[a.camera];
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GroundHeightError, 1, 6, 6>(new GroundHeightError{
+                                 Xa.linear() * a.point, X.linear() * g.point, Xa.translation(), X.translation(),
+                                 1e3 / options.ground_height_sigma_mm}),
+                             &loss, d[a.camera].data(), d[g.camera].data());
   }
   // The rig motions are eliminated first: the reduced system is the cameras' corrections alone.
   auto* ordering = new ceres::ParameterBlockOrdering;
@@ -291,6 +354,77 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
   return out;
 }
 
+namespace {
+
+/// The plane through `points` (centroid, normal: the smallest principal axis).
+std::pair<Eigen::Vector3d, Eigen::Vector3d> fitPlane(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : points) c += p;
+  c /= double(points.size());
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) S += (p - c) * (p - c).transpose();
+  return {c, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvectors().col(0)};
+}
+
+/// A registration's information without the directions its geometry left to the start
+/// (IcpOptions::min_information, per correspondence): there the pose is the start's, which came
+/// from the nominal extrinsics, and would pull the refinement back to them.
+Information6 geometryOnly(const RegistrationResult& r, const IcpOptions& icp) {
+  if (r.correspondences <= 0) return Information6::Zero();
+  const Eigen::SelfAdjointEigenSolver<Information6> es(r.H);
+  Information6 H = Information6::Zero();
+  for (int k = 0; k < 6; ++k)
+    if (es.eigenvalues()(k) >= icp.min_information * r.correspondences)
+      H += es.eigenvalues()(k) * es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose();
+  return H;
+}
+
+}  // namespace
+
+std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_cart_cam,
+                                           double min_depth_m, int min_points) {
+  const Eigen::Matrix3d R = T_cart_cam.linear();
+  const double cos_max = std::cos(15.0 * M_PI / 180);
+  std::vector<Eigen::Vector3d> candidates;
+  std::vector<double> z;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (!cloud.planar[i]) continue;
+    if (std::abs((R * cloud.normals[i].cast<double>()).z()) < cos_max) continue;
+    const Eigen::Vector3d p = cloud.points[i].cast<double>();
+    const double zc = (R * p + T_cart_cam.translation()).z();
+    if (zc > -min_depth_m) continue;
+    candidates.push_back(p);
+    z.push_back(zc);
+  }
+  if (int(candidates.size()) < min_points) return std::nullopt;
+  // The densest 1 cm layer, in 5 mm bins.
+  const double bin = 0.005, z_min = *std::min_element(z.begin(), z.end());
+  std::vector<int> count(std::size_t((-min_depth_m - z_min) / bin) + 2, 0);
+  for (double v : z) ++count[std::size_t((v - z_min) / bin)];
+  std::size_t best = 0;
+  for (std::size_t k = 0; k + 1 < count.size(); ++k)
+    if (count[k] + count[k + 1] > count[best] + count[best + 1]) best = k;
+  const double z0 = z_min + double(best + 1) * bin;
+  std::vector<Eigen::Vector3d> in;
+  for (std::size_t i = 0; i < candidates.size(); ++i)
+    if (std::abs(z[i] - z0) < 0.01) in.push_back(candidates[i]);
+  if (int(in.size()) < min_points) return std::nullopt;
+  // Refitted twice to the points within 4 mm of the plane.
+  auto [c, n] = fitPlane(in);
+  for (int pass = 0; pass < 2; ++pass) {
+    in.clear();
+    for (const auto& p : candidates)
+      if (std::abs(n.dot(p - c)) < 0.004) in.push_back(p);
+    if (int(in.size()) < min_points) return std::nullopt;
+    std::tie(c, n) = fitPlane(in);
+  }
+  GroundPlane g;
+  g.normal = (R * n).z() < 0 ? Eigen::Vector3d(-n) : n;
+  g.point = c;
+  g.points = static_cast<int>(in.size());
+  return g;
+}
+
 ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const ExtrinsicCalibrationOptions& options,
                                                const NormalOptions& normals, const IcpOptions& icp,
                                                const std::function<void(std::size_t, std::size_t)>& progress) {
@@ -311,7 +445,7 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
     bool whole = false;
   };
   std::map<std::size_t, Prepared> prepared;
-  const auto frameAt = [&](std::size_t k) -> const Prepared& {
+  const auto frameAt = [&](std::size_t k, const std::vector<Eigen::Isometry3d>& extrinsics) -> const Prepared& {
     auto it = prepared.find(k);
     if (it == prepared.end()) {
       const RigFrame rig = source.read(k);
@@ -320,6 +454,7 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       if (!rig.frames.empty()) {
         p.t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
         p.view = makeRigView(rig, calibration, normals);
+        for (std::size_t c = 0; c < p.view.clouds.size(); ++c) p.view.T_cart_cam[c] = extrinsics.at(p.view.cameras[c]);
       }
       it = prepared.emplace(k, std::move(p)).first;
     }
@@ -335,59 +470,88 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
     return one;
   };
   ExtrinsicCalibrationResult result;
-  std::vector<RigMotion> motions;
-  std::vector<CameraMotion> camera_motions;
-  std::optional<Eigen::Isometry3d> last;  // the last pair's motion: the start without odometry
+  // Each pass registers every pair from the last pass's extrinsics (the first: the nominal),
+  // since the camera motions' starts and the joint registration depend on them; the prior
+  // stays the nominal's.
+  std::vector<Eigen::Isometry3d> current = nominal;
+  std::vector<Eigen::Matrix<double, 6, 1>> correction(cameras, Eigen::Matrix<double, 6, 1>::Zero());
   const std::size_t total = (frames - 1 - std::size_t(options.gap)) / std::size_t(options.step) + 1;
-  std::size_t opened = 0;
-  for (std::size_t i = 0; i + std::size_t(options.gap) < frames; i += std::size_t(options.step), ++opened) {
-    if (progress) progress(opened, total);
-    prepared.erase(prepared.begin(), prepared.lower_bound(i));
-    const Prepared& a = frameAt(i);
-    const Prepared& b = frameAt(i + std::size_t(options.gap));
-    if (!a.whole || !b.whole) continue;
-    ++result.pairs;
-    RigMotion motion;
-    Eigen::Isometry3d start = last.value_or(Eigen::Isometry3d::Identity());
-    if (odometry) {
-      const auto d0 = odometry->at(a.t), d1 = odometry->at(b.t);
-      if (d0 && d1) {
-        motion.odometry_m = *d1 - *d0;
-        start = Eigen::Isometry3d::Identity();
-        start.translation().x() = motion.odometry_m;
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    std::vector<RigMotion> motions;
+    std::vector<CameraMotion> camera_motions;
+    std::vector<GroundPlane> ground;
+    result.pairs = result.pairs_failed = result.camera_motions = result.camera_motions_failed = 0;
+    prepared.clear();
+    std::optional<Eigen::Isometry3d> last;  // the last pair's motion: the start without odometry
+    std::size_t opened = 0;
+    for (std::size_t i = 0; i + std::size_t(options.gap) < frames; i += std::size_t(options.step), ++opened) {
+      if (progress) progress(std::size_t(pass) * total + opened, std::size_t(options.max_passes) * total);
+      prepared.erase(prepared.begin(), prepared.lower_bound(i));
+      const Prepared& a = frameAt(i, current);
+      const Prepared& b = frameAt(i + std::size_t(options.gap), current);
+      if (!a.whole || !b.whole) continue;
+      ++result.pairs;
+      if (options.ground_plane)
+        for (std::size_t k = 0; k < a.view.clouds.size(); ++k)
+          if (auto g = findGroundPlane(a.view.clouds[k], current.at(a.view.cameras[k]))) {
+            g->frame = static_cast<int>(i);
+            g->camera = a.view.cameras[k];
+            ground.push_back(*g);
+          }
+      RigMotion motion;
+      Eigen::Isometry3d start = last.value_or(Eigen::Isometry3d::Identity());
+      if (odometry) {
+        const auto d0 = odometry->at(a.t), d1 = odometry->at(b.t);
+        if (d0 && d1) {
+          motion.odometry_m = *d1 - *d0;
+          start = Eigen::Isometry3d::Identity();
+          start.translation().x() = motion.odometry_m;
+        }
       }
-    }
-    const RegistrationResult joint =
-        registerToFrame(b.view, a.view, Eigen::Isometry3d::Identity(), start, icp);
-    if (!joint.ok && !joint.partial()) {
-      ++result.pairs_failed;
-      continue;
-    }
-    last = joint.T_map_cart;
-    motion.T_cartI_cartJ = joint.T_map_cart;
-    const int index = static_cast<int>(motions.size());
-    int seen = 0;
-    for (std::size_t k = 0; k < b.view.clouds.size(); ++k) {
-      const int camera = b.view.cameras[k];
-      if (a.view.cameras.at(k) != camera) continue;
-      const Eigen::Isometry3d& X = nominal.at(camera);
-      const RegistrationResult r = registerToFrame(alone(b.view, k), alone(a.view, k), Eigen::Isometry3d::Identity(),
-                                                   X.inverse() * joint.T_map_cart * X, icp);
-      if (!r.ok && !r.partial()) {
-        ++result.camera_motions_failed;
+      const RegistrationResult joint = registerToFrame(b.view, a.view, Eigen::Isometry3d::Identity(), start, icp);
+      if (!joint.ok && !joint.partial()) {
+        ++result.pairs_failed;
         continue;
       }
-      camera_motions.push_back({index, camera, r.T_map_cart, bodyInformation(r.H, r.T_map_cart, r.rmse_m)});
-      ++seen;
+      last = joint.T_map_cart;
+      motion.T_cartI_cartJ = joint.T_map_cart;
+      const int index = static_cast<int>(motions.size());
+      int seen = 0;
+      for (std::size_t k = 0; k < b.view.clouds.size(); ++k) {
+        const int camera = b.view.cameras[k];
+        if (a.view.cameras.at(k) != camera) continue;
+        const Eigen::Isometry3d& X = current.at(camera);
+        const RegistrationResult r = registerToFrame(alone(b.view, k), alone(a.view, k), Eigen::Isometry3d::Identity(),
+                                                     X.inverse() * joint.T_map_cart * X, icp);
+        if (!r.ok && !r.partial()) {
+          ++result.camera_motions_failed;
+          continue;
+        }
+        camera_motions.push_back(
+            {index, camera, r.T_map_cart, bodyInformation(geometryOnly(r, icp), r.T_map_cart, r.rmse_m)});
+        ++seen;
+      }
+      if (seen > 0) motions.push_back(motion);
+      result.camera_motions += seen;
     }
-    if (seen > 0) motions.push_back(motion);
-    result.camera_motions += seen;
+    if (camera_motions.empty())
+      throw InputError(source.describe() + ": no pair of rig frames " + std::to_string(options.gap) +
+                       " apart registered: nothing to calibrate from");
+    result.ground_planes = static_cast<int>(ground.size());
+    result.refinement = refineExtrinsics(nominal, motions, camera_motions, options.refine, ground, correction);
+    result.passes = pass + 1;
+    // Converged: no camera's correction moved by more than the tolerance this pass.
+    double moved_rad = 0, moved_m = 0;
+    for (std::size_t c = 0; c < cameras; ++c) {
+      const auto& e = result.refinement.cameras[c];
+      moved_rad = std::max(moved_rad, (e.correction.head<3>() - correction[c].head<3>()).norm());
+      moved_m = std::max(moved_m, (e.correction.tail<3>() - correction[c].tail<3>()).norm());
+      correction[c] = e.correction;
+      current[c] = e.T_cart_cam;
+    }
+    if (moved_rad < options.pass_tolerance_deg * M_PI / 180 && moved_m < options.pass_tolerance_mm * 1e-3) break;
   }
-  if (progress) progress(total, total);
-  if (camera_motions.empty())
-    throw InputError(source.describe() + ": no pair of rig frames " + std::to_string(options.gap) +
-                     " apart registered: nothing to calibrate from");
-  result.refinement = refineExtrinsics(nominal, motions, camera_motions, options.refine);
+  if (progress) progress(1, 1);
   return result;
 }
 

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,16 @@ struct CameraMotion {
   Information6 information = Information6::Zero();  ///< of a right perturbation (omega, v) of it
 };
 
+/// The ground a camera sees in one rig frame, in its own axes: on a rail track the ties' tops,
+/// which carry both rails and so lie level across the cart; on a road the road.
+struct GroundPlane {
+  int frame = 0;   ///< rig frame (planes of one frame lie at one height)
+  int camera = 0;  ///< index into the extrinsics
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< unit, pointing up (towards the camera)
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();    ///< the centroid of its points
+  int points = 0;
+};
+
 struct ExtrinsicRefinementOptions {
   /// How far the nominal calibration may be off (std per axis): the prior that holds what the
   /// run does not observe.
@@ -53,10 +64,21 @@ struct ExtrinsicRefinementOptions {
   /// more. At least heading_sigma_floor_mm.
   double heading_sigma_mm_per_m = 1.0;
   double heading_sigma_floor_mm = 0.01;
+  /// A cart that rolls moves its origin off the heading: plus this lever times the motion's
+  /// roll (its start's, about the cart's x). A rail cart rolls about its low rail in a curve's
+  /// transition; the 24 m curve preset's truth moves 0.4 mm vertically and 0.4-0.6 mm across
+  /// per 0.57 mrad of roll, which unweighted biased each camera's pitch by 0.12 deg.
+  double heading_roll_lever_m = 1.0;
   /// The odometry's distance: std fraction x distance + floor (loose, as the pipeline's).
   double odometry_sigma_fraction = 0.02;
   double odometry_sigma_floor_mm = 0.5;
-  double huber = 3.0;  ///< robust loss on the camera motions, in standard deviations
+  /// The ground's normal against the cart's z axis across the track, per observation (the ties'
+  /// own tilt and wear, the fit), and the heights at which two cameras see it in one frame.
+  /// (Along the track the ground is not used: a curve's transition twists it against the cart;
+  /// on the 24 m curve preset it biased each camera's pitch by 0.05 deg.)
+  double ground_sigma_deg = 0.2;
+  double ground_height_sigma_mm = 2.0;
+  double huber = 3.0;  ///< robust loss on the camera motions and ground planes, in standard deviations
   int max_iterations = 100;
   /// Observability-aware update: a direction of the corrections (whitened by the prior) whose
   /// information from the run is less than this many times the prior's is held at the nominal
@@ -91,17 +113,37 @@ struct ExtrinsicRefinement {
 
 /// Refines `nominal` (one T_cart_cam per camera) and the rig motions together: least squares
 /// over every camera motion (whitened by its information, Huber), the heading and odometry of
-/// every rig motion, and the prior on each camera's correction. Throws std::invalid_argument on
-/// bad options or a camera motion naming no motion or camera.
+/// every rig motion, the ground planes, and the prior on each camera's correction, from
+/// `start` (one correction per camera; empty: zero). Throws std::invalid_argument on bad
+/// options or a camera motion or plane naming no motion or camera.
 ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nominal,
                                      const std::vector<RigMotion>& motions,
                                      const std::vector<CameraMotion>& camera_motions,
-                                     const ExtrinsicRefinementOptions& options);
+                                     const ExtrinsicRefinementOptions& options,
+                                     const std::vector<GroundPlane>& ground = {},
+                                     const std::vector<Eigen::Matrix<double, 6, 1>>& start = {});
+
+/// The ground in one camera's cloud: among its planar points whose normal (through the nominal
+/// extrinsic `T_cart_cam`) lies within 15 deg of the cart's z axis and which lie at least
+/// `min_depth_m` below the cart's origin, the densest 1 cm layer, fitted by a plane and
+/// refitted to the points within 4 mm of it. nullopt with fewer than `min_points`.
+std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_cart_cam,
+                                           double min_depth_m = 0.05, int min_points = 1000);
 
 /// Rig motions and each camera's own over a recording, for refineExtrinsics.
 struct ExtrinsicCalibrationOptions {
   int gap = 2;   ///< rig frame i paired with i + gap
   int step = 1;  ///< every step-th rig frame opens a pair
+  /// Each pair's first frame also gives each camera's ground plane (findGroundPlane), level
+  /// across the cart: the roll that no motion along the track shows.
+  bool ground_plane = true;
+  /// Passes over the run: each registers the pairs from the last pass's extrinsics (the camera
+  /// motions' starts and the joint registration depend on them: on the 24 m curve preset one
+  /// pass left 0.06 deg of a 0.5 deg error in pitch and yaw, two 0.01), until no correction
+  /// moves by more than the tolerances.
+  int max_passes = 3;
+  double pass_tolerance_deg = 0.005;
+  double pass_tolerance_mm = 0.05;
   ExtrinsicRefinementOptions refine;
   bool IsValid(std::string* error) const;
 };
@@ -112,6 +154,8 @@ struct ExtrinsicCalibrationResult {
   int pairs_failed = 0;           ///< the rig's joint registration failed: not used
   int camera_motions = 0;         ///< used (converged, or degenerate with the prior's directions)
   int camera_motions_failed = 0;  ///< not used
+  int ground_planes = 0;          ///< ground planes found (ground_plane)
+  int passes = 0;                 ///< over the run (the counts are the last pass's)
 };
 
 /// Registers every pair (i, i + gap) of rig frames jointly (from the odometry's distance along

@@ -875,7 +875,8 @@ TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
   // Fourteen noise-free rig frames 5 cm apart along a straight track, with wheel odometry and
   // the cart's truth; the calibration the recording carries is off by tenths of a degree and
   // millimetres. Moving straight along the track shows each camera's pitch and yaw against
-  // the travel, and nothing else: the rest must stay as given.
+  // the travel; the ties' tops, level across the cart, its roll and how high the cameras sit
+  // against each other. Nothing shows the rest, which must stay as given.
   const std::string dir = testing::tempDir("cli_extrinsics");
   const std::string ds = dir + "/ds";
   const World rail = buildRailWorld(testing::tinyTrack(3.2));
@@ -931,12 +932,12 @@ TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
       // The truth the command found is the rig's own.
       const double given = k < 3 ? turn[c][k] / deg : shift[c][k - 3] * 1e3;
       EXPECT_NEAR(before, given, k < 3 ? 1e-3 : 1e-3) << "axis " << k;
-      if (k == 1 || k == 2) {  // pitch, yaw (deg)
+      if (k < 3) {  // roll, pitch, yaw (deg)
         EXPECT_TRUE(cj["observed"][k].get<bool>());
         EXPECT_LT(std::abs(after), 0.03) << "axis " << k;
-      } else {  // held at the nominal
+      } else if (k < 5) {  // x, y: held at the nominal
         EXPECT_FALSE(cj["observed"][k].get<bool>()) << "axis " << k;
-        EXPECT_NEAR(after, before, k < 3 ? 1e-4 : 1e-3) << "axis " << k;
+        EXPECT_NEAR(after, before, 1e-3) << "axis " << k;
       }
     }
     // calibration.yaml carries the refined extrinsic.
@@ -948,6 +949,13 @@ TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
               Eigen::AngleAxisd(nominal.cameras[c].T_cart_cam.linear().transpose() * rig.cameras[c].T_cart_cam.linear())
                       .angle());
   }
+  // Heights: the cameras' against each other (4 mm apart as given), not the rig's own.
+  const auto z = [&](int c, const char* when) { return j["cameras"][c][when][5].get<double>(); };
+  EXPECT_NEAR(z(0, "error_before") - z(1, "error_before"), 4.0, 1e-3);
+  EXPECT_LT(std::abs(z(0, "error_after") - z(1, "error_after")), 0.3);
+  EXPECT_NEAR(z(0, "error_after") + z(1, "error_after"), z(0, "error_before") + z(1, "error_before"), 1e-3);
+  EXPECT_EQ(j["observed_directions"].get<int>(), 7);
+  EXPECT_EQ(j["ground_planes"].get<int>(), 24);
   // Bad input: too few frames for the gap, an option out of range, no such recording.
   expectCleanFailure(runCli("calibrate-extrinsics " + ds + " --out " + dir + "/bad --gap 14"), dir + "/bad",
                      {ds, "14 rig frames"});
@@ -978,9 +986,9 @@ cameras: {extrinsic_error_deg: 0.5, extrinsic_error_mm: 5}
     EXPECT_LT(turn.norm(), 2.5);
     EXPECT_GT(shift.norm(), 0.5);  // mm
     EXPECT_LT(shift.norm(), 25.0);
-    for (int k = 0; k < 6; ++k) {
+    for (int k = 0; k < 5; ++k) {
       const double before = cj["error_before"][k], after = cj["error_after"][k];
-      if (k == 1 || k == 2) {
+      if (k < 3) {  // roll (from the ties), pitch and yaw (the motion)
         EXPECT_LT(std::abs(after), 0.05) << "axis " << k;
         EXPECT_LT(std::abs(after), std::abs(before) / 4) << "axis " << k;
       } else {
@@ -988,6 +996,9 @@ cameras: {extrinsic_error_deg: 0.5, extrinsic_error_mm: 5}
       }
     }
   }
+  const auto z = [&](int c, const char* when) { return j["cameras"][c][when][5].get<double>(); };
+  EXPECT_LT(std::abs(z(0, "error_after") - z(1, "error_after")),
+            std::abs(z(0, "error_before") - z(1, "error_before")) / 4);
   // The core refining them first, as part of processing the run: the same extrinsics, and a
   // steadier trajectory than with the calibration as given.
   const Outcome given = runCli("process " + ds + " --out " + dir + "/given");
@@ -996,7 +1007,7 @@ cameras: {extrinsic_error_deg: 0.5, extrinsic_error_mm: 5}
   ASSERT_EQ(refined.code, 0) << refined.output;
   const auto process = nlohmann::json::parse(std::ifstream(dir + "/refined/process.json"));
   EXPECT_TRUE(process["extrinsics"]["refined"].get<bool>());
-  EXPECT_EQ(process["extrinsics"]["observed_directions"].get<int>(), 4);
+  EXPECT_EQ(process["extrinsics"]["observed_directions"].get<int>(), 7);
   const RigCalibration a = readCalibration(dir + "/cal/calibration.yaml");
   const RigCalibration b = readCalibration(dir + "/refined/refined_calibration.yaml");
   for (int k = 0; k < 2; ++k)

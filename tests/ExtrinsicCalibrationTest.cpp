@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/OrganizedCloud.hpp"
 #include "core/Pose.hpp"
 
 namespace scanbench {
@@ -150,6 +151,45 @@ TEST(ExtrinsicCalibration, TurnsAndPitchingObserveAllButTheRigsOwnPlace) {
     const double tolerance = k % 6 < 3 ? 0.01 * kDeg : 1e-3;
     EXPECT_LT(std::abs(left[k]), tolerance) << "component " << k;
   }
+}
+
+TEST(ExtrinsicCalibration, GroundPlaneIsTheDensestLevelLayerBelowTheCart) {
+  // A camera 0.55 m up looking down: ties' tops 0.2 m below the cart's origin, tilted 0.7 deg
+  // across; a railhead strip 4 cm below the origin (too high), a tie plate 15 mm above the ties
+  // (a thinner layer) and a rail web (steep) in view too.
+  const Eigen::Isometry3d X = mount(0.0, 0.0);
+  const Eigen::Vector3d up = Eigen::AngleAxisd(0.7 * kDeg, Eigen::Vector3d::UnitX()) * Eigen::Vector3d::UnitZ();
+  OrganizedCloud cloud;
+  cloud.width = 120;
+  cloud.height = 100;
+  const std::size_t n = std::size_t(cloud.width) * cloud.height;
+  cloud.points.resize(n);
+  cloud.normals.resize(n);
+  cloud.valid.assign(n, 1);
+  cloud.has_normal.assign(n, 1);
+  cloud.planar.assign(n, 1);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  for (int v = 0; v < cloud.height; ++v)
+    for (int u = 0; u < cloud.width; ++u) {
+      const double x = (u - 60) * 0.005, y = (v - 50) * 0.006;
+      Eigen::Vector3d p(x, y, -0.2 + y * std::tan(0.7 * kDeg) + noise(rng)), normal = up;
+      if (v < 10) p.z() = -0.04;  // the railhead
+      else if (v < 20) p.z() = -0.185, normal = Eigen::Vector3d::UnitZ();  // a tie plate
+      else if (v < 25) normal = Eigen::Vector3d::UnitY();  // a web
+      const Eigen::Vector3d pc = X.inverse() * p;
+      cloud.points[cloud.index(u, v)] = pc.cast<float>();
+      cloud.normals[cloud.index(u, v)] = (-(X.linear().transpose() * normal)).cast<float>();  // towards the camera
+    }
+  const std::optional<GroundPlane> g = findGroundPlane(cloud, X);
+  ASSERT_TRUE(g.has_value());
+  EXPECT_GT(g->points, 75 * 120 * 95 / 100);
+  EXPECT_LE(g->points, 75 * 120);  // the ties alone
+  const Eigen::Vector3d n_cart = X.linear() * g->normal;
+  EXPECT_LT(std::acos(std::min(1.0, n_cart.dot(up))), 0.01 * kDeg);
+  EXPECT_NEAR((X * g->point).z(), -0.2 + (X * g->point).y() * std::tan(0.7 * kDeg), 1e-3);
+  // Too few points: none.
+  EXPECT_FALSE(findGroundPlane(cloud, X, 0.05, int(n)).has_value());
 }
 
 TEST(ExtrinsicCalibration, BadInputIsRefused) {
