@@ -292,6 +292,7 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"step", options.step},
       {"prior", {{"rotation_deg", ro.prior_rotation_deg}, {"translation_mm", ro.prior_translation_mm}}},
       {"heading_sigma_mm_per_m", ro.heading_sigma_mm_per_m},
+      {"heading_vertical_sigma_mm_per_m", ro.heading_vertical_sigma_mm_per_m},
       {"min_information_gain", ro.min_information_gain},
       {"pairs", r.pairs},
       {"pairs_failed", r.pairs_failed},
@@ -1434,6 +1435,7 @@ int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args) {
   options.refine.prior_rotation_deg = args.prior_deg;
   options.refine.prior_translation_mm = args.prior_mm;
   options.refine.heading_sigma_mm_per_m = args.heading_sigma_mm_per_m;
+  options.refine.heading_vertical_sigma_mm_per_m = args.heading_vertical_sigma_mm_per_m;
   options.ground_plane = !args.no_ground_plane;
   std::string error;
   if (!options.IsValid(&error)) throw InputError(error);

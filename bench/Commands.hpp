@@ -138,7 +138,8 @@ struct CalibrateExtrinsicsArgs {
   int step = 1;              ///< every step-th rig frame opens a pair
   double prior_deg = 0.5;    ///< the nominal calibration's uncertainty per axis (a rig measured by hand)
   double prior_mm = 5.0;
-  double heading_sigma_mm_per_m = 1.0;  ///< the cart's motion off its heading, per metre between the frames
+  double heading_sigma_mm_per_m = 1.0;  ///< the cart's motion off its heading, across, per metre between the frames
+  double heading_vertical_sigma_mm_per_m = 1.0;  ///< ... and up (a road trailer: 8)
   bool no_ground_plane = false;  ///< ExtrinsicCalibrationOptions::ground_plane off
 };
 int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args);

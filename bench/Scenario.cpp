@@ -732,6 +732,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   ext.gap = r.integer("mapping.extrinsic_gap", ext.gap, 1, 64);
   ext.refine.prior_rotation_deg = r.number("mapping.extrinsic_prior_deg", ext.refine.prior_rotation_deg, 0.01, 30.0);
   ext.refine.prior_translation_mm = r.number("mapping.extrinsic_prior_mm", ext.refine.prior_translation_mm, 0.1, 500.0);
+  // The vehicle's motion off its heading, up: the rail cart's truth 0.7 mm/m, the trailer's 7.
+  ext.refine.heading_vertical_sigma_mm_per_m = r.number("mapping.extrinsic_heading_vertical_sigma_mm_per_m",
+                                                        sc.world_type == "road" ? 8.0 : 1.0, 0.0, 1000.0);
   sc.pipeline.skip_edge_blur_exponent =
       r.number("mapping.skip_edge_blur_exponent", sc.pipeline.skip_edge_blur_exponent, 0.0, 3.0);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;

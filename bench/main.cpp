@@ -218,7 +218,10 @@ int main(int argc, char** argv) {
   c_extrinsics->add_option("--prior-mm", extrinsics.prior_mm, "the nominal position's std per axis (5)")
       ->check(CLI::Range(0.1, 500.0));
   c_extrinsics->add_option("--heading-sigma-mm-per-m", extrinsics.heading_sigma_mm_per_m,
-                           "the cart's motion off its heading, mm per metre between the paired frames (1)")
+                           "the cart's motion off its heading across, mm per metre between the paired frames (1)")
+      ->check(CLI::Range(0.0, 1000.0));
+  c_extrinsics->add_option("--heading-vertical-sigma-mm-per-m", extrinsics.heading_vertical_sigma_mm_per_m,
+                           "... and up (1; a road trailer on its springs: 8)")
       ->check(CLI::Range(0.0, 1000.0));
   c_extrinsics->add_flag("--no-ground-plane", extrinsics.no_ground_plane,
                          "do not take the ground (rail: the ties' tops) as parallel to the cart's x-y plane");

@@ -25,7 +25,8 @@ bool ExtrinsicRefinementOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!(prior_rotation_deg > 0) || !(prior_translation_mm > 0)) return fail("the prior's std must be > 0");
-  if (!(heading_sigma_mm_per_m >= 0) || !(heading_sigma_floor_mm > 0) || !(heading_roll_lever_m >= 0))
+  if (!(heading_sigma_mm_per_m >= 0) || !(heading_vertical_sigma_mm_per_m >= 0) || !(heading_sigma_floor_mm > 0) ||
+      !(heading_roll_lever_m >= 0))
     return fail("heading std: per metre >= 0 and floor > 0 required");
   if (!(odometry_sigma_fraction >= 0) || !(odometry_sigma_floor_mm > 0))
     return fail("odometry std: fraction >= 0 and floor > 0 required");
@@ -85,7 +86,8 @@ struct CameraMotionError {
 /// The rig's motion along its heading half-way through it (x rotated by half the motion's
 /// rotation): the offset across it, and, with the odometry, the distance along it.
 struct HeadingError {
-  double inv_sigma_across;
+  double inv_sigma_across;   ///< horizontally
+  double inv_sigma_vertical;
   double odometry_m;  ///< NaN: none
   double inv_sigma_along;
 
@@ -96,7 +98,7 @@ struct HeadingError {
     T u[3];
     ceres::AngleAxisRotatePoint(half, x, u);
     const T along = u[0] * m[3] + u[1] * m[4] + u[2] * m[5];
-    for (int k = 0; k < 3; ++k) out[k] = (m[3 + k] - along * u[k]) * T(inv_sigma_across);
+    for (int k = 0; k < 3; ++k) out[k] = (m[3 + k] - along * u[k]) * T(k == 2 ? inv_sigma_vertical : inv_sigma_across);
     out[3] = std::isnan(odometry_m) ? T(0) : (along - T(odometry_m)) * T(inv_sigma_along);
     return true;
   }
@@ -258,11 +260,12 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
         std::isnan(odo) ? 1.0 : options.odometry_sigma_fraction * distance + options.odometry_sigma_floor_mm * 1e-3;
     const double roll = std::abs(Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).angle() *
                                  Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).axis().x());
-    const double sigma_across =
-        std::max(options.heading_sigma_mm_per_m * distance, options.heading_sigma_floor_mm) * 1e-3 +
-        options.heading_roll_lever_m * roll;
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HeadingError, 4, 6>(
-                                 new HeadingError{1.0 / sigma_across, odo, 1.0 / sigma_along}),
+    const auto sigma = [&](double per_m) {
+      return std::max(per_m * distance, options.heading_sigma_floor_mm) * 1e-3 + options.heading_roll_lever_m * roll;
+    };
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<HeadingError, 4, 6>(new HeadingError{
+                                 1.0 / sigma(options.heading_sigma_mm_per_m),
+                                 1.0 / sigma(options.heading_vertical_sigma_mm_per_m), odo, 1.0 / sigma_along}),
                              nullptr, m[k].data());
   }
   // The ground: each plane level across the cart, and the first camera's and each other's of

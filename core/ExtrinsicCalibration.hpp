@@ -58,11 +58,13 @@ struct ExtrinsicRefinementOptions {
   double prior_rotation_deg = 0.5;
   double prior_translation_mm = 5.0;
   /// The cart's motion between two rig frames off its heading (half-way between the two
-  /// frames' headings), per metre between them: the track's vertical and lateral curvature
-  /// under the wheels, the suspension. The 20 m rail preset's truth shows 0.75, 0.73 and
-  /// 0.64 mm/m (rms) over 5, 10 and 20 cm (README, "Extrinsics from the run"); a road trailer
-  /// more. At least heading_sigma_floor_mm.
+  /// frames' headings), per metre between them, across and up: the track's curvature under the
+  /// wheels, the suspension. The 20 m rail preset's truth shows none across and 0.75, 0.73 and
+  /// 0.64 mm/m (rms) up over 5, 10 and 20 cm (README, "Extrinsics from the run"); the road
+  /// trailer on its springs 0.25 across and 7.2 up over 16 cm (the scenario key's default for
+  /// roads: 8 up). At least heading_sigma_floor_mm.
   double heading_sigma_mm_per_m = 1.0;
+  double heading_vertical_sigma_mm_per_m = 1.0;
   double heading_sigma_floor_mm = 0.01;
   /// A cart that rolls moves its origin off the heading: plus this lever times the motion's
   /// roll (its start's, about the cart's x). A rail cart rolls about its low rail in a curve's
@@ -125,10 +127,12 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
 
 /// The ground in one camera's cloud: among its planar points whose normal (through the nominal
 /// extrinsic `T_cart_cam`) lies within 15 deg of the cart's z axis and which lie at least
-/// `min_depth_m` below the cart's origin, the densest 1 cm layer, fitted by a plane and
-/// refitted to the points within 4 mm of it. nullopt with fewer than `min_points`.
+/// `min_depth_m` below the cart's origin (-0.05: up to 5 cm above it; a trailer's origin is on
+/// the road, a rail cart's ties lie 0.18 m below its railhead-top origin and the railhead is
+/// too narrow to be the densest layer), the densest 1 cm layer, fitted by a plane and refitted
+/// to the points within 4 mm of it. nullopt with fewer than `min_points`.
 std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_cart_cam,
-                                           double min_depth_m = 0.05, int min_points = 1000);
+                                           double min_depth_m = -0.05, int min_points = 1000);
 
 /// Rig motions and each camera's own over a recording, for refineExtrinsics.
 struct ExtrinsicCalibrationOptions {

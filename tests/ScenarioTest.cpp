@@ -53,6 +53,12 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(hand.pipeline.extrinsics.refine.prior_rotation_deg, 1.0);
   EXPECT_DOUBLE_EQ(hand.pipeline.extrinsics.refine.prior_translation_mm, 8.0);
   EXPECT_EQ(hand.pipeline.extrinsics.gap, 4);
+  EXPECT_DOUBLE_EQ(hand.pipeline.extrinsics.refine.heading_vertical_sigma_mm_per_m, 1.0);
+  EXPECT_DOUBLE_EQ(
+      loadScenario(path, {"world.type=road"}).pipeline.extrinsics.refine.heading_vertical_sigma_mm_per_m, 8.0);
+  EXPECT_DOUBLE_EQ(loadScenario(path, {"mapping.extrinsic_heading_vertical_sigma_mm_per_m=3"})
+                       .pipeline.extrinsics.refine.heading_vertical_sigma_mm_per_m,
+                   3.0);
   EXPECT_THROW(loadScenario(path, {"cameras.extrinsic_error_deg=11"}), InputError);
   EXPECT_THROW(loadScenario(path, {"mapping.extrinsic_prior_deg=0"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
