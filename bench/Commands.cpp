@@ -261,16 +261,12 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
                 {"q_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
   };
   const ExtrinsicRefinementOptions& ro = options.refine;
-  const Vec6 prior = (Vec6() << Eigen::Vector3d::Constant(ro.prior_rotation_deg),
-                      Eigen::Vector3d::Constant(ro.prior_translation_mm)).finished();
-  // An axis the run observes: the refinement's own test (min_information_gain) on that axis.
-  const double observed_ratio = 1.0 / std::sqrt(1.0 + ro.min_information_gain);
   json cams = json::array();
   for (std::size_t c = 0; c < refined.cameras.size(); ++c) {
     const ExtrinsicEstimate& e = r.refinement.cameras[c];
     const Vec6 sd = scaled(e.sigma);
-    std::vector<bool> observed(6);
-    for (int k = 0; k < 6; ++k) observed[k] = std::isfinite(sd[k]) && sd[k] <= observed_ratio * prior[k];
+    std::vector<double> observed(e.observed.data(), e.observed.data() + 6);
+    for (double& f : observed) f = std::round(f * 1000) / 1000;
     json cj = {{"camera", nominal.cameras[c].name},
                {"motions", e.motions},
                {"nominal", poseJson(nominal.cameras[c].T_cart_cam)},
@@ -295,11 +291,13 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"heading_vertical_sigma_mm_per_m", ro.heading_vertical_sigma_mm_per_m},
       {"min_information_gain", ro.min_information_gain},
       {"pairs", r.pairs},
+      {"pairs_skipped", r.pairs_skipped},
       {"pairs_failed", r.pairs_failed},
       {"camera_motions", r.camera_motions},
       {"camera_motions_failed", r.camera_motions_failed},
       {"ground_planes", r.ground_planes},
       {"passes", r.passes},
+      {"settled", r.settled},
       {"observed_directions", r.refinement.observed_directions},
       {"iterations", r.refinement.iterations},
       {"converged", r.refinement.converged},
@@ -307,10 +305,16 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"final_cost", r.refinement.final_cost},
       {"axes", {"roll_deg", "pitch_deg", "yaw_deg", "x_mm", "y_mm", "z_mm"}},
       {"frame", "rotation about the cart's x, y, z (R = Exp(correction) R_nominal), then position along them; "
-                "the std is the run's before the unobserved directions are held at the nominal"},
+                "the std is the run's before the unobserved directions are held at the nominal; observed: the "
+                "fraction of each axis outside the held directions (0.5: against the other camera only)"},
       {"cameras", cams}};
   writeJson(dir + "/extrinsics.json", report);
   return report;
+}
+
+/// An axis's observed fraction in the table.
+const char* observedWord(double fraction) {
+  return fraction > 0.9 ? "yes" : fraction > 0.1 ? "partly" : "no";
 }
 
 /// extrinsics.json's table on stdout.
@@ -324,7 +328,7 @@ void printExtrinsics(const json& report) {
   for (const auto& cj : report["cameras"])
     for (int k = 0; k < 6; ++k) {
       std::printf("%-6s %-5s %12.4f %10.4f %9s %8d", cj["camera"].get<std::string>().c_str(), axes[k],
-                  num(cj["correction"][k]), num(cj["std"][k]), cj["observed"][k].get<bool>() ? "yes" : "no",
+                  num(cj["correction"][k]), num(cj["std"][k]), observedWord(cj["observed"][k].get<double>()),
                   cj["motions"].get<int>());
       if (truth && cj.contains("error_after"))
         std::printf(" %14.4f %14.4f", num(cj["error_before"][k]), num(cj["error_after"][k]));
@@ -1013,6 +1017,7 @@ int commandProcess(const ProcessArgs& args) {
   options.use_imu = !args.no_imu;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;
+  if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
   if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
@@ -1445,7 +1450,11 @@ int commandCalibrateExtrinsics(const CalibrateExtrinsicsArgs& args) {
   {
     Progress progress("calibrate-extrinsics");
     const PipelineOptions pipeline;
-    r = calibrateExtrinsics(*source, options, pipeline.normals, pipeline.odometry, std::ref(progress));
+    try {
+      r = calibrateExtrinsics(*source, options, pipeline.normals, pipeline.odometry, std::ref(progress));
+    } catch (const InputError& e) {
+      throw InputError(args.dataset + ": " + e.what());
+    }
   }
   const json report =
       writeExtrinsics(out.path(), "calibration.yaml", args.dataset, source->calibration(), r, options, truth);

@@ -319,25 +319,40 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
     prior_sd.segment<6>(6 * c) << Eigen::Vector3d::Constant(options.prior_rotation_deg * deg),
         Eigen::Vector3d::Constant(options.prior_translation_mm * 1e-3);
   Eigen::MatrixXd hold;  // rows: the directions held at the nominal, whitened
+  Eigen::VectorXd observed_fraction = Eigen::VectorXd::Zero(n);  // of each axis's whitened unit vector
   if (C) {
     const Eigen::MatrixXd Cw = prior_sd.asDiagonal().inverse() * *C * prior_sd.asDiagonal().inverse();
     const Eigen::MatrixXd gain = Cw.inverse() - Eigen::MatrixXd::Identity(n, n);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (gain + gain.transpose()));
-    for (int k = 0; k < n; ++k)
+    for (int k = 0; k < n; ++k) {
+      const Eigen::VectorXd v = es.eigenvectors().col(k);
       if (es.eigenvalues()(k) < options.min_information_gain) {
         hold.conservativeResize(hold.rows() + 1, n);
-        hold.row(hold.rows() - 1) = es.eigenvectors().col(k).transpose() * prior_sd.asDiagonal().inverse();
+        hold.row(hold.rows() - 1) = v.transpose() * prior_sd.asDiagonal().inverse();
+      } else {
+        observed_fraction += v.cwiseProduct(v);
       }
-    out.observed_directions = n - static_cast<int>(hold.rows());
+    }
+  } else {
+    // No covariance, no test of what the run observes: nothing moves.
+    hold = prior_sd.asDiagonal().inverse();
   }
+  out.observed_directions = n - static_cast<int>(hold.rows());
   // Solved again with those directions held: the run moves only what it observes.
+  std::optional<ceres::ResidualBlockId> hold_block;
   if (hold.rows() > 0) {
-    problem.AddResidualBlock(new LinearHold(1e6 * hold, static_cast<int>(nominal.size())), nullptr, correction_blocks);
+    hold_block = problem.AddResidualBlock(new LinearHold(1e6 * hold, static_cast<int>(nominal.size())), nullptr,
+                                          correction_blocks);
     ceres::Solve(so, &problem, &summary);
     out.iterations += static_cast<int>(summary.iterations.size());
   }
-  out.final_cost = summary.final_cost;
   out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.final_cost = summary.final_cost;
+  if (hold_block) {  // the problem's own cost, without the hold's
+    double held = 0;
+    problem.EvaluateResidualBlock(*hold_block, false, &held, nullptr, nullptr);
+    out.final_cost -= held;
+  }
   std::vector<Vec6> sigma(nominal.size(), Vec6::Constant(std::numeric_limits<double>::quiet_NaN()));
   if (C)
     for (std::size_t c = 0; c < nominal.size(); ++c)
@@ -347,6 +362,7 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
     e.correction = d[c];
     e.sigma = sigma[c];
     e.motions = used[c];
+    e.observed = observed_fraction.segment<6>(6 * int(c));
     const double angle = d[c].head<3>().norm();
     const Eigen::Matrix3d R_d =
         angle > 0 ? Eigen::AngleAxisd(angle, d[c].head<3>() / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
@@ -367,6 +383,15 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> fitPlane(const std::vector<Eigen::Ve
   Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
   for (const auto& p : points) S += (p - c) * (p - c).transpose();
   return {c, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvectors().col(0)};
+}
+
+/// `to` with `from`'s k-th cloud appended.
+RigView withCloud(RigView to, const RigView& from, std::size_t k) {
+  to.clouds.push_back(from.clouds[k]);
+  to.intrinsics.push_back(from.intrinsics[k]);
+  to.T_cart_cam.push_back(from.T_cart_cam[k]);
+  to.cameras.push_back(from.cameras[k]);
+  return to;
 }
 
 /// A registration's information without the directions its geometry left to the start
@@ -400,7 +425,8 @@ std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Ei
     z.push_back(zc);
   }
   if (int(candidates.size()) < min_points) return std::nullopt;
-  // The densest 1 cm layer, in 5 mm bins.
+  // The densest 1 cm layer (two 5 mm bins); the first fit takes the points within 1 cm of its
+  // middle.
   const double bin = 0.005, z_min = *std::min_element(z.begin(), z.end());
   std::vector<int> count(std::size_t((-min_depth_m - z_min) / bin) + 2, 0);
   for (double v : z) ++count[std::size_t((v - z_min) / bin)];
@@ -437,15 +463,13 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
   const std::size_t cameras = calibration.cameras.size();
   const std::size_t frames = source.size();
   if (frames <= std::size_t(options.gap))
-    throw InputError(source.describe() + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
-                     std::to_string(options.gap));
+    throw InputError(std::to_string(frames) + " rig frames, too few for a gap of " + std::to_string(options.gap));
   std::vector<Eigen::Isometry3d> nominal;
   for (const auto& c : calibration.cameras) nominal.push_back(c.T_cart_cam);
-  const WheelOdometry* odometry = source.odometry();
+  const WheelOdometry* odometry = options.use_odometry ? source.odometry() : nullptr;
   struct Prepared {
     RigView view;
     double t = 0;  ///< on the cart's clock
-    bool whole = false;
   };
   std::map<std::size_t, Prepared> prepared;
   const auto frameAt = [&](std::size_t k, const std::vector<Eigen::Isometry3d>& extrinsics) -> const Prepared& {
@@ -453,7 +477,6 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
     if (it == prepared.end()) {
       const RigFrame rig = source.read(k);
       Prepared p;
-      p.whole = rig.frames.size() == cameras;
       if (!rig.frames.empty()) {
         p.t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
         p.view = makeRigView(rig, calibration, normals);
@@ -465,11 +488,8 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
   };
   // A camera's cloud as a view of its own: the camera is its own cart.
   const auto alone = [](const RigView& v, std::size_t k) {
-    RigView one;
-    one.clouds.push_back(v.clouds[k]);
-    one.intrinsics.push_back(v.intrinsics[k]);
-    one.T_cart_cam.push_back(Eigen::Isometry3d::Identity());
-    one.cameras.push_back(v.cameras[k]);
+    RigView one = withCloud({}, v, k);
+    one.T_cart_cam.back() = Eigen::Isometry3d::Identity();
     return one;
   };
   ExtrinsicCalibrationResult result;
@@ -483,7 +503,7 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
     std::vector<RigMotion> motions;
     std::vector<CameraMotion> camera_motions;
     std::vector<GroundPlane> ground;
-    result.pairs = result.pairs_failed = result.camera_motions = result.camera_motions_failed = 0;
+    result.pairs = result.pairs_skipped = result.pairs_failed = result.camera_motions = result.camera_motions_failed = 0;
     prepared.clear();
     std::optional<Eigen::Isometry3d> last;  // the last pair's motion: the start without odometry
     std::size_t opened = 0;
@@ -492,7 +512,19 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       prepared.erase(prepared.begin(), prepared.lower_bound(i));
       const Prepared& a = frameAt(i, current);
       const Prepared& b = frameAt(i + std::size_t(options.gap), current);
-      if (!a.whole || !b.whole) continue;
+      // The cameras both frames hold (cameras at their own frame rates: not every rig frame
+      // holds every camera), each frame's in camera order.
+      RigView sa, sb;
+      for (std::size_t ka = 0; ka < a.view.clouds.size(); ++ka)
+        for (std::size_t kb = 0; kb < b.view.clouds.size(); ++kb)
+          if (a.view.cameras[ka] == b.view.cameras[kb]) {
+            sa = withCloud(std::move(sa), a.view, ka);
+            sb = withCloud(std::move(sb), b.view, kb);
+          }
+      if (sa.clouds.empty()) {
+        ++result.pairs_skipped;
+        continue;
+      }
       ++result.pairs;
       if (options.ground_plane)
         for (std::size_t k = 0; k < a.view.clouds.size(); ++k)
@@ -511,7 +543,7 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
           start.translation().x() = motion.odometry_m;
         }
       }
-      const RegistrationResult joint = registerToFrame(b.view, a.view, Eigen::Isometry3d::Identity(), start, icp);
+      const RegistrationResult joint = registerToFrame(sb, sa, Eigen::Isometry3d::Identity(), start, icp);
       if (!joint.ok && !joint.partial()) {
         ++result.pairs_failed;
         continue;
@@ -520,11 +552,10 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       motion.T_cartI_cartJ = joint.T_map_cart;
       const int index = static_cast<int>(motions.size());
       int seen = 0;
-      for (std::size_t k = 0; k < b.view.clouds.size(); ++k) {
-        const int camera = b.view.cameras[k];
-        if (a.view.cameras.at(k) != camera) continue;
+      for (std::size_t k = 0; k < sb.clouds.size(); ++k) {
+        const int camera = sb.cameras[k];
         const Eigen::Isometry3d& X = current.at(camera);
-        const RegistrationResult r = registerToFrame(alone(b.view, k), alone(a.view, k), Eigen::Isometry3d::Identity(),
+        const RegistrationResult r = registerToFrame(alone(sb, k), alone(sa, k), Eigen::Isometry3d::Identity(),
                                                      X.inverse() * joint.T_map_cart * X, icp);
         if (!r.ok && !r.partial()) {
           ++result.camera_motions_failed;
@@ -538,8 +569,8 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       result.camera_motions += seen;
     }
     if (camera_motions.empty())
-      throw InputError(source.describe() + ": no pair of rig frames " + std::to_string(options.gap) +
-                       " apart registered: nothing to calibrate from");
+      throw InputError("no pair of rig frames " + std::to_string(options.gap) +
+                       " apart registered: nothing to calibrate the extrinsics from");
     result.ground_planes = static_cast<int>(ground.size());
     result.refinement = refineExtrinsics(nominal, motions, camera_motions, options.refine, ground, correction);
     result.passes = pass + 1;
@@ -552,7 +583,8 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       correction[c] = e.correction;
       current[c] = e.T_cart_cam;
     }
-    if (moved_rad < options.pass_tolerance_deg * M_PI / 180 && moved_m < options.pass_tolerance_mm * 1e-3) break;
+    result.settled = moved_rad < options.pass_tolerance_deg * M_PI / 180 && moved_m < options.pass_tolerance_mm * 1e-3;
+    if (result.settled) break;
   }
   if (progress) progress(1, 1);
   return result;

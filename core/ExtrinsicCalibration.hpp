@@ -102,6 +102,10 @@ struct ExtrinsicEstimate {
   /// prior's where the run observes nothing.
   Eigen::Matrix<double, 6, 1> sigma = Eigen::Matrix<double, 6, 1>::Constant(std::numeric_limits<double>::quiet_NaN());
   int motions = 0;  ///< camera motions used
+  /// How much of each axis the run observes (the part of it, whitened by the prior, outside
+  /// the directions held at the nominal): 1 all of it, 0.5 for instance the height of a camera
+  /// against another's but not the two's together, 0 none.
+  Eigen::Matrix<double, 6, 1> observed = Eigen::Matrix<double, 6, 1>::Zero();
 };
 
 struct ExtrinsicRefinement {
@@ -129,8 +133,9 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
 /// extrinsic `T_cart_cam`) lies within 15 deg of the cart's z axis and which lie at least
 /// `min_depth_m` below the cart's origin (-0.05: up to 5 cm above it; a trailer's origin is on
 /// the road, a rail cart's ties lie 0.18 m below its railhead-top origin and the railhead is
-/// too narrow to be the densest layer), the densest 1 cm layer, fitted by a plane and refitted
-/// to the points within 4 mm of it. nullopt with fewer than `min_points`.
+/// too narrow to be the densest layer), the densest 1 cm layer: a plane fitted to the points
+/// within 1 cm of its middle, refitted twice to those within 4 mm of it. nullopt with fewer
+/// than `min_points`.
 std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Eigen::Isometry3d& T_cart_cam,
                                            double min_depth_m = -0.05, int min_points = 1000);
 
@@ -146,6 +151,7 @@ struct ExtrinsicCalibrationOptions {
   /// pass left 0.06 deg of a 0.5 deg error in pitch and yaw, two 0.01), until no correction
   /// moves by more than the tolerances.
   int max_passes = 3;
+  bool use_odometry = true;  ///< the wheel odometry's distance, where the source has it (else the last pair's motion)
   double pass_tolerance_deg = 0.005;
   double pass_tolerance_mm = 0.05;
   ExtrinsicRefinementOptions refine;
@@ -154,19 +160,22 @@ struct ExtrinsicCalibrationOptions {
 
 struct ExtrinsicCalibrationResult {
   ExtrinsicRefinement refinement;
-  int pairs = 0;                  ///< rig frame pairs opened
+  int pairs = 0;                  ///< rig frame pairs registered (sharing a camera)
+  int pairs_skipped = 0;          ///< pairs sharing no camera (cameras at their own rates)
   int pairs_failed = 0;           ///< the rig's joint registration failed: not used
   int camera_motions = 0;         ///< used (converged, or degenerate with the prior's directions)
   int camera_motions_failed = 0;  ///< not used
   int ground_planes = 0;          ///< ground planes found (ground_plane)
   int passes = 0;                 ///< over the run (the counts are the last pass's)
+  bool settled = false;           ///< the last pass moved nothing beyond the tolerances
 };
 
 /// Registers every pair (i, i + gap) of rig frames jointly (from the odometry's distance along
 /// the cart's x, else the last pair's motion) and then each camera on its own from that (clouds
 /// prepared with `normals`, registered with `icp`: the pipeline's own), and
 /// refines the extrinsics from them (one camera is enough: its motion against the heading).
-/// Rig frames without every camera are skipped. Throws InputError when no pair can be used.
+/// A pair registers the cameras both its frames hold. Throws InputError (naming no recording:
+/// the caller does) when no pair can be used.
 ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const ExtrinsicCalibrationOptions& options,
                                                const NormalOptions& normals, const IcpOptions& icp,
                                                const std::function<void(std::size_t, std::size_t)>& progress = {});

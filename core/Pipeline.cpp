@@ -212,7 +212,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   std::size_t done_before = 0;  // frames of the passes before this one, for progress
   RigCalibration refined;
   if (options.refine_extrinsics) {
-    result.extrinsics = calibrateExtrinsics(source, options.extrinsics, options.normals, options.odometry,
+    ExtrinsicCalibrationOptions eo = options.extrinsics;
+    eo.use_odometry = options.use_odometry;
+    result.extrinsics = calibrateExtrinsics(source, eo, options.normals, options.odometry,
                                             [&](std::size_t k, std::size_t n) {
       if (progress && n > 0) progress(k * source.size() / n, total);
     });

@@ -932,12 +932,15 @@ TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
       // The truth the command found is the rig's own.
       const double given = k < 3 ? turn[c][k] / deg : shift[c][k - 3] * 1e3;
       EXPECT_NEAR(before, given, k < 3 ? 1e-3 : 1e-3) << "axis " << k;
+      const double observed = cj["observed"][k].get<double>();
       if (k < 3) {  // roll, pitch, yaw (deg)
-        EXPECT_TRUE(cj["observed"][k].get<bool>());
+        EXPECT_GT(observed, 0.99) << "axis " << k;
         EXPECT_LT(std::abs(after), 0.03) << "axis " << k;
       } else if (k < 5) {  // x, y: held at the nominal
-        EXPECT_FALSE(cj["observed"][k].get<bool>()) << "axis " << k;
+        EXPECT_LT(observed, 0.01) << "axis " << k;
         EXPECT_NEAR(after, before, 1e-3) << "axis " << k;
+      } else {  // z: against the other camera's
+        EXPECT_NEAR(observed, 0.5, 0.01);
       }
     }
     // calibration.yaml carries the refined extrinsic.

@@ -155,8 +155,9 @@ TEST(ExtrinsicCalibration, TurnsAndPitchingObserveAllButTheRigsOwnPlace) {
 
 TEST(ExtrinsicCalibration, GroundPlaneIsTheDensestLevelLayerBelowTheCart) {
   // A camera 0.55 m up looking down: ties' tops 0.2 m below the cart's origin, tilted 0.7 deg
-  // across; a railhead strip 4 cm below the origin (too high), a tie plate 15 mm above the ties
-  // (a thinner layer) and a rail web (steep) in view too.
+  // across. Also in view: a wider level layer 10 cm above the origin (part of the vehicle:
+  // too high), a railhead strip 4 cm below it and a tie plate 15 mm above the ties (thinner
+  // layers), a rail web (steep).
   const Eigen::Isometry3d X = mount(0.0, 0.0);
   const Eigen::Vector3d up = Eigen::AngleAxisd(0.7 * kDeg, Eigen::Vector3d::UnitX()) * Eigen::Vector3d::UnitZ();
   OrganizedCloud cloud;
@@ -170,26 +171,33 @@ TEST(ExtrinsicCalibration, GroundPlaneIsTheDensestLevelLayerBelowTheCart) {
   cloud.planar.assign(n, 1);
   std::mt19937 rng(7);
   std::normal_distribution<double> noise(0.0, 0.001);
+  const int tie_rows = 35;
   for (int v = 0; v < cloud.height; ++v)
     for (int u = 0; u < cloud.width; ++u) {
       const double x = (u - 60) * 0.005, y = (v - 50) * 0.006;
       Eigen::Vector3d p(x, y, -0.2 + y * std::tan(0.7 * kDeg) + noise(rng)), normal = up;
-      if (v < 10) p.z() = -0.04;  // the railhead
-      else if (v < 20) p.z() = -0.185, normal = Eigen::Vector3d::UnitZ();  // a tie plate
-      else if (v < 25) normal = Eigen::Vector3d::UnitY();  // a web
+      if (v < 45) p.z() = 0.10, normal = Eigen::Vector3d::UnitZ();  // the vehicle
+      else if (v < 50) p.z() = -0.04;                                // the railhead
+      else if (v < 60) p.z() = -0.185, normal = Eigen::Vector3d::UnitZ();  // a tie plate
+      else if (v < cloud.height - tie_rows) normal = Eigen::Vector3d::UnitY();  // a web
       const Eigen::Vector3d pc = X.inverse() * p;
       cloud.points[cloud.index(u, v)] = pc.cast<float>();
       cloud.normals[cloud.index(u, v)] = (-(X.linear().transpose() * normal)).cast<float>();  // towards the camera
     }
+  const int tie_points = tie_rows * cloud.width;
   const std::optional<GroundPlane> g = findGroundPlane(cloud, X);
   ASSERT_TRUE(g.has_value());
-  EXPECT_GT(g->points, 75 * 120 * 95 / 100);
-  EXPECT_LE(g->points, 75 * 120);  // the ties alone
+  EXPECT_GT(g->points, tie_points * 95 / 100);
+  EXPECT_LE(g->points, tie_points);  // the ties alone
   const Eigen::Vector3d n_cart = X.linear() * g->normal;
-  EXPECT_LT(std::acos(std::min(1.0, n_cart.dot(up))), 0.01 * kDeg);
+  EXPECT_LT(std::acos(std::min(1.0, n_cart.dot(up))), 0.03 * kDeg);  // 4200 points with 1 mm of noise
   EXPECT_NEAR((X * g->point).z(), -0.2 + (X * g->point).y() * std::tan(0.7 * kDeg), 1e-3);
-  // Too few points: none.
-  EXPECT_FALSE(findGroundPlane(cloud, X, 0.05, int(n)).has_value());
+  // With no height cut the vehicle's layer is the densest; asking for more points than the
+  // ties have finds none.
+  const std::optional<GroundPlane> high = findGroundPlane(cloud, X, -1.0);
+  ASSERT_TRUE(high.has_value());
+  EXPECT_NEAR((X * high->point).z(), 0.10, 1e-3);
+  EXPECT_FALSE(findGroundPlane(cloud, X, -0.05, tie_points + 1).has_value());
 }
 
 TEST(ExtrinsicCalibration, BadInputIsRefused) {
