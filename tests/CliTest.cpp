@@ -792,25 +792,38 @@ vehicle: {speed_mps: 0.2}
                      dir + "/bad", {"nonsense"});
 }
 
-/// Six noise-free rig frames 5 cm apart with their true poses (a dataset as `simulate` writes).
-std::string fiveCmDataset(const std::string& dir) {
-  const World rail = buildRailWorld(testing::tinyTrack(2.5));
+/// `frames` noise-free rig frames 5 cm apart (from 0.9 m along a tiny track `length_m` long,
+/// 0.5 s apart) with their true poses, a dataset as `simulate` writes; with `cart_streams`
+/// also the cart's truth and its wheel odometry (0.5 % long).
+std::string noiseFreeDataset(const std::string& dir, int frames = 6, double length_m = 2.5, bool cart_streams = false) {
+  const World rail = buildRailWorld(testing::tinyTrack(length_m));
   const RigCalibration rig = testing::railRig(rail);
   KinectV2Options ko;
   ko.model = "gaussian";
   ko.noise = false;
   const KinectV2Model sensor{ko};
   const RayCaster caster(rail.mesh);
+  Trajectory cart;
   TumDatasetWriter writer(dir, rig);
-  for (int k = 0; k < 6; ++k) {
+  for (int k = 0; k < frames; ++k) {
     const Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
     std::vector<Eigen::Isometry3d> poses;
     for (const auto& c : rig.cameras) poses.push_back(T * c.T_cart_cam);
     writer.write(testing::renderRig(rail, caster, sensor, rig, T, k), &poses);
+    cart.push_back({0.5 * k, T});
   }
   writer.finish();
+  if (cart_streams) {
+    std::filesystem::create_directories(dir + "/cart");
+    writeTumTrajectory(dir + "/cart/groundtruth.txt", cart);
+    std::ofstream odo(dir + "/cart/odometry.txt");
+    for (int k = 0; k < frames; ++k) odo << 0.5 * k << " 0 0 " << 0.05 * k * 1.005 << "\n";
+  }
   return dir;
 }
+
+/// Six of them: the pair-bias test's.
+std::string fiveCmDataset(const std::string& dir) { return noiseFreeDataset(dir); }
 
 /// The per-pair errors of pair_bias.csv: (gap, frame) -> (baseline m, x error um).
 std::map<std::pair<int, int>, std::pair<double, double>> pairErrors(const std::string& csv_path) {
@@ -878,32 +891,8 @@ TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
   // the travel; the ties' tops, level across the cart, its roll and how high the cameras sit
   // against each other. Nothing shows the rest, which must stay as given.
   const std::string dir = testing::tempDir("cli_extrinsics");
-  const std::string ds = dir + "/ds";
-  const World rail = buildRailWorld(testing::tinyTrack(3.2));
-  const RigCalibration rig = testing::railRig(rail);
-  KinectV2Options ko;
-  ko.model = "gaussian";
-  ko.noise = false;
-  const KinectV2Model sensor{ko};
-  const RayCaster caster(rail.mesh);
-  Trajectory cart;
-  {
-    TumDatasetWriter writer(ds, rig);
-    for (int k = 0; k < 14; ++k) {
-      const Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
-      std::vector<Eigen::Isometry3d> poses;
-      for (const auto& c : rig.cameras) poses.push_back(T * c.T_cart_cam);
-      writer.write(testing::renderRig(rail, caster, sensor, rig, T, k), &poses);
-      cart.push_back({0.5 * k, T});
-    }
-    writer.finish();
-  }
-  std::filesystem::create_directories(ds + "/cart");
-  writeTumTrajectory(ds + "/cart/groundtruth.txt", cart);
-  {
-    std::ofstream odo(ds + "/cart/odometry.txt");
-    for (int k = 0; k < 14; ++k) odo << 0.5 * k << " 0 0 " << 0.05 * k * 1.005 << "\n";
-  }
+  const std::string ds = noiseFreeDataset(dir + "/ds", 14, 3.2, true);
+  const RigCalibration rig = readCalibration(ds + "/calibration.yaml");
   RigCalibration nominal = rig;
   const double deg = M_PI / 180;
   const Eigen::Vector3d turn[2] = {{0.2 * deg, -0.4 * deg, 0.5 * deg}, {-0.3 * deg, 0.3 * deg, -0.35 * deg}};
