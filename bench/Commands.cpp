@@ -1313,11 +1313,19 @@ int commandPairBias(const PairBiasArgs& args) {
   if (args.camera >= cameras)
     throw InputError("--camera: " + std::to_string(args.camera) + " but " + args.dataset + " has " +
                      std::to_string(cameras) + " cameras");
-  // The rig's true pose at each rig frame: the truth of the first of its cameras that has one
-  // at the frame's time stamp, less that camera's extrinsic.
+  // The rig's true pose at each rig frame: the cart's truth at its time where the recording has
+  // it (`cart/groundtruth.txt`: right whatever the calibration says), else the truth of the
+  // first of its cameras that has one at the frame's time stamp, less that camera's extrinsic.
+  Trajectory cart;
+  if (fs::is_regular_file(args.dataset + "/cart/groundtruth.txt"))
+    cart = readTumTrajectory(args.dataset + "/cart/groundtruth.txt");
   std::vector<Trajectory> truth(cameras);
   for (int c = 0; c < cameras; ++c) truth[c] = source->groundTruth(c);
   const auto trueRigPose = [&](const RigFrame& rig, std::size_t index) {
+    if (!cart.empty() && !rig.frames.empty()) {
+      const double t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
+      if (t >= cart.front().t && t <= cart.back().t) return interpolatePose(cart, t);
+    }
     for (const Frame& f : rig.frames) {
       const Trajectory& tr = truth.at(f.camera);  // in time order: the stamp nearest f.t
       auto it = std::lower_bound(tr.begin(), tr.end(), f.t, [](const TimedPose& p, double t) { return p.t < t; });

@@ -870,6 +870,16 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
     EXPECT_NEAR(short_.at(key).second - t.second, expected, 0.15 * std::abs(expected))
         << "gap " << key.first << " frame " << key.second;
   }
+  // The same frames with the cart's truth: it is the reference, and the same poses give the
+  // same table.
+  const std::string with_cart = noiseFreeDataset(dir + "/cart", 6, 2.5, true);
+  ASSERT_EQ(runCli("experiment pair-bias " + with_cart + " --out " + dir + "/c --step 1 --gaps 1 2").code, 0);
+  const auto from_cart = pairErrors(dir + "/c/pair_bias.csv");
+  ASSERT_EQ(from_cart.size(), truth.size());
+  for (const auto& [key, t] : truth) {
+    EXPECT_NEAR(from_cart.at(key).first, t.first, 1e-6);
+    EXPECT_NEAR(from_cart.at(key).second, t.second, 0.01);
+  }
   // Bad input: a gap of nothing, a gap beyond the run, a camera it lacks, no truth.
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 0"), dir + "/bad", {"--gaps"});
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 6"), dir + "/bad",
