@@ -1355,12 +1355,7 @@ int commandPairBias(const PairBiasArgs& args) {
     if (args.camera < 0) return v;
     RigView one;
     for (std::size_t k = 0; k < v.clouds.size(); ++k)
-      if (v.cameras[k] == args.camera) {
-        one.clouds.push_back(v.clouds[k]);
-        one.intrinsics.push_back(v.intrinsics[k]);
-        one.T_cart_cam.push_back(v.T_cart_cam[k]);
-        one.cameras.push_back(v.cameras[k]);
-      }
+      if (v.cameras[k] == args.camera) one.append(v, k);
     return one;
   };
   StagedDirectory out(args.out, "pair_bias.csv");

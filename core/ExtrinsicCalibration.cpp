@@ -385,15 +385,6 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> fitPlane(const std::vector<Eigen::Ve
   return {c, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvectors().col(0)};
 }
 
-/// `to` with `from`'s k-th cloud appended.
-RigView withCloud(RigView to, const RigView& from, std::size_t k) {
-  to.clouds.push_back(from.clouds[k]);
-  to.intrinsics.push_back(from.intrinsics[k]);
-  to.T_cart_cam.push_back(from.T_cart_cam[k]);
-  to.cameras.push_back(from.cameras[k]);
-  return to;
-}
-
 /// A registration's information without the directions its geometry left to the start
 /// (IcpOptions::min_information, per correspondence): there the pose is the start's, which came
 /// from the nominal extrinsics, and would pull the refinement back to them.
@@ -488,8 +479,8 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
   };
   // A camera's cloud as a view of its own: the camera is its own cart.
   const auto alone = [](const RigView& v, std::size_t k) {
-    RigView one = withCloud({}, v, k);
-    one.T_cart_cam.back() = Eigen::Isometry3d::Identity();
+    RigView one;
+    one.append(v, k, Eigen::Isometry3d::Identity());
     return one;
   };
   ExtrinsicCalibrationResult result;
@@ -518,8 +509,8 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
       for (std::size_t ka = 0; ka < a.view.clouds.size(); ++ka)
         for (std::size_t kb = 0; kb < b.view.clouds.size(); ++kb)
           if (a.view.cameras[ka] == b.view.cameras[kb]) {
-            sa = withCloud(std::move(sa), a.view, ka);
-            sb = withCloud(std::move(sb), b.view, kb);
+            sa.append(a.view, ka);
+            sb.append(b.view, kb);
           }
       if (sa.clouds.empty()) {
         ++result.pairs_skipped;

@@ -56,14 +56,6 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
 
 namespace {
 
-/// Appends `from`'s cloud `i` to `to`, taken at `T_cart_cam` in `to`'s cart frame.
-void appendCloud(RigView& to, const RigView& from, std::size_t i, const Eigen::Isometry3d& T_cart_cam) {
-  to.clouds.push_back(from.clouds[i]);
-  to.intrinsics.push_back(from.intrinsics[i]);
-  to.T_cart_cam.push_back(T_cart_cam);
-  to.cameras.push_back(from.cameras[i]);
-}
-
 /// The clouds of the cameras both views have but `skip`, each view's in camera order
 /// (registering a rig frame to an older one when their cameras differ: cameras at different
 /// frame rates).
@@ -72,8 +64,8 @@ std::pair<RigView, RigView> sharedCameras(const RigView& a, const RigView& b, co
   for (std::size_t i = 0; i < a.cameras.size(); ++i)
     for (std::size_t j = 0; j < b.cameras.size(); ++j)
       if (a.cameras[i] == b.cameras[j] && std::find(skip.begin(), skip.end(), a.cameras[i]) == skip.end()) {
-        appendCloud(shared.first, a, i, a.T_cart_cam[i]);
-        appendCloud(shared.second, b, j, b.T_cart_cam[j]);
+        shared.first.append(a, i);
+        shared.second.append(b, j);
       }
   return shared;
 }
@@ -474,9 +466,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             missing += (missing.empty() ? "" : ", ") + calib.cameras[c].name;
             continue;
           }
-          appendCloud(src_own, view, a, view.T_cart_cam[a]);
-          appendCloud(tgt_own, *last->view, last->cloud,
-                      T_prev.inverse() * result.cart[last->rig].T * last->view->T_cart_cam[last->cloud]);
+          src_own.append(view, a);
+          tgt_own.append(*last->view, last->cloud,
+                         T_prev.inverse() * result.cart[last->rig].T * last->view->T_cart_cam[last->cloud]);
           pair_to = std::max(pair_to, last->rig);
           pair_from.emplace_back(c, last->rig);
         }

@@ -22,6 +22,16 @@ struct RigView {
   std::vector<PinholeCamera> intrinsics;
   std::vector<Eigen::Isometry3d> T_cart_cam;
   std::vector<int> cameras;  ///< the rig's camera of each cloud
+
+  /// Appends `from`'s k-th cloud with its intrinsics and camera, taken at `T_cart_cam_k`.
+  void append(const RigView& from, std::size_t k, const Eigen::Isometry3d& T_cart_cam_k) {
+    clouds.push_back(from.clouds[k]);
+    intrinsics.push_back(from.intrinsics[k]);
+    T_cart_cam.push_back(T_cart_cam_k);
+    cameras.push_back(from.cameras[k]);
+  }
+  /// ... where `from` has it.
+  void append(const RigView& from, std::size_t k) { append(from, k, from.T_cart_cam[k]); }
 };
 
 struct IcpOptions {
