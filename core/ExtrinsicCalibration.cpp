@@ -258,8 +258,7 @@ ExtrinsicRefinement refineExtrinsics(const std::vector<Eigen::Isometry3d>& nomin
     const double distance = std::isnan(odo) ? motions[k].T_cartI_cartJ.translation().norm() : std::abs(odo);
     const double sigma_along =
         std::isnan(odo) ? 1.0 : options.odometry_sigma_fraction * distance + options.odometry_sigma_floor_mm * 1e-3;
-    const double roll = std::abs(Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).angle() *
-                                 Eigen::AngleAxisd(motions[k].T_cartI_cartJ.linear()).axis().x());
+    const double roll = std::abs(toVector(motions[k].T_cartI_cartJ).x());  // about the cart's x
     const auto sigma = [&](double per_m) {
       return std::max(per_m * distance, options.heading_sigma_floor_mm) * 1e-3 + options.heading_roll_lever_m * roll;
     };
