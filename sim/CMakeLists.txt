@@ -1,6 +1,7 @@
 add_library(scanbench_sim
   CartSensors.cpp
   KinectV2Model.cpp
+  ValueNoise.cpp
   MujocoModel.cpp
   RailCart.cpp
   RailRig.cpp

@@ -2,6 +2,7 @@
 
 #include "sim/KeyedRandom.hpp"
 #include "sim/TimeOfFlight.hpp"
+#include "sim/ValueNoise.hpp"
 
 #include <emmintrin.h>
 #include <tbb/blocked_range.h>
@@ -24,47 +25,12 @@ inline int roundToInt(double x) { return x >= 0 ? int(x + 0.5) : -int(-x + 0.5);
 /// Whether the pixel position (u, v) rounds to a pixel of a W x H image (false for NaN).
 inline bool inImage(double u, double v, int W, int H) { return u > -0.5 && u < W - 0.5 && v > -0.5 && v < H - 0.5; }
 
-/// floor as an integer, without the library call (|x| < 2^31).
-inline int floorToInt(float x) {
-  const int t = int(x);
-  return t - (float(t) > x);
-}
-
 /// Abramowitz and Stegun 4.4.46: acos on [0, 1] to within 2e-8 rad, without the library call.
 inline double acosUnit(double x) {
   const double p = -0.0012624911 * x + 0.0066700901;
   const double poly = ((((((p * x - 0.0170881256) * x + 0.0308918810) * x - 0.0501743046) * x + 0.0889789874) * x -
                         0.2145988016) * x + 1.5707963050);
   return std::sqrt(std::max(0.0, 1.0 - x)) * poly;
-}
-
-/// 32-bit integer hash (Wellons' lowbias32): cheap, well mixed.
-inline std::uint32_t hash32(std::uint32_t x) {
-  x ^= x >> 16;
-  x *= 0x7feb352dU;
-  x ^= x >> 15;
-  x *= 0x846ca68bU;
-  x ^= x >> 16;
-  return x;
-}
-
-/// Smooth value noise in [-1, 1] on a lattice of `cell` metres (trilinear).
-float valueNoise(const Eigen::Vector3f& p, float inv_cell, std::uint32_t seed) {
-  const float qx = p.x() * inv_cell, qy = p.y() * inv_cell, qz = p.z() * inv_cell;
-  const float fx = floorToInt(qx), fy = floorToInt(qy), fz = floorToInt(qz);
-  const float wx = qx - fx, wy = qy - fy, wz = qz - fz;
-  const std::uint32_t ix = std::uint32_t(std::int32_t(fx)), iy = std::uint32_t(std::int32_t(fy)),
-                      iz = std::uint32_t(std::int32_t(fz));
-  float corner[8];
-  for (int c = 0; c < 8; ++c) {
-    const std::uint32_t h = hash32(seed + (ix + (c & 1)) * 0x9E3779B1U + (iy + ((c >> 1) & 1)) * 0x85EBCA77U +
-                                   (iz + (c >> 2)) * 0xC2B2AE3DU);
-    corner[c] = float(h) * (2.0f / 4294967296.0f) - 1.0f;
-  }
-  const float x00 = corner[0] + wx * (corner[1] - corner[0]), x10 = corner[2] + wx * (corner[3] - corner[2]);
-  const float x01 = corner[4] + wx * (corner[5] - corner[4]), x11 = corner[6] + wx * (corner[7] - corner[6]);
-  const float y0 = x00 + wy * (x10 - x00), y1 = x01 + wy * (x11 - x01);
-  return y0 + wz * (y1 - y0);
 }
 
 /// sRGB-like gamma (1/2.2) of a linear value to 8 bits, by table.
@@ -819,12 +785,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       dirs[std::size_t(v2) * W2 + u2] = R * color_rays_cam_[std::size_t(2 * v2) * W + 2 * u2];
   });
   caster.castImage(origin, dirs, W2, H2, max_range, hits);
-  const auto texture_at = [&](const Eigen::Vector3f& p, std::uint16_t material) {
-    const Material& m = world.materials[material];
-    if (m.texture_contrast == 0) return 1.0f;
-    return 1.0f + m.texture_contrast * (0.6f * valueNoise(p, 1 / 0.004f, 17 + 7919U * material) +
-                                        0.4f * valueNoise(p, 1 / 0.015f, 101));
-  };
+  // The geometry of a sample; its texture comes after, in batches (textureOf).
   const auto sample_of = [&](const RayHit& h, const Eigen::Vector3f& dir) {
     Sample smp;
     if (h.range <= 0) return smp;
@@ -833,8 +794,34 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
     smp.n = h.normal;
     smp.material = h.material;
     smp.cos_inc = std::abs(h.normal.dot(dir));
-    smp.texture = texture_at(smp.p, h.material);
     return smp;
+  };
+  // Albedo texture: 1 + contrast (0.6 fine + 0.4 coarse value noise), the fine octave seeded
+  // by the material. Computed 64 samples at a time, eight points to a vector.
+  const auto textureOf = [&](Sample* const* samples, int count) {
+    constexpr int kBatch = 64;
+    float x[kBatch], y[kBatch], z[kBatch], fine[kBatch], coarse_octave[kBatch];
+    std::uint32_t seed_fine[kBatch], seed_coarse[kBatch];
+    Sample* textured[kBatch];
+    int n = 0;
+    const auto flush = [&] {
+      valueNoiseBatch(x, y, z, seed_fine, n, 1 / 0.004f, fine);
+      valueNoiseBatch(x, y, z, seed_coarse, n, 1 / 0.015f, coarse_octave);
+      for (int k = 0; k < n; ++k)
+        textured[k]->texture =
+            1.0f + world.materials[textured[k]->material].texture_contrast * (0.6f * fine[k] + 0.4f * coarse_octave[k]);
+      n = 0;
+    };
+    for (int k = 0; k < count; ++k) {
+      Sample& smp = *samples[k];
+      if (smp.range <= 0 || world.materials[smp.material].texture_contrast == 0) continue;
+      x[n] = smp.p.x(), y[n] = smp.p.y(), z[n] = smp.p.z();
+      seed_fine[n] = 17 + 7919U * smp.material;
+      seed_coarse[n] = 101;
+      textured[n++] = &smp;
+      if (n == kBatch) flush();
+    }
+    if (n > 0) flush();
   };
   // Each sample's color in linear light (albedo times texture, lit by the enclosure's LEDs
   // beside the camera) and its image motion over the exposure.
@@ -866,10 +853,19 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   coarse_color.resize(dirs.size());
   coarse_motion.resize(dirs.size());
   tbb::parallel_for(0, H2, [&](int v2) {
-    for (int u2 = 0; u2 < W2; ++u2) {
-      const std::size_t j = std::size_t(v2) * W2 + u2;
-      coarse[j] = sample_of(hits[j], dirs[j]);
-      shade(coarse[j], coarse_color[j], coarse_motion[j]);
+    Sample* row[64];
+    for (int u0 = 0; u0 < W2; u0 += 64) {
+      const int count = std::min(64, W2 - u0);
+      for (int k = 0; k < count; ++k) {
+        const std::size_t j = std::size_t(v2) * W2 + u0 + k;
+        coarse[j] = sample_of(hits[j], dirs[j]);
+        row[k] = &coarse[j];
+      }
+      textureOf(row, count);
+      for (int k = 0; k < count; ++k) {
+        const std::size_t j = std::size_t(v2) * W2 + u0 + k;
+        shade(coarse[j], coarse_color[j], coarse_motion[j]);
+      }
     }
   });
   // Which odd pixels can be interpolated.
@@ -933,9 +929,21 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   FlaggedCast& refine = refine_tls;
   castFlagged(caster, origin, needs_ray, W, H, 8, [&](int i) { return Eigen::Vector3f(R * color_rays_cam_[i]); },
               max_range, refine);
-  tbb::parallel_for(std::size_t{0}, refine.pixels.size(), [&](std::size_t k) {
-    const int i = refine.pixels[k];
-    shade(sample_of(refine.hits[k], refine.dirs[k]), sharp.ptr<cv::Vec3f>(i / W)[i % W], motion.ptr<cv::Vec2f>(i / W)[i % W]);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, refine.pixels.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+    Sample batch[64];
+    Sample* refs[64];
+    for (std::size_t k0 = r.begin(); k0 < r.end(); k0 += 64) {
+      const int count = int(std::min<std::size_t>(64, r.end() - k0));
+      for (int k = 0; k < count; ++k) {
+        batch[k] = sample_of(refine.hits[k0 + k], refine.dirs[k0 + k]);
+        refs[k] = &batch[k];
+      }
+      textureOf(refs, count);
+      for (int k = 0; k < count; ++k) {
+        const int i = refine.pixels[k0 + k];
+        shade(batch[k], sharp.ptr<cv::Vec3f>(i / W)[i % W], motion.ptr<cv::Vec2f>(i / W)[i % W]);
+      }
+    }
   });
   // Motion blur: a pixel integrates, over the exposure, the surface points passing through it:
   // those at q - (s - 1/2) d in the mid-exposure image, s in [0, 1].

@@ -2,6 +2,9 @@
 // to depth; EXR depth frames.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -11,6 +14,8 @@
 #include "core/DepthExr.hpp"
 #include "core/Error.hpp"
 #include "scenes/MeshShapes.hpp"
+#include "sim/KeyedRandom.hpp"
+#include "sim/ValueNoise.hpp"
 
 namespace scanbench {
 namespace {
@@ -190,6 +195,47 @@ double stepWidth(const cv::Mat& bgr) {
     if (b < 0 && g[u] > lo + 0.9 * (hi - lo)) b = u;
   }
   return b - a;
+}
+
+TEST(ValueNoise, BatchIsTheScalarNoiseBitForBitAndContinuousAcrossCells) {
+  // Points over +-50 m (negative cells, where floor differs from truncation), some exactly on
+  // lattice planes, in batches of sizes that leave a scalar remainder.
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> seed;
+  for (std::uint64_t i = 0; i < 20003; ++i) {
+    const auto coordinate = [&](std::uint64_t salt) {
+      const double u = uniform01(splitmix64(i * 3 + salt));
+      return i % 7 == 0 ? float(std::floor(u * 100 - 50) * 0.004) : float(u * 100 - 50);
+    };
+    x.push_back(coordinate(0));
+    y.push_back(coordinate(1));
+    z.push_back(coordinate(2));
+    seed.push_back(std::uint32_t(splitmix64(i)));
+  }
+  std::vector<float> batch(x.size());
+  for (std::size_t first = 0; first < x.size();) {
+    const int n = int(std::min<std::size_t>(1 + first % 61, x.size() - first));
+    valueNoiseBatch(&x[first], &y[first], &z[first], &seed[first], n, 1 / 0.004f, &batch[first]);
+    first += std::size_t(n);
+  }
+  double sum = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const float one = valueNoise(Eigen::Vector3f(x[i], y[i], z[i]), 1 / 0.004f, seed[i]);
+    ASSERT_EQ(std::memcmp(&one, &batch[i], sizeof(float)), 0) << "point " << i << ": " << one << " vs " << batch[i];
+    ASSERT_GE(one, -1.0f);
+    ASSERT_LT(one, 1.0f);
+    sum += one;
+  }
+  EXPECT_NEAR(sum / double(x.size()), 0.0, 0.02);
+  // Continuous: across a lattice plane the value changes by no more than its slope allows.
+  float worst = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const float c = 0.004f * float(i - 500);
+    const Eigen::Vector3f below(c - 1e-6f, 0.0013f * float(i), -0.0021f), above(c + 1e-6f, 0.0013f * float(i), -0.0021f);
+    worst = std::max(worst, std::abs(valueNoise(above, 1 / 0.004f, 5) - valueNoise(below, 1 / 0.004f, 5)));
+  }
+  EXPECT_LT(worst, 2e-3f);
+  std::printf("value noise batch: %s path\n", valueNoiseUsesAvx2() ? "AVX2" : "scalar");
 }
 
 TEST(ColorCamera, MotionDuringExposureBlursByTheImageMotion) {
