@@ -33,15 +33,26 @@ inline double acosUnit(double x) {
   return std::sqrt(std::max(0.0, 1.0 - x)) * poly;
 }
 
-/// sRGB-like gamma (1/2.2) of a linear value to 8 bits, by table.
-inline std::uint8_t gammaEncode8f(float linear) {
-  static const std::array<std::uint8_t, 4097> table = [] {
-    std::array<std::uint8_t, 4097> t{};
-    for (int i = 0; i <= 4096; ++i) t[i] = gammaEncode8(i / 4096.0);
-    return t;
-  }();
-  const float x = linear < 0 ? 0.0f : (linear > 1 ? 1.0f : linear);
-  return table[int(x * 4096.0f + 0.5f)];
+/// sRGB-like gamma (1/2.2) of linear values in [0, 1] to 8 bits, by table (gammaEncode8's).
+const std::array<std::uint8_t, 4097> kGammaTable = [] {
+  std::array<std::uint8_t, 4097> t{};
+  for (int i = 0; i <= 4096; ++i) t[i] = gammaEncode8(i / 4096.0);
+  return t;
+}();
+
+/// A pixel's three linear channels (lanes 0-2) gamma encoded, plus the noise, rounded to the
+/// nearest level and saturated to 8 bits, written to out[0..2].
+inline void encodePixel(__m128 linear, float noise, std::uint8_t* out) {
+  const __m128 x = _mm_max_ps(_mm_min_ps(linear, _mm_set1_ps(1.0f)), _mm_setzero_ps());
+  const __m128i index = _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(x, _mm_set1_ps(4096.0f)), _mm_set1_ps(0.5f)));
+  alignas(16) std::int32_t i[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(i), index);
+  const __m128 level = _mm_add_ps(
+      _mm_setr_ps(float(kGammaTable[i[0]]), float(kGammaTable[i[1]]), float(kGammaTable[i[2]]), 0.0f), _mm_set1_ps(noise));
+  const __m128i rounded = _mm_cvtps_epi32(level);  // to nearest, ties to even, as cvRound
+  const __m128i bytes = _mm_packus_epi16(_mm_packs_epi32(rounded, rounded), _mm_setzero_si128());
+  const std::uint32_t packed = std::uint32_t(_mm_cvtsi128_si32(bytes));
+  out[0] = std::uint8_t(packed), out[1] = std::uint8_t(packed >> 8), out[2] = std::uint8_t(packed >> 16);
 }
 
 }  // namespace
@@ -960,7 +971,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
     for (int u = 0; u < W; ++u) {
       const float dx = mv[u][0], dy = mv[u][1];
       const float len = std::min(64.0f, std::max(std::abs(dx), std::abs(dy)));  // at most 64 samples
-      float c0 = s_row[3 * u], c1 = s_row[3 * u + 1], c2 = s_row[3 * u + 2];
+      __m128 linear = _mm_loadu_ps(s_row + 3 * u);  // lane 3 is the next float, unused
       if (len > 0.5f) {
         int n = int(len);  // ceil(len) samples, at most a pixel apart
         n = std::min(64, n + (float(n) < len));
@@ -996,10 +1007,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
             tap(cx, cy, std::min(int(cx), W - 2), std::min(int(cy), H - 2));
           }
         }
-        alignas(16) float lanes[4];
-        _mm_store_ps(lanes, sum);
-        c0 = lanes[0], c1 = lanes[1], c2 = lanes[2];
-        c0 *= inv, c1 *= inv, c2 *= inv;
+        linear = _mm_mul_ps(sum, _mm_set1_ps(inv));
       }
       // Image noise: one normal deviate per pixel (sum of four 16-bit uniforms), luminance.
       float noise = 0;
@@ -1009,9 +1017,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
                           float(int(h >> 48));
         noise = sigma * (sum / 65536.0f - 2.0f) * 1.7320508f;
       }
-      out[3 * u] = cv::saturate_cast<uchar>(float(gammaEncode8f(c0)) + noise);
-      out[3 * u + 1] = cv::saturate_cast<uchar>(float(gammaEncode8f(c1)) + noise);
-      out[3 * u + 2] = cv::saturate_cast<uchar>(float(gammaEncode8f(c2)) + noise);
+      encodePixel(linear, noise, out + 3 * u);
     }
   });
   return bgr;
