@@ -147,14 +147,24 @@ struct FlaggedCast {
 template <typename Direction>
 void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const std::vector<std::uint8_t>& mask, int W,
                  int H, int tile, Direction&& direction, float max_range, FlaggedCast& out) {
-  std::vector<int>& pixels = out.pixels;
-  std::vector<Eigen::Vector3f>& dirs = out.dirs;
-  pixels.clear();
-  for (int ty = 0; ty < H; ty += tile)
+  // Each band of tiles lists its own pixels in parallel; the bands are joined in order.
+  const int bands = (H + tile - 1) / tile;
+  thread_local std::vector<std::vector<int>> band_pixels_tls;
+  std::vector<std::vector<int>>& band_pixels = band_pixels_tls;
+  band_pixels.resize(std::size_t(bands));
+  tbb::parallel_for(0, bands, [&](int b) {
+    std::vector<int>& list = band_pixels[std::size_t(b)];
+    list.clear();
+    const int ty = b * tile;
     for (int tx = 0; tx < W; tx += tile)
       for (int v = ty; v < std::min(H, ty + tile); ++v)
         for (int u = tx; u < std::min(W, tx + tile); ++u)
-          if (mask[std::size_t(v) * W + u]) pixels.push_back(v * W + u);
+          if (mask[std::size_t(v) * W + u]) list.push_back(v * W + u);
+  });
+  std::vector<int>& pixels = out.pixels;
+  pixels.clear();
+  for (const std::vector<int>& list : band_pixels) pixels.insert(pixels.end(), list.begin(), list.end());
+  std::vector<Eigen::Vector3f>& dirs = out.dirs;
   dirs.resize(pixels.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pixels.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t j = r.begin(); j != r.end(); ++j) dirs[j] = direction(pixels[j]);
@@ -879,14 +889,26 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       }
     }
   });
-  // Which odd pixels can be interpolated.
-  const auto smooth = [&](const Sample* const* s, int count) {
-    for (int k = 0; k < count; ++k)
-      if (s[k]->range <= 0 || s[k]->material != s[0]->material || s[k]->n.dot(s[0]->n) < 0.8f ||
-          std::abs(s[k]->range - s[0]->range) > std::max(0.004f, 0.01f * s[0]->range))
-        return false;
-    return true;
+  // Which odd pixels can be interpolated: those whose even neighbours are all valid samples of
+  // one smooth surface (one material, normals within 37 deg, ranges within 4 mm or 1 %) with
+  // the first of them. Per even sample, whether it is so with its right, lower and lower-right
+  // neighbours (bits 0, 1, 2).
+  const auto alike = [](const Sample& a, const Sample& b) {
+    return a.range > 0 && b.range > 0 && b.material == a.material && b.n.dot(a.n) >= 0.8f &&
+           std::abs(b.range - a.range) <= std::max(0.004f, 0.01f * a.range);
   };
+  thread_local std::vector<std::uint8_t> smooth_tls;
+  std::vector<std::uint8_t>& smooth = smooth_tls;
+  smooth.resize(coarse.size());
+  tbb::parallel_for(0, H2, [&](int v2) {
+    for (int u2 = 0; u2 < W2; ++u2) {
+      const std::size_t j = std::size_t(v2) * W2 + u2;
+      const bool right = u2 + 1 < W2, below = v2 + 1 < H2;
+      smooth[j] = std::uint8_t((right && alike(coarse[j], coarse[j + 1]) ? 1 : 0) |
+                               (below && alike(coarse[j], coarse[j + W2]) ? 2 : 0) |
+                               (right && below && alike(coarse[j], coarse[j + W2 + 1]) ? 4 : 0));
+    }
+  });
   // The sharp image and each pixel's image motion: even pixels their own sample's, odd pixels
   // between smooth neighbours the mean of theirs (the pixel sits midway between them), the
   // others from rays of their own.
@@ -898,37 +920,36 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   sharp.create(H + 1, W, CV_32FC3);  // a padding row for the blur's 4-float loads
   sharp.row(H).setTo(cv::Scalar::all(0));
   motion.create(H, W, CV_32FC2);
-  needs_ray.assign(std::size_t(W) * H, 0);
+  needs_ray.resize(std::size_t(W) * H);  // every pixel is written below
   tbb::parallel_for(0, H, [&](int v) {
     cv::Vec3f* out = sharp.ptr<cv::Vec3f>(v);
     cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
+    std::uint8_t* ray = needs_ray.data() + std::size_t(v) * W;
+    const int v2 = v / 2;
+    const bool odd_v = v & 1;
     for (int u = 0; u < W; ++u) {
-      const std::size_t i = std::size_t(v) * W + u;
-      const int u2 = u / 2, v2 = v / 2;
-      const bool odd_u = u & 1, odd_v = v & 1;
+      const int u2 = u / 2;
+      const bool odd_u = u & 1;
+      const std::size_t j0 = std::size_t(v2) * W2 + u2;
+      ray[u] = 0;
       if (!odd_u && !odd_v) {
-        out[u] = coarse_color[std::size_t(v2) * W2 + u2];
-        mv[u] = coarse_motion[std::size_t(v2) * W2 + u2];
+        out[u] = coarse_color[j0];
+        mv[u] = coarse_motion[j0];
         continue;
       }
       out[u] = cv::Vec3f(0, 0, 0);
       mv[u] = cv::Vec2f(0, 0);
-      if ((odd_u && u2 + 1 >= W2) || (odd_v && v2 + 1 >= H2)) {
-        needs_ray[i] = 1;
+      const std::uint8_t wanted = std::uint8_t((odd_u ? 1 : 0) | (odd_v ? 2 : 0) | (odd_u && odd_v ? 4 : 0));
+      if ((smooth[j0] & wanted) != wanted) {  // also at the image's last row and column
+        ray[u] = 1;
         continue;
       }
       std::size_t js[4];
       int count = 0;
-      js[count++] = std::size_t(v2) * W2 + u2;
-      if (odd_u) js[count++] = std::size_t(v2) * W2 + u2 + 1;
-      if (odd_v) js[count++] = std::size_t(v2 + 1) * W2 + u2;
-      if (odd_u && odd_v) js[count++] = std::size_t(v2 + 1) * W2 + u2 + 1;
-      const Sample* s[4];
-      for (int k = 0; k < count; ++k) s[k] = &coarse[js[k]];
-      if (!smooth(s, count)) {
-        needs_ray[i] = 1;
-        continue;
-      }
+      js[count++] = j0;
+      if (odd_u) js[count++] = j0 + 1;
+      if (odd_v) js[count++] = j0 + W2;
+      if (odd_u && odd_v) js[count++] = j0 + W2 + 1;
       const float w = 1.0f / float(count);
       for (int k = 0; k < count; ++k) {
         out[u] += w * coarse_color[js[k]];
