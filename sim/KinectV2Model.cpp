@@ -434,7 +434,94 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     out.range = t;
     return true;
   };
-  for (int k = 0; k < 3; ++k) {
+  // Pixels with no depth edge or crease (a 4-neighbour's normal more than 5.7 deg away, or
+  // another mesh) within kEdgeClearance pixels (computed on first use): beyond what motion under
+  // motion_replane_m moves a ray's landing point (2.2 px at 0.5 m) or the parallax samples of a
+  // nearer surface.
+  constexpr int kEdgeClearance = 3;
+  thread_local std::vector<std::uint8_t> edge_free_tls, edge_row_tls;
+  bool edge_free_made = false;
+  const auto edgeFree = [&]() -> const std::vector<std::uint8_t>& {
+    std::vector<std::uint8_t>& free = edge_free_tls;
+    if (edge_free_made) return free;
+    std::vector<std::uint8_t>& near_row = edge_row_tls;  // an edge within the clearance along the row
+    near_row.resize(edge.size());
+    free.resize(edge.size());
+    const auto crease = [&](const RayHit& a, int uu, int vv) {
+      if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
+      const RayHit& b = hits[std::size_t(vv) * W + uu];
+      return b.range <= 0 || b.mesh != a.mesh || a.normal.dot(b.normal) < 0.995f;
+    };
+    tbb::parallel_for(0, H, [&](int v) {
+      const std::uint8_t* e = edge.data() + std::size_t(v) * W;
+      std::uint8_t* out = near_row.data() + std::size_t(v) * W;
+      int last = -1000000;  // the last edge or crease at or before u + clearance
+      for (int u = 0; u < W + kEdgeClearance; ++u) {
+        if (u < W) {
+          const RayHit& h = hits[std::size_t(v) * W + u];
+          if (e[u] || h.range <= 0 || crease(h, u + 1, v) || crease(h, u - 1, v) || crease(h, u, v + 1) ||
+              crease(h, u, v - 1))
+            last = u;
+        }
+        const int c = u - kEdgeClearance;  // the pixel whose window ends at u
+        if (c >= 0) out[c] = last >= c - kEdgeClearance ? 1 : 0;
+      }
+    });
+    tbb::parallel_for(0, W, [&](int u) {
+      int last = -1000000;
+      for (int v = 0; v < H + kEdgeClearance; ++v) {
+        if (v < H && near_row[std::size_t(v) * W + u]) last = v;
+        const int c = v - kEdgeClearance;
+        if (c >= 0) free[std::size_t(c) * W + u] = last >= c - kEdgeClearance ? 0 : 1;
+      }
+    });
+    edge_free_made = true;
+    return free;
+  };
+  // The middle capture lies between the other two: where the first and the last saw the same
+  // triangle along a ray, so does the middle one (the triangle is convex and the camera moves
+  // smoothly over the 20 ms), and its hit is where its own ray meets that triangle's plane. Only
+  // where they differ (the ray crossed onto another triangle or surface) is the middle one
+  // found as the others are. Holds when the middle pose is the others' mean to within 5 % of
+  // their difference (and 10 um, 10 urad), as along any smooth motion.
+  const auto between = [&] {
+    const Eigen::Isometry3d T_20 = T_world_cam[0].inverse() * T_world_cam[2];
+    const Eigen::Isometry3d T_10 = T_world_cam[0].inverse() * T_world_cam[1];
+    const Eigen::Quaterniond q_mid = Eigen::Quaterniond::Identity().slerp(0.5, Eigen::Quaterniond(T_20.linear()));
+    const double off_translation = (T_10.translation() - 0.5 * T_20.translation()).norm();
+    const double off_rotation = q_mid.angularDistance(Eigen::Quaterniond(T_10.linear()));
+    return off_translation <= 0.05 * T_20.translation().norm() + 1e-5 &&
+           off_rotation <= 0.05 * Eigen::AngleAxisd(T_20.linear()).angle() + 1e-5;
+  };
+  // A hit from `h` (seen along d0 from o0) for the ray (ok, d) on h's plane; false if the ray
+  // runs along the plane or meets it behind.
+  const auto onPlaneOf = [](const RayHit& h, const Eigen::Vector3f& o0, const Eigen::Vector3f& d0,
+                            const Eigen::Vector3f& ok, const Eigen::Vector3f& d, RayHit& out) {
+    const float denom = h.normal.dot(d);
+    if (std::abs(denom) < 1e-3f) return false;
+    const float t = h.normal.dot(o0 + h.range * d0 - ok) / denom;
+    if (t <= 0) return false;
+    out = h;
+    out.range = t;
+    return true;
+  };
+  const auto sameTriangle = [](const RayHit& a, const RayHit& b) {
+    return a.range > 0 && b.range > 0 && a.triangle == b.triangle && a.mesh == b.mesh;
+  };
+  // Where the first and last captures saw two different triangles along a ray, the middle
+  // capture's ray is met with both, and the nearer hit taken; false if it meets neither.
+  const auto nearerOfTwo = [&](const RayHit& a, const RayHit& b, const Eigen::Vector3f& ok, const Eigen::Vector3f& d,
+                               RayHit& out) {
+    const float ta = a.range > 0 ? caster.intersectTriangle(a.mesh, a.triangle, ok, d) : 0.0f;
+    const float tb = b.range > 0 ? caster.intersectTriangle(b.mesh, b.triangle, ok, d) : 0.0f;
+    if (ta <= 0 && tb <= 0) return false;
+    const bool take_a = ta > 0 && (tb <= 0 || ta <= tb);
+    out = take_a ? a : b;
+    out.range = take_a ? ta : tb;
+    return true;
+  };
+  bool last_by_reuse = false;  // the last capture was found by reuse (not cast whole)
+  for (const int k : {0, 2, 1}) {
     if (k == 0 || T_world_cam[k].isApprox(T_world_cam[0], 1e-12)) {
       captures[k] = {&dirs0, &hits, &sub_hits, &sub_dirs, R};
       continue;
@@ -450,9 +537,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                          Eigen::AngleAxisd(T_k0.linear()).angle() * options_.max_range_m * 1.5;
     auto& moved = moved_hits[k - 1];
     auto& moved_sub = moved_sub_hits[k - 1];
-    if (shift > options_.motion_replane_m) {
-      caster.castImage(ok, dirs, W, H, max_range, moved);
-    } else {
+    const bool sandwiched = k == 1 && last_by_reuse && captures[2].hits != &hits && shift <= options_.motion_replane_m &&
+                            between();
+    if (sandwiched) {
+      const std::vector<RayHit>& last = *captures[2].hits;
+      const std::vector<RayHit>& last_sub = *captures[2].sub_hits;
       moved.resize(hits.size());
       thread_local std::vector<std::uint8_t> recast_tls;
       std::vector<std::uint8_t>& recast = recast_tls;
@@ -460,9 +549,78 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       tbb::parallel_for(0, H, [&](int v) {
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
+          if (edge_index[i] >= 0) {  // as below: an edge pixel's own ray is not decoded
+            moved[i] = hits[i];
+            continue;
+          }
+          const RayHit& h0 = hits[i];
+          if (sameTriangle(h0, last[i]) ? onPlaneOf(h0, origin, dirs0[i], ok, dirs[i], moved[i])
+                                        : nearerOfTwo(h0, last[i], ok, dirs[i], moved[i]))
+            continue;
+          if (!moveRay(ok, dirs[i], h0, dirs0[i], moved[i])) recast[i] = 1;
+        }
+      });
+      thread_local FlaggedCast again_tls;
+      FlaggedCast& again = again_tls;
+      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
+      for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
+      // The sub-rays the same way; those that changed triangle are cast, 16 neighbours at a time.
+      moved_sub.resize(sub_hits.size());
+      thread_local std::vector<int> changed_tls;
+      thread_local std::vector<Eigen::Vector3f> changed_dirs_tls;
+      thread_local std::vector<RayHit> changed_hits_tls;
+      std::vector<int>& changed = changed_tls;
+      std::vector<Eigen::Vector3f>& changed_dirs = changed_dirs_tls;
+      std::vector<RayHit>& changed_hits = changed_hits_tls;
+      thread_local std::vector<std::uint8_t> cast_sub_tls;
+      std::vector<std::uint8_t>& cast_sub = cast_sub_tls;
+      cast_sub.resize(sub_hits.size());
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, sub_hits.size(), 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t j = r.begin(); j != r.end(); ++j)
+          cast_sub[j] = !(sameTriangle(sub_hits[j], last_sub[j])
+                              ? onPlaneOf(sub_hits[j], origin, sub_dirs[j], ok, sdirs[j], moved_sub[j])
+                              : nearerOfTwo(sub_hits[j], last_sub[j], ok, sdirs[j], moved_sub[j]));
+      });
+      changed.clear();
+      for (std::size_t j = 0; j < sub_hits.size(); ++j)
+        if (cast_sub[j]) changed.push_back(int(j));
+      changed_dirs.resize(changed.size());
+      for (std::size_t c = 0; c < changed.size(); ++c) changed_dirs[c] = sdirs[std::size_t(changed[c])];
+      caster.castRays(ok, changed_dirs, max_range, changed_hits, true);
+      for (std::size_t c = 0; c < changed.size(); ++c) moved_sub[std::size_t(changed[c])] = changed_hits[c];
+      captures[k] = {&moved_dirs[k - 1], &moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
+      continue;
+    }
+    if (k == 2) last_by_reuse = shift <= options_.motion_replane_m;
+    if (shift > options_.motion_replane_m) {
+      caster.castImage(ok, dirs, W, H, max_range, moved);
+    } else {
+      moved.resize(hits.size());
+      thread_local std::vector<std::uint8_t> recast_tls;
+      std::vector<std::uint8_t>& recast = recast_tls;
+      recast.assign(moved.size(), 0);
+      const std::vector<std::uint8_t>& clear = edgeFree();
+      tbb::parallel_for(0, H, [&](int v) {
+        for (int u = 0; u < W; ++u) {
+          const int i = v * W + u;
           // An edge pixel's own ray is not decoded (its sub-rays are): the first's stands.
-          if (edge_index[i] >= 0) moved[i] = hits[i];
-          else if (!moveRay(ok, dirs[i], hits[i], dirs0[i], moved[i])) recast[i] = 1;
+          if (edge_index[i] >= 0) {
+            moved[i] = hits[i];
+            continue;
+          }
+          // Far from any depth edge or crease, nothing can come in front of the first hit's
+          // surface (surfaces that pass through each other meet at a crease): where the moved
+          // ray still meets the first hit's own triangle, that is its hit.
+          const RayHit& h0 = hits[i];
+          if (clear[i] && h0.range > 0) {
+            const float t = caster.intersectTriangle(h0.mesh, h0.triangle, ok, dirs[i]);
+            if (t > 0) {
+              moved[i] = h0;
+              moved[i].range = t;
+              continue;
+            }
+          }
+          if (!moveRay(ok, dirs[i], h0, dirs0[i], moved[i])) recast[i] = 1;
         }
       });
       thread_local FlaggedCast again_tls;
@@ -586,6 +744,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
 
   double f2 = 0;
   for (double f : kKinectFrequencies) f2 += f * f;
+  const double sqrt_f2 = std::sqrt(f2);
   const double cos_max = std::cos(options_.max_incidence_deg * M_PI / 180);
   const double systematic_m =
       1e-3 * (options_.range_offset_mm +
@@ -680,12 +839,15 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
       // Three normal deviates keyed by the pixel.
       std::array<double, 3> noise_rad{0.0, 0.0, 0.0};
-      if (options_.noise)
-        for (int k = 0; k < 3; ++k)
-          if (magnitude[k] > 0)
-            noise_rad[k] = sigma_ref * 4 * M_PI * std::sqrt(f2) / kSpeedOfLight * a_ref / magnitude[k] *
-                           std::sqrt(1.0 + ambient / magnitude[k]) *
-                           normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+      if (options_.noise) {
+        const double scale = sigma_ref * 4 * M_PI * sqrt_f2 / kSpeedOfLight * a_ref;
+        for (int k = 0; k < 3; ++k) {
+          if (magnitude[k] <= 0) continue;
+          double sigma_rad = scale / magnitude[k];
+          if (ambient != 0) sigma_rad *= std::sqrt(1.0 + ambient / magnitude[k]);  // shot noise of the ambient light
+          noise_rad[k] = sigma_rad * normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+        }
+      }
       TofDecoded d;
       bool decoded_pixel = false;
       if (one_return) {  // the noisy phases' ranges, without the search when they agree
