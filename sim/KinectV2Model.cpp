@@ -709,12 +709,10 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     foreign.assign(std::size_t(W) * H, 0.0f);
     for (const Eigen::Vector3d& emitter : other_emitters) {
       const Eigen::Vector3f e = emitter.cast<float>();
-      thread_local std::vector<Eigen::Vector3f> from_tls, towards_tls;
+      thread_local std::vector<Eigen::Vector3f> towards_tls;
       thread_local std::vector<RayHit> blocked_tls;
-      std::vector<Eigen::Vector3f>& from = from_tls;
       std::vector<Eigen::Vector3f>& towards = towards_tls;
       std::vector<RayHit>& blocked = blocked_tls;
-      from.assign(std::size_t(W) * H, e);
       towards.assign(std::size_t(W) * H, Eigen::Vector3f::UnitZ());
       tbb::parallel_for(0, H, [&](int v) {
         for (int u = 0; u < W; ++u) {
@@ -724,7 +722,8 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
           towards[i] = (p - e).normalized();
         }
       });
-      caster.castRays(from, towards, max_range * 2, blocked);
+      // From the one emitter towards each pixel's surface: 4 x 4 pixels to a packet.
+      caster.castImage(e, towards, W, H, max_range * 2, blocked);
       tbb::parallel_for(0, H, [&](int v) {
         for (int u = 0; u < W; ++u) {
           const int i = v * W + u;
