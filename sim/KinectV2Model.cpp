@@ -434,7 +434,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     out.range = t;
     return true;
   };
-  // Pixels with no depth edge or crease (a 4-neighbour's normal more than 5.7 deg away, or
+  // Pixels with no depth edge or crease (a 4-neighbour's normal more than 26 deg away, or
   // another mesh) within kEdgeClearance pixels (computed on first use): beyond what motion under
   // motion_replane_m moves a ray's landing point (2.2 px at 0.5 m) or the parallax samples of a
   // nearer surface.
@@ -450,7 +450,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     const auto crease = [&](const RayHit& a, int uu, int vv) {
       if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
       const RayHit& b = hits[std::size_t(vv) * W + uu];
-      return b.range <= 0 || b.mesh != a.mesh || a.normal.dot(b.normal) < 0.995f;
+      return b.range <= 0 || b.mesh != a.mesh || a.normal.dot(b.normal) < 0.9f;
     };
     tbb::parallel_for(0, H, [&](int v) {
       const std::uint8_t* e = edge.data() + std::size_t(v) * W;
