@@ -298,6 +298,7 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"ground_planes", r.ground_planes},
       {"passes", r.passes},
       {"settled", r.settled},
+      {"wall_ms", r.wall_ms},
       {"observed_directions", r.refinement.observed_directions},
       {"iterations", r.refinement.iterations},
       {"converged", r.refinement.converged},
@@ -479,6 +480,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
     // The run was processed with these (not calibration.yaml: a run's directory is no dataset).
     const json ext = writeExtrinsics(out, "refined_calibration.yaml", dataset, calib, *r.extrinsics, po.extrinsics,
                                      trueExtrinsics(dataset, reader));
+    // Registration timing above is the processing pass's; the refinement's pre-pass apart.
+    process["timing"]["extrinsics_ms"] = r.extrinsics->wall_ms;
     process["extrinsics"] = {{"refined", true},
                              {"report", "extrinsics.json"},
                              {"calibration", "refined_calibration.yaml"},

@@ -7,6 +7,7 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <optional>
 #include <map>
@@ -447,6 +448,7 @@ std::optional<GroundPlane> findGroundPlane(const OrganizedCloud& cloud, const Ei
 ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const ExtrinsicCalibrationOptions& options,
                                                const NormalOptions& normals, const IcpOptions& icp,
                                                const std::function<void(std::size_t, std::size_t)>& progress) {
+  const auto started = std::chrono::steady_clock::now();
   std::string error;
   if (!options.IsValid(&error) || !icp.IsValid(&error)) throw std::invalid_argument(error);
   const RigCalibration& calibration = source.calibration();
@@ -577,6 +579,7 @@ ExtrinsicCalibrationResult calibrateExtrinsics(const FrameSource& source, const 
     if (result.settled) break;
   }
   if (progress) progress(1, 1);
+  result.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   return result;
 }
 

@@ -168,6 +168,7 @@ struct ExtrinsicCalibrationResult {
   int ground_planes = 0;          ///< ground planes found (ground_plane)
   int passes = 0;                 ///< over the run (the counts are the last pass's)
   bool settled = false;           ///< the last pass moved nothing beyond the tolerances
+  double wall_ms = 0.0;           ///< the whole calibration's wall time (every pass, its I/O included)
 };
 
 /// Registers every pair (i, i + gap) of rig frames jointly (from the odometry's distance along
