@@ -383,11 +383,39 @@ TEST(RayCaster, ATriangleMetAgainIsWhereTraversalMetIt) {
   EXPECT_EQ(agree, hits);
 }
 
+/// A moving ToF frame rendered with the moved rays reused (the default) against casting every
+/// capture anew, noise off: pixels valid in both, within 0.1 mm, within 1 um, valid in one.
+struct ReuseAgreement {
+  int both = 0, close = 0, same = 0, one = 0;
+  std::uint64_t reused_rays = 0, all_rays = 0;
+};
+ReuseAgreement reuseAgainstCasting(const RayCaster& caster, const World& w, const std::array<Eigen::Isometry3d, 3>& at) {
+  KinectV2Options reuse;
+  reuse.noise = false;
+  KinectV2Options recast = reuse;
+  recast.motion_replane_m = 0;
+  ReuseAgreement r;
+  const std::uint64_t before = caster.raysCast();
+  const cv::Mat a = KinectV2Model(reuse).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  r.reused_rays = caster.raysCast() - before;
+  const cv::Mat b = KinectV2Model(recast).render(caster, w, at, 0, 0, 1, 1).depth_m;
+  r.all_rays = caster.raysCast() - before - r.reused_rays;
+  for (int i = 0; i < int(a.total()); ++i) {
+    const float za = a.at<float>(i), zb = b.at<float>(i);
+    if ((za > 0) != (zb > 0)) ++r.one;
+    if (za <= 0 || zb <= 0) continue;
+    ++r.both;
+    r.close += std::abs(za - zb) < 1e-4f;
+    r.same += std::abs(za - zb) < 1e-6f;
+  }
+  return r;
+}
+
 TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
   // The rail seen by the rig's camera, moving along the track at 0.1 m/s between the three
-  // captures (1 and 2 mm): each moved ray met exactly with the triangle the first capture saw
-  // where it lands (cast again where that cannot be trusted), against casting every capture
-  // whole.
+  // captures (1 and 2 mm): each moved ray of the last capture met exactly with the triangle the
+  // first capture saw where it lands (cast again where that cannot be trusted), the middle
+  // capture's from the triangles the first and last saw, against casting every capture whole.
   const World w = buildRailWorld(testing::tinyTrack(2.0));
   const RayCaster caster(w.mesh);
   const RigCalibration rig = testing::railRig(w);
@@ -395,29 +423,22 @@ TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
   std::array<Eigen::Isometry3d, 3> at = {T, T, T};
   at[1].translation().x() += 0.001;
   at[2].translation().x() += 0.002;
-  KinectV2Options reuse;
-  reuse.noise = false;
-  KinectV2Options recast = reuse;
-  recast.motion_replane_m = 0;
-  const std::uint64_t before = caster.raysCast();
-  const cv::Mat a = KinectV2Model(reuse).render(caster, w, at, 0, 0, 1, 1).depth_m;
-  const std::uint64_t reused_rays = caster.raysCast() - before;
-  const cv::Mat b = KinectV2Model(recast).render(caster, w, at, 0, 0, 1, 1).depth_m;
-  const std::uint64_t all_rays = caster.raysCast() - before - reused_rays;
-  int both = 0, close = 0, same = 0, one = 0;
-  for (int i = 0; i < int(a.total()); ++i) {
-    const float za = a.at<float>(i), zb = b.at<float>(i);
-    if ((za > 0) != (zb > 0)) ++one;
-    if (za <= 0 || zb <= 0) continue;
-    ++both;
-    close += std::abs(za - zb) < 1e-4f;
-    same += std::abs(za - zb) < 1e-6f;
-  }
-  ASSERT_GT(both, 150000);
-  EXPECT_GT(close, 0.997 * both);  // within 0.1 mm
-  EXPECT_GT(same, 0.99 * both);    // within a micrometre: the same triangle, met exactly
-  EXPECT_LT(one, 0.001 * both);    // valid in one and not the other: edge pixels only
-  EXPECT_LT(double(reused_rays), 0.75 * double(all_rays));
+  const ReuseAgreement r = reuseAgainstCasting(caster, w, at);
+  ASSERT_GT(r.both, 150000);
+  EXPECT_GT(r.close, 0.997 * r.both);  // within 0.1 mm
+  EXPECT_GT(r.same, 0.99 * r.both);    // within a micrometre: the same triangle, met exactly
+  EXPECT_LT(r.one, 0.001 * r.both);    // valid in one and not the other: edge pixels only
+  EXPECT_LT(double(r.reused_rays), 0.5 * double(r.all_rays));
+  // A middle pose off the line between the others (2.5 mm sideways while the last is 0.2 mm
+  // on) is not found from them: meeting its rays with the triangles the others saw would put
+  // many on the wrong facet of the stones.
+  std::array<Eigen::Isometry3d, 3> off = {T, T, T};
+  off[1].translation().y() += 0.0025;
+  off[2].translation().x() += 0.0002;
+  const ReuseAgreement o = reuseAgainstCasting(caster, w, off);
+  ASSERT_GT(o.both, 150000);
+  EXPECT_GT(o.close, 0.997 * o.both);
+  EXPECT_LT(o.one, 0.001 * o.both);
 }
 
 }  // namespace
