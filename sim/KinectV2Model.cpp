@@ -442,11 +442,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   thread_local std::vector<std::uint8_t> edge_free_tls, edge_row_tls;
   bool edge_free_made = false;
   const auto edgeFree = [&]() -> const std::vector<std::uint8_t>& {
-    std::vector<std::uint8_t>& free = edge_free_tls;
-    if (edge_free_made) return free;
+    std::vector<std::uint8_t>& edge_free = edge_free_tls;
+    if (edge_free_made) return edge_free;
     std::vector<std::uint8_t>& near_row = edge_row_tls;  // an edge within the clearance along the row
     near_row.resize(edge.size());
-    free.resize(edge.size());
+    edge_free.resize(edge.size());
     const auto crease = [&](const RayHit& a, int uu, int vv) {
       if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
       const RayHit& b = hits[std::size_t(vv) * W + uu];
@@ -472,11 +472,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       for (int v = 0; v < H + kEdgeClearance; ++v) {
         if (v < H && near_row[std::size_t(v) * W + u]) last = v;
         const int c = v - kEdgeClearance;
-        if (c >= 0) free[std::size_t(c) * W + u] = last >= c - kEdgeClearance ? 0 : 1;
+        if (c >= 0) edge_free[std::size_t(c) * W + u] = last >= c - kEdgeClearance ? 0 : 1;
       }
     });
     edge_free_made = true;
-    return free;
+    return edge_free;
   };
   // The middle capture lies between the other two: where the first and the last saw the same
   // triangle along a ray, so does the middle one (the triangle is convex and the camera moves
@@ -520,6 +520,27 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     out.range = take_a ? ta : tb;
     return true;
   };
+  // The moved rays (ok, dirs) of a later capture into `moved`: `first(i)` where it finds pixel
+  // i's hit, else moveRay, else cast (tile by tile). An edge pixel's own ray is not decoded
+  // (its sub-rays are): the first capture's stands.
+  const auto moveCentres = [&](const Eigen::Vector3f& ok, const std::vector<Eigen::Vector3f>& dirs,
+                               std::vector<RayHit>& moved, const auto& first) {
+    moved.resize(hits.size());
+    thread_local std::vector<std::uint8_t> recast_tls;
+    std::vector<std::uint8_t>& recast = recast_tls;
+    recast.assign(moved.size(), 0);
+    tbb::parallel_for(0, H, [&](int v) {
+      for (int u = 0; u < W; ++u) {
+        const int i = v * W + u;
+        if (edge_index[i] >= 0) moved[i] = hits[i];
+        else if (!first(i) && !moveRay(ok, dirs[i], hits[i], dirs0[i], moved[i])) recast[i] = 1;
+      }
+    });
+    thread_local FlaggedCast again_tls;
+    FlaggedCast& again = again_tls;
+    castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
+    for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
+  };
   bool last_by_reuse = false;  // the last capture was found by reuse (not cast whole)
   for (const int k : {0, 2, 1}) {
     if (k == 0 || T_world_cam[k].isApprox(T_world_cam[0], 1e-12)) {
@@ -542,28 +563,10 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     if (sandwiched) {
       const std::vector<RayHit>& last = *captures[2].hits;
       const std::vector<RayHit>& last_sub = *captures[2].sub_hits;
-      moved.resize(hits.size());
-      thread_local std::vector<std::uint8_t> recast_tls;
-      std::vector<std::uint8_t>& recast = recast_tls;
-      recast.assign(moved.size(), 0);
-      tbb::parallel_for(0, H, [&](int v) {
-        for (int u = 0; u < W; ++u) {
-          const int i = v * W + u;
-          if (edge_index[i] >= 0) {  // as below: an edge pixel's own ray is not decoded
-            moved[i] = hits[i];
-            continue;
-          }
-          const RayHit& h0 = hits[i];
-          if (sameTriangle(h0, last[i]) ? onPlaneOf(h0, origin, dirs0[i], ok, dirs[i], moved[i])
-                                        : nearerOfTwo(h0, last[i], ok, dirs[i], moved[i]))
-            continue;
-          if (!moveRay(ok, dirs[i], h0, dirs0[i], moved[i])) recast[i] = 1;
-        }
+      moveCentres(ok, dirs, moved, [&](int i) {
+        return sameTriangle(hits[i], last[i]) ? onPlaneOf(hits[i], origin, dirs0[i], ok, dirs[i], moved[i])
+                                              : nearerOfTwo(hits[i], last[i], ok, dirs[i], moved[i]);
       });
-      thread_local FlaggedCast again_tls;
-      FlaggedCast& again = again_tls;
-      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
-      for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
       // The sub-rays the same way; those that changed triangle are cast, 16 neighbours at a time.
       moved_sub.resize(sub_hits.size());
       thread_local std::vector<int> changed_tls;
@@ -595,38 +598,19 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     if (shift > options_.motion_replane_m) {
       caster.castImage(ok, dirs, W, H, max_range, moved);
     } else {
-      moved.resize(hits.size());
-      thread_local std::vector<std::uint8_t> recast_tls;
-      std::vector<std::uint8_t>& recast = recast_tls;
-      recast.assign(moved.size(), 0);
+      // Far from any depth edge or crease, nothing can come in front of the first hit's surface
+      // (surfaces that pass through each other meet at a crease): where the moved ray still
+      // meets the first hit's own triangle, that is its hit.
       const std::vector<std::uint8_t>& clear = edgeFree();
-      tbb::parallel_for(0, H, [&](int v) {
-        for (int u = 0; u < W; ++u) {
-          const int i = v * W + u;
-          // An edge pixel's own ray is not decoded (its sub-rays are): the first's stands.
-          if (edge_index[i] >= 0) {
-            moved[i] = hits[i];
-            continue;
-          }
-          // Far from any depth edge or crease, nothing can come in front of the first hit's
-          // surface (surfaces that pass through each other meet at a crease): where the moved
-          // ray still meets the first hit's own triangle, that is its hit.
-          const RayHit& h0 = hits[i];
-          if (clear[i] && h0.range > 0) {
-            const float t = caster.intersectTriangle(h0.mesh, h0.triangle, ok, dirs[i]);
-            if (t > 0) {
-              moved[i] = h0;
-              moved[i].range = t;
-              continue;
-            }
-          }
-          if (!moveRay(ok, dirs[i], h0, dirs0[i], moved[i])) recast[i] = 1;
-        }
+      moveCentres(ok, dirs, moved, [&](int i) {
+        const RayHit& h0 = hits[i];
+        if (!clear[i] || h0.range <= 0) return false;
+        const float t = caster.intersectTriangle(h0.mesh, h0.triangle, ok, dirs[i]);
+        if (t <= 0) return false;
+        moved[i] = h0;
+        moved[i].range = t;
+        return true;
       });
-      thread_local FlaggedCast again_tls;
-      FlaggedCast& again = again_tls;
-      castFlagged(caster, ok, recast, W, H, 4, [&](int i) { return dirs[i]; }, max_range, again);
-      for (std::size_t j = 0; j < again.pixels.size(); ++j) moved[again.pixels[j]] = again.hits[j];
     }
     caster.castRays(ok, sdirs, max_range, moved_sub, true);
     captures[k] = {&moved_dirs[k - 1], &moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
