@@ -1,14 +1,22 @@
-// Pairwise registration on two rendered rail frames 5 cm apart (0.1 m/s at 2 FPS), and on two
-// road frames 8 cm apart (the road rig at 0.4 m/s, 5 FPS, where only ours' color term fixes the
-// motion along the road: BM_Road*), every
-// method on the same frames from the same start: ours (projective point-to-plane, both cameras
-// jointly), PCL's point-to-plane ICP, GICP and NDT, Open3D's point-to-plane ICP and GICP, and
-// the thesis pipeline (SIFT + RANSAC -> PCL ICP -> PCL NDT). Each iteration is what the pipeline pays per frame pair: the source
-// frame's preparation (organised cloud, normals) and the method's own work (PCL: voxel grid of
-// both clouds, search structures) to the pose. Counters: the error against the true pose.
-//   build/bench/registration_benchmark [--benchmark_repetitions=5]
+// Pairwise registration on rendered rail frame pairs 5 cm apart (0.1 m/s at 2 FPS), six of them
+// at different places along 3 m of track, and on road frame pairs 8 cm apart (the road rig at
+// 0.4 m/s, 5 FPS, where only ours' color term fixes the motion along the road: BM_Road*), four
+// of them; every method on the same frames from the same starts: ours (projective
+// point-to-plane, both cameras jointly), PCL's point-to-plane ICP, GICP and NDT, Open3D's
+// point-to-plane ICP and GICP, and the thesis pipeline (SIFT + RANSAC -> PCL ICP -> PCL NDT).
+// Each iteration registers every pair, paying what the pipeline pays per frame pair: the
+// source frame's preparation (organised cloud, normals) and the method's own work (PCL: voxel
+// grid of both clouds, search structures) to the pose. Counters: ms_per_pair, and against the
+// true poses the RMS over the pairs of the translation and rotation errors (err_mm, err_mrad),
+// the worst (max_mm, max_mrad), the mean along-track error (along_mm) and the pairs judged ok.
+// One pair's error is one noise draw; the RMS over several is what a comparison can rest on.
+//   build/bench/registration_benchmark [--benchmark_repetitions=3]
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "bench/Open3dPeers.hpp"
 #include "core/ColorRegistration.hpp"
@@ -50,40 +58,48 @@ RigFrame renderRig(const World& world, const RayCaster& caster, const KinectV2Mo
   return f;
 }
 
-const Pair& pair() {
-  static const Pair p = [] {
+/// Rail pairs: the target at x, the source 5 cm on, for six x along 3 m of track; the start is
+/// the constant-velocity prior off by 5 mm along and 2 mm across, 3 mrad of yaw.
+const std::vector<Pair>& pairs() {
+  static const std::vector<Pair> all = [] {
     RailWorldOptions o;
     o.seed = 21;
     o.length_m = 3.0;
     const World world = buildRailWorld(o);
     const RayCaster caster(world.mesh);
     const KinectV2Model sensor{KinectV2Options{}};
-    Pair p;
-    p.rig.cameras = railRigCameras(world.rail, RailRigOptions{}, KinectV2Options{}.intrinsics);
+    RigCalibration rig;
+    rig.cameras = railRigCameras(world.rail, RailRigOptions{}, KinectV2Options{}.intrinsics);
     auto cart = [&](double x) {
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translation() = Eigen::Vector3d(x, 0, world.rail.rail_top_z_m);
       return T;
     };
-    auto render = [&](const Eigen::Isometry3d& T, int k) { return renderRig(world, caster, sensor, p.rig, T, k); };
-    p.T_target = cart(1.4);
-    p.T_source = cart(1.45);
-    p.target = makeRigView(render(p.T_target, 0), p.rig, {});
-    p.source_frame = render(p.T_source, 1);
-    p.source = makeRigView(p.source_frame, p.rig, {});
-    // Start: the constant-velocity prior off by 5 mm along and 2 mm across, 3 mrad of yaw.
-    p.init = p.T_source;
-    p.init.translation() += Eigen::Vector3d(0.005, 0.002, 0.0);
-    p.init.rotate(Eigen::AngleAxisd(0.003, Eigen::Vector3d::UnitZ()));
-    return p;
+    std::vector<Pair> out;
+    for (const double x : {0.9, 1.15, 1.4, 1.65, 1.9, 2.15}) {
+      const int k = 2 * int(out.size());
+      Pair p;
+      p.rig = rig;
+      p.T_target = cart(x);
+      p.T_source = cart(x + 0.05);
+      p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
+      p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
+      p.source = makeRigView(p.source_frame, p.rig, {});
+      p.init = p.T_source;
+      p.init.translation() += Eigen::Vector3d(0.005, 0.002, 0.0);
+      p.init.rotate(Eigen::AngleAxisd(0.003, Eigen::Vector3d::UnitZ()));
+      out.push_back(std::move(p));
+    }
+    return out;
   }();
-  return p;
+  return all;
 }
 
-/// Two frames of the road rig over 4 m of ISO class B road, as the road preset records them;
-/// the start off by what the wheel odometry leaves (2 mm along, 1 mm across, 1 mrad of yaw).
-const Pair& roadPair() {
-  static const Pair p = [] {
+/// Road pairs over 4 m of ISO class B road, as the road preset records them (8 cm apart), at
+/// four places; the start off by what the wheel odometry leaves (2 mm along, 1 mm across,
+/// 1 mrad of yaw).
+const std::vector<Pair>& roadPairs() {
+  static const std::vector<Pair> all = [] {
     RoadWorldOptions o;
     o.seed = 61;
     o.length_m = 4.0;
@@ -91,100 +107,122 @@ const Pair& roadPair() {
     const World world = buildRoadWorld(o);
     const RayCaster caster(world.mesh);
     const KinectV2Model sensor{KinectV2Options{}};
-    Pair p;
-    p.rig.cameras = roadRigCameras(RoadRigOptions{}, KinectV2Options{}.intrinsics);
-    auto render = [&](const Eigen::Isometry3d& T, int k) { return renderRig(world, caster, sensor, p.rig, T, k); };
-    p.T_target.translation() = Eigen::Vector3d(1.5, 0, 0);
-    p.T_source.translation() = Eigen::Vector3d(1.58, 0, 0);
-    p.target = makeRigView(render(p.T_target, 0), p.rig, {});
-    p.source_frame = render(p.T_source, 1);
-    p.source = makeRigView(p.source_frame, p.rig, {});
-    p.init = p.T_source;
-    p.init.translation() += Eigen::Vector3d(0.002, 0.001, 0.0);
-    p.init.rotate(Eigen::AngleAxisd(0.001, Eigen::Vector3d::UnitZ()));
-    return p;
+    RigCalibration rig;
+    rig.cameras = roadRigCameras(RoadRigOptions{}, KinectV2Options{}.intrinsics);
+    std::vector<Pair> out;
+    for (const double x : {1.1, 1.5, 1.9, 2.3}) {
+      const int k = 2 * int(out.size());
+      Pair p;
+      p.rig = rig;
+      p.T_target.translation() = Eigen::Vector3d(x, 0, 0);
+      p.T_source.translation() = Eigen::Vector3d(x + 0.08, 0, 0);
+      p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
+      p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
+      p.source = makeRigView(p.source_frame, p.rig, {});
+      p.init = p.T_source;
+      p.init.translation() += Eigen::Vector3d(0.002, 0.001, 0.0);
+      p.init.rotate(Eigen::AngleAxisd(0.001, Eigen::Vector3d::UnitZ()));
+      out.push_back(std::move(p));
+    }
+    return out;
   }();
-  return p;
+  return all;
 }
 
-void report(benchmark::State& state, const RegistrationResult& r, const Pair& p = pair()) {
-  const Eigen::Isometry3d E = p.T_source.inverse() * r.T_map_cart;
-  state.counters["ok"] = r.ok;
-  state.counters["err_mm"] = E.translation().norm() * 1e3;
-  state.counters["err_mrad"] = Eigen::AngleAxisd(E.rotation()).angle() * 1e3;
-  state.counters["along_mm"] = E.translation().x() * 1e3;
+/// Registers every pair with `method(pair)` in each iteration; the counters over the pairs.
+template <typename Method>
+void runPairs(benchmark::State& state, const std::vector<Pair>& ps, Method&& method) {
+  std::vector<RegistrationResult> results(ps.size());
+  for (auto _ : state)
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      results[i] = method(ps[i]);
+      benchmark::DoNotOptimize(results[i]);
+    }
+  double sum_mm2 = 0, sum_mrad2 = 0, max_mm = 0, max_mrad = 0, along = 0;
+  int ok = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const Eigen::Isometry3d E = ps[i].T_source.inverse() * results[i].T_map_cart;
+    const double mm = E.translation().norm() * 1e3, mrad = Eigen::AngleAxisd(E.rotation()).angle() * 1e3;
+    sum_mm2 += mm * mm, sum_mrad2 += mrad * mrad;
+    max_mm = std::max(max_mm, mm), max_mrad = std::max(max_mrad, mrad);
+    along += E.translation().x() * 1e3;
+    ok += results[i].ok;
+  }
+  const double n = double(ps.size());
+  state.counters["pairs"] = n;
+  state.counters["ms_per_pair"] = benchmark::Counter(n * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
+                                                                  benchmark::Counter::kInvert);
+  state.counters["err_mm"] = std::sqrt(sum_mm2 / n);
+  state.counters["err_mrad"] = std::sqrt(sum_mrad2 / n);
+  state.counters["max_mm"] = max_mm;
+  state.counters["max_mrad"] = max_mrad;
+  state.counters["along_mm"] = along / n;
+  state.counters["ok"] = ok;
 }
 
 void BM_Ours(benchmark::State& state) {
-  const Pair& p = pair();
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
-  RegistrationResult r;
-  for (auto _ : state) {
+  int iterations = 0;
+  runPairs(state, pairs(), [&](const Pair& p) {
     const RigView source = makeRigView(p.source_frame, p.rig, {});
-    r = registerToFrame(source, p.target, p.T_target, p.init, IcpOptions{});
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["iterations"] = r.iterations;
-  report(state, r);
+    const RegistrationResult r = registerToFrame(source, p.target, p.T_target, p.init, IcpOptions{});
+    iterations = r.iterations;
+    return r;
+  });
+  state.counters["iterations"] = iterations;  // the last pair's
 }
 
 /// The preparation alone (both cameras' organised clouds and normals), part of every method.
 void BM_Prepare(benchmark::State& state) {
-  const Pair& p = pair();
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
-  for (auto _ : state) {
-    const RigView source = makeRigView(p.source_frame, p.rig, {});
-    benchmark::DoNotOptimize(source);
-  }
+  const std::vector<Pair>& ps = pairs();
+  for (auto _ : state)
+    for (const Pair& p : ps) {
+      const RigView source = makeRigView(p.source_frame, p.rig, {});
+      benchmark::DoNotOptimize(source);
+    }
+  state.counters["ms_per_pair"] = benchmark::Counter(double(ps.size()) * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
+                                                                                benchmark::Counter::kInvert);
 }
 
 void BM_Peer(benchmark::State& state, RegistrationMethod method) {
-  const Pair& p = pair();
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
-  RegistrationResult r;
   PeerDiagnostics d;
-  for (auto _ : state) {
+  runPairs(state, pairs(), [&](const Pair& p) {
     const RigView source = makeRigView(p.source_frame, p.rig, {});
-    r = registerPeer(method, source, p.target, p.T_target, p.init, PeerOptions{}, IcpOptions{}, &d);
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["points"] = d.source_points;
+    return registerPeer(method, source, p.target, p.T_target, p.init, PeerOptions{}, IcpOptions{}, &d);
+  });
+  state.counters["points"] = d.source_points;  // the last pair's
   if (method == RegistrationMethod::kThesis) state.counters["sift_inliers"] = d.feature_inliers;
-  report(state, r);
 }
 
 void BM_Open3d(benchmark::State& state, Open3dMethod method) {
-  const Pair& p = pair();
   const int threads = static_cast<int>(state.range(0));
   tbb::global_control tbb_threads(tbb::global_control::max_allowed_parallelism, threads);
-  RegistrationResult r;
   int points = 0;
-  for (auto _ : state) {
+  runPairs(state, pairs(), [&](const Pair& p) {
     const RigView source = makeRigView(p.source_frame, p.rig, {});
-    r = registerOpen3d(method, source, p.target, p.T_target, p.init, threads, IcpOptions{}, &points);
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["points"] = points;
-  report(state, r);
+    return registerOpen3d(method, source, p.target, p.T_target, p.init, threads, IcpOptions{}, &points);
+  });
+  state.counters["points"] = points;  // the last pair's
 }
 
-/// The road pair: ours as the pipeline runs it (the color term once the geometry proves
+/// The road pairs: ours as the pipeline runs it (the color term once the geometry proves
 /// ill-conditioned), or with the geometry alone (weight 0), and the peers.
 void BM_Road(benchmark::State& state, RegistrationMethod method, double photometric_weight_m) {
-  const Pair& p = roadPair();
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   IcpOptions icp = PipelineOptions{}.odometry;
   icp.photometric.weight_m = photometric_weight_m;
-  RegistrationResult r;
-  for (auto _ : state) {
+  int degenerate = 0;
+  runPairs(state, roadPairs(), [&](const Pair& p) {
     const RigView source = makeRigView(p.source_frame, p.rig, {});
-    r = method == RegistrationMethod::kOurs ? registerToFrame(source, p.target, p.T_target, p.init, icp)
-                                            : registerPeer(method, source, p.target, p.T_target, p.init,
-                                                           PeerOptions{}, IcpOptions{});
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["degenerate"] = r.degenerate;
-  report(state, r, p);
+    const RegistrationResult r = method == RegistrationMethod::kOurs
+                                     ? registerToFrame(source, p.target, p.T_target, p.init, icp)
+                                     : registerPeer(method, source, p.target, p.T_target, p.init, PeerOptions{}, IcpOptions{});
+    degenerate += r.degenerate;
+    return r;
+  });
+  state.counters["degenerate"] = degenerate / std::max<double>(1, double(state.iterations()));  // pairs a pass
 }
 
 BENCHMARK(BM_Prepare)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
