@@ -58,6 +58,35 @@ RigFrame renderRig(const World& world, const RayCaster& caster, const KinectV2Mo
   return f;
 }
 
+/// Pairs over `world`: for each x the cart at x (height z) is the target, `step` on the source
+/// (frame keys 2i, 2i + 1), and the start is the source off by `along`, `across` and `yaw`.
+std::vector<Pair> pairsOver(const World& world, const RigCalibration& rig, const std::vector<double>& xs, double z,
+                            double step, double along, double across, double yaw) {
+  const RayCaster caster(world.mesh);
+  const KinectV2Model sensor{KinectV2Options{}};
+  auto cart = [&](double x) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(x, 0, z);
+    return T;
+  };
+  std::vector<Pair> out;
+  for (const double x : xs) {
+    const int k = 2 * int(out.size());
+    Pair p;
+    p.rig = rig;
+    p.T_target = cart(x);
+    p.T_source = cart(x + step);
+    p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
+    p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
+    p.source = makeRigView(p.source_frame, p.rig, {});
+    p.init = p.T_source;
+    p.init.translation() += Eigen::Vector3d(along, across, 0.0);
+    p.init.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
 /// Rail pairs: the target at x, the source 5 cm on, for six x along 3 m of track; the start is
 /// the constant-velocity prior off by 5 mm along and 2 mm across, 3 mrad of yaw.
 const std::vector<Pair>& pairs() {
@@ -66,31 +95,9 @@ const std::vector<Pair>& pairs() {
     o.seed = 21;
     o.length_m = 3.0;
     const World world = buildRailWorld(o);
-    const RayCaster caster(world.mesh);
-    const KinectV2Model sensor{KinectV2Options{}};
     RigCalibration rig;
     rig.cameras = railRigCameras(world.rail, RailRigOptions{}, KinectV2Options{}.intrinsics);
-    auto cart = [&](double x) {
-      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.translation() = Eigen::Vector3d(x, 0, world.rail.rail_top_z_m);
-      return T;
-    };
-    std::vector<Pair> out;
-    for (const double x : {0.9, 1.15, 1.4, 1.65, 1.9, 2.15}) {
-      const int k = 2 * int(out.size());
-      Pair p;
-      p.rig = rig;
-      p.T_target = cart(x);
-      p.T_source = cart(x + 0.05);
-      p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
-      p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
-      p.source = makeRigView(p.source_frame, p.rig, {});
-      p.init = p.T_source;
-      p.init.translation() += Eigen::Vector3d(0.005, 0.002, 0.0);
-      p.init.rotate(Eigen::AngleAxisd(0.003, Eigen::Vector3d::UnitZ()));
-      out.push_back(std::move(p));
-    }
-    return out;
+    return pairsOver(world, rig, {0.9, 1.15, 1.4, 1.65, 1.9, 2.15}, world.rail.rail_top_z_m, 0.05, 0.005, 0.002, 0.003);
   }();
   return all;
 }
@@ -105,26 +112,9 @@ const std::vector<Pair>& roadPairs() {
     o.length_m = 4.0;
     o.iso_class = "B";
     const World world = buildRoadWorld(o);
-    const RayCaster caster(world.mesh);
-    const KinectV2Model sensor{KinectV2Options{}};
     RigCalibration rig;
     rig.cameras = roadRigCameras(RoadRigOptions{}, KinectV2Options{}.intrinsics);
-    std::vector<Pair> out;
-    for (const double x : {1.1, 1.5, 1.9, 2.3}) {
-      const int k = 2 * int(out.size());
-      Pair p;
-      p.rig = rig;
-      p.T_target.translation() = Eigen::Vector3d(x, 0, 0);
-      p.T_source.translation() = Eigen::Vector3d(x + 0.08, 0, 0);
-      p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
-      p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
-      p.source = makeRigView(p.source_frame, p.rig, {});
-      p.init = p.T_source;
-      p.init.translation() += Eigen::Vector3d(0.002, 0.001, 0.0);
-      p.init.rotate(Eigen::AngleAxisd(0.001, Eigen::Vector3d::UnitZ()));
-      out.push_back(std::move(p));
-    }
-    return out;
+    return pairsOver(world, rig, {1.1, 1.5, 1.9, 2.3}, 0.0, 0.08, 0.002, 0.001, 0.001);
   }();
   return all;
 }
