@@ -298,7 +298,7 @@ json writeExtrinsics(const std::string& dir, const std::string& calibration_file
       {"ground_planes", r.ground_planes},
       {"passes", r.passes},
       {"settled", r.settled},
-      {"wall_ms", r.wall_ms},
+      {"timing", {{"wall_ms", r.wall_ms}}},  // the one field that differs between runs
       {"observed_directions", r.refinement.observed_directions},
       {"iterations", r.refinement.iterations},
       {"converged", r.refinement.converged},

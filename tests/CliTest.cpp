@@ -1012,7 +1012,7 @@ cameras: {extrinsic_error_deg: 0.5, extrinsic_error_mm: 5}
   EXPECT_EQ(process["extrinsics"]["observed_directions"].get<int>(), 7);
   // The refinement's pre-pass is timed apart from the processing pass's registrations.
   EXPECT_GT(process["timing"]["extrinsics_ms"].get<double>(), 0.0);
-  EXPECT_GT(j["wall_ms"].get<double>(), 0.0);
+  EXPECT_GT(j["timing"]["wall_ms"].get<double>(), 0.0);
   const RigCalibration a = readCalibration(dir + "/cal/calibration.yaml");
   const RigCalibration b = readCalibration(dir + "/refined/refined_calibration.yaml");
   for (int k = 0; k < 2; ++k)
