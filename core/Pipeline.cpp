@@ -487,11 +487,31 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         r = velocity || odo_delta || options.method == RegistrationMethod::kThesis
                 ? frame_reg(T_init)
                 : searchAlongTrack(T_init, options, frame_reg);
-        if (r.inlier_ratio < options.min_overlap_ratio)
-          throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
-                           "): no overlap with " +
-                           (src == &view ? "frame " + std::to_string(i - 1) : "its cameras' previous frames") +
-                           " (inlier ratio " + std::to_string(r.inlier_ratio) + ")");
+        if (r.inlier_ratio < options.min_overlap_ratio) {
+          // No overlap where the registration ended. Where the frames overlap at the start
+          // (within the coarsest level's gate: a start is centimetres off where the cart
+          // lurches), the method moved off it or never reached it (a peer diverging): a failed
+          // pair, the pose from the motion prior. Where they do not overlap even there, the
+          // recording is at fault.
+          IcpOptions loose = options.odometry;
+          loose.max_correspondence_m.back() = loose.max_correspondence_m.front();
+          const RegistrationResult at_start = evaluateToFrame(*src, *tgt, T_prev, T_init, loose);
+          const std::string with =
+              src == &view ? "frame " + std::to_string(i - 1) : "its cameras' previous frames";
+          if (at_start.inlier_ratio < options.min_overlap_ratio)
+            throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
+                             "): no overlap with " + with + " (inlier ratio " +
+                             std::to_string(r.inlier_ratio) + ")");
+          const double left = r.inlier_ratio;
+          r = at_start;
+          r.ok = false;
+          r.degenerate = false;
+          r.prior_directions = 0;
+          r.T_map_cart = T_init;
+          r.failure = "registration ended without overlap with " + with + " (inlier ratio " +
+                      std::to_string(left) + "; " + std::to_string(at_start.inlier_ratio) +
+                      " at the start): pose from the motion prior";
+        }
         pair = r;
       }
       if (prior && pair && r.ok) {

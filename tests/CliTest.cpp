@@ -794,8 +794,10 @@ vehicle: {speed_mps: 0.2}
 
 /// `frames` noise-free rig frames 5 cm apart (from 0.9 m along a tiny track `length_m` long,
 /// 0.5 s apart) with their true poses, a dataset as `simulate` writes; with `cart_streams`
-/// also the cart's truth and its wheel odometry (0.5 % long).
-std::string noiseFreeDataset(const std::string& dir, int frames = 6, double length_m = 2.5, bool cart_streams = false) {
+/// also the cart's truth and its wheel odometry (0.5 % long). From frame `drop_from` on, the
+/// cart is `drop_m` lower (a lurch no motion prior foresees).
+std::string noiseFreeDataset(const std::string& dir, int frames = 6, double length_m = 2.5, bool cart_streams = false,
+                             int drop_from = -1, double drop_m = 0.0) {
   const World rail = buildRailWorld(testing::tinyTrack(length_m));
   const RigCalibration rig = testing::railRig(rail);
   KinectV2Options ko;
@@ -806,7 +808,8 @@ std::string noiseFreeDataset(const std::string& dir, int frames = 6, double leng
   Trajectory cart;
   TumDatasetWriter writer(dir, rig);
   for (int k = 0; k < frames; ++k) {
-    const Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
+    Eigen::Isometry3d T = testing::cartAt(rail, 0.9 + 0.05 * k);
+    if (drop_from >= 0 && k >= drop_from) T.pretranslate(Eigen::Vector3d(0, 0, -drop_m));
     std::vector<Eigen::Isometry3d> poses;
     for (const auto& c : rig.cameras) poses.push_back(T * c.T_cart_cam);
     writer.write(testing::renderRig(rail, caster, sensor, rig, T, k), &poses);
@@ -824,6 +827,41 @@ std::string noiseFreeDataset(const std::string& dir, int frames = 6, double leng
 
 /// Six of them: the pair-bias test's.
 std::string fiveCmDataset(const std::string& dir) { return noiseFreeDataset(dir); }
+
+TEST(Cli, APeerEndingWithoutOverlapIsAFailedPairNotAnError) {
+  // The cart drops 3 cm between frames 2 and 3: the motion prior starts 3 cm above, where the
+  // frames still overlap within the coarsest gate (4 cm). PCL's NDT ends without overlap from
+  // there (a survey of the 100 m road stopped on such a lurch before): a failed pair, its pose
+  // the prior's, and the run goes on. Ours registers it.
+  const std::string dir = testing::tempDir("cli_lurch");
+  const std::string ds = noiseFreeDataset(dir + "/ds", 5, 2.5, true, 3, 0.03);
+  const Trajectory truth = readTumTrajectory(ds + "/cam0/groundtruth.txt");
+  const auto step = [](const Trajectory& poses, int k) {
+    return Eigen::Vector3d((poses[k - 1].T.inverse() * poses[k].T).translation());
+  };
+  for (const std::string method : {"pcl_ndt", "ours"}) {
+    const std::string out = dir + "/" + method;
+    const Outcome o = runCli("process " + ds + " --out " + out + " --method " + method);
+    ASSERT_EQ(o.code, 0) << o.output;
+    const auto process = nlohmann::json::parse(std::ifstream(out + "/process.json"));
+    const auto& lurch = process["frames"][3];
+    const Trajectory poses = readTumTrajectory(out + "/cam0/trajectory.txt");
+    ASSERT_EQ(poses.size(), truth.size());
+    const double miss = (step(poses, 3) - step(truth, 3)).norm();
+    if (method == "ours") {
+      EXPECT_TRUE(lurch["ok"].get<bool>()) << lurch.dump();
+      EXPECT_LT(miss, 1e-3);
+      continue;
+    }
+    EXPECT_FALSE(lurch["ok"].get<bool>()) << lurch.dump();
+    const std::string failure = lurch["failure"];
+    EXPECT_NE(failure.find("without overlap with frame 2"), std::string::npos) << failure;
+    EXPECT_NE(failure.find("motion prior"), std::string::npos) << failure;
+    EXPECT_NE(o.output.find("frame 3"), std::string::npos) << o.output;
+    EXPECT_NEAR(miss, 0.03, 0.005);  // the prior's step: along the track, none of the drop
+    EXPECT_TRUE(process["frames"][4]["ok"].get<bool>()) << process["frames"][4].dump();
+  }
+}
 
 /// The per-pair errors of pair_bias.csv: (gap, frame) -> (baseline m, x error um).
 std::map<std::pair<int, int>, std::pair<double, double>> pairErrors(const std::string& csv_path) {
