@@ -70,7 +70,8 @@ struct OrganizedCloud {
 };
 
 /// Back-projects a depth image (CV_32FC1 metres, 0 invalid) and estimates normals from
-/// box-smoothed points (integral images: O(1) per pixel) by central differences.
+/// box-smoothed points (window sums slid along the image: O(1) per pixel) by central
+/// differences.
 OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
                                   const NormalOptions& options = {});
 

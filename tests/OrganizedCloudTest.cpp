@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
+#include <random>
+
+#include "core/CameraModel.hpp"
 
 #include "core/OrganizedCloud.hpp"
 
@@ -43,6 +46,81 @@ TEST(OrganizedCloud, EdgeWindowsGiveNormalsOnSmallRaisedBlocks) {
   EXPECT_GT(edge, 0);
   EXPECT_GE(normals_after, 2 * std::max(1, normals_before)) << normals_before << " -> " << normals_after;
   EXPECT_GE(normals_after, 64);  // of the block's 144 pixels
+}
+
+// The normals and flags against their definition, window by window, at pixels all over a
+// noisy tilted plane with a raised block and holes: near the borders, the block's edges, the
+// holes, and the rows where the windows' bands meet.
+TEST(OrganizedCloud, NormalsAndFlagsFollowTheirWindowsEverywhere) {
+  PinholeCamera camera;  // with the default unit's distortion
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0.0f, 0.001f);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  cv::Mat depth(camera.height, camera.width, CV_32FC1);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      float z = 0.8f + 0.0004f * u - 0.0002f * v + noise(rng);
+      if (u >= 200 && u < 260 && v >= 150 && v < 190) z -= 0.02f;
+      if (unit(rng) < 0.003f) z = 0.0f;
+      depth.at<float>(v, u) = z;
+    }
+  const NormalOptions o;
+  const OrganizedCloud cloud = makeOrganizedCloud(depth, camera, o);
+  const auto rays = sharedPixelRays(camera);
+  const int r = o.window_radius_px, w = depth.cols, h = depth.rows;
+  const auto point = [&](int u, int v) {
+    const double d = depth.at<float>(v, u);
+    const Eigen::Vector2f& ray = (*rays)[v * w + u];
+    return Eigen::Vector3d(ray.x() * d, ray.y() * d, d);
+  };
+  // The window's mean and spread about the plane of `n` when it lies in the image, is
+  // complete and edge-free.
+  const auto window = [&](int u, int v, Eigen::Vector3d* mean, Eigen::Matrix3d* cov) {
+    if (u - r < 0 || v - r < 0 || u + r >= w || v + r >= h) return false;
+    Eigen::Vector3d s = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+    for (int b = v - r; b <= v + r; ++b)
+      for (int a = u - r; a <= u + r; ++a) {
+        if (!(depth.at<float>(b, a) > 0)) return false;
+        const Eigen::Vector3d p = point(a, b);
+        s += p;
+        ss += p * p.transpose();
+      }
+    const double n = (2 * r + 1) * (2 * r + 1);
+    *mean = s / n;
+    *cov = ss / n - *mean * mean->transpose();
+    return (*cov)(2, 2) <= o.max_depth_std_m * o.max_depth_std_m;
+  };
+  int normals = 0, planar = 0, checked = 0;
+  std::uniform_int_distribution<int> pu(0, w - 1), pv(0, h - 1);
+  for (int k = 0; k < 6000; ++k) {
+    // Half of them on the rows around where 32-row bands meet.
+    const int u = pu(rng), v = k % 2 ? pv(rng) : std::clamp(32 * (1 + k % 13) + k % 5 - 2, 0, h - 1);
+    const int i = cloud.index(u, v);
+    Eigen::Vector3d l, rg, up, dn, m;
+    Eigen::Matrix3d c;
+    const bool expect_normal = depth.at<float>(v, u) > 0 && window(u - r, v, &l, &c) && window(u + r, v, &rg, &c) &&
+                               window(u, v - r, &up, &c) && window(u, v + r, &dn, &c);
+    ASSERT_EQ(cloud.has_normal[i] != 0, expect_normal) << u << ", " << v;
+    ++checked;
+    if (!expect_normal) continue;
+    ++normals;
+    Eigen::Vector3d n = (rg - l).cross(dn - up).normalized();
+    if (n.dot(point(u, v)) > 0) n = -n;
+    EXPECT_LT((cloud.normals[i].cast<double>() - n).norm(), 1e-6) << u << ", " << v;
+    bool expect_planar = false;
+    if (window(u, v, &m, &c)) {
+      const double spread = n.dot(c * n), limit = o.max_plane_residual_m * o.max_plane_residual_m;
+      if (std::abs(spread - limit) < 1e-9 * limit) continue;  // on the limit: either
+      expect_planar = spread <= limit;
+    }
+    EXPECT_EQ(cloud.planar[i] != 0, expect_planar) << u << ", " << v;
+    planar += expect_planar;
+  }
+  // Enough of each kind to mean something.
+  EXPECT_GT(normals, checked / 2);
+  EXPECT_GT(planar, normals / 3);
+  EXPECT_LT(planar, normals);
 }
 
 }  // namespace
