@@ -143,7 +143,8 @@ struct FlaggedCast {
 };
 
 /// Casts the pixels flagged in `mask` (W x H) from `origin` along `direction(pixel)`, listed tile
-/// by tile (tile x tile pixels) so that each 16 rays cast together are neighbours.
+/// by tile (tile x tile pixels) so that each 16 rays cast together are neighbours. A list
+/// (H = 1) is cast in its own order.
 template <typename Direction>
 void castFlagged(const RayCaster& caster, const Eigen::Vector3f& origin, const std::vector<std::uint8_t>& mask, int W,
                  int H, int tile, Direction&& direction, float max_range, FlaggedCast& out) {
@@ -567,14 +568,9 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
         return sameTriangle(hits[i], last[i]) ? onPlaneOf(hits[i], origin, dirs0[i], ok, dirs[i], moved[i])
                                               : nearerOfTwo(hits[i], last[i], ok, dirs[i], moved[i]);
       });
-      // The sub-rays the same way; those that changed triangle are cast, 16 neighbours at a time.
+      // The sub-rays the same way; those that changed triangle are cast, 16 neighbours at a time
+      // (a sub-ray's neighbours in its list are its pixel's and the next edge pixel's).
       moved_sub.resize(sub_hits.size());
-      thread_local std::vector<int> changed_tls;
-      thread_local std::vector<Eigen::Vector3f> changed_dirs_tls;
-      thread_local std::vector<RayHit> changed_hits_tls;
-      std::vector<int>& changed = changed_tls;
-      std::vector<Eigen::Vector3f>& changed_dirs = changed_dirs_tls;
-      std::vector<RayHit>& changed_hits = changed_hits_tls;
       thread_local std::vector<std::uint8_t> cast_sub_tls;
       std::vector<std::uint8_t>& cast_sub = cast_sub_tls;
       cast_sub.resize(sub_hits.size());
@@ -584,13 +580,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
                               ? onPlaneOf(sub_hits[j], origin, sub_dirs[j], ok, sdirs[j], moved_sub[j])
                               : nearerOfTwo(sub_hits[j], last_sub[j], ok, sdirs[j], moved_sub[j]));
       });
-      changed.clear();
-      for (std::size_t j = 0; j < sub_hits.size(); ++j)
-        if (cast_sub[j]) changed.push_back(int(j));
-      changed_dirs.resize(changed.size());
-      for (std::size_t c = 0; c < changed.size(); ++c) changed_dirs[c] = sdirs[std::size_t(changed[c])];
-      caster.castRays(ok, changed_dirs, max_range, changed_hits, true);
-      for (std::size_t c = 0; c < changed.size(); ++c) moved_sub[std::size_t(changed[c])] = changed_hits[c];
+      thread_local FlaggedCast changed_tls;
+      FlaggedCast& changed = changed_tls;
+      castFlagged(caster, ok, cast_sub, int(sub_hits.size()), 1, 16, [&](int j) { return sdirs[std::size_t(j)]; },
+                  max_range, changed);
+      for (std::size_t c = 0; c < changed.pixels.size(); ++c) moved_sub[std::size_t(changed.pixels[c])] = changed.hits[c];
       captures[k] = {&moved_dirs[k - 1], &moved_hits[k - 1], &moved_sub_hits[k - 1], &moved_sub_dirs[k - 1], Rk};
       continue;
     }
