@@ -68,7 +68,12 @@ struct Accumulator {
     J.tail<3>() = n;
     const double a = std::abs(r);
     const double w = a <= huber ? 1.0 : huber / a;
-    H.selfadjointView<Eigen::Upper>().rankUpdate(J, w);  // the lower half: complete()
+    // H += w J J^T, the upper half (the lower: complete()); element by element as Eigen's
+    // rankUpdate forms it, (w J_i) J_k, unrolled here where Eigen's call is not inlined.
+    for (int i = 0; i < 6; ++i) {
+      const double a = w * J(i);
+      for (int k = 0; k <= i; ++k) H(k, i) += a * J(k);
+    }
     b.noalias() += w * J * r;
   }
   /// Mirrors the upper half of H, which is all addRow writes.
