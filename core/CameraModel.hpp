@@ -55,8 +55,28 @@ struct PinholeCamera {
     }
     return {fx * x.x() + cx, fy * x.y() + cy};
   }
-  /// d project / d p (2 x 3, pixels per metre) at a camera-frame point with positive z.
-  Eigen::Matrix<double, 2, 3> projectJacobian(const Eigen::Vector3d& p) const;
+  /// d project / d p (2 x 3, pixels per metre) at a camera-frame point with positive z (inline:
+  /// the color term asks for it at every correspondence).
+  Eigen::Matrix<double, 2, 3> projectJacobian(const Eigen::Vector3d& p) const {
+    const double iz = 1.0 / p.z();
+    const double x = p.x() * iz, y = p.y() * iz;
+    Eigen::Matrix<double, 2, 3> dn;  // normalised coordinates by the point
+    dn << iz, 0, -x * iz, 0, iz, -y * iz;
+    Eigen::Matrix2d dd = Eigen::Matrix2d::Identity();  // distorted by normalised coordinates
+    if (hasDistortion()) {
+      const double r2 = x * x + y * y;
+      const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+      const double dradial = k1 + r2 * (2 * k2 + r2 * 3 * k3);  // d radial / d r2
+      dd(0, 0) = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
+      dd(0, 1) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+      dd(1, 0) = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+      dd(1, 1) = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+    }
+    Eigen::Matrix2d f;
+    f << fx, 0, 0, fy;
+    return f * dd * dn;
+  }
+
   /// The same pinhole without distortion.
   PinholeCamera undistorted() const {
     PinholeCamera c = *this;
