@@ -119,6 +119,12 @@ const std::vector<Pair>& roadPairs() {
   return all;
 }
 
+/// Milliseconds per pair of an iteration that handles `pairs` of them.
+benchmark::Counter msPerPair(std::size_t pairs) {
+  return benchmark::Counter(double(pairs) * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
+                                                      benchmark::Counter::kInvert);
+}
+
 /// Registers every pair with `method(pair)` in each iteration; the counters over the pairs.
 template <typename Method>
 void runPairs(benchmark::State& state, const std::vector<Pair>& ps, Method&& method) {
@@ -140,8 +146,7 @@ void runPairs(benchmark::State& state, const std::vector<Pair>& ps, Method&& met
   }
   const double n = double(ps.size());
   state.counters["pairs"] = n;
-  state.counters["ms_per_pair"] = benchmark::Counter(n * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
-                                                                  benchmark::Counter::kInvert);
+  state.counters["ms_per_pair"] = msPerPair(ps.size());
   state.counters["err_mm"] = std::sqrt(sum_mm2 / n);
   state.counters["err_mrad"] = std::sqrt(sum_mrad2 / n);
   state.counters["max_mm"] = max_mm;
@@ -171,8 +176,7 @@ void BM_Prepare(benchmark::State& state) {
       const RigView source = makeRigView(p.source_frame, p.rig, {});
       benchmark::DoNotOptimize(source);
     }
-  state.counters["ms_per_pair"] = benchmark::Counter(double(ps.size()) * 1e-3, benchmark::Counter::kIsIterationInvariantRate |
-                                                                                benchmark::Counter::kInvert);
+  state.counters["ms_per_pair"] = msPerPair(ps.size());
 }
 
 void BM_Peer(benchmark::State& state, RegistrationMethod method) {

@@ -71,8 +71,8 @@ struct Accumulator {
     // H += w J J^T, the upper half (the lower: complete()); element by element as Eigen's
     // rankUpdate forms it, (w J_i) J_k, unrolled here where Eigen's call is not inlined.
     for (int i = 0; i < 6; ++i) {
-      const double a = w * J(i);
-      for (int k = 0; k <= i; ++k) H(k, i) += a * J(k);
+      const double wj = w * J(i);
+      for (int k = 0; k <= i; ++k) H(k, i) += wj * J(k);
     }
     b.noalias() += w * J * r;
   }
