@@ -1305,26 +1305,21 @@ int commandErrorAccumulation(const ErrorAccumulationArgs& args) {
   return 0;
 }
 
-int commandPairBias(const PairBiasArgs& args) {
-  if (args.step < 1) throw InputError("--step: expected 1 or more");
-  if (args.gaps.empty()) throw InputError("--gaps: expected at least one gap");
-  for (int g : args.gaps)
-    if (g < 1) throw InputError("--gaps: " + std::to_string(g) + " is not 1 or more");
-  const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset);
-  const RigCalibration& calibration = source->calibration();
-  const int cameras = static_cast<int>(calibration.cameras.size());
-  if (args.camera >= cameras)
-    throw InputError("--camera: " + std::to_string(args.camera) + " but " + args.dataset + " has " +
-                     std::to_string(cameras) + " cameras");
-  // The rig's true pose at each rig frame: the cart's truth at its time where the recording has
-  // it (`cart/groundtruth.txt`: right whatever the calibration says), else the truth of the
-  // first of its cameras that has one at the frame's time stamp, less that camera's extrinsic.
+namespace {
+
+/// The rig's true pose at each rig frame of a recording: the cart's truth at its time where the
+/// recording has it (`cart/groundtruth.txt`: right whatever the calibration says), else the
+/// truth of the first of its cameras that has one at the frame's time stamp, less that camera's
+/// extrinsic.
+std::function<Eigen::Isometry3d(const RigFrame&, std::size_t)> rigTruth(const std::string& dataset,
+                                                                         const FrameSource& source) {
   Trajectory cart;
-  if (fs::is_regular_file(args.dataset + "/cart/groundtruth.txt"))
-    cart = readTumTrajectory(args.dataset + "/cart/groundtruth.txt");
-  std::vector<Trajectory> truth(cameras);
-  for (int c = 0; c < cameras; ++c) truth[c] = source->groundTruth(c);
-  const auto trueRigPose = [&](const RigFrame& rig, std::size_t index) {
+  if (fs::is_regular_file(dataset + "/cart/groundtruth.txt")) cart = readTumTrajectory(dataset + "/cart/groundtruth.txt");
+  std::vector<Trajectory> truth(source.calibration().cameras.size());
+  for (std::size_t c = 0; c < truth.size(); ++c) truth[c] = source.groundTruth(int(c));
+  const RigCalibration calibration = source.calibration();
+  return [dataset, cart = std::move(cart), truth = std::move(truth), calibration](const RigFrame& rig,
+                                                                                  std::size_t index) {
     if (!cart.empty() && !rig.frames.empty()) {
       const double t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
       if (t >= cart.front().t && t <= cart.back().t) return interpolatePose(cart, t);
@@ -1336,10 +1331,34 @@ int commandPairBias(const PairBiasArgs& args) {
       if (it != tr.end() && std::abs(it->t - f.t) < 1e-3)
         return Eigen::Isometry3d(it->T * calibration.cameras.at(f.camera).T_cart_cam.inverse());
     }
-    throw InputError(args.dataset + ": rig frame " + std::to_string(index) +
+    throw InputError(dataset + ": rig frame " + std::to_string(index) +
                      " has no ground-truth pose (camN/groundtruth.txt at its time stamp)");
   };
-  const std::size_t frames = source->size();
+}
+
+}  // namespace
+
+int commandPairBias(const PairBiasArgs& args) {
+  const bool two_draws = !args.source_dataset.empty();
+  if (args.step < 1) throw InputError("--step: expected 1 or more");
+  if (args.gaps.empty()) throw InputError("--gaps: expected at least one gap");
+  for (int g : args.gaps)
+    if (g < (two_draws ? 0 : 1))
+      throw InputError("--gaps: " + std::to_string(g) + " is not " + (two_draws ? "0" : "1") + " or more");
+  const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset);
+  const std::unique_ptr<FrameSource> other = two_draws ? openFrameSource(args.source_dataset) : nullptr;
+  const FrameSource& sources = two_draws ? *other : *source;
+  const RigCalibration& calibration = source->calibration();
+  const int cameras = static_cast<int>(calibration.cameras.size());
+  if (args.camera >= cameras)
+    throw InputError("--camera: " + std::to_string(args.camera) + " but " + args.dataset + " has " +
+                     std::to_string(cameras) + " cameras");
+  if (two_draws && sources.calibration().cameras.size() != calibration.cameras.size())
+    throw InputError("--source: " + args.source_dataset + " has " + std::to_string(sources.calibration().cameras.size()) +
+                     " cameras, " + args.dataset + " " + std::to_string(cameras));
+  const auto targetTruth = rigTruth(args.dataset, *source);
+  const auto sourceTruth = two_draws ? rigTruth(args.source_dataset, sources) : targetTruth;
+  const std::size_t frames = std::min(source->size(), sources.size());
   const int max_gap = *std::max_element(args.gaps.begin(), args.gaps.end());
   if (frames <= std::size_t(max_gap))
     throw InputError(args.dataset + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
@@ -1368,26 +1387,31 @@ int commandPairBias(const PairBiasArgs& args) {
   std::map<int, std::vector<Vec6>> errors;
   std::map<int, double> baseline_m;
   std::map<int, int> failed;
-  const Eigen::Isometry3d start = trueRigPose(source->read(0), 0);
+  const Eigen::Isometry3d start = targetTruth(source->read(0), 0);
   Progress progress("pair-bias");
   std::size_t opened = 0, total = (frames - 1) / std::size_t(args.step) + 1;
-  // Each rig frame read and prepared once, with its true pose, while some pair still needs it.
-  std::map<std::size_t, std::pair<RigView, Eigen::Isometry3d>> prepared;
-  const auto frameAt = [&](std::size_t k) -> const std::pair<RigView, Eigen::Isometry3d>& {
+  // Each rig frame read and prepared once, with its true pose, while some pair still needs it
+  // (targets and sources apart when the sources come from the second recording).
+  using Prepared = std::map<std::size_t, std::pair<RigView, Eigen::Isometry3d>>;
+  Prepared prepared_targets, prepared_sources;
+  const auto frameAt = [&](bool as_source, std::size_t k) -> const std::pair<RigView, Eigen::Isometry3d>& {
+    const bool second = as_source && two_draws;
+    Prepared& prepared = second ? prepared_sources : prepared_targets;
     auto it = prepared.find(k);
     if (it == prepared.end()) {
-      const RigFrame rig = source->read(k);
-      it = prepared.emplace(k, std::make_pair(view(rig), trueRigPose(rig, k))).first;
+      const RigFrame rig = (second ? sources : *source).read(k);
+      it = prepared.emplace(k, std::make_pair(view(rig), (second ? sourceTruth : targetTruth)(rig, k))).first;
     }
     return it->second;
   };
   for (std::size_t i = 0; i < frames; i += std::size_t(args.step), ++opened) {
     progress(opened, total);
-    prepared.erase(prepared.begin(), prepared.lower_bound(i));
-    const auto& [tv, T_target] = frameAt(i);
+    prepared_targets.erase(prepared_targets.begin(), prepared_targets.lower_bound(i));
+    prepared_sources.erase(prepared_sources.begin(), prepared_sources.lower_bound(i));
+    const auto& [tv, T_target] = frameAt(false, i);
     for (int gap : args.gaps) {
       if (i + std::size_t(gap) >= frames) continue;
-      const auto& [sv, T_source] = frameAt(i + std::size_t(gap));
+      const auto& [sv, T_source] = frameAt(true, i + std::size_t(gap));
       if (sv.clouds.empty() || sv.clouds.size() != tv.clouds.size()) continue;  // cameras at their own rates
       const RegistrationResult r = registerToFrame(sv, tv, T_target, T_source, icp);
       // The estimate's relative pose against the true one, in the target's cart frame.
@@ -1428,7 +1452,8 @@ int commandPairBias(const PairBiasArgs& args) {
                 sem[2], sem[3], sem[4], sem[5]);
   }
   writeText(d + "/pair_bias.csv", csv);
-  writeJson(d + "/pair_bias.json", {{"dataset", args.dataset}, {"step", args.step},
+  writeJson(d + "/pair_bias.json", {{"dataset", args.dataset}, {"source_dataset", args.source_dataset},
+                                    {"step", args.step},
                                     {"subpixel_target", args.subpixel_target}, {"camera", args.camera},
                                     {"max_plane_residual_mm", po.normals.max_plane_residual_m * 1e3},
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},

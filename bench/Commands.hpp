@@ -118,6 +118,10 @@ struct PairBiasArgs {
   std::vector<int> gaps = {1, 2, 4};   ///< pair frame i with frame i + gap (the pose graph's spans)
   bool subpixel_target = false;
   int camera = -1;                     ///< register this camera alone (-1: the rig jointly)
+  /// Unless empty, each pair's source frame comes from this recording (the same world and cart,
+  /// other noise draws: `sensor.noise_seed`), so that a gap of 0 pairs two draws of one pose:
+  /// the bias the noise alone gives, with no baseline.
+  std::string source_dataset;
   /// In place of the defaults (NormalOptions::max_plane_residual_m, the finest level's
   /// correspondence gate) unless NaN: which windows and correspondences bias the minimum.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();

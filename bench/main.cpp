@@ -173,6 +173,8 @@ int main(int argc, char** argv) {
   c_bias->add_option("--out", bias.out, "output directory")->required();
   c_bias->add_option("--step", bias.step, "every N-th frame opens a pair (4)");
   c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4)");
+  c_bias->add_option("--source", bias.source_dataset,
+                     "each pair's source frame from this recording (other noise draws of the same run; allows gap 0)");
   c_bias->add_flag("--subpixel-target", bias.subpixel_target, "the target interpolated where each point projects");
   c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)")
       ->check(CLI::Range(0, 63));

@@ -918,8 +918,35 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
     EXPECT_NEAR(from_cart.at(key).first, t.first, 1e-6);
     EXPECT_NEAR(from_cart.at(key).second, t.second, 0.01);
   }
-  // Bad input: a gap of nothing, a gap beyond the run, a camera it lacks, no truth.
+  // The sources from a second recording of the same run (here the one with the cart's truth):
+  // a gap of 0 pairs each frame with its own pose, whose minimum is the truth, and gap 1 gives
+  // the table above.
+  ASSERT_EQ(runCli("experiment pair-bias " + ds + " --source " + with_cart + " --out " + dir + "/two --step 1 --gaps 0 1")
+                .code,
+            0);
+  const auto two = pairErrors(dir + "/two/pair_bias.csv");
+  ASSERT_EQ(two.size(), 11u);
+  for (const auto& [key, t] : two) {
+    if (key.first == 0) {
+      EXPECT_NEAR(t.first, 0.0, 1e-9) << "frame " << key.second;
+      EXPECT_NEAR(t.second, 0.0, 0.01) << "frame " << key.second;
+    } else {
+      EXPECT_NEAR(t.second, truth.at(key).second, 0.01) << "gap " << key.first << " frame " << key.second;
+    }
+  }
+  // Bad input: a gap of nothing (without a second recording), a gap beyond the run, a camera
+  // it lacks, a second recording with other cameras, no truth.
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 0"), dir + "/bad", {"--gaps"});
+  {
+    const std::string one_camera = dir + "/one_camera";
+    std::filesystem::copy(ds, one_camera, std::filesystem::copy_options::recursive);
+    RigCalibration c = readCalibration(one_camera + "/calibration.yaml");
+    c.cameras.resize(1);
+    writeCalibration(one_camera + "/calibration.yaml", c);
+    std::filesystem::remove_all(one_camera + "/cam1");
+    expectCleanFailure(runCli("experiment pair-bias " + ds + " --source " + one_camera + " --out " + dir + "/bad --gaps 0"),
+                       dir + "/bad", {"--source", one_camera, "1 cameras"});
+  }
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 6"), dir + "/bad",
                      {ds, "6 rig frames"});
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --camera 2"), dir + "/bad",
