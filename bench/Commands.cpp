@@ -1022,6 +1022,7 @@ int commandProcess(const ProcessArgs& args) {
   options.refine_extrinsics = args.refine_extrinsics;
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
   if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
+  if (args.plane_points) options.normals.plane_points = true;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;
@@ -1365,6 +1366,7 @@ int commandPairBias(const PairBiasArgs& args) {
                      std::to_string(max_gap));
   PipelineOptions po;
   if (!std::isnan(args.max_plane_residual_mm)) po.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
+  if (args.plane_points) po.normals.plane_points = true;
   IcpOptions icp = po.odometry;
   icp.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.finest_gate_mm)) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
@@ -1454,7 +1456,8 @@ int commandPairBias(const PairBiasArgs& args) {
   writeText(d + "/pair_bias.csv", csv);
   writeJson(d + "/pair_bias.json", {{"dataset", args.dataset}, {"source_dataset", args.source_dataset},
                                     {"step", args.step},
-                                    {"subpixel_target", args.subpixel_target}, {"camera", args.camera},
+                                    {"subpixel_target", args.subpixel_target},
+                                    {"plane_points", po.normals.plane_points}, {"camera", args.camera},
                                     {"max_plane_residual_mm", po.normals.max_plane_residual_m * 1e3},
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},

@@ -46,6 +46,7 @@ struct ProcessArgs {
   bool refine_extrinsics = false;   ///< PipelineOptions::refine_extrinsics (the prior's std: the core's default)
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
+  bool plane_points = false;        ///< ours: NormalOptions::plane_points
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
   // A recording's own files may not say everything (a plain TUM directory, a bag):
@@ -117,6 +118,7 @@ struct PairBiasArgs {
   int step = 4;                        ///< every step-th frame opens a pair
   std::vector<int> gaps = {1, 2, 4};   ///< pair frame i with frame i + gap (the pose graph's spans)
   bool subpixel_target = false;
+  bool plane_points = false;           ///< NormalOptions::plane_points
   int camera = -1;                     ///< register this camera alone (-1: the rig jointly)
   /// Unless empty, each pair's source frame comes from this recording (the same world and cart,
   /// other noise draws: `sensor.noise_seed`), so that a gap of 0 pairs two draws of one pose:

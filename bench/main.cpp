@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   c_proc->add_option("--max-plane-residual-mm", proc.max_plane_residual_mm,
                      "ours: the points registered lie on windows within this RMS of their plane (2.5)")
       ->check(CLI::Range(0.05, 50.0));
+  c_proc->add_flag("--plane-points", proc.plane_points,
+                   "ours: each point registered where its pixel's ray meets its window's plane (the noise averaged)");
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
@@ -175,6 +177,7 @@ int main(int argc, char** argv) {
   c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4)");
   c_bias->add_option("--source", bias.source_dataset,
                      "each pair's source frame from this recording (other noise draws of the same run; allows gap 0)");
+  c_bias->add_flag("--plane-points", bias.plane_points, "each point registered where its ray meets its window's plane");
   c_bias->add_flag("--subpixel-target", bias.subpixel_target, "the target interpolated where each point projects");
   c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)")
       ->check(CLI::Range(0, 63));

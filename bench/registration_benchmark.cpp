@@ -36,6 +36,7 @@ struct Pair {
   RigCalibration rig;
   RigFrame source_frame;
   RigView source, target;
+  RigView target_plane_points;  ///< the target with NormalOptions::plane_points
   Eigen::Isometry3d T_target = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_source = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d init = Eigen::Isometry3d::Identity();
@@ -58,6 +59,12 @@ RigFrame renderRig(const World& world, const RayCaster& caster, const KinectV2Mo
   return f;
 }
 
+NormalOptions planePoints() {
+  NormalOptions o;
+  o.plane_points = true;
+  return o;
+}
+
 /// Pairs over `world`: for each x the cart at x (height z) is the target, `step` on the source
 /// (frame keys 2i, 2i + 1), and the start is the source off by `along`, `across` and `yaw`.
 std::vector<Pair> pairsOver(const World& world, const RigCalibration& rig, const std::vector<double>& xs, double z,
@@ -76,7 +83,9 @@ std::vector<Pair> pairsOver(const World& world, const RigCalibration& rig, const
     p.rig = rig;
     p.T_target = cart(x);
     p.T_source = cart(x + step);
-    p.target = makeRigView(renderRig(world, caster, sensor, p.rig, p.T_target, k), p.rig, {});
+    const RigFrame target = renderRig(world, caster, sensor, p.rig, p.T_target, k);
+    p.target = makeRigView(target, p.rig, {});
+    p.target_plane_points = makeRigView(target, p.rig, planePoints());
     p.source_frame = renderRig(world, caster, sensor, p.rig, p.T_source, k + 1);
     p.source = makeRigView(p.source_frame, p.rig, {});
     p.init = p.T_source;
@@ -155,12 +164,16 @@ void runPairs(benchmark::State& state, const std::vector<Pair>& ps, Method&& met
   state.counters["ok"] = ok;
 }
 
-void BM_Ours(benchmark::State& state) {
+/// Ours from each pair's source frame, prepared in the loop: its points as measured, or
+/// (`plane_points`) each where its ray meets its window's plane, in both frames.
+void BM_Ours(benchmark::State& state, bool plane_points) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   int iterations = 0;
+  const NormalOptions normals = plane_points ? planePoints() : NormalOptions{};
   runPairs(state, pairs(), [&](const Pair& p) {
-    const RigView source = makeRigView(p.source_frame, p.rig, {});
-    const RegistrationResult r = registerToFrame(source, p.target, p.T_target, p.init, IcpOptions{});
+    const RigView source = makeRigView(p.source_frame, p.rig, normals);
+    const RegistrationResult r = registerToFrame(source, plane_points ? p.target_plane_points : p.target, p.T_target,
+                                                 p.init, IcpOptions{});
     iterations = r.iterations;
     return r;
   });
@@ -168,12 +181,13 @@ void BM_Ours(benchmark::State& state) {
 }
 
 /// The preparation alone (both cameras' organised clouds and normals), part of every method.
-void BM_Prepare(benchmark::State& state) {
+void BM_Prepare(benchmark::State& state, bool plane_points) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   const std::vector<Pair>& ps = pairs();
+  const NormalOptions normals = plane_points ? planePoints() : NormalOptions{};
   for (auto _ : state)
     for (const Pair& p : ps) {
-      const RigView source = makeRigView(p.source_frame, p.rig, {});
+      const RigView source = makeRigView(p.source_frame, p.rig, normals);
       benchmark::DoNotOptimize(source);
     }
   state.counters["ms_per_pair"] = msPerPair(ps.size());
@@ -203,15 +217,17 @@ void BM_Open3d(benchmark::State& state, Open3dMethod method) {
 
 /// The road pairs: ours as the pipeline runs it (the color term once the geometry proves
 /// ill-conditioned), or with the geometry alone (weight 0), and the peers.
-void BM_Road(benchmark::State& state, RegistrationMethod method, double photometric_weight_m) {
+void BM_Road(benchmark::State& state, RegistrationMethod method, double photometric_weight_m, bool plane_points) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
   IcpOptions icp = PipelineOptions{}.odometry;
   icp.photometric.weight_m = photometric_weight_m;
+  const NormalOptions normals = plane_points ? planePoints() : NormalOptions{};
   int degenerate = 0;
   runPairs(state, roadPairs(), [&](const Pair& p) {
-    const RigView source = makeRigView(p.source_frame, p.rig, {});
+    const RigView source = makeRigView(p.source_frame, p.rig, normals);
     const RegistrationResult r = method == RegistrationMethod::kOurs
-                                     ? registerToFrame(source, p.target, p.T_target, p.init, icp)
+                                     ? registerToFrame(source, plane_points ? p.target_plane_points : p.target,
+                                                       p.T_target, p.init, icp)
                                      : registerPeer(method, source, p.target, p.T_target, p.init, PeerOptions{}, IcpOptions{});
     degenerate += r.degenerate;
     return r;
@@ -219,18 +235,21 @@ void BM_Road(benchmark::State& state, RegistrationMethod method, double photomet
   state.counters["degenerate"] = degenerate / std::max<double>(1, double(state.iterations()));  // pairs a pass
 }
 
-BENCHMARK(BM_Prepare)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Ours)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Prepare, points, false)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Prepare, plane_points, true)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Ours, points, false)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Ours, plane_points, true)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_icp, RegistrationMethod::kPclIcp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_gicp, RegistrationMethod::kPclGicp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_ndt, RegistrationMethod::kPclNdt)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Open3d, point_to_plane, Open3dMethod::kPointToPlane)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Open3d, gicp, Open3dMethod::kGeneralized)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, thesis, RegistrationMethod::kThesis)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Road, ours, RegistrationMethod::kOurs, PipelineOptions{}.odometry.photometric.weight_m)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Road, ours_geometry, RegistrationMethod::kOurs, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Road, pcl_icp, RegistrationMethod::kPclIcp, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Road, thesis, RegistrationMethod::kThesis, 0.0)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, ours, RegistrationMethod::kOurs, PipelineOptions{}.odometry.photometric.weight_m, false)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, ours_plane_points, RegistrationMethod::kOurs, PipelineOptions{}.odometry.photometric.weight_m, true)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, ours_geometry, RegistrationMethod::kOurs, 0.0, false)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, pcl_icp, RegistrationMethod::kPclIcp, 0.0, false)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Road, thesis, RegistrationMethod::kThesis, 0.0, false)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace scanbench

@@ -237,6 +237,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       depth[i] = d;
     }
   });
+  if (options.plane_points) cloud.plane_points.assign(n, Eigen::Vector3f::Zero());
   const int r = options.window_radius_px;
   const double max_var = options.max_depth_std_m * options.max_depth_std_m;
   const double max_spread = options.max_plane_residual_m * options.max_plane_residual_m;
@@ -253,6 +254,14 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                         cloud.normals[i] = nrm.cast<float>();
                         cloud.has_normal[i] = 1;
                         if (own) cloud.planar[i] = spreadAlong(own->sums, own->mean, nrm) <= max_spread;
+                        if (cloud.planar[i] && !cloud.plane_points.empty()) {
+                          // The ray through the pixel meets the window's plane (n . x = n . mean)
+                          // at depth n . mean / n . ray; the normal faces the camera, so n . ray
+                          // is negative, the further from 0 the less the window is seen edge-on.
+                          const Eigen::Vector2f& ray = (*rays)[i];
+                          const Eigen::Vector3d d(ray.x(), ray.y(), 1.0);
+                          cloud.plane_points[i] = (d * (nrm.dot(own->mean) / nrm.dot(d))).cast<float>();
+                        }
                       });
   // Near edges, the smaller windows: the same differences and test, kept only where the
   // pixel's own small window lies on one surface (mixed pixels between two, the edge itself,

@@ -29,6 +29,11 @@ struct NormalOptions {
   /// at stone and tie edges mostly, and its deviation from the true surface grows (README,
   /// "Where to mount the cameras").
   int edge_radius_px = 0;
+  /// Also OrganizedCloud::plane_points, which ours registers in place of the points when there.
+  /// The depth noise lies along each ray; at a baseline it moves a point's projection in the
+  /// other frame, and so which target pixel it meets, with its residual: each pair biased by
+  /// the noise. The windows' plane carries little of it (README, "Each pair's bias").
+  bool plane_points = false;
 };
 
 /// Points and normals laid out like the depth image (row-major, width x height). Invalid
@@ -38,6 +43,10 @@ struct OrganizedCloud {
   int height = 0;
   std::vector<Eigen::Vector3f> points;
   std::vector<Eigen::Vector3f> normals;
+  /// With NormalOptions::plane_points, at each planar pixel the point where its ray meets its
+  /// own window's plane (the window's mean point, the pixel's normal): the point with the
+  /// window's noise, 1/49 of the pixel's at the default radius (elsewhere zero). Empty without.
+  std::vector<Eigen::Vector3f> plane_points;
   std::vector<unsigned char> valid;          ///< has a point
   std::vector<unsigned char> has_normal;     ///< has a point and a normal (the full windows')
   /// Has a point and a normal from NormalOptions::edge_radius_px's windows (near an edge).

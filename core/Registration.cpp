@@ -279,8 +279,13 @@ struct FrameAssociation {
     const PhotometricOptions& photo = options.photometric;
     const auto [tex_s, tex_t] = with_color ? textures[c] : std::pair<const Texture*, const Texture*>{};
     const bool color = tex_s && tex_t;
+    // Both frames' plane points or neither's: each lies off its noisy point by the window's
+    // curvature, which one side alone would turn into a shift of the whole frame.
+    const bool plane = !src.plane_points.empty() && !tgt.plane_points.empty();
+    const std::vector<Eigen::Vector3f>& src_points = plane ? src.plane_points : src.points;
+    const std::vector<Eigen::Vector3f>& tgt_points = plane ? tgt.plane_points : tgt.points;
     forEachSample(src, block, stride, acc, [&](int i) {
-      const Eigen::Vector3d p_src = src.points[i].cast<double>();
+      const Eigen::Vector3d p_src = src_points[i].cast<double>();
       const Eigen::Vector3d p_t = T_tgt_src * p_src;
       if (p_t.z() <= 0.05) return;
       const Eigen::Vector2d px = K.project(p_t);
@@ -299,7 +304,7 @@ struct FrameAssociation {
         n_t.setZero();
         for (int k = 0; k < 4; ++k) {
           if (!tgt.planar[j4[k]]) return;
-          q_t += w4[k] * tgt.points[j4[k]].cast<double>();
+          q_t += w4[k] * tgt_points[j4[k]].cast<double>();
           n_t += w4[k] * tgt.normals[j4[k]].cast<double>();
         }
         n_t.normalize();
@@ -309,7 +314,7 @@ struct FrameAssociation {
         if (tu >= tgt.width || tv >= tgt.height) return;
         const int j = tgt.index(tu, tv);
         if (!tgt.planar[j]) return;
-        q_t = tgt.points[j].cast<double>();
+        q_t = tgt_points[j].cast<double>();
         n_t = tgt.normals[j].cast<double>();
       }
       if ((p_t - q_t).squaredNorm() > gate2) return;

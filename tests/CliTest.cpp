@@ -892,6 +892,12 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
   // Exact frames: the minimum lies within tens of micrometres and microradians of the truth.
   for (const auto& g : j["gaps"])
     for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(g["mean"][a].get<double>()), 40.0) << g.dump();
+  // Each point where its ray meets its window's plane: on these exact frames much the same.
+  ASSERT_EQ(runCli("experiment pair-bias " + ds + " --out " + dir + "/p --step 1 --gaps 1 --plane-points").code, 0);
+  const auto p = nlohmann::json::parse(std::ifstream(dir + "/p/pair_bias.json"));
+  EXPECT_TRUE(p["plane_points"].get<bool>());
+  EXPECT_FALSE(j["plane_points"].get<bool>());
+  for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(p["gaps"][0]["mean"][a].get<double>()), 40.0) << p.dump();
   // The same frames read with depths 0.1 % short (depth_scale 5005 for 5000): the scene is the
   // true one scaled about the camera, so each motion comes out 0.0999 % short along the track.
   const std::string scaled = dir + "/scaled";

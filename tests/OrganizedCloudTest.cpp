@@ -123,5 +123,53 @@ TEST(OrganizedCloud, NormalsAndFlagsFollowTheirWindowsEverywhere) {
   EXPECT_LT(planar, normals);
 }
 
+// Plane points: on a tilted plane each planar pixel's ray meets its window's plane where the
+// plane is, noise or none; with the sensor's noise along the rays they lie several times
+// closer to the true plane than the points do. Off by default.
+TEST(OrganizedCloud, PlanePointsLieOnTheWindowsPlane) {
+  PinholeCamera camera;  // with the default unit's distortion
+  const auto rays = sharedPixelRays(camera);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.2, -0.5, -1.0).normalized();  // facing the camera
+  const double c = n.dot(Eigen::Vector3d(0, 0, 0.9));
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.0015);
+  cv::Mat exact(camera.height, camera.width, CV_32FC1), noisy(camera.height, camera.width, CV_32FC1);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector2f& ray = (*rays)[v * camera.width + u];
+      const double d = c / n.dot(Eigen::Vector3d(ray.x(), ray.y(), 1.0));
+      exact.at<float>(v, u) = float(d);
+      noisy.at<float>(v, u) = float(d + noise(rng));
+    }
+  EXPECT_TRUE(makeOrganizedCloud(exact, camera).plane_points.empty());
+  NormalOptions o;
+  o.plane_points = true;
+  const OrganizedCloud clean = makeOrganizedCloud(exact, camera, o);
+  ASSERT_EQ(clean.plane_points.size(), clean.points.size());
+  int planar = 0;
+  for (std::size_t i = 0; i < clean.points.size(); ++i) {
+    if (!clean.planar[i]) {
+      EXPECT_EQ(clean.plane_points[i], Eigen::Vector3f::Zero());
+      continue;
+    }
+    ++planar;
+    ASSERT_LT((clean.plane_points[i] - clean.points[i]).norm(), 2e-6f) << i;
+  }
+  EXPECT_GT(planar, int(clean.points.size()) / 2);
+  const OrganizedCloud cloud = makeOrganizedCloud(noisy, camera, o);
+  double raw2 = 0, plane2 = 0;
+  int count = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (!cloud.planar[i]) continue;
+    const double e_raw = n.dot(cloud.points[i].cast<double>()) - c;
+    const double e_plane = n.dot(cloud.plane_points[i].cast<double>()) - c;
+    raw2 += e_raw * e_raw, plane2 += e_plane * e_plane, ++count;
+  }
+  ASSERT_GT(count, int(cloud.points.size()) / 2);
+  const double raw = std::sqrt(raw2 / count), plane = std::sqrt(plane2 / count);
+  EXPECT_GT(raw, 0.0008);           // the noise along the rays, seen along the normal
+  EXPECT_LT(plane, raw / 5) << raw;  // the window's 49 points: 1/7 of it
+}
+
 }  // namespace
 }  // namespace scanbench

@@ -40,6 +40,9 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_DOUBLE_EQ(loadScenario(path, {"registration.max_plane_residual_mm=1.8"}).pipeline.normals.max_plane_residual_m,
                    0.0018);
   EXPECT_THROW(loadScenario(path, {"registration.max_plane_residual_mm=0"}), InputError);
+  EXPECT_FALSE(sc.pipeline.normals.plane_points);
+  EXPECT_TRUE(loadScenario(path, {"registration.plane_points=true"}).pipeline.normals.plane_points);
+  EXPECT_THROW(loadScenario(path, {"registration.plane_points=3"}), InputError);
   // A rig measured by hand, and its extrinsics refined from the run.
   EXPECT_EQ(sc.simulation.extrinsic_error_deg, 0.0);
   EXPECT_FALSE(sc.pipeline.refine_extrinsics);
