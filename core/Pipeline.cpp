@@ -501,7 +501,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           if (at_start.inlier_ratio < options.min_overlap_ratio)
             throw InputError("frame " + std::to_string(i) + " (t=" + std::to_string(fr.t) +
                              "): no overlap with " + with + " (inlier ratio " +
-                             std::to_string(r.inlier_ratio) + ")");
+                             std::to_string(at_start.inlier_ratio) + " at the start, " +
+                             std::to_string(r.inlier_ratio) + " where the registration ended)");
           const double left = r.inlier_ratio;
           r = at_start;
           r.ok = false;

@@ -137,7 +137,7 @@ TEST(Cli, FramesWithoutOverlapExit2NamingTheFrames) {
   const std::string dir = testing::tempDir("cli_overlap");
   const std::string ds = twoFrameDataset(dir + "/ds", false);
   expectCleanFailure(runCli("process " + ds + " --out " + dir + "/out"), dir + "/out",
-                     {ds, "frame 1", "no overlap with frame 0"});
+                     {ds, "frame 1", "no overlap with frame 0", "at the start", "where the registration ended"});
 }
 
 TEST(Cli, EmptyFrameExits2NamingTheFrame) {
