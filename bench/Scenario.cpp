@@ -414,6 +414,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
     r.fail("sensor.saturation_amplitude", "must exceed sensor.min_amplitude");
   k.specular_gain = r.number("sensor.specular_gain", k.specular_gain, 0.0, 1000.0);
   k.subframe_interval_ms = r.number("sensor.subframe_interval_ms", k.subframe_interval_ms, 0.0, 30.0);
+  k.depth_stamp = r.choice("sensor.depth_stamp", k.depth_stamp, {"first_capture", "depth"});
   k.max_unwrap_residual_m = r.number("sensor.max_unwrap_residual_m", k.max_unwrap_residual_m, 0.0, 1.0, true);
   k.min_range_m = r.number("sensor.min_range_m", 0.5, 0.1, 10.0);
   k.max_range_m = r.number("sensor.max_range_m", 4.5, 0.2, 10.0);

@@ -101,6 +101,10 @@ bool KinectV2Options::IsValid(std::string* error) const {
     if (error) *error = "subframe_interval_ms must be in [0, 30]";
     return false;
   }
+  if (depth_stamp != "first_capture" && depth_stamp != "depth") {
+    if (error) *error = "depth_stamp must be first_capture or depth";
+    return false;
+  }
   if (model != "tof" && model != "gaussian") {
     if (error) *error = "model must be tof or gaussian";
     return false;
@@ -245,6 +249,16 @@ KinectV2Model::KinectV2Model(KinectV2Options options) : options_(std::move(optio
       for (int u = 0; u < C.width; ++u)
         color_rays_cam_[std::size_t(v) * C.width + u] = C.unproject(u, v, 1.0).normalized().cast<float>();
   }
+}
+
+double KinectV2Model::depthTimeAfterFirstCapture(const KinectV2Options& options) {
+  if (options.model != "tof") return 0.0;
+  double weighted = 0, weights = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double w = kKinectFrequencies[k] * kKinectFrequencies[k];  // as the decode weighs them
+    weighted += w * k * options.subframe_interval_ms * 1e-3, weights += w;  // captureOffsets()
+  }
+  return weighted / weights;
 }
 
 Frame KinectV2Model::render(const RayCaster& caster, const World& world,

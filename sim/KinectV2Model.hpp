@@ -74,6 +74,11 @@ struct KinectV2Options {
   /// Time between the captures of the three frequencies (each 3 phase steps) within a frame;
   /// a moving camera sees each frequency from elsewhere. 0: all at the frame's time.
   double subframe_interval_ms = 10.0;
+  /// What a depth frame's time stamp (and so its ground truth) says: `first_capture`, its
+  /// 80 MHz capture's instant; `depth`, the instant its depth shows (the decode's f^2-weighted
+  /// mean of the captures, 13.8 ms later at the default interval; see
+  /// depthTimeAfterFirstCapture). The color camera's exposure follows the first capture either way.
+  std::string depth_stamp = "first_capture";
   /// Motion within a frame that moves every surface point by less than this is rendered by
   /// meeting each pixel's moved ray exactly with the triangle the first capture saw where it
   /// lands, cast again where that cannot be trusted (no hit, a triangle seen elsewhere, a
@@ -133,9 +138,20 @@ class KinectV2Model {
   Frame render(const RayCaster& caster, const World& world, const std::array<Eigen::Isometry3d, 3>& T_world_cam_at,
                double t, int camera, std::uint64_t noise_seed, std::uint64_t frame_key,
                const std::vector<Eigen::Vector3d>& other_emitters = {}) const;
-  /// Offsets (s) of the three frequencies' captures from the frame's time stamp.
+  /// Offsets (s) of the three frequencies' captures (80, 16, 120 MHz, as kKinectFrequencies)
+  /// from the first.
   std::array<double, 3> captureOffsets() const {
     return {0.0, options_.subframe_interval_ms * 1e-3, 2 * options_.subframe_interval_ms * 1e-3};
+  }
+  /// The instant a depth frame's depth shows, after its first capture (s). The decode's range is the captures' f^2-weighted mean, to first order the range from where
+  /// the camera was at their f^2-weighted mean time (13.8 ms at the default interval). The
+  /// Gaussian model's depth is its first capture's.
+  double depthTimeAfterFirstCapture() const { return depthTimeAfterFirstCapture(options_); }
+  static double depthTimeAfterFirstCapture(const KinectV2Options& options);
+  /// The frame's time stamp after its first capture (s): KinectV2Options::depth_stamp's.
+  double stampAfterFirstCapture() const { return stampAfterFirstCapture(options_); }
+  static double stampAfterFirstCapture(const KinectV2Options& options) {
+    return options.depth_stamp == "depth" ? depthTimeAfterFirstCapture(options) : 0.0;
   }
   /// The color image of the depth camera moving from `T_world_depth_open` to
   /// `T_world_depth_close` while the shutter is open: rendered sharp at mid-exposure, then

@@ -62,8 +62,9 @@ bool SimulationOptions::IsValid(std::string* error) const {
     if (error) *error = "|capture_offset_s| <= 1, clock_jitter_s in [0, 0.002]";
     return false;
   }
-  // A frame's instants (each camera's three captures and its color exposure) must end before
-  // the next frame's begin: the cart only moves forward.
+  // A frame's instants (each camera's three captures and its color exposure, from its first
+  // capture; the stamp lies within the captures) must end before the next frame's begin: the
+  // cart only moves forward.
   const double sub = 2 * sensor.subframe_interval_ms * 1e-3;
   const double color_open = sensor.color.enabled ? (sensor.color.delay_ms - sensor.color.exposure_ms / 2) * 1e-3 : 0.0;
   const double color_close = sensor.color.enabled ? (sensor.color.delay_ms + sensor.color.exposure_ms / 2) * 1e-3 : 0.0;
@@ -292,6 +293,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     // the cart's at the first camera's first capture, where the frame is along the world.
     std::vector<std::array<Eigen::Isometry3d, 3>> T_world_cam_at(cameras);
     std::vector<std::array<Eigen::Isometry3d, 2>> T_world_cam_color(cameras);
+    std::vector<Eigen::Isometry3d> T_world_cam(cameras, Eigen::Isometry3d::Identity());  // at the stamp: the truth
     Eigen::Isometry3d T_world_cart_first = Eigen::Isometry3d::Identity();
     struct Instant {
       double t;
@@ -299,13 +301,18 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       Eigen::Isometry3d* cam;
     };
     std::vector<Instant> instants;
+    // The depth frame's stamp (KinectV2Options::depth_stamp: its first capture, or the instant
+    // its depth shows, 13.8 ms later at the default interval): its truth is the camera's pose
+    // then. The color camera's exposure and stamp follow the first capture (color.delay_ms after it).
     const auto offsets = sensor.captureOffsets();
+    const double first_capture = -sensor.stampAfterFirstCapture();
     const auto exposure = sensor.colorExposure();
     for (const std::size_t c : members) {
       const double t_c = t_frame + double(c) * o.capture_offset_s;
-      for (int f = 0; f < 3; ++f) instants.push_back({t_c + offsets[f], c, &T_world_cam_at[c][f]});
+      for (int f = 0; f < 3; ++f) instants.push_back({t_c + first_capture + offsets[f], c, &T_world_cam_at[c][f]});
+      instants.push_back({t_c, c, &T_world_cam[c]});
       if (o.sensor.color.enabled)
-        for (int e = 0; e < 2; ++e) instants.push_back({t_c + exposure[e], c, &T_world_cam_color[c][e]});
+        for (int e = 0; e < 2; ++e) instants.push_back({t_c + first_capture + exposure[e], c, &T_world_cam_color[c][e]});
     }
     std::stable_sort(instants.begin(), instants.end(), [](const Instant& a, const Instant& b) { return a.t < b.t; });
     for (const Instant& i : instants) {
@@ -327,10 +334,8 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
     const RayCaster& caster = setup.window->caster();
     RigFrame rig;
     rig.index = k;
-    std::vector<Eigen::Isometry3d> T_world_cam(cameras, Eigen::Isometry3d::Identity());
     for (const std::size_t c : members) {
       const auto& cam = calibration.cameras[c];
-      T_world_cam[c] = T_world_cam_at[c][0];
       const std::uint64_t key = (std::uint64_t(next_frame[c]) << 8) | c;
       // The camera's time stamp: its capture time on its own clock, with the host's jitter.
       const double t_capture = t_frame + double(c) * o.capture_offset_s;
@@ -347,7 +352,8 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
         f.color = sensor.renderColor(caster, world, T_world_cam_color[c][0], T_world_cam_color[c][1], o.noise_seed, key);
-        f.t_color = std::max(t_capture + cam.clock_offset_s + o.sensor.color.delay_ms * 1e-3 +
+        f.t_color = std::max(t_capture - sensor.stampAfterFirstCapture() + cam.clock_offset_s +
+                                 o.sensor.color.delay_ms * 1e-3 +
                                  o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key),
                              last_color_stamp[c] + 1e-6);
         last_color_stamp[c] = f.t_color;

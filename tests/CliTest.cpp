@@ -286,6 +286,43 @@ vehicle: {speed_profile: [[1, 0.2], [3, 0.4]]}
                      {bad, "vehicle.speed_profile", "t = 0"});
 }
 
+TEST(Cli, DepthStampedWhereItsDepthShows) {
+  // `sensor.depth_stamp: depth`: the frames keep their stamps and truths, and their captures
+  // (and the color exposure, which follows them) come 13.8 ms earlier, so that each depth shows
+  // the pose at its stamp (KinectV2Model.MovingDepthShowsTheCapturesWeightedMeanInstant).
+  const std::string dir = testing::tempDir("cli_depth_stamp");
+  const std::string path = writeScenario(dir, "s.yaml", R"(seed: 3
+world: {length_m: 2.0, first_joint_x_m: 100, ballast_stones_per_m2: 250}
+vehicle: {speed_mps: 0.1}
+sensor: {color_scale: 0.25}
+)");
+  ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/first").code, 0);
+  ASSERT_EQ(runCli("simulate " + path + " --out " + dir + "/depth --set sensor.depth_stamp=depth").code, 0);
+  const auto lines = [&](const std::string& file) {
+    std::vector<std::string> out;
+    std::ifstream in(dir + "/" + file);
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty() && line[0] != '#') out.push_back(line);
+    return out;
+  };
+  EXPECT_EQ(lines("first/cam0/depth.txt"), lines("depth/cam0/depth.txt"));
+  EXPECT_EQ(lines("first/cam0/groundtruth.txt"), lines("depth/cam0/groundtruth.txt"));
+  const auto c_first = lines("first/cam0/rgb.txt"), c_depth = lines("depth/cam0/rgb.txt");
+  ASSERT_EQ(c_first.size(), c_depth.size());
+  ASSERT_GT(c_first.size(), 4u);
+  for (std::size_t i = 0; i < c_first.size(); ++i)
+    EXPECT_NEAR(std::stod(c_depth[i]) - std::stod(c_first[i]), -0.0138, 1e-4) << i;
+  // At speed the depth images differ: they were taken elsewhere.
+  const std::string last = lines("first/cam0/depth.txt").back();
+  const std::string png = last.substr(last.find(' ') + 1);
+  const auto bytes = [](const std::string& file) {
+    std::ostringstream ss;
+    ss << std::ifstream(file, std::ios::binary).rdbuf();
+    return ss.str();
+  };
+  EXPECT_NE(bytes(dir + "/first/cam0/" + png), bytes(dir + "/depth/cam0/" + png)) << png;
+}
+
 TEST(Cli, SimulatedDatasetCarriesClocksColorAndExr) {
   const std::string dir = testing::tempDir("cli_clocks");
   const std::string path = writeScenario(dir, "clocks.yaml", R"(seed: 3

@@ -194,6 +194,57 @@ TEST(KinectV2Model, WeakReturnsAreInvalidAndSpecularHighlightsSaturate) {
   }
 }
 
+// The decoded depth of a moving camera is the depth seen from where it was at the captures'
+// f^2-weighted mean time, 13.8 ms after the first: the instant `sensor.depth_stamp: depth`
+// stamps. Against the first capture's pose the plate is centimetres off at 2 m/s; against
+// that instant's, a hundredth of a micrometre.
+TEST(KinectV2Model, MovingDepthShowsTheCapturesWeightedMeanInstant) {
+  const World w = plateWorld(1.0, 0.0);
+  World turned;
+  turned.materials = w.materials;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(0, 0, 1.0));
+  T.rotate(Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  addBox(turned.mesh, T, {2.0, 2.0, 0.001}, 0);
+  const RayCaster caster(turned.mesh);
+  KinectV2Options o;
+  o.noise = false;
+  const KinectV2Model sensor(o);
+  const double delta = sensor.depthTimeAfterFirstCapture();
+  EXPECT_NEAR(delta, 0.0138, 0.0001);  // (16^2 x 10 + 120^2 x 20) / (80^2 + 16^2 + 120^2) ms
+  EXPECT_EQ(sensor.stampAfterFirstCapture(), 0.0);  // stamped at the first capture by default
+  KinectV2Options stamped = o;
+  stamped.depth_stamp = "depth";
+  EXPECT_EQ(KinectV2Model::stampAfterFirstCapture(stamped), delta);
+  KinectV2Options gaussian = stamped;
+  gaussian.model = "gaussian";
+  EXPECT_EQ(KinectV2Model::stampAfterFirstCapture(gaussian), 0.0);  // its depth is the first capture's
+  const double speed = 2.0;
+  std::array<Eigen::Isometry3d, 3> at;
+  const auto offsets = sensor.captureOffsets();
+  for (int k = 0; k < 3; ++k) {
+    at[k] = Eigen::Isometry3d::Identity();
+    at[k].translation().x() = speed * offsets[k];
+  }
+  const Frame moving = sensor.render(caster, turned, at, 0, 0, 1, 1);
+  const auto meanError = [&](double t) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation().x() = speed * t;
+    const Frame still = sensor.render(caster, turned, pose, 0, 0, 1, 1);
+    double sum = 0;
+    int n = 0;
+    for (int v = 162; v < 262; ++v)
+      for (int u = 206; u < 306; ++u) {
+        const float a = moving.depth_m.at<float>(v, u), b = still.depth_m.at<float>(v, u);
+        if (a > 0 && b > 0) sum += std::abs(a - b), ++n;
+      }
+    EXPECT_GT(n, 9000);
+    return sum / std::max(n, 1);
+  };
+  EXPECT_GT(meanError(0.0), 0.015);      // 23 mm: 28 mm of motion, the plate at 40 deg
+  EXPECT_LT(meanError(delta), 1e-6);     // 0.03 um: float rounding
+}
+
 TEST(KinectV2Model, DepthErrorGrowsWithSpeedDuringCapture) {
   // A plate turned 40 deg about the vertical: moving sideways, each frequency's capture sees it
   // at another range, and the decoded depth is off by what the motion explains.

@@ -120,6 +120,9 @@ TEST(Scenario, SensorLensColorAndEffectKeys) {
   EXPECT_THROW(loadScenario(path, {"sensor.color_delay_ms=40"}), InputError);  // beyond color pairing
   // A frame's captures must end before the next begins: 30 FPS leaves 33 ms, and 15 ms
   // between the frequencies makes them span 30 ms, plus 10 ms between the cameras.
+  EXPECT_EQ(loadScenario(path, {}).simulation.sensor.depth_stamp, "first_capture");
+  EXPECT_EQ(loadScenario(path, {"sensor.depth_stamp=depth"}).simulation.sensor.depth_stamp, "depth");
+  EXPECT_THROW(loadScenario(path, {"sensor.depth_stamp=middle"}), InputError);
   EXPECT_NO_THROW(loadScenario(path, {"cameras.fps=30", "sensor.subframe_interval_ms=15"}));
   try {
     loadScenario(path, {"cameras.fps=30", "sensor.subframe_interval_ms=15", "cameras.capture_offset_ms=10"});
