@@ -194,18 +194,24 @@ TEST(KinectV2Model, WeakReturnsAreInvalidAndSpecularHighlightsSaturate) {
   }
 }
 
+/// A plate 1 m ahead turned 40 deg about the vertical: moving sideways, each frequency's
+/// capture sees it at another range.
+World turnedPlateWorld() {
+  World turned;
+  turned.materials = plateWorld(1.0, 0.0).materials;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(0, 0, 1.0));
+  T.rotate(Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  addBox(turned.mesh, T, {2.0, 2.0, 0.001}, 0);
+  return turned;
+}
+
 // The decoded depth of a moving camera is the depth seen from where it was at the captures'
 // f^2-weighted mean time, 13.8 ms after the first: the instant `sensor.depth_stamp: depth`
 // stamps. Against the first capture's pose the plate is centimetres off at 2 m/s; against
 // that instant's, a hundredth of a micrometre.
 TEST(KinectV2Model, MovingDepthShowsTheCapturesWeightedMeanInstant) {
-  const World w = plateWorld(1.0, 0.0);
-  World turned;
-  turned.materials = w.materials;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translate(Eigen::Vector3d(0, 0, 1.0));
-  T.rotate(Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitY()));
-  addBox(turned.mesh, T, {2.0, 2.0, 0.001}, 0);
+  const World turned = turnedPlateWorld();
   const RayCaster caster(turned.mesh);
   KinectV2Options o;
   o.noise = false;
@@ -248,13 +254,7 @@ TEST(KinectV2Model, MovingDepthShowsTheCapturesWeightedMeanInstant) {
 TEST(KinectV2Model, DepthErrorGrowsWithSpeedDuringCapture) {
   // A plate turned 40 deg about the vertical: moving sideways, each frequency's capture sees it
   // at another range, and the decoded depth is off by what the motion explains.
-  const World w = plateWorld(1.0, 0.0);
-  World turned;
-  turned.materials = w.materials;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translate(Eigen::Vector3d(0, 0, 1.0));
-  T.rotate(Eigen::AngleAxisd(40 * M_PI / 180, Eigen::Vector3d::UnitY()));
-  addBox(turned.mesh, T, {2.0, 2.0, 0.001}, 0);
+  const World turned = turnedPlateWorld();
   const RayCaster caster(turned.mesh);
   KinectV2Options o;
   o.noise = false;
