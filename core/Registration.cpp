@@ -279,8 +279,9 @@ struct FrameAssociation {
     const PhotometricOptions& photo = options.photometric;
     const auto [tex_s, tex_t] = with_color ? textures[c] : std::pair<const Texture*, const Texture*>{};
     const bool color = tex_s && tex_t;
-    // Both frames' plane points or neither's: each lies off its noisy point by the window's
-    // curvature, which one side alone would turn into a shift of the whole frame.
+    // Both frames' plane points or neither's: a plane point lies off its measured point where
+    // the window is curved or stepped, and one side alone shifts the frames apart (a trial:
+    // 40 um vertically a pair).
     const bool plane = !src.plane_points.empty() && !tgt.plane_points.empty();
     const std::vector<Eigen::Vector3f>& src_points = plane ? src.plane_points : src.points;
     const std::vector<Eigen::Vector3f>& tgt_points = plane ? tgt.plane_points : tgt.points;

@@ -352,7 +352,7 @@ SimulationStats recordRun(RunSetup& setup, const SimulationOptions& o, const std
       if (o.sensor.color.enabled) {
         Frame& f = rig.frames.back();
         f.color = sensor.renderColor(caster, world, T_world_cam_color[c][0], T_world_cam_color[c][1], o.noise_seed, key);
-        f.t_color = std::max(t_capture - sensor.stampAfterFirstCapture() + cam.clock_offset_s +
+        f.t_color = std::max(t_capture + first_capture + cam.clock_offset_s +
                                  o.sensor.color.delay_ms * 1e-3 +
                                  o.clock_jitter_s * standardNormal(o.noise_seed ^ 0x636f6cULL, key),
                              last_color_stamp[c] + 1e-6);
