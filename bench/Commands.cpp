@@ -1358,7 +1358,8 @@ int commandPairBias(const PairBiasArgs& args) {
     throw InputError("--source: " + args.source_dataset + " has " + std::to_string(sources.calibration().cameras.size()) +
                      " cameras, " + args.dataset + " " + std::to_string(cameras));
   const auto targetTruth = rigTruth(args.dataset, *source);
-  const auto sourceTruth = two_draws ? rigTruth(args.source_dataset, sources) : targetTruth;
+  const auto otherTruth = two_draws ? rigTruth(args.source_dataset, sources) : nullptr;
+  const auto& sourceTruth = two_draws ? otherTruth : targetTruth;
   const std::size_t frames = std::min(source->size(), sources.size());
   const int max_gap = *std::max_element(args.gaps.begin(), args.gaps.end());
   if (frames <= std::size_t(max_gap))

@@ -173,13 +173,8 @@ int commandDepthSpeed(const DepthSpeedArgs& args) {
   std::printf("speed_mps  mean_abs_error_mm  rms_error_mm  valid_fraction   (captures %.0f ms apart)\n",
               sensor.subframe_interval_ms);
   for (double speed : args.speeds_mps) {
-    std::array<Eigen::Isometry3d, 3> at;
-    const auto offsets = model.captureOffsets();
-    for (int k = 0; k < 3; ++k) {
-      at[k] = Eigen::Isometry3d::Identity();
-      at[k].translation().x() = speed * offsets[k];
-    }
-    const Frame moving = model.render(caster, world, at, 0, 0, 1, 1);
+    const Frame moving = model.render(caster, world,
+                                      model.capturePoses(Eigen::Isometry3d::Identity(), {speed, 0.0, 0.0}), 0, 0, 1, 1);
     double sum = 0, sum2 = 0;
     int n = 0, total = 0;
     for (int v = 0; v < moving.depth_m.rows; ++v)

@@ -143,6 +143,15 @@ class KinectV2Model {
   std::array<double, 3> captureOffsets() const {
     return {0.0, options_.subframe_interval_ms * 1e-3, 2 * options_.subframe_interval_ms * 1e-3};
   }
+  /// The camera at each capture when it moves at `velocity` (m/s, its own frame) from
+  /// `T_world_cam` at the first: render()'s poses for motion during capture.
+  std::array<Eigen::Isometry3d, 3> capturePoses(const Eigen::Isometry3d& T_world_cam,
+                                                const Eigen::Vector3d& velocity) const {
+    std::array<Eigen::Isometry3d, 3> at;
+    const auto offsets = captureOffsets();
+    for (int k = 0; k < 3; ++k) at[k] = T_world_cam * Eigen::Translation3d(velocity * offsets[k]);
+    return at;
+  }
   /// The instant a depth frame's depth shows, after its first capture (s). The decode's range is the captures' f^2-weighted mean, to first order the range from where
   /// the camera was at their f^2-weighted mean time (13.8 ms at the default interval). The
   /// Gaussian model's depth is its first capture's.

@@ -206,6 +206,19 @@ World turnedPlateWorld() {
   return turned;
 }
 
+/// The mean |difference| of two frames' depths over the 100 x 100 pixels about the centre
+/// where both have one; `n` how many do.
+double centreDepthDifference(const Frame& a, const Frame& b, int* n) {
+  double sum = 0;
+  *n = 0;
+  for (int v = 162; v < 262; ++v)
+    for (int u = 206; u < 306; ++u) {
+      const float za = a.depth_m.at<float>(v, u), zb = b.depth_m.at<float>(v, u);
+      if (za > 0 && zb > 0) sum += std::abs(za - zb), ++*n;
+    }
+  return *n ? sum / *n : 0.0;
+}
+
 // The decoded depth of a moving camera is the depth seen from where it was at the captures'
 // f^2-weighted mean time, 13.8 ms after the first: the instant `sensor.depth_stamp: depth`
 // stamps. Against the first capture's pose the plate is centimetres off at 2 m/s; against
@@ -226,26 +239,15 @@ TEST(KinectV2Model, MovingDepthShowsTheCapturesWeightedMeanInstant) {
   gaussian.model = "gaussian";
   EXPECT_EQ(KinectV2Model::stampAfterFirstCapture(gaussian), 0.0);  // its depth is the first capture's
   const double speed = 2.0;
-  std::array<Eigen::Isometry3d, 3> at;
-  const auto offsets = sensor.captureOffsets();
-  for (int k = 0; k < 3; ++k) {
-    at[k] = Eigen::Isometry3d::Identity();
-    at[k].translation().x() = speed * offsets[k];
-  }
-  const Frame moving = sensor.render(caster, turned, at, 0, 0, 1, 1);
+  const Frame moving =
+      sensor.render(caster, turned, sensor.capturePoses(Eigen::Isometry3d::Identity(), {speed, 0, 0}), 0, 0, 1, 1);
   const auto meanError = [&](double t) {
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
     pose.translation().x() = speed * t;
-    const Frame still = sensor.render(caster, turned, pose, 0, 0, 1, 1);
-    double sum = 0;
     int n = 0;
-    for (int v = 162; v < 262; ++v)
-      for (int u = 206; u < 306; ++u) {
-        const float a = moving.depth_m.at<float>(v, u), b = still.depth_m.at<float>(v, u);
-        if (a > 0 && b > 0) sum += std::abs(a - b), ++n;
-      }
+    const double error = centreDepthDifference(moving, sensor.render(caster, turned, pose, 0, 0, 1, 1), &n);
     EXPECT_GT(n, 9000);
-    return sum / std::max(n, 1);
+    return error;
   };
   EXPECT_GT(meanError(0.0), 0.015);      // 23 mm: 28 mm of motion, the plate at 40 deg
   EXPECT_LT(meanError(delta), 1e-6);     // 0.03 um: float rounding
@@ -262,22 +264,11 @@ TEST(KinectV2Model, DepthErrorGrowsWithSpeedDuringCapture) {
   const Frame still = sensor.render(caster, turned, Eigen::Isometry3d::Identity(), 0, 0, 1, 1);
   std::vector<double> errors;
   for (double speed : {0.0, 0.1, 0.5, 2.0}) {
-    std::array<Eigen::Isometry3d, 3> at;
-    const auto offsets = sensor.captureOffsets();
-    for (int k = 0; k < 3; ++k) {
-      at[k] = Eigen::Isometry3d::Identity();
-      at[k].translation().x() = speed * offsets[k];
-    }
-    const Frame moving = sensor.render(caster, turned, at, 0, 0, 1, 1);
-    double sum = 0;
+    const Frame moving =
+        sensor.render(caster, turned, sensor.capturePoses(Eigen::Isometry3d::Identity(), {speed, 0, 0}), 0, 0, 1, 1);
     int n = 0;
-    for (int v = 162; v < 262; ++v)
-      for (int u = 206; u < 306; ++u) {
-        const float a = moving.depth_m.at<float>(v, u), b = still.depth_m.at<float>(v, u);
-        if (a > 0 && b > 0) sum += std::abs(a - b), ++n;
-      }
+    errors.push_back(centreDepthDifference(moving, still, &n));
     ASSERT_GT(n, 9000) << speed;
-    errors.push_back(sum / n);
   }
   EXPECT_EQ(errors[0], 0.0);  // unmoved: the same frame
   EXPECT_GT(errors[1], 0.0);
