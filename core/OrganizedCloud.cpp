@@ -29,10 +29,11 @@ struct Sums {
   }
 };
 
-/// A window's spread along a normal: n^T C n, C the covariance of its points about their mean m.
-double spreadAlong(const Sums& s, const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
-  const double cxx = s.xx / s.c - m.x() * m.x(), cxy = s.xy / s.c - m.x() * m.y(), cxz = s.xz / s.c - m.x() * m.z();
-  const double cyy = s.yy / s.c - m.y() * m.y(), cyz = s.yz / s.c - m.y() * m.z(), czz = s.zz / s.c - m.z() * m.z();
+/// A window's spread along a normal: n^T C n, C the covariance of its `s.c` points about their
+/// mean m (`inv_c` = 1 / s.c: multiplies, not six divisions).
+double spreadAlong(const Sums& s, double inv_c, const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
+  const double cxx = s.xx * inv_c - m.x() * m.x(), cxy = s.xy * inv_c - m.x() * m.y(), cxz = s.xz * inv_c - m.x() * m.z();
+  const double cyy = s.yy * inv_c - m.y() * m.y(), cyz = s.yz * inv_c - m.y() * m.z(), czz = s.zz * inv_c - m.z() * m.z();
   return n.x() * n.x() * cxx + n.y() * n.y() * cyy + n.z() * n.z() * czz +
          2 * (n.x() * n.y() * cxy + n.x() * n.z() * cxz + n.y() * n.z() * cyz);
 }
@@ -135,9 +136,10 @@ class SlidingWindows {
   std::array<std::vector<double>, 10> col_;
 };
 
-/// A pixel's own window: its sums and mean point.
+/// A pixel's own window: its sums, the reciprocal of its count and its mean point.
 struct OwnWindow {
   const Sums& sums;
+  double inv_count;
   const Eigen::Vector3d& mean;
 };
 
@@ -161,7 +163,9 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
     std::vector<Sums> sums(std::size_t(slots) * w);
     std::vector<Eigen::Vector3d> mean(std::size_t(slots) * w);
     std::vector<unsigned char> ok(std::size_t(slots) * w, 0);  // columns without a window stay 0
+    // Only complete windows are kept: every one has n_window points.
     const int n_window = (2 * radius + 1) * (2 * radius + 1);
+    const double inv_n = 1.0 / n_window;
     SlidingWindows windows(depth, rays, w, radius);
     for (int y = y0; y < y1; ++y) {
       if (y == y0)
@@ -174,9 +178,9 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
         const Sums& s = sums[at + u];
         ok[at + u] = 0;
         if (s.c < n_window) continue;
-        const double mz = s.z / s.c;
-        if (s.zz / s.c - mz * mz > max_var) continue;
-        mean[at + u] = {s.x / s.c, s.y / s.c, mz};
+        const double mz = s.z * inv_n;
+        if (s.zz * inv_n - mz * mz > max_var) continue;
+        mean[at + u] = {s.x * inv_n, s.y * inv_n, mz};
         ok[at + u] = 1;
       }
       // This window row is the down neighbour of row v's pixels.
@@ -187,7 +191,7 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
         if (!ok[mid + u - radius] || !ok[mid + u + radius] || !ok[up + u] || !ok[at + u]) continue;
         const Eigen::Vector3d nrm = (mean[mid + u + radius] - mean[mid + u - radius]).cross(mean[at + u] - mean[up + u]);
         if (ok[mid + u]) {
-          const OwnWindow own{sums[mid + u], mean[mid + u]};
+          const OwnWindow own{sums[mid + u], inv_n, mean[mid + u]};
           visit(u, v, nrm, &own);
         } else {
           visit(u, v, nrm, static_cast<const OwnWindow*>(nullptr));
@@ -249,11 +253,11 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                         if (!cloud.valid[i]) return;
                         const double len = nrm.norm();
                         if (len < 1e-12) return;
-                        nrm /= len;
+                        nrm *= 1.0 / len;
                         if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
                         cloud.normals[i] = nrm.cast<float>();
                         cloud.has_normal[i] = 1;
-                        if (own) cloud.planar[i] = spreadAlong(own->sums, own->mean, nrm) <= max_spread;
+                        if (own) cloud.planar[i] = spreadAlong(own->sums, own->inv_count, own->mean, nrm) <= max_spread;
                         if (cloud.planar[i] && !cloud.plane_points.empty()) {
                           // The ray through the pixel meets the window's plane (n . x = n . mean)
                           // at depth n . mean / n . ray; the normal faces the camera, so n . ray
@@ -274,7 +278,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                           const double len = nrm.norm();
                           if (len < 1e-12) return;
                           nrm /= len;
-                          if (spreadAlong(own->sums, own->mean, nrm) > max_spread) return;
+                          if (spreadAlong(own->sums, own->inv_count, own->mean, nrm) > max_spread) return;
                           if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
                           cloud.normals[i] = nrm.cast<float>();
                           cloud.edge_normal[i] = 1;
