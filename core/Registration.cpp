@@ -23,8 +23,8 @@ bool IcpOptions::IsValid(std::string* error) const {
     }
   }
   if (!photometric.IsValid(error)) return false;
-  if (max_iterations_per_level < 1 || !(huber_m > 0)) {
-    if (error) *error = "max_iterations_per_level >= 1 and huber_m > 0 required";
+  if (max_iterations_per_level < 1 || !(huber_m > 0) || !(coarse_stop_variances >= 0)) {
+    if (error) *error = "max_iterations_per_level >= 1, huber_m > 0 and coarse_stop_variances >= 0 required";
     return false;
   }
   return true;
@@ -35,17 +35,22 @@ namespace {
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
-/// Normal equations of one block of samples.
+/// Normal equations of one block of samples, whose rows are written in a frame rotated by `R`
+/// from the map frame's axes (a frame association's target camera: its points need no
+/// transform to the map; merging rotates the sums once a block).
 struct Accumulator {
   Mat6 H = Mat6::Zero();
   Vec6 b = Vec6::Zero();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< map axes from the rows' axes
+  bool rotated = false;
   double sq_residual = 0.0;
   int correspondences = 0;
   int samples = 0;
   double photo_sq_residual = 0.0;   ///< color term, in metres (weighted)
   int photo_correspondences = 0;
 
-  /// Adds r = n . (p - q) with the Jacobian of a left perturbation about `pivot` (map frame).
+  /// Adds r = n . (p - q) with the Jacobian of a left perturbation about `pivot`, all in the
+  /// rows' frame.
   void add(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& n,
            const Eigen::Vector3d& pivot, double huber) {
     const double r = n.dot(p - q);
@@ -68,7 +73,7 @@ struct Accumulator {
     J.tail<3>() = n;
     const double a = std::abs(r);
     const double w = a <= huber ? 1.0 : huber / a;
-    // H += w J J^T, the upper half (the lower: complete()); element by element as Eigen's
+    // H += w J J^T, the upper half (merge() mirrors it); element by element as Eigen's
     // rankUpdate forms it, (w J_i) J_k, unrolled here where Eigen's call is not inlined.
     for (int i = 0; i < 6; ++i) {
       const double wj = w * J(i);
@@ -76,11 +81,21 @@ struct Accumulator {
     }
     b.noalias() += w * J * r;
   }
-  /// Mirrors the upper half of H, which is all addRow writes.
-  void complete() { H.triangularView<Eigen::StrictlyLower>() = H.transpose(); }
+  /// Adds a block's sums (its upper half of H), rotated to this one's axes (the map's).
   void merge(const Accumulator& o) {
-    H += o.H;
-    b += o.b;
+    Mat6 Ho = o.H;
+    Ho.triangularView<Eigen::StrictlyLower>() = Ho.transpose();
+    if (o.rotated) {
+      // J_map = diag(R, R) J_rows.
+      Mat6 B = Mat6::Zero();
+      B.topLeftCorner<3, 3>() = o.R;
+      B.bottomRightCorner<3, 3>() = o.R;
+      H += B * Ho * B.transpose();
+      b += B * o.b;
+    } else {
+      H += Ho;
+      b += o.b;
+    }
     sq_residual += o.sq_residual;
     correspondences += o.correspondences;
     samples += o.samples;
@@ -133,7 +148,6 @@ Accumulator accumulate(const std::vector<SampleBlock>& blocks, const Eigen::Isom
   });
   Accumulator acc;
   for (const auto& p : partial) acc.merge(p);
-  acc.complete();
   return acc;
 }
 
@@ -225,6 +239,12 @@ RegistrationResult solve(const RigView& source, const Eigen::Isometry3d& T_init,
       update.translation() = pivot + xi.tail<3>() - update.linear() * pivot;
       T = orthonormalized(update * T);
       if (angle + xi.tail<3>().norm() < options.convergence_step) break;
+      // A coarser level is done once its step would lower the summed squared residual by less
+      // than coarse_stop_variances of its residuals' variance: it then moves with the noise of
+      // which pixels its few samples meet, not towards the minimum, which the finer levels
+      // find.
+      if (level + 1 < levels && xi.dot(acc.H * xi) < options.coarse_stop_variances * acc.sq_residual / acc.correspondences)
+        break;
     }
     // The geometry alone leaves directions to the prior: the texture constrains them from the
     // next level on, or on the finest level again when that is the one that tells.
@@ -274,7 +294,10 @@ struct FrameAssociation {
     const Eigen::Isometry3d T_map_src = T * source.T_cart_cam[c];
     const Eigen::Isometry3d T_map_tgt = T_map_cart_target * target.T_cart_cam[c];
     const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
-    const Eigen::Vector3d pivot = T.translation();
+    // The rows in the target camera's frame: no point or normal moved to the map's.
+    acc.R = T_map_tgt.linear();
+    acc.rotated = true;
+    const Eigen::Vector3d pivot = T_map_tgt.inverse() * T.translation();
     const double gate2 = gate * gate;
     const PhotometricOptions& photo = options.photometric;
     const auto [tex_s, tex_t] = with_color ? textures[c] : std::pair<const Texture*, const Texture*>{};
@@ -321,8 +344,7 @@ struct FrameAssociation {
       if ((p_t - q_t).squaredNorm() > gate2) return;
       const Eigen::Vector3d n_s = T_tgt_src.linear() * src.normals[i].cast<double>();
       if (n_s.dot(n_t) < options.min_normal_dot) return;
-      const Eigen::Vector3d p_map = T_map_tgt * p_t;
-      acc.add(p_map, T_map_tgt * q_t, T_map_tgt.linear() * n_t, pivot, options.huber_m);
+      acc.add(p_t, q_t, n_t, pivot, options.huber_m);
       if (!color) return;
       // r = w (I_t(pi(p_t)) - I_s(u_s)), I_t bilinear at the projection (Steinbruecker 2011,
       // Kerl 2013 on the high-passed log intensity).
@@ -343,8 +365,7 @@ struct FrameAssociation {
         g_v += wts[k] * tex_t->dv.at<float>(vv, uu);
       }
       const Eigen::Vector3d g_cam = K.projectJacobian(p_t).transpose() * Eigen::Vector2d(g_u, g_v);
-      acc.addPhotometric(p_map, photo.weight_m * (T_map_tgt.linear() * g_cam), photo.weight_m * (I_t - I_s),
-                         pivot, options.huber_m);
+      acc.addPhotometric(p_t, photo.weight_m * g_cam, photo.weight_m * (I_t - I_s), pivot, options.huber_m);
     });
   }
 };

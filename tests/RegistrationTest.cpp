@@ -51,6 +51,40 @@ TEST_F(RegistrationTest, FrameToFrameRecoversMotionFromPerturbedStarts) {
   }
 }
 
+TEST_F(RegistrationTest, CoarseLevelsStopWithinTheirNoise) {
+  // The coarse levels' early stop saves iterations and leaves the finest level the same basin
+  // to converge in, from starts off along and across the track and in yaw. (Nearest-pixel
+  // association has minima tens of um and urad apart, each start's own: on this sparse test
+  // track both stay 370-410 um and 55-130 urad from the truth.)
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0);
+  const Eigen::Isometry3d T_b = testing::cartAt(*world_, 1.05);
+  const RigView a = view(T_a, 0), b = view(T_b, 1);
+  IcpOptions every;
+  every.coarse_stop_variances = 0;
+  int saved = 0;
+  for (int k = 0; k < 4; ++k) {
+    Eigen::Isometry3d init = T_b;
+    init.translation() += Eigen::Vector3d(k % 2 ? 0.008 : -0.006, k < 2 ? 0.003 : -0.002, 0.0);
+    init.rotate(Eigen::AngleAxisd(k < 2 ? 0.004 : -0.003, Eigen::Vector3d::UnitZ()));
+    const RegistrationResult stopped = registerToFrame(b, a, T_a, init, IcpOptions{});
+    const RegistrationResult full = registerToFrame(b, a, T_a, init, every);
+    ASSERT_TRUE(stopped.ok) << stopped.failure;
+    ASSERT_TRUE(full.ok) << full.failure;
+    saved += full.iterations - stopped.iterations;
+    const PoseError apart = error(stopped.T_map_cart, full.T_map_cart);
+    EXPECT_LT(apart.translation_m, 60e-6) << "start " << k;
+    EXPECT_LT(apart.rotation_rad, 60e-6) << "start " << k;
+    EXPECT_LT(error(stopped.T_map_cart, T_b).translation_m, 0.5e-3) << "start " << k;
+    EXPECT_LT(error(stopped.T_map_cart, T_b).rotation_rad, 0.2e-3) << "start " << k;
+  }
+  EXPECT_GE(saved, 30) << "iterations saved over the four starts";
+  IcpOptions bad;
+  bad.coarse_stop_variances = -1;
+  std::string message;
+  EXPECT_FALSE(bad.IsValid(&message));
+  EXPECT_NE(message.find("coarse_stop_variances"), std::string::npos) << message;
+}
+
 TEST_F(RegistrationTest, FrameToMapRecoversPose) {
   // Map from two views with their true poses; a third view registered into it.
   const RigCalibration rig = testing::railRig(*world_);
