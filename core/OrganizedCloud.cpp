@@ -152,7 +152,7 @@ struct OwnWindow {
 template <typename Visit>
 void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eigen::Vector2f>& rays, int w, int h,
                          int radius, double max_var, Visit&& visit) {
-  constexpr int kBand = 32;
+  constexpr int kBand = 64;
   const int slots = 2 * radius + 1;  // window rows kept: a normal's up .. down
   tbb::parallel_for(0, (h + kBand - 1) / kBand, [&](int band) {
     const int v0 = band * kBand, v1 = std::min(h, v0 + kBand);
@@ -236,7 +236,8 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
       if (!(d > 0.0f) || !std::isfinite(d)) continue;
       const int i = v * w + u;
       const Eigen::Vector2f& ray = (*rays)[i];
-      cloud.points[i] = Eigen::Vector3d(double(ray.x()) * d, double(ray.y()) * d, d).cast<float>();
+      // In float: the exact product of two floats rounded once, as through double.
+      cloud.points[i] = Eigen::Vector3f(ray.x() * d, ray.y() * d, d);
       cloud.valid[i] = 1;
       depth[i] = d;
     }
