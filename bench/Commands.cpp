@@ -1344,8 +1344,8 @@ int commandPairBias(const PairBiasArgs& args) {
   if (args.step < 1) throw InputError("--step: expected 1 or more");
   if (args.gaps.empty()) throw InputError("--gaps: expected at least one gap");
   for (int g : args.gaps)
-    if (g < (two_draws ? 0 : 1))
-      throw InputError("--gaps: " + std::to_string(g) + " is not " + (two_draws ? "0" : "1") + " or more");
+    if (g == 0 && !two_draws)
+      throw InputError("--gaps: 0 pairs a frame with itself; it needs a second recording (--source)");
   const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset);
   const std::unique_ptr<FrameSource> other = two_draws ? openFrameSource(args.source_dataset) : nullptr;
   const FrameSource& sources = two_draws ? *other : *source;
@@ -1361,7 +1361,9 @@ int commandPairBias(const PairBiasArgs& args) {
   const auto otherTruth = two_draws ? rigTruth(args.source_dataset, sources) : nullptr;
   const auto& sourceTruth = two_draws ? otherTruth : targetTruth;
   const std::size_t frames = std::min(source->size(), sources.size());
-  const int max_gap = *std::max_element(args.gaps.begin(), args.gaps.end());
+  // Negative gaps pair each frame with an earlier one: the same pairs registered backwards.
+  const int min_gap = std::min(0, *std::min_element(args.gaps.begin(), args.gaps.end()));
+  const int max_gap = std::max(-min_gap, *std::max_element(args.gaps.begin(), args.gaps.end()));
   if (frames <= std::size_t(max_gap))
     throw InputError(args.dataset + ": " + std::to_string(frames) + " rig frames, too few for a gap of " +
                      std::to_string(max_gap));
@@ -1409,12 +1411,14 @@ int commandPairBias(const PairBiasArgs& args) {
   };
   for (std::size_t i = 0; i < frames; i += std::size_t(args.step), ++opened) {
     progress(opened, total);
-    prepared_targets.erase(prepared_targets.begin(), prepared_targets.lower_bound(i));
-    prepared_sources.erase(prepared_sources.begin(), prepared_sources.lower_bound(i));
+    const std::size_t first = i >= std::size_t(-min_gap) ? i - std::size_t(-min_gap) : 0;  // still needed
+    prepared_targets.erase(prepared_targets.begin(), prepared_targets.lower_bound(first));
+    prepared_sources.erase(prepared_sources.begin(), prepared_sources.lower_bound(first));
     const auto& [tv, T_target] = frameAt(false, i);
     for (int gap : args.gaps) {
-      if (i + std::size_t(gap) >= frames) continue;
-      const auto& [sv, T_source] = frameAt(true, i + std::size_t(gap));
+      const long k = long(i) + gap;
+      if (k < 0 || k >= long(frames)) continue;
+      const auto& [sv, T_source] = frameAt(true, std::size_t(k));
       if (sv.clouds.empty() || sv.clouds.size() != tv.clouds.size()) continue;  // cameras at their own rates
       const RegistrationResult r = registerToFrame(sv, tv, T_target, T_source, icp);
       // The estimate's relative pose against the true one, in the target's cart frame.

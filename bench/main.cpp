@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
   c_bias->add_option("dataset", bias.dataset, "a recording with ground truth (camN/groundtruth.txt)")->required();
   c_bias->add_option("--out", bias.out, "output directory")->required();
   c_bias->add_option("--step", bias.step, "every N-th frame opens a pair (4)");
-  c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4)");
+  c_bias->add_option("--gaps", bias.gaps, "pair frame i with frame i + gap (1 2 4; negative: with an earlier frame, the pair backwards)");
   c_bias->add_option("--source", bias.source_dataset,
                      "each pair's source frame from this recording (other noise draws of the same run; allows gap 0)");
   c_bias->add_flag("--plane-points", bias.plane_points, "each point registered where its ray meets its window's plane");

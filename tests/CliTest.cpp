@@ -919,13 +919,17 @@ std::map<std::pair<int, int>, std::pair<double, double>> pairErrors(const std::s
 TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
   const std::string dir = testing::tempDir("cli_pair_bias");
   const std::string ds = fiveCmDataset(dir + "/ds");
-  const Outcome o = runCli("experiment pair-bias " + ds + " --out " + dir + "/b --step 1 --gaps 1 2");
+  // Gap -1: each frame with the one before, the pairs of gap 1 registered backwards.
+  const Outcome o = runCli("experiment pair-bias " + ds + " --out " + dir + "/b --step 1 --gaps 1 2 -1");
   ASSERT_EQ(o.code, 0) << o.output;
   const auto j = nlohmann::json::parse(std::ifstream(dir + "/b/pair_bias.json"));
-  ASSERT_EQ(j["gaps"].size(), 2u);
+  ASSERT_EQ(j["gaps"].size(), 3u);
+  EXPECT_EQ(j["gaps"][0]["gap"].get<int>(), -1);
   EXPECT_EQ(j["gaps"][0]["pairs"].get<int>(), 5);
-  EXPECT_EQ(j["gaps"][1]["pairs"].get<int>(), 4);
-  EXPECT_NEAR(j["gaps"][1]["baseline_m"].get<double>(), 0.10, 1e-6);
+  EXPECT_NEAR(j["gaps"][0]["baseline_m"].get<double>(), 0.05, 1e-6);
+  EXPECT_EQ(j["gaps"][1]["pairs"].get<int>(), 5);
+  EXPECT_EQ(j["gaps"][2]["pairs"].get<int>(), 4);
+  EXPECT_NEAR(j["gaps"][2]["baseline_m"].get<double>(), 0.10, 1e-6);
   // Exact frames: the minimum lies within tens of micrometres and microradians of the truth.
   for (const auto& g : j["gaps"])
     for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(g["mean"][a].get<double>()), 40.0) << g.dump();
@@ -936,25 +940,27 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
   EXPECT_FALSE(j["plane_points"].get<bool>());
   for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(p["gaps"][0]["mean"][a].get<double>()), 40.0) << p.dump();
   // The same frames read with depths 0.1 % short (depth_scale 5005 for 5000): the scene is the
-  // true one scaled about the camera, so each motion comes out 0.0999 % short along the track.
+  // true one scaled about the camera, so each motion comes out 0.0999 % short along the track
+  // (backwards too: its error then lies forwards).
   const std::string scaled = dir + "/scaled";
   std::filesystem::copy(ds, scaled, std::filesystem::copy_options::recursive);
   RigCalibration calibration = readCalibration(scaled + "/calibration.yaml");
   calibration.depth_scale = 5005.0;
   writeCalibration(scaled + "/calibration.yaml", calibration);
-  ASSERT_EQ(runCli("experiment pair-bias " + scaled + " --out " + dir + "/s --step 1 --gaps 1 2").code, 0);
+  ASSERT_EQ(runCli("experiment pair-bias " + scaled + " --out " + dir + "/s --step 1 --gaps 1 2 -1").code, 0);
   const auto truth = pairErrors(dir + "/b/pair_bias.csv"), short_ = pairErrors(dir + "/s/pair_bias.csv");
-  ASSERT_EQ(truth.size(), 9u);
-  ASSERT_EQ(short_.size(), 9u);
+  ASSERT_EQ(truth.size(), 14u);
+  ASSERT_EQ(short_.size(), 14u);
   for (const auto& [key, t] : truth) {
-    const double expected = -(1.0 - 5000.0 / 5005.0) * t.first * 1e6;  // -50 um at 5 cm
+    const double sign = key.first < 0 ? 1.0 : -1.0;
+    const double expected = sign * (1.0 - 5000.0 / 5005.0) * t.first * 1e6;  // -50 um at 5 cm
     EXPECT_NEAR(short_.at(key).second - t.second, expected, 0.15 * std::abs(expected))
         << "gap " << key.first << " frame " << key.second;
   }
   // The same frames with the cart's truth: it is the reference, and the same poses give the
   // same table.
   const std::string with_cart = noiseFreeDataset(dir + "/cart", 6, 2.5, true);
-  ASSERT_EQ(runCli("experiment pair-bias " + with_cart + " --out " + dir + "/c --step 1 --gaps 1 2").code, 0);
+  ASSERT_EQ(runCli("experiment pair-bias " + with_cart + " --out " + dir + "/c --step 1 --gaps 1 2 -1").code, 0);
   const auto from_cart = pairErrors(dir + "/c/pair_bias.csv");
   ASSERT_EQ(from_cart.size(), truth.size());
   for (const auto& [key, t] : truth) {
@@ -991,6 +997,8 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
                        dir + "/bad", {"--source", one_camera, "1 cameras"});
   }
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 6"), dir + "/bad",
+                     {ds, "6 rig frames"});
+  expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --gaps 1 -6"), dir + "/bad",
                      {ds, "6 rig frames"});
   expectCleanFailure(runCli("experiment pair-bias " + ds + " --out " + dir + "/bad --camera 2"), dir + "/bad",
                      {"--camera", "2 cameras"});
