@@ -1023,6 +1023,7 @@ int commandProcess(const ProcessArgs& args) {
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
   if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (args.plane_points) options.normals.plane_points = true;
+  if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
   const RoadProfileOptions road;

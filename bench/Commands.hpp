@@ -47,6 +47,9 @@ struct ProcessArgs {
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
   bool plane_points = false;        ///< ours: NormalOptions::plane_points
+  /// ours: the finest level's correspondence gate (IcpOptions::max_correspondence_m), in mm;
+  /// NaN: the core's default.
+  double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
   bool road_profile = false;        ///< wheel-path profiles and IRI (road_profile.csv)
   std::string inspection = "thesis"; ///< change detection against the prior: thesis | ours
   // A recording's own files may not say everything (a plain TUM directory, a bag):

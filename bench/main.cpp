@@ -69,6 +69,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 50.0));
   c_proc->add_flag("--plane-points", proc.plane_points,
                    "ours: each point registered where its pixel's ray meets its window's plane (the noise averaged)");
+  c_proc->add_option("--finest-gate-mm", proc.finest_gate_mm, "ours: the finest level's correspondence gate (default 8)")
+      ->check(CLI::Range(0.05, 100.0));
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,

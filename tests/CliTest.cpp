@@ -194,6 +194,9 @@ cameras: {fps: 5}
   EXPECT_LT(color["ate_rmse_m"].get<double>(), 0.5e-3);
   EXPECT_EQ(geometry["failed_frames"].get<int>(), poses - 1);
   EXPECT_GT(geometry["ate_rmse_m"].get<double>(), 2 * color["ate_rmse_m"].get<double>());
+  // A finest gate far inside the depth noise leaves too few correspondences: every pair fails.
+  const nlohmann::json tight = trajectory("tight", " --finest-gate-mm 0.1");
+  EXPECT_EQ(tight["failed_frames"].get<int>(), poses - 1);
   // Without the wheels the first pair's along-track start is searched: the texture's basin is
   // millimetres, so the search refines its step where the color term decides.
   const nlohmann::json no_wheels = trajectory("no_wheels", " --no-odometry");
