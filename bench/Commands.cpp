@@ -438,7 +438,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
       stats = {{"method", "ours"}, {"compared_new", ms.compared_new}, {"compared_map", ms.compared_map},
                {"noise_mm", ms.noise_m * 1e3}, {"distance_spread_mm", ms.distance_spread_m * 1e3},
                {"median_lod_mm", ms.median_lod_m * 1e3}, {"raised_points", ms.raised_points},
-               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once},
+               {"missing_points", ms.missing_points}, {"unbacked", ms.unbacked}, {"seen_once", ms.seen_once}, {"unviewed", ms.unviewed},
                {"noise_tails", ms.noise_tails},
                {"batches", r.change_batches}, {"peak_batch_points", r.change_peak_points},
                {"truncated", r.change_truncated}, {"deferred_cells", r.change_deferred}};

@@ -755,6 +755,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   p.lod.min_change_m = r.number("inspection.min_lod_mm", p.lod.min_change_m * 1e3, 0.0, 100.0) * 1e-3;
   p.lod.min_frames = std::uint32_t(r.integer("inspection.min_frames", int(p.lod.min_frames), 1, 1000));
   p.lod.min_backed_fraction = r.number("inspection.min_backed_fraction", p.lod.min_backed_fraction, 0.0, 1.0);
+  p.lod.min_missing_views = r.number("inspection.min_missing_views", p.lod.min_missing_views, 0.0, 1000.0);
   p.lod.max_tail_fraction = r.number("inspection.max_tail_fraction", p.lod.max_tail_fraction, 0.0, 1.0);
   p.lod.min_missing_frames =
       std::uint32_t(r.integer("inspection.min_missing_frames", int(p.lod.min_missing_frames), 0, 1000));

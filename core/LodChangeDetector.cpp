@@ -27,6 +27,8 @@ bool LodChangeOptions::IsValid(std::string* error) const {
     e = "cluster link, size and spike extent must be > 0, fragment link >= 0";
   else if (!(min_backed_fraction >= 0 && min_backed_fraction <= 1 && backing_depth_m > 0 && backing_radius_m > 0))
     e = "min_backed_fraction must be in [0, 1], backing depth and radius > 0";
+  else if (!(min_missing_views >= 0 && min_missing_views <= 1000))
+    e = "min_missing_views must be in [0, 1000]";
   else if (!(fallback_noise_m >= 0))
     e = "fallback_noise_m must be >= 0";
   else if (!(tail_ratio >= 0 && tail_ratio <= 1 && max_tail_fraction >= 0 && max_tail_fraction <= 1 && voxel_m > 0))
@@ -234,6 +236,21 @@ std::vector<std::vector<int>> mergeFragments(const std::vector<Eigen::Vector3d>&
   return groups;
 }
 
+/// Whether `p` lies in the field of view and range of the camera at `vp`.
+bool inView(const ChangeViewpoint& vp, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d q = vp.R_map_cam.transpose() * (p - vp.origin);
+  return q.z() >= vp.min_range_m && q.z() <= vp.max_range_m && std::abs(q.x()) <= vp.tan_half_x * q.z() &&
+         std::abs(q.y()) <= vp.tan_half_y * q.z();
+}
+
+/// The mean over `members` of the number of `viewpoints` that have each in view.
+double meanViews(const std::vector<Eigen::Vector3f>& members, const std::vector<ChangeViewpoint>& viewpoints) {
+  std::size_t views = 0;
+  for (const Eigen::Vector3f& m : members)
+    for (const ChangeViewpoint& vp : viewpoints) views += inView(vp, m.cast<double>());
+  return members.empty() ? 0.0 : double(views) / double(members.size());
+}
+
 /// The fraction of the rays from `viewpoints` through (up to 40 of) `members` that meet the
 /// map behind them: within `radius` of the ray, from 4 mm to `depth` beyond the point. -1: no
 /// viewpoint saw them.
@@ -246,10 +263,7 @@ double backedFraction(const std::vector<Eigen::Vector3f>& members, const PointMa
   for (std::size_t m = 0; m < members.size(); m += step) {
     const Eigen::Vector3d p = members[m].cast<double>();
     for (const ChangeViewpoint& vp : viewpoints) {
-      const Eigen::Vector3d q = vp.R_map_cam.transpose() * (p - vp.origin);
-      if (q.z() < vp.min_range_m || q.z() > vp.max_range_m || std::abs(q.x()) > vp.tan_half_x * q.z() ||
-          std::abs(q.y()) > vp.tan_half_y * q.z())
-        continue;
+      if (!inView(vp, p)) continue;
       const Eigen::Vector3d ray = (p - vp.origin).normalized();
       ++rays;
       for (double t = 0.004; t <= depth; t += 0.002)
@@ -406,6 +420,11 @@ std::vector<Detection> detectChangesLod(const std::vector<MapPoint>& new_run, co
           ++st.unbacked;
           continue;
         }
+      }
+      if (sign < 0 && o.min_missing_views > 0 && !viewpoints.empty() &&
+          meanViews(d.members, viewpoints) < o.min_missing_views) {
+        ++st.unviewed;
+        continue;
       }
       if (sign > 0) {
         if (colored > 0) rgb /= colored;

@@ -80,6 +80,13 @@ struct LodChangeOptions {
   double min_backed_fraction = 0.8;
   double backing_depth_m = 0.10;         ///< how far behind the change the map is looked for
   double backing_radius_m = 0.003;       ///< ... within this distance of the ray
+  /// Material gone counts only where the inspection's camera frames that had its voxels in view
+  /// number this many or more, on average over the voxels: its absence from the new run's map
+  /// is evidence only where the new run looked. At the edge of the inspection's coverage (the
+  /// survey began further back) a spike's side seen by 2 survey frames lay in view of 3.2
+  /// inspection frames and is in no inspection frame's map; gone parts in the middle of a run
+  /// at 0.1 m/s and 2 FPS lie in view of 18-19. 0, or no viewpoints given: not tested.
+  double min_missing_views = 4.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -100,6 +107,7 @@ struct LodChangeStats {
   std::size_t raised_points = 0, missing_points = 0;  ///< beyond the LoD
   std::size_t unbacked = 0;              ///< material added dropped: the map not behind it (min_backed_fraction)
   std::size_t seen_once = 0;             ///< material gone dropped: too few survey frames saw it (min_missing_frames)
+  std::size_t unviewed = 0;              ///< material gone dropped: in view of too few inspection frames (min_missing_views)
   std::size_t noise_tails = 0;           ///< detections dropped: the noise's tail of a surface below (max_tail_fraction)
 };
 

@@ -120,7 +120,7 @@ void mergeBatchStats(const LodChangeStats& b, LodChangeStats* t, double* weight)
   t->median_lod_m = mean(t->median_lod_m, b.median_lod_m);
   t->compared_new += b.compared_new, t->compared_map += b.compared_map;
   t->raised_points += b.raised_points, t->missing_points += b.missing_points;
-  t->unbacked += b.unbacked, t->seen_once += b.seen_once, t->noise_tails += b.noise_tails;
+  t->unbacked += b.unbacked, t->seen_once += b.seen_once, t->unviewed += b.unviewed, t->noise_tails += b.noise_tails;
   *weight += w;
 }
 

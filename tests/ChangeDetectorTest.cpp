@@ -250,6 +250,43 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenSeenTwice) {
   EXPECT_EQ(detectChangesLod(added, PointMap(with_frames(surface(0.0, 1.0, 0.0, 0.4, flat), 3, 3)), {}).size(), 1u);
 }
 
+// Material gone is evidence only where the inspection looked: its voxels must lie in view of
+// min_missing_views of the new run's camera frames (on average), else the place is the edge of
+// what the new run saw, where a surface the survey saw from further back can be absent from the
+// new run's map without having gone.
+TEST(LodChangeDetector, MaterialGoneMustHaveBeenInViewOfTheNewRun) {
+  const auto flat = [](double, double) { return 0.0; };
+  const auto bump = [](double x, double y) { return inBox(x, y, 0.50, 0.52, 0.20, 0.22) ? 0.010 : 0.0; };
+  const auto next = surface(0.0, 1.0, 0.0, 0.4, flat);
+  const PointMap prior(surface(0.0, 1.0, 0.0, 0.4, bump));
+  ChangeViewpoint above;  // 0.6 m up, looking down at the bump
+  above.origin = Eigen::Vector3d(0.51, 0.21, 0.6);
+  above.R_map_cam = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  ChangeViewpoint away = above;  // the bump out of its view
+  away.origin.x() += 3.0;
+  const auto gone = [&](int seeing, int not_seeing, const LodChangeOptions& o, LodChangeStats* st = nullptr) {
+    std::vector<ChangeViewpoint> vps(std::size_t(seeing), above);
+    vps.insert(vps.end(), std::size_t(not_seeing), away);
+    const auto d = detectChangesLod(next, prior, o, st, vps);
+    return d.size() == 1 && d[0].height_m < 0;
+  };
+  EXPECT_TRUE(gone(4, 10, {}));
+  LodChangeStats st;
+  EXPECT_FALSE(gone(3, 10, {}, &st));
+  EXPECT_EQ(st.unviewed, 1u);
+  LodChangeOptions off;
+  off.min_missing_views = 0;
+  EXPECT_TRUE(gone(3, 10, off));
+  EXPECT_TRUE(gone(0, 0, {}));  // no viewpoints: not tested
+  // Material added is not held to it.
+  const auto added = detectChangesLod(surface(0.0, 1.0, 0.0, 0.4, bump), PointMap(next), {}, nullptr, {above});
+  ASSERT_EQ(added.size(), 1u);
+  EXPECT_GT(added[0].height_m, 0);
+  off.min_missing_views = -1;
+  std::string error;
+  EXPECT_FALSE(off.IsValid(&error));
+}
+
 // A surface seen in many frames straddles voxel layers: the few points that scatter into the
 // layer above make voxels of their own, a few millimetres up. A patch of them is the noise's
 // tail, no change; a bump whose top was seen in as few frames, with no surface just below it,
