@@ -43,8 +43,9 @@ struct IcpOptions {
   /// Every level but the finest also stops once an update's decrease of the summed squared
   /// residual (xi^T H xi, Gauss-Newton's) is below this many of its residuals' variance: with
   /// few samples the steps then follow the noise of which target pixels they meet (the rail
-  /// benchmark's coarsest level went on at 0.2-0.7 mm a step, 15 iterations, never reaching
-  /// convergence_step). 0: only convergence_step and max_iterations_per_level stop a level.
+  /// benchmark's coarsest level went on at 0.2-0.7 (mm + mrad) a step, 15 iterations, never
+  /// reaching convergence_step). 0: only convergence_step and max_iterations_per_level stop a
+  /// level.
   double coarse_stop_variances = 2.0;
   double huber_m = 0.003;           ///< Huber kernel scale on point-to-plane residuals
   double min_normal_dot = 0.7;      ///< reject pairs whose normals disagree more than this
