@@ -278,7 +278,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                           if (!cloud.valid[i] || cloud.has_normal[i] || !own) return;
                           const double len = nrm.norm();
                           if (len < 1e-12) return;
-                          nrm /= len;
+                          nrm *= 1.0 / len;
                           if (spreadAlong(own->sums, own->inv_count, own->mean, nrm) > max_spread) return;
                           if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
                           cloud.normals[i] = nrm.cast<float>();
