@@ -211,7 +211,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   cloud.width = w;
   cloud.height = h;
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  cloud.points.assign(n, Eigen::Vector3f::Zero());
+  cloud.points.resize(n);  // left unset by Eigen: the pass below writes every one
   cloud.normals.assign(n, Eigen::Vector3f::Zero());
   cloud.valid.assign(n, 0);
   cloud.has_normal.assign(n, 0);
@@ -233,8 +233,11 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
     const float* row = depth_m.ptr<float>(v);
     for (int u = 0; u < w; ++u) {
       const float d = row[u];
-      if (!(d > 0.0f) || !std::isfinite(d)) continue;
       const int i = v * w + u;
+      if (!(d > 0.0f) || !std::isfinite(d)) {
+        cloud.points[i].setZero();
+        continue;
+      }
       const Eigen::Vector2f& ray = (*rays)[i];
       // In float: the exact product of two floats rounded once, as through double.
       cloud.points[i] = Eigen::Vector3f(ray.x() * d, ray.y() * d, d);
