@@ -30,8 +30,9 @@ struct Sums {
 };
 
 /// A window's spread along a normal: n^T C n, C the covariance of its `s.c` points about their
-/// mean m (`inv_c` = 1 / s.c: multiplies, not six divisions).
-double spreadAlong(const Sums& s, double inv_c, const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
+/// mean m (by multiplies with 1 / s.c, not six divisions).
+double spreadAlong(const Sums& s, const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
+  const double inv_c = 1.0 / s.c;
   const double cxx = s.xx * inv_c - m.x() * m.x(), cxy = s.xy * inv_c - m.x() * m.y(), cxz = s.xz * inv_c - m.x() * m.z();
   const double cyy = s.yy * inv_c - m.y() * m.y(), cyz = s.yz * inv_c - m.y() * m.z(), czz = s.zz * inv_c - m.z() * m.z();
   return n.x() * n.x() * cxx + n.y() * n.y() * cyy + n.z() * n.z() * czz +
@@ -136,10 +137,9 @@ class SlidingWindows {
   std::array<std::vector<double>, 10> col_;
 };
 
-/// A pixel's own window: its sums, the reciprocal of its count and its mean point.
+/// A pixel's own window: its sums and mean point.
 struct OwnWindow {
   const Sums& sums;
-  double inv_count;
   const Eigen::Vector3d& mean;
 };
 
@@ -191,7 +191,7 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
         if (!ok[mid + u - radius] || !ok[mid + u + radius] || !ok[up + u] || !ok[at + u]) continue;
         const Eigen::Vector3d nrm = (mean[mid + u + radius] - mean[mid + u - radius]).cross(mean[at + u] - mean[up + u]);
         if (ok[mid + u]) {
-          const OwnWindow own{sums[mid + u], inv_n, mean[mid + u]};
+          const OwnWindow own{sums[mid + u], mean[mid + u]};
           visit(u, v, nrm, &own);
         } else {
           visit(u, v, nrm, static_cast<const OwnWindow*>(nullptr));
@@ -261,7 +261,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                         if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
                         cloud.normals[i] = nrm.cast<float>();
                         cloud.has_normal[i] = 1;
-                        if (own) cloud.planar[i] = spreadAlong(own->sums, own->inv_count, own->mean, nrm) <= max_spread;
+                        if (own) cloud.planar[i] = spreadAlong(own->sums, own->mean, nrm) <= max_spread;
                         if (cloud.planar[i] && !cloud.plane_points.empty()) {
                           // The ray through the pixel meets the window's plane (n . x = n . mean)
                           // at depth n . mean / n . ray; the normal faces the camera, so n . ray
@@ -282,7 +282,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                           const double len = nrm.norm();
                           if (len < 1e-12) return;
                           nrm *= 1.0 / len;
-                          if (spreadAlong(own->sums, own->inv_count, own->mean, nrm) > max_spread) return;
+                          if (spreadAlong(own->sums, own->mean, nrm) > max_spread) return;
                           if (nrm.dot(cloud.points[i].cast<double>()) > 0) nrm = -nrm;
                           cloud.normals[i] = nrm.cast<float>();
                           cloud.edge_normal[i] = 1;

@@ -42,7 +42,6 @@ struct Accumulator {
   Mat6 H = Mat6::Zero();
   Vec6 b = Vec6::Zero();
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< map axes from the rows' axes
-  bool rotated = false;
   double sq_residual = 0.0;
   int correspondences = 0;
   int samples = 0;
@@ -85,17 +84,12 @@ struct Accumulator {
   void merge(const Accumulator& o) {
     Mat6 Ho = o.H;
     Ho.triangularView<Eigen::StrictlyLower>() = Ho.transpose();
-    if (o.rotated) {
-      // J_map = diag(R, R) J_rows.
-      Mat6 B = Mat6::Zero();
-      B.topLeftCorner<3, 3>() = o.R;
-      B.bottomRightCorner<3, 3>() = o.R;
-      H += B * Ho * B.transpose();
-      b += B * o.b;
-    } else {
-      H += Ho;
-      b += o.b;
-    }
+    // J_map = diag(R, R) J_rows (the identity, exactly, for rows already in the map's axes).
+    Mat6 B = Mat6::Zero();
+    B.topLeftCorner<3, 3>() = o.R;
+    B.bottomRightCorner<3, 3>() = o.R;
+    H += B * Ho * B.transpose();
+    b += B * o.b;
     sq_residual += o.sq_residual;
     correspondences += o.correspondences;
     samples += o.samples;
@@ -296,7 +290,6 @@ struct FrameAssociation {
     const Eigen::Isometry3d T_tgt_src = T_map_tgt.inverse() * T_map_src;
     // The rows in the target camera's frame: no point or normal moved to the map's.
     acc.R = T_map_tgt.linear();
-    acc.rotated = true;
     const Eigen::Vector3d pivot = T_map_tgt.inverse() * T.translation();
     const double gate2 = gate * gate;
     const PhotometricOptions& photo = options.photometric;
