@@ -465,6 +465,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                {"used_imu", r.used_imu},
                                {"gyro_bias_rad_s", {r.gyro_bias.x(), r.gyro_bias.y(), r.gyro_bias.z()}},
                                {"odometry_edges", r.odometry_edges},
+                               {"gravity_edges", r.gravity_edges},
                                {"skip_edges_failed", r.skip_edges_failed},
                                {"graph", {{"relative_edges", r.graph.relative_edges},
                                           {"absolute_edges", r.graph.absolute_edges},
@@ -472,6 +473,10 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                           {"final_cost", r.graph.final_cost},
                                           {"iterations", r.graph.iterations},
                                           {"converged", r.graph.converged},
+                                          {"accel_tilt_rad", {r.graph.accel_tilt.x(), r.graph.accel_tilt.y(),
+                                                              r.graph.accel_tilt.z()}},
+                                          {"up_in_map", {r.graph.up_in_map.x(), r.graph.up_in_map.y(),
+                                                         r.graph.up_in_map.z()}},
                                           {"solve_ms", r.graph.solve_ms}}}}},
              {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
                          {"registration_ms_median", r.registration_ms_median}}}};
@@ -1018,6 +1023,8 @@ int commandProcess(const ProcessArgs& args) {
   options.skip_edge_blur_exponent = args.skip_edge_blur_exponent;
   options.use_odometry = !args.no_odometry;
   options.use_imu = !args.no_imu;
+  options.use_gravity = args.gravity;
+  if (!std::isnan(args.gravity_sigma_floor)) options.gravity_sigma_floor_mps2 = args.gravity_sigma_floor;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs

@@ -39,6 +39,9 @@ struct ProcessArgs {
   double skip_edge_blur_exponent = PipelineOptions{}.skip_edge_blur_exponent;  ///< see PipelineOptions
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   bool no_imu = false;              ///< ignore cart/imu.txt
+  bool gravity = false;             ///< pose graph: accelerometer (gravity) edges
+  /// PipelineOptions::gravity_sigma_floor_mps2; NaN: the core's default.
+  double gravity_sigma_floor = std::numeric_limits<double>::quiet_NaN();
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();

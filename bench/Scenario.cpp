@@ -738,6 +738,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
                                                         sc.world_type == "road" ? 8.0 : 1.0, 0.0, 1000.0);
   sc.pipeline.skip_edge_blur_exponent =
       r.number("mapping.skip_edge_blur_exponent", sc.pipeline.skip_edge_blur_exponent, 0.0, 3.0);
+  sc.pipeline.use_gravity = r.get<bool>("mapping.gravity", sc.pipeline.use_gravity);
+  sc.pipeline.gravity_sigma_floor_mps2 =
+      r.number("mapping.gravity_sigma_floor_mps2", sc.pipeline.gravity_sigma_floor_mps2, 1e-9, 10.0);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;
   photo.weight_m = r.number("registration.photometric_weight_mm", photo.weight_m * 1e3, 0.0, 1000.0) * 1e-3;
   sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);

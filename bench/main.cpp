@@ -73,6 +73,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 100.0));
   c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
+  c_proc->add_flag("--gravity", proc.gravity,
+                   "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
+  c_proc->add_option("--gravity-sigma-floor", proc.gravity_sigma_floor,
+                     "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
+      ->check(CLI::Range(1e-9, 10.0));
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
                      "cameras' frames this close in time (cart clock) make one rig frame (20)")
       ->check(CLI::Range(0.0, 1000.0));

@@ -41,6 +41,28 @@ std::optional<Eigen::Matrix3d> ImuLog::rotationBetween(double t0, double t1, con
   return R;
 }
 
+std::optional<ImuLog::Mean> ImuLog::specificForceAbout(double t0, double t1, double t2, int min_samples) const {
+  if (t.size() < 2 || !(t0 < t1 && t1 < t2) || t0 < t.front() || t2 > t.back()) return std::nullopt;
+  const auto begin = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t0) - t.begin());
+  const auto end = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t2) - t.begin());
+  if (end < begin + static_cast<std::size_t>(std::max(1, min_samples))) return std::nullopt;
+  const auto weight = [&](double at) { return at <= t1 ? (at - t0) / (t1 - t0) : (t2 - at) / (t2 - t1); };
+  double sw = 0, sw2 = 0;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t j = begin; j < end; ++j) {
+    const double w = weight(t[j]);
+    sw += w, sw2 += w * w, sum += w * accel[j];
+  }
+  Mean m;
+  m.mean = sum / sw;
+  Eigen::Vector3d spread = Eigen::Vector3d::Zero();
+  for (std::size_t j = begin; j < end; ++j) spread += weight(t[j]) * (accel[j] - m.mean).cwiseAbs2();
+  // Weighted variance of a sample, then of the weighted mean of independent samples.
+  m.sigma = (spread / sw * (sw2 / (sw * sw))).cwiseSqrt();
+  m.samples = static_cast<int>(end - begin);
+  return m;
+}
+
 RigSchedule groupRigFrames(const std::vector<std::vector<double>>& stamps, double tolerance_s) {
   RigSchedule rigs;
   std::vector<std::size_t> next(stamps.size(), 0);

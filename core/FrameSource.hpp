@@ -33,6 +33,17 @@ struct ImuLog {
   /// The cart's rotation from t0 to t1 (R_world_cart(t0)^T R_world_cart(t1)), the rates less
   /// `gyro_bias` integrated over the samples (linear between them); nullopt outside the record.
   std::optional<Eigen::Matrix3d> rotationBetween(double t0, double t1, const Eigen::Vector3d& gyro_bias) const;
+  /// The specific force about t1: its samples in (t0, t2) averaged with the hat weight that
+  /// rises from 0 at t0 to 1 at t1 and falls to 0 at t2, the weight under which the mean
+  /// velocities over [t0, t1] and [t1, t2] give the mean acceleration exactly
+  /// (PoseGraph::addGravity). `sigma` is that mean's std per axis from the samples' weighted
+  /// spread about it, as if their noise were white. Nullopt where the record does not cover
+  /// [t0, t2], t0 < t1 < t2 fails, or fewer than `min_samples` samples lie inside.
+  struct Mean {
+    Eigen::Vector3d mean, sigma;
+    int samples = 0;
+  };
+  std::optional<Mean> specificForceAbout(double t0, double t1, double t2, int min_samples = 8) const;
   /// Reads `timestamp gx gy gz ax ay az` rows ('#' comments); throws InputError naming the file
   /// and line on a malformed row or time going backwards.
   static ImuLog read(const std::string& path);

@@ -31,9 +31,10 @@ bool PipelineOptions::IsValid(std::string* error) const {
   if (!(map_voxel_m > 0) || integrate_stride_px < 1 || initial_search_m < 0 ||
       !(initial_search_step_m > 0) || !(initial_search_fine_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
-      !(odometry_sigma_floor_m > 0) || !(imu_bias_gain >= 0 && imu_bias_gain <= 1)) {
+      !(odometry_sigma_floor_m > 0) || !(imu_bias_gain >= 0 && imu_bias_gain <= 1) ||
+      !(gravity_sigma_floor_mps2 > 0)) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
-                        "and motion_prior_information, odometry sigmas > 0, imu_bias_gain in [0, 1] required";
+                        "and motion_prior_information, odometry and gravity sigmas > 0, imu_bias_gain in [0, 1] required";
     return false;
   }
   return true;
@@ -647,6 +648,15 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     window.clear();
     newest.clear();
     if (!anchored && graph.size() > 0) graph.fix(0);
+    if (const ImuLog* accel = options.use_gravity ? source.imu() : nullptr)
+      for (std::size_t k = 1; k + 1 < result.cart.size(); ++k) {
+        const double t0 = result.cart[k - 1].t, t1 = result.cart[k].t, t2 = result.cart[k + 1].t;
+        const auto m = accel->specificForceAbout(t0, t1, t2);
+        if (!m) continue;
+        graph.addGravity(static_cast<int>(k - 1), static_cast<int>(k), static_cast<int>(k + 1), t0, t1, t2,
+                         m->mean, m->sigma.cwiseMax(options.gravity_sigma_floor_mps2));
+        ++result.gravity_edges;
+      }
     std::vector<std::size_t> camera_frame(calib.cameras.size(), 0);  // each camera's frames so far
     result.graph = graph.optimize(options.graph);
     // The optimised poses, then the map from them: a second pass over the frames (streamed).

@@ -92,6 +92,18 @@ struct PipelineOptions {
   /// to the bias that pair implies (its rotation against the gyro's, over the interval).
   bool use_imu = true;
   double imu_bias_gain = 0.1;
+  /// In the pose graph, the IMU's accelerometer about each frame (but the first and last)
+  /// holds the cart's roll and pitch to gravity (PoseGraph::addGravity), each mean weighted by
+  /// its std from its samples' spread (ImuLog::specificForceAbout), at least
+  /// `gravity_sigma_floor_mps2`. The spread takes the samples as independent; the means'
+  /// errors are not (vibration, the bias's walk). On the 100 m rail survey floors of 1e-4,
+  /// 3e-3 and 6e-3 m/s^2 (0.6 mrad) gave ATE 6.30, 6.27, 6.27 mm and RPE 0.107, 0.091, 0.079
+  /// mm (0.081 without gravity): the floor keeps the accelerometer's noise out of each
+  /// frame's pitch and leaves the long bends to it. Off by default: over 100 m of rail it
+  /// takes the pose graph's ATE from 8.60 to 6.27 mm, but where the registrations hold pitch
+  /// better than the accelerometer's wander it costs (the 10 m demo 0.27 -> 0.40 mm).
+  bool use_gravity = false;
+  double gravity_sigma_floor_mps2 = 6e-3;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;  ///< `thesis`: octree cells the map lacks
@@ -177,6 +189,7 @@ struct RunResult {
   int skip_edges = 0;                        ///< pose graph: skip registrations used
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
   int odometry_edges = 0;                    ///< pose graph: wheel odometry edges
+  int gravity_edges = 0;                     ///< pose graph: accelerometer (gravity) edges
   bool used_odometry = false;                ///< the start of each pair came from the odometry
   bool used_imu = false;                     ///< ... and its rotation from the IMU
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  ///< the gyro bias learnt (rad/s, cart axes)

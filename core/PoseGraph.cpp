@@ -21,8 +21,8 @@ Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_m
 }
 
 bool PoseGraphOptions::IsValid(std::string* error) const {
-  if (!(huber > 0) || max_iterations < 1) {
-    if (error) *error = "pose graph: huber > 0 and max_iterations >= 1 required";
+  if (!(huber > 0) || max_iterations < 1 || !(gravity_mps2 > 0) || !(accel_tilt_sigma_rad > 0)) {
+    if (error) *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad > 0 and max_iterations >= 1 required";
     return false;
   }
   return true;
@@ -74,6 +74,33 @@ struct AbsoluteError : PoseMeasurement {
   }
 };
 
+/// The accelerometer about pose i (PoseGraph::addGravity): the measured less the predicted
+/// direction of the specific force, in stds.
+struct GravityError {
+  double h1, h2, g;
+  Eigen::Vector3d f_dir, inv_sigma;
+  template <typename T>
+  bool operator()(const T* t_prev, const T* qi, const T* ti, const T* t_next, const T* up, const T* tilt,
+                  T* out) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> Tp(t_prev), Ti(ti), Tn(t_next), Up(up), C(tilt);
+    const V3 v1 = (Ti - Tp) / T(h1), v2 = (Tn - Ti) / T(h2);
+    const V3 a = (v2 - v1) * T(2.0 / (h1 + h2));
+    const V3 predicted = Eigen::Map<const Eigen::Quaternion<T>>(qi).conjugate() * (a + T(g) * Up);
+    Eigen::Map<V3>{out} = (f_dir.cast<T>() - predicted / predicted.norm() - C).cwiseProduct(inv_sigma.cast<T>());
+    return true;
+  }
+};
+
+struct TiltPrior {
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* tilt, T* out) const {
+    for (int k = 0; k < 3; ++k) out[k] = tilt[k] * T(inv_sigma);
+    return true;
+  }
+};
+
 }  // namespace
 
 int PoseGraph::addPose(const Eigen::Isometry3d& T) {
@@ -93,6 +120,17 @@ void PoseGraph::addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const 
 void PoseGraph::addAbsolute(int i, const Eigen::Isometry3d& T, const Information6& info) {
   if (i < 0 || i >= size()) throw std::out_of_range("PoseGraph::addAbsolute: bad pose index");
   absolute_.push_back({i, T, info});
+}
+
+void PoseGraph::addGravity(int prev, int i, int next, double t_prev, double t, double t_next,
+                           const Eigen::Vector3d& f, const Eigen::Vector3d& sigma) {
+  const double h1 = t - t_prev, h2 = t_next - t;
+  for (int k : {prev, i, next})
+    if (k < 0 || k >= size()) throw std::out_of_range("PoseGraph::addGravity: bad pose index");
+  if (prev == i || next == i || prev == next || !(h1 > 0) || !(h2 > 0) || !(sigma.minCoeff() > 0) ||
+      !f.allFinite())
+    throw std::invalid_argument("PoseGraph::addGravity: three distinct poses, intervals > 0 and stds > 0 required");
+  gravity_.push_back({prev, i, next, h1, h2, f, sigma});
 }
 
 void PoseGraph::fix(int i) {
@@ -115,47 +153,86 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
   ceres::EigenQuaternionManifold quaternion;
+  ceres::SphereManifold<3> sphere;
   ceres::HuberLoss loss(options.huber);
-  for (auto& p : poses_) {
-    problem.AddParameterBlock(p.data(), 4, &quaternion);
-    problem.AddParameterBlock(p.data() + 4, 3);
-  }
-  for (const Relative& e : relative_) {
-    auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
-        Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
-        sqrtInformation(e.information)}});
-    problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
-                             poses_[e.j].data(), poses_[e.j].data() + 4);
-  }
-  for (const Absolute& e : absolute_) {
-    auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
-        Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
-        sqrtInformation(e.information)}});
-    problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
-  }
-  for (int i : fixed_) {
-    problem.SetParameterBlockConstant(poses_[i].data());
-    problem.SetParameterBlockConstant(poses_[i].data() + 4);
-  }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   so.max_num_iterations = options.max_iterations;
   so.num_threads = 1;  // same answer on any machine
   so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  ceres::Solver::Summary summary;
+  // With gravity edges, converged: the long bends of a 100 m path cost little against them,
+  // and Ceres's default tolerances (1e-6, 1e-8) stopped short (the 100 m rail survey: 6.85 mm
+  // ATE at the defaults, 6.30 mm at 1e-12 for 7 more iterations). Without, the defaults are
+  // within 0.01 mm of converged there (8.599 against 8.591 mm) and stay.
+  if (!gravity_.empty()) so.function_tolerance = so.parameter_tolerance = 1e-12;
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ(), tilt = Eigen::Vector3d::Zero();
+  const auto solve = [&](bool with_gravity) {
+    ceres::Problem problem(po);
+    for (auto& p : poses_) {
+      problem.AddParameterBlock(p.data(), 4, &quaternion);
+      problem.AddParameterBlock(p.data() + 4, 3);
+    }
+    for (const Relative& e : relative_) {
+      auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
+          Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
+          sqrtInformation(e.information)}});
+      problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
+                               poses_[e.j].data(), poses_[e.j].data() + 4);
+    }
+    for (const Absolute& e : absolute_) {
+      auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
+          Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
+          sqrtInformation(e.information)}});
+      problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
+    }
+    if (with_gravity) {
+      // The map's 'up' starts where the measured forces point on average (no tilt).
+      up.setZero();
+      for (const Gravity& e : gravity_) up += pose(e.i).linear() * e.f.normalized();
+      up.normalize();
+      problem.AddParameterBlock(up.data(), 3, &sphere);
+      tilt.setZero();
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TiltPrior, 3, 3>(
+                                   new TiltPrior{1.0 / options.accel_tilt_sigma_rad}),
+                               nullptr, tilt.data());
+      for (const Gravity& e : gravity_) {
+        // The direction's std: the force's over its length.
+        auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3>(new GravityError{
+            e.h1, e.h2, options.gravity_mps2, e.f.normalized(), (e.sigma / e.f.norm()).cwiseInverse()});
+        problem.AddResidualBlock(cost, &loss, poses_[e.prev].data() + 4, poses_[e.i].data(),
+                                 poses_[e.i].data() + 4, poses_[e.next].data() + 4, up.data(), tilt.data());
+      }
+    }
+    for (int i : fixed_) {
+      problem.SetParameterBlockConstant(poses_[i].data());
+      problem.SetParameterBlockConstant(poses_[i].data() + 4);
+    }
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    return summary;
+  };
   PoseGraphSummary out;
   out.poses = size();
   out.relative_edges = static_cast<int>(relative_.size());
   out.absolute_edges = static_cast<int>(absolute_.size());
-  if (!poses_.empty() && (!relative_.empty() || !absolute_.empty())) {
-    ceres::Solve(so, &problem, &summary);
-    out.initial_cost = summary.initial_cost;
-    out.final_cost = summary.final_cost;
-    out.iterations = static_cast<int>(summary.iterations.size());
-    out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.gravity_edges = static_cast<int>(gravity_.size());
+  const bool registrations = !relative_.empty() || !absolute_.empty();
+  if (!poses_.empty() && (registrations || !gravity_.empty())) {
+    // With gravity edges, the registrations are solved alone first: from a chain's start, its
+    // pitch drift (tens of mrad over 100 m of rail) lies far outside the robust loss's core for
+    // every gravity edge at once, and the solver would wander along the trade of the map's
+    // 'up' against the accelerometer's tilt instead of converging (on the 100 m rail survey:
+    // no convergence in 50 iterations, 109 to converge; from the registrations' own solution
+    // the gravity edges start within a few stds).
+    std::vector<ceres::Solver::Summary> stages;
+    if (registrations && !gravity_.empty()) stages.push_back(solve(false));
+    stages.push_back(solve(!gravity_.empty()));
+    out.initial_cost = stages.front().initial_cost;
+    out.final_cost = stages.back().final_cost;
+    for (const auto& st : stages) out.iterations += static_cast<int>(st.iterations.size());
+    out.converged = stages.back().termination_type == ceres::CONVERGENCE;
+    if (!gravity_.empty()) out.accel_tilt = tilt, out.up_in_map = up;
   } else {
     out.converged = true;
   }

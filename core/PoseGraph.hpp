@@ -26,6 +26,12 @@ Information6 sqrtInformation(const Information6& info);
 struct PoseGraphOptions {
   double huber = 3.0;        ///< robust loss scale, in standard deviations of an edge's residual
   int max_iterations = 50;
+  /// Gravity edges (addGravity): its magnitude, and the std of the prior that keeps the
+  /// accelerometer's tilt (its bias and misalignment, as a direction) near zero: the tilt and
+  /// a tilt of the map's 'up' trade off exactly where the heading never changes, and the poses
+  /// come out the same either way.
+  double gravity_mps2 = 9.80665;
+  double accel_tilt_sigma_rad = 0.005;
   bool IsValid(std::string* error) const;
 };
 
@@ -33,6 +39,9 @@ struct PoseGraphSummary {
   int poses = 0;
   int relative_edges = 0;
   int absolute_edges = 0;
+  int gravity_edges = 0;
+  Eigen::Vector3d accel_tilt = Eigen::Vector3d::Zero();  ///< rad, cart axes (gravity edges)
+  Eigen::Vector3d up_in_map = Eigen::Vector3d::UnitZ();  ///< the map's 'up' (gravity edges)
   double initial_cost = 0.0;
   double final_cost = 0.0;
   int iterations = 0;
@@ -49,6 +58,21 @@ class PoseGraph {
   void addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& information);
   /// Measurement of pose i itself in the map frame.
   void addAbsolute(int i, const Eigen::Isometry3d& T_map_cart, const Information6& information);
+  /// The accelerometer about pose i (at time t), which lies between poses `prev` and `next`
+  /// (at t_prev < t < t_next; h1 = t - t_prev, h2 = t_next - t): `f_cart` is its specific force
+  /// averaged with the hat weight of ImuLog::specificForceAbout, with std `sigma` per axis, in
+  /// pose i's cart axes. Its
+  /// direction measures that of R_i^T (a + g up), plus a small constant tilt c (the
+  /// accelerometer's bias and misalignment): a = 2 (v2 - v1) / (h1 + h2) is the same weighted
+  /// mean of the acceleration, exactly, from the mean velocities v1, v2 the positions give over
+  /// the two intervals; up is the map's 'up'; up and c are solved for. Only the direction: a
+  /// MEMS bias walks (about 1 mg over the 1000 s of the 100 m rail survey), and with the
+  /// magnitude the solver traded a tilted 'up' against pitch to follow it. This holds roll and pitch to gravity,
+  /// which no chain of registrations can (their small biases add up). The IMU's lever arm from
+  /// the cart's origin is left out: at a cart's rates its centripetal and tangential terms are
+  /// far below the noise.
+  void addGravity(int prev, int i, int next, double t_prev, double t, double t_next, const Eigen::Vector3d& f_cart,
+                  const Eigen::Vector3d& sigma);
   /// Fixes pose i (the first pose when nothing else anchors the map frame).
   void fix(int i);
 
@@ -72,6 +96,12 @@ class PoseGraph {
   std::vector<Eigen::Matrix<double, 7, 1>> poses_;
   std::vector<Relative> relative_;
   std::vector<Absolute> absolute_;
+  struct Gravity {
+    int prev, i, next;
+    double h1, h2;
+    Eigen::Vector3d f, sigma;
+  };
+  std::vector<Gravity> gravity_;
   std::vector<int> fixed_;
 };
 

@@ -421,11 +421,13 @@ output: {exr: true}
   EXPECT_GT(travelled, 0.1);
   EXPECT_NEAR((odo1 - odo0) / travelled, 1.005, 0.01);
 
-  // The core on this dataset, chained and with the pose graph: the wheel odometry starts each
-  // pair, the graph holds a consecutive, an odometry and skip edges per frame, and it converges.
+  // The core on this dataset, chained and with the pose graph (and gravity): the wheel odometry
+  // starts each pair, the graph holds a consecutive, an odometry and skip edges per frame and a
+  // gravity edge per frame but the first and last, and it converges.
   for (const std::string mapping : {"chain", "posegraph"}) {
     const std::string proc = dir + "/proc_" + mapping;
-    const Outcome p = runCli("process " + out + " --out " + proc + " --mapping " + mapping);
+    const Outcome p = runCli("process " + out + " --out " + proc + " --mapping " + mapping +
+                             (mapping == "posegraph" ? " --gravity" : ""));
     ASSERT_EQ(p.code, 0) << p.output;
     ASSERT_EQ(runCli("score " + proc + " --truth " + out).code, 0);
     const auto process = nlohmann::json::parse(std::ifstream(proc + "/process.json"));
@@ -449,6 +451,12 @@ output: {exr: true}
     EXPECT_LT(report["trajectory"]["ate_rmse_m"].get<double>(), 1e-3) << mapping;
     if (mapping == "posegraph") {
       EXPECT_EQ(reg["odometry_edges"], frames - 1);
+      // The accelerometer about every frame but the first and last; the map's 'up' within
+      // 10 mrad of the first cart frame's z (the cart starts level to a few mrad).
+      EXPECT_EQ(reg["gravity_edges"], frames - 2);
+      const auto& up = reg["graph"]["up_in_map"];
+      EXPECT_NEAR(up[2].get<double>(), 1.0, 5e-5);
+      EXPECT_LT(std::hypot(up[0].get<double>(), up[1].get<double>()), 0.01);
       EXPECT_GE(reg["skip_edges"].get<int>(), 2 * (frames - 4));
       EXPECT_EQ(reg["graph"]["relative_edges"].get<int>(),
                 2 * (frames - 1) + reg["skip_edges"].get<int>());

@@ -5,6 +5,7 @@
 
 #include "TestWorlds.hpp"
 #include "core/ColorRegistration.hpp"
+#include "core/FrameSource.hpp"
 #include "core/PeerRegistration.hpp"
 #include "core/PoseGraph.hpp"
 #include "scenes/MeshShapes.hpp"
@@ -305,6 +306,103 @@ TEST(PoseGraph, InformationActsInTheBodyFrame) {
   g.optimize(PoseGraphOptions{});
   EXPECT_NEAR(g.pose(1).translation().y(), 0.02, 1e-4);
   EXPECT_NEAR(g.pose(1).translation().x(), 1.0, 1e-3);
+}
+
+/// A pose `x` m along map x, pitched by `pitch` (about y) and `z` m up.
+Eigen::Isometry3d pitched(double x, double z, double pitch) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, 0, z);
+  T.rotate(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  return T;
+}
+
+TEST(PoseGraph, GravityHoldsPitchWhereTheChainDrifts) {
+  // 200 level poses 0.5 s apart along map x at 0.1 m/s, surging by +-0.1 m/s over 12.6 s
+  // (+-0.05 m/s^2: the force's direction tilts by up to 5 mrad with it). Each registration
+  // edge reads the pitch 50 urad short, with much information: chained, the path bends, about
+  // 49 mm off level at the end. The accelerometer about each pose reads the specific force in
+  // the cart's axes with a bias (about 2 mrad of tilt) and 2e-3 m/s^2 (0.2 mrad) of noise. With
+  // its edges the path comes back to a tenth of that and every pose's pitch to within 0.5 mrad:
+  // the acceleration is taken from the positions, not read as tilt.
+  const int n = 200;
+  const double dt = 0.5, g0 = 9.80665, pitch_bias = -50e-6;
+  const Eigen::Vector3d bias(0.02, -0.01, 0.03);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 2e-3);
+  const auto x = [&](int i) { return 0.1 * i * dt + 0.2 * std::sin(0.5 * i * dt); };
+  PoseGraph g, g_without;
+  Eigen::Isometry3d chained = Eigen::Isometry3d::Identity();
+  std::vector<Eigen::Isometry3d> measured(n);
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) {
+      measured[i] = along(x(i - 1)).inverse() * along(x(i)) * pitched(0, 0, pitch_bias);
+      chained = chained * measured[i];
+    }
+    g.addPose(chained);
+    g_without.addPose(chained);
+  }
+  for (int i = 1; i < n; ++i) {
+    g.addRelative(i, i - 1, measured[i], 1e8 * Information6::Identity());
+    g_without.addRelative(i, i - 1, measured[i], 1e8 * Information6::Identity());
+  }
+  for (int i = 1; i + 1 < n; ++i) {
+    // The hat-weighted mean of the acceleration, from the mean velocities either side.
+    const double a = ((x(i + 1) - x(i)) - (x(i) - x(i - 1))) / (dt * dt);
+    const Eigen::Vector3d f = Eigen::Vector3d(a, 0, g0) + bias + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    g.addGravity(i - 1, i, i + 1, (i - 1) * dt, i * dt, (i + 1) * dt, f, Eigen::Vector3d::Constant(2e-3));
+  }
+  g.fix(0);
+  g_without.fix(0);
+  const PoseGraphSummary s = g.optimize(PoseGraphOptions{});
+  g_without.optimize(PoseGraphOptions{});
+  EXPECT_TRUE(s.converged);
+  EXPECT_EQ(s.gravity_edges, n - 2);
+  const auto worst = [&](const PoseGraph& graph, double* z, double* pitch) {
+    *z = *pitch = 0;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Isometry3d T = graph.pose(i);
+      *z = std::max(*z, std::abs(T.translation().z()));
+      *pitch = std::max(*pitch, std::abs(std::asin(T.linear()(0, 2))));
+    }
+  };
+  double z, pitch, z_without, pitch_without;
+  worst(g, &z, &pitch);
+  worst(g_without, &z_without, &pitch_without);
+  EXPECT_NEAR(z_without, 0.049, 0.005);  // the chain, unchanged without gravity
+  EXPECT_NEAR(pitch_without, 50e-6 * (n - 1), 1e-6);
+  EXPECT_LT(z, 0.1 * z_without);
+  EXPECT_LT(pitch, 0.5e-3);
+  // Bad edges are refused by name.
+  EXPECT_THROW(g.addGravity(1, 1, 2, 0.0, 0.5, 1.0, Eigen::Vector3d(0, 0, g0), Eigen::Vector3d::Constant(1e-3)),
+               std::invalid_argument);
+  EXPECT_THROW(g.addGravity(0, 1, 2, 0.0, 0.5, 1.0, Eigen::Vector3d(0, 0, g0), Eigen::Vector3d::Zero()),
+               std::invalid_argument);
+  EXPECT_THROW(g.addGravity(0, 1, n, 0.0, 0.5, 1.0, Eigen::Vector3d(0, 0, g0), Eigen::Vector3d::Constant(1e-3)),
+               std::out_of_range);
+}
+
+TEST(ImuLog, SpecificForceAboutIsTheHatMeanWithItsStd) {
+  // Samples at 200 Hz of a force rising linearly in time plus white noise of 0.01 m/s^2 on y.
+  ImuLog log;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (int k = 0; k <= 600; ++k) {
+    const double t = k * 0.005;
+    log.t.push_back(t);
+    log.gyro.push_back(Eigen::Vector3d::Zero());
+    log.accel.push_back(Eigen::Vector3d(2.0 * t, noise(rng), 9.8));
+  }
+  // Intervals of 0.4 and 1.2 s about t1 = 1.0: the hat's centroid is (0.6 + 1.0 + 2.2) / 3.
+  const auto m = log.specificForceAbout(0.6, 1.0, 2.2);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_NEAR(m->mean.x(), 2.0 * (0.6 + 1.0 + 2.2) / 3, 1e-3);
+  EXPECT_NEAR(m->mean.z(), 9.8, 1e-12);
+  // 319 samples under a hat of 1.6 s: the mean's std is 0.01 sqrt(sum w^2) / sum w, 0.65e-3.
+  EXPECT_NEAR(m->sigma.y(), 0.01 * std::sqrt(4.0 / 3 / 320), 0.15e-3);
+  EXPECT_NEAR(m->sigma.z(), 0.0, 1e-12);
+  EXPECT_FALSE(log.specificForceAbout(-0.1, 1.0, 2.0).has_value());  // before the record
+  EXPECT_FALSE(log.specificForceAbout(1.0, 1.0, 2.0).has_value());   // not t0 < t1 < t2
+  EXPECT_FALSE(log.specificForceAbout(1.0, 1.01, 1.02).has_value()); // too few samples
 }
 
 TEST(PoseGraph, BodyInformationRotatesTheLeftPerturbation) {

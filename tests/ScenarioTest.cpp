@@ -153,8 +153,13 @@ TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
   EXPECT_THROW(loadScenario(path, {"cameras[0].angle_deg=10"}), InputError);   // only fps per camera
   EXPECT_THROW(loadScenario(path, {"cameras[2].fps=5"}), InputError);
   const Scenario keys = loadScenario(path, {"registration.use_imu=false", "registration.imu_bias_gain=0.3",
-                                            "mapping.skip_edge_blur_exponent=1"});
+                                            "mapping.skip_edge_blur_exponent=1", "mapping.gravity=true",
+                                            "mapping.gravity_sigma_floor_mps2=0.003"});
   EXPECT_FALSE(keys.pipeline.use_imu);
+  EXPECT_TRUE(keys.pipeline.use_gravity);
+  EXPECT_DOUBLE_EQ(keys.pipeline.gravity_sigma_floor_mps2, 0.003);
+  EXPECT_FALSE(loadScenario(path).pipeline.use_gravity);
+  EXPECT_THROW(loadScenario(path, {"mapping.gravity_sigma_floor_mps2=0"}), InputError);
   EXPECT_DOUBLE_EQ(keys.pipeline.imu_bias_gain, 0.3);
   EXPECT_DOUBLE_EQ(keys.pipeline.skip_edge_blur_exponent, 1.0);
   EXPECT_THROW(loadScenario(path, {"registration.imu_bias_gain=2"}), InputError);
