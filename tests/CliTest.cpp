@@ -1448,5 +1448,54 @@ TEST(Cli, DepthSpeedExperimentGrowsWithSpeed) {
   expectCleanFailure(runCli("experiment depth-speed --out " + dir + "/bad --speeds -1"), dir + "/bad", {"--speeds"});
 }
 
+TEST(Cli, TrajectoryErrorSplitsTheErrorWithTheOrientationsAligned) {
+  // A straight 10 m track; the estimate bows 5 mm sideways (a parabola, level at both ends) and
+  // is written in a frame rolled 0.3 rad about the track and moved. Positions alone leave that
+  // roll free, so the split would be arbitrary; with the orientations aligned too the bow is
+  // all lateral (y) and nothing vertical.
+  const std::string dir = testing::tempDir("cli_trajectory_error");
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+  G.translate(Eigen::Vector3d(1.0, -2.0, 0.5));
+  G.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  std::ofstream est(dir + "/est.txt"), gt(dir + "/gt.txt");
+  const int n = 201;
+  double sq = 0, sum = 0;
+  std::vector<double> bows;
+  for (int i = 0; i < n; ++i) {
+    const double u = 2.0 * i / (n - 1) - 1.0;
+    bows.push_back(5e-3 * (1 - u * u));
+    sum += bows.back();
+  }
+  for (double b : bows) sq += (b - sum / n) * (b - sum / n);
+  const double bow_rms = std::sqrt(sq / n);  // the bow less its mean: what a fit leaves
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d p(0.05 * i, 0.0, 0.0);
+    const Eigen::Isometry3d E = G * Eigen::Translation3d(p + Eigen::Vector3d(0, bows[i], 0));
+    const Eigen::Quaterniond q(E.rotation());
+    char row[256];
+    std::snprintf(row, sizeof row, "%.3f %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", 0.5 * i, E.translation().x(),
+                  E.translation().y(), E.translation().z(), q.x(), q.y(), q.z(), q.w());
+    est << row;
+    std::snprintf(row, sizeof row, "%.3f %.9f 0 0 0 0 0 1\n", 0.5 * i, p.x());
+    gt << row;
+  }
+  est.close();
+  gt.close();
+  const Outcome r = runShell("/usr/bin/python3 " + std::string(SCANBENCH_SOURCE_DIR) +
+                             "/scripts/trajectory_error.py " + dir + "/est.txt " + dir + "/gt.txt");
+  ASSERT_EQ(r.code, 0) << r.output;
+  double ate = 0, x = 0, y = 0, z = 0;
+  const auto at = r.output.find("ATE ");
+  ASSERT_NE(at, std::string::npos) << r.output;
+  ASSERT_EQ(std::sscanf(r.output.c_str() + at, "ATE %lf mm over %*f m; orientations aligned too: rms x %lf, y %lf, z %lf",
+                        &ate, &x, &y, &z),
+            4)
+      << r.output;
+  EXPECT_NEAR(y, bow_rms * 1e3, 0.02) << r.output;
+  EXPECT_LT(z, 0.02) << r.output;
+  EXPECT_LT(x, 0.02) << r.output;
+  EXPECT_LE(ate, y + 0.01) << r.output;  // the positions' own alignment, no worse
+}
+
 }  // namespace
 }  // namespace scanbench
