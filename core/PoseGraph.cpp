@@ -166,76 +166,75 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   // ATE at the defaults, 6.30 mm at 1e-12 for 7 more iterations). Without, the defaults are
   // within 0.01 mm of converged there (8.599 against 8.591 mm) and stay.
   if (!gravity_.empty()) so.function_tolerance = so.parameter_tolerance = 1e-12;
-  Eigen::Vector3d up = Eigen::Vector3d::UnitZ(), tilt = Eigen::Vector3d::Zero();
-  const auto solve = [&](bool with_gravity) {
-    ceres::Problem problem(po);
-    for (auto& p : poses_) {
-      problem.AddParameterBlock(p.data(), 4, &quaternion);
-      problem.AddParameterBlock(p.data() + 4, 3);
-    }
-    for (const Relative& e : relative_) {
-      auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
-          Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
-          sqrtInformation(e.information)}});
-      problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
-                               poses_[e.j].data(), poses_[e.j].data() + 4);
-    }
-    for (const Absolute& e : absolute_) {
-      auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
-          Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
-          sqrtInformation(e.information)}});
-      problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
-    }
-    if (with_gravity) {
-      // The map's 'up' starts where the measured forces point on average (no tilt).
-      up.setZero();
-      for (const Gravity& e : gravity_) up += pose(e.i).linear() * e.f.normalized();
-      up.normalize();
-      problem.AddParameterBlock(up.data(), 3, &sphere);
-      tilt.setZero();
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TiltPrior, 3, 3>(
-                                   new TiltPrior{1.0 / options.accel_tilt_sigma_rad}),
-                               nullptr, tilt.data());
-      for (const Gravity& e : gravity_) {
-        // The direction's std: the force's over its length.
-        auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3>(new GravityError{
-            e.h1, e.h2, options.gravity_mps2, e.f.normalized(), (e.sigma / e.f.norm()).cwiseInverse()});
-        problem.AddResidualBlock(cost, &loss, poses_[e.prev].data() + 4, poses_[e.i].data(),
-                                 poses_[e.i].data() + 4, poses_[e.next].data() + 4, up.data(), tilt.data());
-      }
-    }
-    for (int i : fixed_) {
-      problem.SetParameterBlockConstant(poses_[i].data());
-      problem.SetParameterBlockConstant(poses_[i].data() + 4);
-    }
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    return summary;
-  };
   PoseGraphSummary out;
   out.poses = size();
   out.relative_edges = static_cast<int>(relative_.size());
   out.absolute_edges = static_cast<int>(absolute_.size());
   out.gravity_edges = static_cast<int>(gravity_.size());
   const bool registrations = !relative_.empty() || !absolute_.empty();
-  if (!poses_.empty() && (registrations || !gravity_.empty())) {
-    // With gravity edges, the registrations are solved alone first: from a chain's start, its
-    // pitch drift (tens of mrad over 100 m of rail) lies far outside the robust loss's core for
-    // every gravity edge at once, and the solver would wander along the trade of the map's
-    // 'up' against the accelerometer's tilt instead of converging (on the 100 m rail survey:
-    // no convergence in 50 iterations, 109 to converge; from the registrations' own solution
-    // the gravity edges start within a few stds).
-    std::vector<ceres::Solver::Summary> stages;
-    if (registrations && !gravity_.empty()) stages.push_back(solve(false));
-    stages.push_back(solve(!gravity_.empty()));
-    out.initial_cost = stages.front().initial_cost;
-    out.final_cost = stages.back().final_cost;
-    for (const auto& st : stages) out.iterations += static_cast<int>(st.iterations.size());
-    out.converged = stages.back().termination_type == ceres::CONVERGENCE;
-    if (!gravity_.empty()) out.accel_tilt = tilt, out.up_in_map = up;
-  } else {
+  if (poses_.empty() || (!registrations && gravity_.empty())) {
     out.converged = true;
+    out.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
   }
+  ceres::Problem problem(po);
+  for (auto& p : poses_) {
+    problem.AddParameterBlock(p.data(), 4, &quaternion);
+    problem.AddParameterBlock(p.data() + 4, 3);
+  }
+  for (const Relative& e : relative_) {
+    auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
+        Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
+        sqrtInformation(e.information)}});
+    problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
+                             poses_[e.j].data(), poses_[e.j].data() + 4);
+  }
+  for (const Absolute& e : absolute_) {
+    auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
+        Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
+        sqrtInformation(e.information)}});
+    problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
+  }
+  for (int i : fixed_) {
+    problem.SetParameterBlockConstant(poses_[i].data());
+    problem.SetParameterBlockConstant(poses_[i].data() + 4);
+  }
+  std::vector<ceres::Solver::Summary> stages;
+  const auto solve = [&] {
+    stages.emplace_back();
+    ceres::Solve(so, &problem, &stages.back());
+  };
+  // With gravity edges, the registrations are solved alone first and the gravity edges added
+  // from there: from a chain's start, its pitch drift (tens of mrad over 100 m of rail) lies far
+  // outside the robust loss's core for every gravity edge at once, and the solver would wander
+  // along the trade of the map's 'up' against the accelerometer's tilt instead of converging
+  // (on the 100 m rail survey: no convergence in 50 iterations, 109 to converge; from the
+  // registrations' own solution the gravity edges start within a few stds).
+  if (registrations) solve();
+  Eigen::Vector3d up = Eigen::Vector3d::Zero(), tilt = Eigen::Vector3d::Zero();
+  if (!gravity_.empty()) {
+    // The map's 'up' starts where the measured forces point on average (no tilt).
+    for (const Gravity& e : gravity_) up += pose(e.i).linear() * e.f.normalized();
+    up.normalize();
+    problem.AddParameterBlock(up.data(), 3, &sphere);
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TiltPrior, 3, 3>(
+                                 new TiltPrior{1.0 / options.accel_tilt_sigma_rad}),
+                             nullptr, tilt.data());
+    for (const Gravity& e : gravity_) {
+      // The direction's std: the force's over its length.
+      auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3>(new GravityError{
+          e.h1, e.h2, options.gravity_mps2, e.f.normalized(), (e.sigma / e.f.norm()).cwiseInverse()});
+      problem.AddResidualBlock(cost, &loss, poses_[e.prev].data() + 4, poses_[e.i].data(), poses_[e.i].data() + 4,
+                               poses_[e.next].data() + 4, up.data(), tilt.data());
+    }
+    solve();
+    out.accel_tilt = tilt;
+    out.up_in_map = up;
+  }
+  out.initial_cost = stages.front().initial_cost;
+  out.final_cost = stages.back().final_cost;
+  for (const auto& st : stages) out.iterations += static_cast<int>(st.iterations.size());
+  out.converged = stages.back().termination_type == ceres::CONVERGENCE;
   out.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }

@@ -308,12 +308,9 @@ TEST(PoseGraph, InformationActsInTheBodyFrame) {
   EXPECT_NEAR(g.pose(1).translation().x(), 1.0, 1e-3);
 }
 
-/// A pose `x` m along map x, pitched by `pitch` (about y) and `z` m up.
-Eigen::Isometry3d pitched(double x, double z, double pitch) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(x, 0, z);
-  T.rotate(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
-  return T;
+/// A rotation by `pitch` about y.
+Eigen::Isometry3d pitchedBy(double pitch) {
+  return Eigen::Isometry3d(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
 }
 
 TEST(PoseGraph, GravityHoldsPitchWhereTheChainDrifts) {
@@ -335,7 +332,7 @@ TEST(PoseGraph, GravityHoldsPitchWhereTheChainDrifts) {
   std::vector<Eigen::Isometry3d> measured(n);
   for (int i = 0; i < n; ++i) {
     if (i > 0) {
-      measured[i] = along(x(i - 1)).inverse() * along(x(i)) * pitched(0, 0, pitch_bias);
+      measured[i] = along(x(i - 1)).inverse() * along(x(i)) * pitchedBy(pitch_bias);
       chained = chained * measured[i];
     }
     g.addPose(chained);
