@@ -61,16 +61,15 @@ class PoseGraph {
   /// The accelerometer about pose i (at time t), which lies between poses `prev` and `next`
   /// (at t_prev < t < t_next; h1 = t - t_prev, h2 = t_next - t): `f_cart` is its specific force
   /// averaged with the hat weight of ImuLog::specificForceAbout, with std `sigma` per axis, in
-  /// pose i's cart axes. Its
-  /// direction measures that of R_i^T (a + g up), plus a small constant tilt c (the
-  /// accelerometer's bias and misalignment): a = 2 (v2 - v1) / (h1 + h2) is the same weighted
-  /// mean of the acceleration, exactly, from the mean velocities v1, v2 the positions give over
-  /// the two intervals; up is the map's 'up'; up and c are solved for. Only the direction: a
-  /// MEMS bias walks (about 1 mg over the 1000 s of the 100 m rail survey), and with the
-  /// magnitude the solver traded a tilted 'up' against pitch to follow it. This holds roll and pitch to gravity,
-  /// which no chain of registrations can (their small biases add up). The IMU's lever arm from
-  /// the cart's origin is left out: at a cart's rates its centripetal and tangential terms are
-  /// far below the noise.
+  /// pose i's cart axes. Its direction measures that of R_i^T (a + g up), plus a small constant
+  /// tilt c (the accelerometer's bias and misalignment): a = 2 (v2 - v1) / (h1 + h2) is the same
+  /// weighted mean of the acceleration, exactly, from the mean velocities v1, v2 the positions
+  /// give over the two intervals; up is the map's 'up'; up and c are solved for. Only the
+  /// direction: a MEMS bias walks (about 1 mg over the 1000 s of the 100 m rail survey), and
+  /// with the magnitude the solver traded a tilted 'up' against pitch to follow it. This holds
+  /// roll and pitch to gravity, which no chain of registrations can (their small biases add
+  /// up). The IMU's lever arm from the cart's origin is left out: at a cart's rates its
+  /// centripetal and tangential terms are far below the noise.
   void addGravity(int prev, int i, int next, double t_prev, double t, double t_next, const Eigen::Vector3d& f_cart,
                   const Eigen::Vector3d& sigma);
   /// Fixes pose i (the first pose when nothing else anchors the map frame).
