@@ -341,7 +341,8 @@ void printExtrinsics(const json& report) {
               6 * report["cameras"].size(), report["converged"].get<bool>() ? "converged" : "not converged");
 }
 
-/// Runs the core on a dataset and writes camN/trajectory.txt, process.json and, with a prior,
+/// Runs the core on a dataset and writes camN/trajectory.txt, process.json, with the pose graph
+/// pose_graph.g2o (the graph as given to the solver) and, with a prior,
 /// detections.json and changes.ply into `out`, and the run's map to `map_path`. With `road`: the
 /// wheel-path profiles into `out`/road_profile.csv and their IRI into process.json.
 /// `stream_map`, or a run compared with its prior: the map is written as its tiles are finished
@@ -376,7 +377,15 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
         changes = [&](const std::vector<MapPoint>& points, const std::vector<Detection>& found) {
           changes_writer->batch(points, found);
         };
-      o.result = processRun(reader, po, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink, changes);
+      // The pose graph as given to the solver, for other solvers and scripts to read.
+      const PoseGraphSink graph = [&](const PoseGraph& g) {
+        fs::create_directories(out);
+        AtomicOfstream file(out + "/pose_graph.g2o");
+        g.writeG2o(file.stream());
+        file.commit();
+      };
+      o.result = processRun(reader, po, prior, [&](std::size_t k, std::size_t n) { progress(k, n); }, sink, changes,
+                            graph);
     } catch (const InputError& e) {
       throw InputError(dataset + ": " + e.what());
     }

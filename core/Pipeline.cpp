@@ -192,7 +192,7 @@ class PriorWindow {
 
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PriorMap* prior, const ProgressCallback& progress, const MapSink& map_sink,
-                     const ChangeSink& change_sink) {
+                     const ChangeSink& change_sink, const PoseGraphSink& graph_sink) {
   std::string error;
   if (!options.IsValid(&error)) throw InputError("pipeline options: " + error);
 
@@ -658,6 +658,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         ++result.gravity_edges;
       }
     std::vector<std::size_t> camera_frame(calib.cameras.size(), 0);  // each camera's frames so far
+    if (graph_sink) graph_sink(graph);
     result.graph = graph.optimize(options.graph);
     // The optimised poses, then the map from them: a second pass over the frames (streamed).
     for (std::size_t i = 0; i < source.size(); ++i) {

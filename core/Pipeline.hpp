@@ -204,6 +204,9 @@ using MapSink = std::function<void(const std::vector<MapPoint>& points)>;
 /// Compared with a prior: takes each batch's own points and everything the batch found (its
 /// context's detections too: the points they cover to colour), batch by batch.
 using ChangeSink = std::function<void(const std::vector<MapPoint>& points, const std::vector<Detection>& found)>;
+/// With the pose graph: takes the graph as built, just before it is optimised (its poses the
+/// chained ones), e.g. to write it out (PoseGraph::writeG2o).
+using PoseGraphSink = std::function<void(const PoseGraph& graph)>;
 
 /// Processes a run. With `prior`, the run is localised in the prior map (read around each
 /// frame) and, with detect_changes, compared with it batch by batch as its map is finished.
@@ -214,7 +217,8 @@ using ChangeSink = std::function<void(const std::vector<MapPoint>& points, const
 /// prior and are flagged in the result.
 RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PriorMap* prior = nullptr, const ProgressCallback& progress = {},
-                     const MapSink& map_sink = {}, const ChangeSink& change_sink = {});
+                     const MapSink& map_sink = {}, const ChangeSink& change_sink = {},
+                     const PoseGraphSink& graph_sink = {});
 
 /// Prepares a rig frame for registration (organised clouds with normals).
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,

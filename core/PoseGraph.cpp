@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <chrono>
+#include <ostream>
 #include <stdexcept>
 
 namespace scanbench {
@@ -237,6 +238,34 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   out.converged = stages.back().termination_type == ceres::CONVERGENCE;
   out.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
+}
+
+void PoseGraph::writeG2o(std::ostream& out) const {
+  out << "# scanbench pose graph: " << poses_.size() << " poses, " << relative_.size() << " relative edges (written), "
+      << absolute_.size() << " absolute and " << gravity_.size() << " gravity edges (not written)\n";
+  const auto old_precision = out.precision(17);
+  for (std::size_t i = 0; i < poses_.size(); ++i) {
+    const auto& p = poses_[i];
+    out << "VERTEX_SE3:QUAT " << i << ' ' << p(4) << ' ' << p(5) << ' ' << p(6) << ' ' << p(0) << ' ' << p(1) << ' '
+        << p(2) << ' ' << p(3) << '\n';
+  }
+  for (int i : fixed_) out << "FIX " << i << '\n';
+  // The residual is (2 q_vec, t) of Z^-1 E: (omega, v) = M (t, q_vec), M = [0 2I; I 0], so g2o's
+  // information is M^T info M.
+  Information6 M = Information6::Zero();
+  M.block<3, 3>(0, 3) = 2 * Eigen::Matrix3d::Identity();
+  M.block<3, 3>(3, 0) = Eigen::Matrix3d::Identity();
+  for (const Relative& e : relative_) {
+    const Eigen::Quaterniond q(e.T_j_i.rotation());
+    const Eigen::Vector3d& t = e.T_j_i.translation();
+    out << "EDGE_SE3:QUAT " << e.j << ' ' << e.i << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' ' << q.x() << ' '
+        << q.y() << ' ' << q.z() << ' ' << q.w();
+    const Information6 g = M.transpose() * e.information * M;
+    for (int r = 0; r < 6; ++r)
+      for (int c = r; c < 6; ++c) out << ' ' << g(r, c);
+    out << '\n';
+  }
+  out.precision(old_precision);
 }
 
 }  // namespace scanbench

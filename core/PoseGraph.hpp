@@ -4,6 +4,7 @@
 /// map), and a robust loss so that one bad edge cannot bend the whole trajectory.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <iosfwd>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,15 @@ class PoseGraph {
 
   int size() const { return static_cast<int>(poses_.size()); }
   Eigen::Isometry3d pose(int i) const;
+
+  /// The graph in g2o's text format, so that g2o, GTSAM or a script can read the problem this
+  /// graph solves: a VERTEX_SE3:QUAT per pose at its current value (before optimize(): the
+  /// chained start), FIX for the fixed ones, and an EDGE_SE3:QUAT per relative edge. g2o's edge
+  /// "a b" measures T_a^-1 T_b with its information on (translation, quaternion vector part) of
+  /// that error, upper triangle by rows; addRelative's (i, j, T_j_i) is written as "j i" and
+  /// its (omega, v) information mapped over exactly (omega = 2 q_vec). Absolute and gravity
+  /// edges have no g2o type of this form: their counts are in the header's comments.
+  void writeG2o(std::ostream& out) const;
 
  private:
   struct Relative {

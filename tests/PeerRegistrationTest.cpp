@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <sstream>
+
 #include "TestWorlds.hpp"
 #include "core/ColorRegistration.hpp"
 #include "core/FrameSource.hpp"
@@ -306,6 +308,84 @@ TEST(PoseGraph, InformationActsInTheBodyFrame) {
   g.optimize(PoseGraphOptions{});
   EXPECT_NEAR(g.pose(1).translation().y(), 0.02, 1e-4);
   EXPECT_NEAR(g.pose(1).translation().x(), 1.0, 1e-3);
+}
+
+TEST(PoseGraph, WritesG2oWithItsInformationMappedToG2osError) {
+  // Pose 1 seen from pose 0 with a full, correlated information. g2o's edge "0 1" measures
+  // T_0^-1 T_1 with its information on (translation, quaternion vector part) of
+  // Z^-1 T_0^-1 T_1: for pose 1 turned a little off the measurement, that quadratic form must
+  // equal ours on (omega, v) (twice the vector part, and the translation).
+  PoseGraph g;
+  g.addPose(along(0));
+  const Eigen::Isometry3d Z = along(0.05, 0.01);
+  Eigen::Isometry3d T1 = Z;
+  T1.rotate(Eigen::AngleAxisd(2e-3, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()));
+  T1.translation() += Eigen::Vector3d(1e-3, -2e-3, 0.5e-3);
+  g.addPose(T1);
+  g.fix(0);
+  Eigen::Matrix<double, 6, 6> A;
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) A(r, c) = std::sin(1.0 + 7 * r + 3 * c);
+  const Information6 info = 1e6 * (A * A.transpose() + Information6::Identity());
+  g.addRelative(1, 0, Z, info);
+  std::ostringstream text;
+  g.writeG2o(text);
+
+  std::istringstream in(text.str());
+  std::string line, tag;
+  std::vector<Eigen::Isometry3d> vertices;
+  int fixed = -1, edges = 0;
+  Eigen::Isometry3d measured = Eigen::Isometry3d::Identity();
+  Information6 g2o_info = Information6::Zero();
+  int from = -1, to = -1;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    f >> tag;
+    const auto pose = [&] {
+      double x, y, z, qx, qy, qz, qw;
+      f >> x >> y >> z >> qx >> qy >> qz >> qw;
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = Eigen::Quaterniond(qw, qx, qy, qz).toRotationMatrix();
+      T.translation() = Eigen::Vector3d(x, y, z);
+      return T;
+    };
+    if (tag == "VERTEX_SE3:QUAT") {
+      int id;
+      f >> id;
+      EXPECT_EQ(id, static_cast<int>(vertices.size()));
+      vertices.push_back(pose());
+    } else if (tag == "FIX") {
+      f >> fixed;
+    } else if (tag == "EDGE_SE3:QUAT") {
+      f >> from >> to;
+      measured = pose();
+      for (int r = 0; r < 6; ++r)
+        for (int c = r; c < 6; ++c) f >> g2o_info(r, c), g2o_info(c, r) = g2o_info(r, c);
+      ++edges;
+    } else {
+      ADD_FAILURE() << "unexpected line: " << line;
+    }
+    EXPECT_FALSE(f.fail()) << line;
+  }
+  ASSERT_EQ(vertices.size(), 2u);
+  EXPECT_EQ(fixed, 0);
+  EXPECT_EQ(edges, 1);
+  EXPECT_EQ(from, 0);
+  EXPECT_EQ(to, 1);
+  EXPECT_TRUE(vertices[1].isApprox(T1, 1e-15));
+  EXPECT_TRUE(measured.isApprox(Z, 1e-15));
+
+  // g2o's error and ours of the same edge, at the same poses.
+  const Eigen::Isometry3d E = measured.inverse() * vertices[0].inverse() * vertices[1];
+  Eigen::Quaterniond q(E.rotation());
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  Eigen::Matrix<double, 6, 1> e_g2o, e_ours;
+  e_g2o << E.translation(), q.vec();
+  e_ours << 2 * q.vec(), E.translation();
+  const double chi2_g2o = e_g2o.dot(g2o_info * e_g2o), chi2_ours = e_ours.dot(info * e_ours);
+  EXPECT_GT(chi2_ours, 1.0);
+  EXPECT_NEAR(chi2_g2o, chi2_ours, 1e-9 * chi2_ours);
 }
 
 /// A rotation by `pitch` about y.
