@@ -475,6 +475,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                {"gyro_bias_rad_s", {r.gyro_bias.x(), r.gyro_bias.y(), r.gyro_bias.z()}},
                                {"odometry_edges", r.odometry_edges},
                                {"gravity_edges", r.gravity_edges},
+                               {"gyro_edges", r.gyro_edges},
                                {"skip_edges_failed", r.skip_edges_failed},
                                {"graph", {{"relative_edges", r.graph.relative_edges},
                                           {"absolute_edges", r.graph.absolute_edges},
@@ -486,6 +487,8 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                                               r.graph.accel_tilt.z()}},
                                           {"up_in_map", {r.graph.up_in_map.x(), r.graph.up_in_map.y(),
                                                          r.graph.up_in_map.z()}},
+                                          {"gyro_bias_first_rad_s", {r.graph.gyro_bias_first.x(), r.graph.gyro_bias_first.y(), r.graph.gyro_bias_first.z()}},
+                                          {"gyro_bias_last_rad_s", {r.graph.gyro_bias_last.x(), r.graph.gyro_bias_last.y(), r.graph.gyro_bias_last.z()}},
                                           {"solve_ms", r.graph.solve_ms}}}}},
              {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
                          {"registration_ms_median", r.registration_ms_median}}}};
@@ -1033,6 +1036,7 @@ int commandProcess(const ProcessArgs& args) {
   options.use_odometry = !args.no_odometry;
   options.use_imu = !args.no_imu;
   options.use_gravity = args.gravity;
+  options.use_gyro = args.gyro;
   if (!std::isnan(args.gravity_sigma_floor)) options.gravity_sigma_floor_mps2 = args.gravity_sigma_floor;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;

@@ -40,6 +40,7 @@ struct ProcessArgs {
   bool no_odometry = false;         ///< ignore cart/odometry.txt
   bool no_imu = false;              ///< ignore cart/imu.txt
   bool gravity = false;             ///< pose graph: accelerometer (gravity) edges
+  bool gyro = false;                ///< pose graph: gyroscope edges
   /// PipelineOptions::gravity_sigma_floor_mps2; NaN: the core's default.
   double gravity_sigma_floor = std::numeric_limits<double>::quiet_NaN();
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s

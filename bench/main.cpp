@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
   c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c_proc->add_flag("--gravity", proc.gravity,
                    "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
+  c_proc->add_flag("--gyro", proc.gyro,
+                   "pose graph: the gyroscope (cart/imu.txt) between consecutive frames, its bias solved for");
   c_proc->add_option("--gravity-sigma-floor", proc.gravity_sigma_floor,
                      "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
       ->check(CLI::Range(1e-9, 10.0));

@@ -32,9 +32,9 @@ bool PipelineOptions::IsValid(std::string* error) const {
       !(initial_search_step_m > 0) || !(initial_search_fine_step_m > 0) || min_overlap_ratio < 0 || pose_graph_span < 1 ||
       !(motion_prior_information > 0) || !(odometry_sigma_fraction > 0) ||
       !(odometry_sigma_floor_m > 0) || !(imu_bias_gain >= 0 && imu_bias_gain <= 1) ||
-      !(gravity_sigma_floor_mps2 > 0)) {
+      !(gravity_sigma_floor_mps2 > 0) || !(gyro_noise_density > 0)) {
     if (error) *error = "map_voxel_m > 0, integrate_stride_px >= 1, search step > 0, pose_graph_span >= 1 "
-                        "and motion_prior_information, odometry and gravity sigmas > 0, imu_bias_gain in [0, 1] required";
+                        "and motion_prior_information, odometry, gravity and gyro sigmas > 0, imu_bias_gain in [0, 1] required";
     return false;
   }
   return true;
@@ -656,6 +656,16 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
         graph.addGravity(static_cast<int>(k - 1), static_cast<int>(k), static_cast<int>(k + 1), t0, t1, t2,
                          m->mean, m->sigma.cwiseMax(options.gravity_sigma_floor_mps2));
         ++result.gravity_edges;
+      }
+    if (const ImuLog* gyro = options.use_gyro ? source.imu() : nullptr)
+      for (std::size_t k = 1; k < result.cart.size(); ++k) {
+        const double t0 = result.cart[k - 1].t, t1 = result.cart[k].t;
+        if (!(t1 > t0)) continue;
+        const auto R = gyro->rotationBetween(t0, t1, result.gyro_bias);
+        if (!R) continue;
+        graph.addGyro(static_cast<int>(k - 1), static_cast<int>(k), t0, t1, *R,
+                      options.gyro_noise_density * std::sqrt(t1 - t0));
+        ++result.gyro_edges;
       }
     std::vector<std::size_t> camera_frame(calib.cameras.size(), 0);  // each camera's frames so far
     if (graph_sink) graph_sink(graph);

@@ -104,6 +104,14 @@ struct PipelineOptions {
   /// better than the accelerometer's wander it costs (the 10 m demo 0.27 -> 0.40 mm).
   bool use_gravity = false;
   double gravity_sigma_floor_mps2 = 6e-3;
+  /// In the pose graph, the IMU's gyroscope between consecutive rig frames: its rates less the
+  /// bias learnt while chaining, integrated over the interval (ImuLog::rotationBetween), as an
+  /// edge on the two rotations with the rest of the bias solved for per interval
+  /// (PoseGraph::addGyro; its walk is graph.gyro_bias_walk). `gyro_noise_density` is the
+  /// unit's white noise (rad/s/sqrt(Hz), from its datasheet; the simulator's default): an
+  /// interval of dt seconds has density x sqrt(dt) of angle noise per axis.
+  bool use_gyro = false;
+  double gyro_noise_density = 8.7e-5;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;  ///< `thesis`: octree cells the map lacks
@@ -190,6 +198,7 @@ struct RunResult {
   int skip_edges_failed = 0;                 ///< ... and dropped by the failure checks
   int odometry_edges = 0;                    ///< pose graph: wheel odometry edges
   int gravity_edges = 0;                     ///< pose graph: accelerometer (gravity) edges
+  int gyro_edges = 0;                        ///< pose graph: gyroscope edges
   bool used_odometry = false;                ///< the start of each pair came from the odometry
   bool used_imu = false;                     ///< ... and its rotation from the IMU
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  ///< the gyro bias learnt (rad/s, cart axes)

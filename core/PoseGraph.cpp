@@ -22,8 +22,10 @@ Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_m
 }
 
 bool PoseGraphOptions::IsValid(std::string* error) const {
-  if (!(huber > 0) || max_iterations < 1 || !(gravity_mps2 > 0) || !(accel_tilt_sigma_rad > 0)) {
-    if (error) *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad > 0 and max_iterations >= 1 required";
+  if (!(huber > 0) || max_iterations < 1 || !(gravity_mps2 > 0) || !(accel_tilt_sigma_rad > 0) ||
+      !(gyro_bias_walk > 0)) {
+    if (error)
+      *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad, gyro_bias_walk > 0 and max_iterations >= 1 required";
     return false;
   }
   return true;
@@ -93,6 +95,30 @@ struct GravityError {
   }
 };
 
+/// The gyroscope between two poses (PoseGraph::addGyro): Log(R_measured^T R_prev^T R_i) + db dt,
+/// in stds.
+struct GyroError {
+  Eigen::Quaterniond q_measured_inv;
+  double dt, inv_sigma;
+  template <typename T>
+  bool operator()(const T* q_prev, const T* q_i, const T* bias, T* out) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> Qp(q_prev), Qi(q_i);
+    const Eigen::Quaternion<T> e = q_measured_inv.cast<T>() * (Qp.conjugate() * Qi);
+    for (int k = 0; k < 3; ++k) out[k] = (T(2) * e.vec()[k] + bias[k] * T(dt)) * T(inv_sigma);
+    return true;
+  }
+};
+
+/// The bias's walk from one interval to the next, in stds.
+struct BiasWalk {
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* out) const {
+    for (int k = 0; k < 3; ++k) out[k] = (b[k] - a[k]) * T(inv_sigma);
+    return true;
+  }
+};
+
 struct TiltPrior {
   double inv_sigma;
   template <typename T>
@@ -134,6 +160,16 @@ void PoseGraph::addGravity(int prev, int i, int next, double t_prev, double t, d
   gravity_.push_back({prev, i, next, h1, h2, f, sigma});
 }
 
+void PoseGraph::addGyro(int prev, int i, double t_prev, double t, const Eigen::Matrix3d& R_measured, double sigma_rad) {
+  if (prev < 0 || i < 0 || prev >= size() || i >= size() || prev == i)
+    throw std::out_of_range("PoseGraph::addGyro: bad pose index");
+  if (!(t > t_prev) || !(sigma_rad > 0) || !R_measured.allFinite())
+    throw std::invalid_argument("PoseGraph::addGyro: t > t_prev and sigma > 0 required");
+  if (!gyro_.empty() && !(t_prev >= gyro_.back().t_prev))
+    throw std::invalid_argument("PoseGraph::addGyro: intervals must be added in time order");
+  gyro_.push_back({prev, i, t_prev, t, Eigen::Quaterniond(R_measured).normalized(), sigma_rad});
+}
+
 void PoseGraph::fix(int i) {
   if (i < 0 || i >= size()) throw std::out_of_range("PoseGraph::fix: bad pose index");
   fixed_.push_back(i);
@@ -166,13 +202,14 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   // and Ceres's default tolerances (1e-6, 1e-8) stopped short (the 100 m rail survey: 6.85 mm
   // ATE at the defaults, 6.30 mm at 1e-12 for 7 more iterations). Without, the defaults are
   // within 0.01 mm of converged there (8.599 against 8.591 mm) and stay.
-  if (!gravity_.empty()) so.function_tolerance = so.parameter_tolerance = 1e-12;
+  if (!gravity_.empty() || !gyro_.empty()) so.function_tolerance = so.parameter_tolerance = 1e-12;
   PoseGraphSummary out;
   out.poses = size();
   out.relative_edges = static_cast<int>(relative_.size());
   out.absolute_edges = static_cast<int>(absolute_.size());
   out.gravity_edges = static_cast<int>(gravity_.size());
-  const bool registrations = !relative_.empty() || !absolute_.empty();
+  out.gyro_edges = static_cast<int>(gyro_.size());
+  const bool registrations = !relative_.empty() || !absolute_.empty() || !gyro_.empty();
   if (poses_.empty() || (!registrations && gravity_.empty())) {
     out.converged = true;
     out.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -195,6 +232,20 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
         Eigen::Quaterniond(e.T.rotation()).conjugate(), e.T.translation(),
         sqrtInformation(e.information)}});
     problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4);
+  }
+  // The gyro's intervals, each with its bias correction, walking from one to the next.
+  std::vector<Eigen::Vector3d> bias(gyro_.size(), Eigen::Vector3d::Zero());
+  for (std::size_t k = 0; k < gyro_.size(); ++k) {
+    const Gyro& e = gyro_[k];
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GyroError, 3, 4, 4, 3>(
+                                 new GyroError{e.q.conjugate(), e.t - e.t_prev, 1.0 / e.sigma}),
+                             &loss, poses_[e.prev].data(), poses_[e.i].data(), bias[k].data());
+    if (k > 0) {
+      const double gap = std::max(1e-3, 0.5 * ((e.t + e.t_prev) - (gyro_[k - 1].t + gyro_[k - 1].t_prev)));
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasWalk, 3, 3, 3>(
+                                   new BiasWalk{1.0 / (options.gyro_bias_walk * std::sqrt(gap))}),
+                               nullptr, bias[k - 1].data(), bias[k].data());
+    }
   }
   for (int i : fixed_) {
     problem.SetParameterBlockConstant(poses_[i].data());
@@ -232,6 +283,10 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     out.accel_tilt = tilt;
     out.up_in_map = up;
   }
+  if (!bias.empty()) {
+    out.gyro_bias_first = bias.front();
+    out.gyro_bias_last = bias.back();
+  }
   out.initial_cost = stages.front().initial_cost;
   out.final_cost = stages.back().final_cost;
   for (const auto& st : stages) out.iterations += static_cast<int>(st.iterations.size());
@@ -242,7 +297,8 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
 
 void PoseGraph::writeG2o(std::ostream& out) const {
   out << "# scanbench pose graph: " << poses_.size() << " poses, " << relative_.size() << " relative edges (written), "
-      << absolute_.size() << " absolute and " << gravity_.size() << " gravity edges (not written)\n";
+      << absolute_.size() << " absolute, " << gravity_.size() << " gravity and " << gyro_.size()
+      << " gyro edges (not written)\n";
   const auto old_precision = out.precision(17);
   for (std::size_t i = 0; i < poses_.size(); ++i) {
     const auto& p = poses_[i];

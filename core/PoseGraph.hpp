@@ -33,6 +33,9 @@ struct PoseGraphOptions {
   /// come out the same either way.
   double gravity_mps2 = 9.80665;
   double accel_tilt_sigma_rad = 0.005;
+  /// Gyro edges (addGyro): the gyroscope's bias random walk, rad/s/sqrt(s), which ties each
+  /// interval's bias to the next one's.
+  double gyro_bias_walk = 2e-5;
   bool IsValid(std::string* error) const;
 };
 
@@ -41,6 +44,10 @@ struct PoseGraphSummary {
   int relative_edges = 0;
   int absolute_edges = 0;
   int gravity_edges = 0;
+  int gyro_edges = 0;
+  /// Gyro edges: the bias correction solved for at the first and the last interval (rad/s,
+  /// cart axes; added to the bias the rotations were integrated with).
+  Eigen::Vector3d gyro_bias_first = Eigen::Vector3d::Zero(), gyro_bias_last = Eigen::Vector3d::Zero();
   Eigen::Vector3d accel_tilt = Eigen::Vector3d::Zero();  ///< rad, cart axes (gravity edges)
   Eigen::Vector3d up_in_map = Eigen::Vector3d::UnitZ();  ///< the map's 'up' (gravity edges)
   double initial_cost = 0.0;
@@ -73,6 +80,16 @@ class PoseGraph {
   /// centripetal and tangential terms are far below the noise.
   void addGravity(int prev, int i, int next, double t_prev, double t, double t_next, const Eigen::Vector3d& f_cart,
                   const Eigen::Vector3d& sigma);
+  /// The gyroscope between poses `prev` and `i` (at t_prev < t): `R_measured` its rates less a
+  /// bias b0 integrated over the interval (ImuLog::rotationBetween), `sigma_rad` the std of that
+  /// integral's angle per axis (the white noise: density x sqrt(t - t_prev)). It measures
+  /// R_prev^T R_i, with the rest of the bias, db, solved for: each interval has its own, tied to
+  /// the interval added before it by the bias walk (PoseGraphOptions::gyro_bias_walk), so add
+  /// the intervals in time order. Residual: Log(R_measured^T R_prev^T R_i) + db (t - t_prev),
+  /// to first order in db. A registration's heading is its least certain rotation (the rails
+  /// run along the view; 0.1 mrad a pair on the 100 m rail survey), and unlike the skip edges'
+  /// the gyro's error does not grow with the distance between the frames.
+  void addGyro(int prev, int i, double t_prev, double t, const Eigen::Matrix3d& R_measured, double sigma_rad);
   /// Fixes pose i (the first pose when nothing else anchors the map frame).
   void fix(int i);
 
@@ -87,7 +104,8 @@ class PoseGraph {
   /// "a b" measures T_a^-1 T_b with its information on (translation, quaternion vector part) of
   /// that error, upper triangle by rows; addRelative's (i, j, T_j_i) is written as "j i" and
   /// its (omega, v) information mapped over exactly (omega = 2 q_vec). Absolute and gravity
-  /// edges have no g2o type of this form: their counts are in the header's comments.
+  /// edges have no g2o type of this form, nor gyro edges (they carry a bias state): their counts
+  /// are in the header's comments.
   void writeG2o(std::ostream& out) const;
 
  private:
@@ -111,6 +129,13 @@ class PoseGraph {
     Eigen::Vector3d f, sigma;
   };
   std::vector<Gravity> gravity_;
+  struct Gyro {
+    int prev, i;
+    double t_prev, t;
+    Eigen::Quaterniond q;
+    double sigma;
+  };
+  std::vector<Gyro> gyro_;
   std::vector<int> fixed_;
 };
 

@@ -421,13 +421,13 @@ output: {exr: true}
   EXPECT_GT(travelled, 0.1);
   EXPECT_NEAR((odo1 - odo0) / travelled, 1.005, 0.01);
 
-  // The core on this dataset, chained and with the pose graph (and gravity): the wheel odometry
-  // starts each pair, the graph holds a consecutive, an odometry and skip edges per frame and a
-  // gravity edge per frame but the first and last, and it converges.
+  // The core on this dataset, chained and with the pose graph (and gravity and the gyro): the
+  // wheel odometry starts each pair, the graph holds a consecutive, an odometry, a gyro and skip
+  // edges per frame and a gravity edge per frame but the first and last, and it converges.
   for (const std::string mapping : {"chain", "posegraph"}) {
     const std::string proc = dir + "/proc_" + mapping;
     const Outcome p = runCli("process " + out + " --out " + proc + " --mapping " + mapping +
-                             (mapping == "posegraph" ? " --gravity" : ""));
+                             (mapping == "posegraph" ? " --gravity --gyro" : ""));
     ASSERT_EQ(p.code, 0) << p.output;
     ASSERT_EQ(runCli("score " + proc + " --truth " + out).code, 0);
     const auto process = nlohmann::json::parse(std::ifstream(proc + "/process.json"));
@@ -462,6 +462,55 @@ output: {exr: true}
                 2 * (frames - 1) + reg["skip_edges"].get<int>());
       EXPECT_TRUE(reg["graph"]["converged"].get<bool>());
       EXPECT_LE(reg["graph"]["final_cost"].get<double>(), reg["graph"]["initial_cost"].get<double>());
+      // The gyro between every two frames; its bias, learnt while chaining, needs little more.
+      EXPECT_EQ(reg["gyro_edges"], frames - 1);
+      for (const char* end : {"gyro_bias_first_rad_s", "gyro_bias_last_rad_s"}) {
+        Eigen::Vector3d rest;
+        for (int a = 0; a < 3; ++a) rest[a] = reg["graph"][end][a].get<double>();
+        EXPECT_LT((learnt + rest - truth).norm(), 0.5 * truth.norm()) << end;
+      }
+      // The graph as given to the solver, in g2o's format: a vertex per frame, the first fixed,
+      // an edge per relative edge; and the edges against the truth by gap.
+      std::ifstream g2o(proc + "/pose_graph.g2o");
+      std::map<std::string, int> tags;
+      for (std::string line; std::getline(g2o, line);) ++tags[line.substr(0, line.find(' '))];
+      EXPECT_EQ(tags["VERTEX_SE3:QUAT"], frames);
+      EXPECT_EQ(tags["FIX"], 1);
+      EXPECT_EQ(tags["EDGE_SE3:QUAT"], reg["graph"]["relative_edges"].get<int>());
+      EXPECT_EQ(tags["#"], 1);
+      const Outcome edges = runShell("/usr/bin/python3 " + std::string(SCANBENCH_SOURCE_DIR) +
+                                     "/scripts/edge_errors.py " + proc + " " + out);
+      ASSERT_EQ(edges.code, 0) << edges.output;
+      // Per kind and gap: "kind gap edges chi2 | means | rms"; the consecutive registrations'
+      // errors a few tens of um and urad, their chi^2 finite.
+      std::map<std::pair<std::string, int>, int> counted;
+      std::istringstream rows(edges.output);
+      std::string row;
+      std::getline(rows, row);  // header
+      while (std::getline(rows, row)) {
+        std::istringstream f(row);
+        std::string kind;
+        int gap = 0, n = 0;
+        double chi2 = -1;
+        f >> kind >> gap >> n >> chi2;
+        ASSERT_FALSE(f.fail()) << row;
+        counted[{kind, gap}] = n;
+        EXPECT_TRUE(std::isfinite(chi2) && chi2 >= 0) << row;
+        if (kind == "registration" && gap == 1) {
+          std::string bar;
+          std::vector<double> rms(6);
+          double mean;
+          f >> bar;
+          for (int k = 0; k < 6; ++k) f >> mean;
+          f >> bar;
+          for (double& v : rms) f >> v;
+          ASSERT_FALSE(f.fail()) << row;
+          for (double v : rms) EXPECT_TRUE(v > 0.01 && v < 500) << row;
+        }
+      }
+      EXPECT_EQ((counted[{"odometry", 1}]), frames - 1);
+      EXPECT_EQ((counted[{"registration", 1}]), frames - 1);
+      EXPECT_GT((counted[{"registration", 4}]), 0);
     }
   }
 }

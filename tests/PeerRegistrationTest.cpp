@@ -458,6 +458,65 @@ TEST(PoseGraph, GravityHoldsPitchWhereTheChainDrifts) {
                std::out_of_range);
 }
 
+TEST(PoseGraph, GyroEdgesSharpenEachIntervalsTurnAndFindTheBias) {
+  // 400 poses 0.5 s apart along a straight line. Each registration edge reads the heading
+  // change with 100 urad of noise (everything else exact); the gyro reads each interval's with
+  // 60 urad of white noise plus an unknown bias of 1 mrad/s that walks. With the gyro's edges
+  // each interval's heading change comes out with about half the registrations' error alone
+  // (100 and 60 urad fused: 51), and the bias is found. (The heading itself, a random walk
+  // of both, is no fair test on one draw: its error is the walk's.)
+  const int n = 400;
+  const double dt = 0.5, sigma_reg = 100e-6, sigma_gyro = 60e-6;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  Information6 info = 1e12 * Information6::Identity();
+  info(2, 2) = 1.0 / (sigma_reg * sigma_reg);
+  PoseGraph g, g_without;
+  double heading = 0.0, bias = 1e-3;
+  std::vector<double> bias_truth;
+  for (int i = 0; i < n; ++i) {
+    for (PoseGraph* p : {&g, &g_without}) p->addPose(along(0.05 * i, heading));
+    if (i == 0) continue;
+    const double step = sigma_reg * unit(rng);
+    heading += step;  // the chain's start: the registrations' heading
+    const Eigen::Isometry3d Z = along(0.05, step);
+    for (PoseGraph* p : {&g, &g_without}) p->addRelative(i, i - 1, Z, info);
+    // The gyro's rotation less a bias of 0 (its own is unknown here): the true one (none),
+    // turned by the bias and the noise.
+    const double gyro_yaw = bias * dt + sigma_gyro * unit(rng);
+    g.addGyro(i - 1, i, (i - 1) * dt, i * dt, Eigen::AngleAxisd(gyro_yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+              sigma_gyro);
+    bias_truth.push_back(bias);
+    bias += 2e-5 * std::sqrt(dt) * unit(rng);
+  }
+  g.fix(0);
+  g_without.fix(0);
+  const PoseGraphSummary s = g.optimize(PoseGraphOptions{});
+  g_without.optimize(PoseGraphOptions{});
+  EXPECT_EQ(s.gyro_edges, n - 1);
+  EXPECT_TRUE(s.converged);
+  const auto rmsStepError = [&](const PoseGraph& graph) {  // truth: no turn at all
+    double sum = 0;
+    for (int i = 1; i < n; ++i) {
+      const Eigen::Matrix3d R = graph.pose(i - 1).rotation().transpose() * graph.pose(i).rotation();
+      const double yaw = std::atan2(R(1, 0), R(0, 0));
+      sum += yaw * yaw;
+    }
+    return std::sqrt(sum / (n - 1));
+  };
+  const double with = rmsStepError(g), without = rmsStepError(g_without);
+  EXPECT_NEAR(without, sigma_reg, 0.1 * sigma_reg);  // the registrations' own
+  EXPECT_LT(with, 0.6 * without);
+  EXPECT_NEAR(s.gyro_bias_first.z(), bias_truth.front(), 1e-4);
+  EXPECT_NEAR(s.gyro_bias_last.z(), bias_truth.back(), 1e-4);
+  EXPECT_NEAR(s.gyro_bias_last.x(), 0.0, 1e-4);
+  // Bad edges are refused by name.
+  EXPECT_THROW(g.addGyro(1, 1, 0.0, 0.5, Eigen::Matrix3d::Identity(), sigma_gyro), std::out_of_range);
+  EXPECT_THROW(g.addGyro(0, 1, 0.5, 0.5, Eigen::Matrix3d::Identity(), sigma_gyro), std::invalid_argument);
+  EXPECT_THROW(g.addGyro(0, 1, 0.0, 0.5, Eigen::Matrix3d::Identity(), 0.0), std::invalid_argument);
+  EXPECT_THROW(g.addGyro(0, 1, 0.0, 0.5, Eigen::Matrix3d::Identity(), sigma_gyro), std::invalid_argument);  // out of order
+}
+
 TEST(ImuLog, SpecificForceAboutIsTheHatMeanWithItsStd) {
   // Samples at 200 Hz of a force rising linearly in time plus white noise of 0.01 m/s^2 on y.
   ImuLog log;

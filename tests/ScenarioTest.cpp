@@ -154,7 +154,14 @@ TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
   EXPECT_THROW(loadScenario(path, {"cameras[2].fps=5"}), InputError);
   const Scenario keys = loadScenario(path, {"registration.use_imu=false", "registration.imu_bias_gain=0.3",
                                             "mapping.skip_edge_blur_exponent=1", "mapping.gravity=true",
-                                            "mapping.gravity_sigma_floor_mps2=0.003"});
+                                            "mapping.gravity_sigma_floor_mps2=0.003", "mapping.gyro=true",
+                                            "mapping.gyro_noise_density=2e-4", "mapping.gyro_bias_walk=1e-4"});
+  EXPECT_TRUE(keys.pipeline.use_gyro);
+  EXPECT_DOUBLE_EQ(keys.pipeline.gyro_noise_density, 2e-4);
+  EXPECT_DOUBLE_EQ(keys.pipeline.graph.gyro_bias_walk, 1e-4);
+  EXPECT_FALSE(loadScenario(path).pipeline.use_gyro);
+  EXPECT_THROW(loadScenario(path, {"mapping.gyro_noise_density=0"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"mapping.gyro_bias_walk=-1"}), InputError);
   EXPECT_FALSE(keys.pipeline.use_imu);
   EXPECT_TRUE(keys.pipeline.use_gravity);
   EXPECT_DOUBLE_EQ(keys.pipeline.gravity_sigma_floor_mps2, 0.003);
