@@ -253,7 +253,14 @@ int main(int argc, char** argv) {
   try {
     if (*c_run) return commandRun(run);
     if (*c_sim) return commandSimulate(sim);
-    if (*c_proc) return commandProcess(proc);
+    if (*c_proc) {
+      // The pose graph's own options do nothing to a chain: say so rather than ignore them.
+      if (proc.mapping != "posegraph")
+        for (const char* name : {"--posegraph-span", "--gravity", "--gyro", "--gravity-sigma-floor"})
+          if (c_proc->count(name) > 0)
+            throw InputError(std::string("process: ") + name + " needs --mapping posegraph");
+      return commandProcess(proc);
+    }
     if (*c_score) return commandScore(score);
     if (*c_conv) return commandConvert(conv);
     if (*c_sweep) {

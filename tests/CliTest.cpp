@@ -513,6 +513,11 @@ output: {exr: true}
       EXPECT_GT((counted[{"registration", 4}]), 0);
     }
   }
+  // The pose graph's options without the pose graph: refused by name, not ignored.
+  for (const char* option : {"--gravity", "--gyro", "--posegraph-span 6"})
+    expectCleanFailure(runCli("process " + out + " --out " + dir + "/chain_with_graph_option " + option),
+                       dir + "/chain_with_graph_option", {std::string(option).substr(0, std::string(option).find(' ')),
+                                                          "--mapping posegraph"});
 }
 
 TEST(Cli, CamerasAtTheirOwnFrameRatesAreSimulatedAndRegisteredTogether) {
