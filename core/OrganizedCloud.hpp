@@ -34,6 +34,10 @@ struct NormalOptions {
   /// other frame, and so which target pixel it meets, with its residual: each pair biased by
   /// the noise. The windows' plane carries little of it (README, "Each pair's bias").
   bool plane_points = false;
+  /// The points four pixels at a time (SSE2), and the window pass with AVX2 where the CPU has
+  /// it, four bands of rows at a time: the same bits as the scalar passes, which `false` runs
+  /// (tests compare the two).
+  bool simd = true;
 };
 
 /// Points and normals laid out like the depth image (row-major, width x height). Invalid

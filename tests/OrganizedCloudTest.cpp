@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
+#include <cstring>
+#include <limits>
 #include <random>
 
 #include "core/CameraModel.hpp"
@@ -120,6 +122,53 @@ TEST(OrganizedCloud, NormalsAndFlagsFollowTheirWindowsEverywhere) {
   // Enough of each kind to mean something.
   EXPECT_GT(normals, checked / 2);
   EXPECT_GT(planar, normals / 3);
+  EXPECT_LT(planar, normals);
+}
+
+// The SIMD passes (points four pixels at a time; the windows four bands of rows in the lanes of
+// one AVX2 register) against the scalar ones, bit for bit: a tilted, noisy plane with a step, a
+// rough patch, holes, a row and columns of NaNs, negative depths and an infinity, so that
+// windows pass and fail everywhere, at band joins and image borders.
+TEST(OrganizedCloud, SimdPassesAreTheScalarOnesBitForBit) {
+  PinholeCamera camera;
+  std::mt19937 rng(19);
+  std::normal_distribution<float> noise(0.0f, 0.0015f);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  cv::Mat depth(camera.height, camera.width, CV_32FC1);
+  for (int v = 0; v < depth.rows; ++v)
+    for (int u = 0; u < depth.cols; ++u) {
+      float z = 0.75f + 0.0005f * u + 0.0003f * v + 0.02f * std::sin(0.05f * u) + noise(rng);
+      if (u > 300 && v > 100 && v < 300) z += 0.05f;  // a step: edges
+      if (u < 150 && v > 200) z += 3.0f * noise(rng);  // rough: windows not planar
+      if (unit(rng) < 0.002f) z = 0.0f;
+      if (v == 64 || (u > 40 && u < 44)) z = std::numeric_limits<float>::quiet_NaN();
+      if (v > 380 && u < 100) z = -1.0f;
+      if (v == 200 && u == 250) z = std::numeric_limits<float>::infinity();
+      depth.at<float>(v, u) = z;
+    }
+  NormalOptions simd, scalar;
+  simd.plane_points = scalar.plane_points = true;
+  scalar.simd = false;
+  const OrganizedCloud a = makeOrganizedCloud(depth, camera, simd), b = makeOrganizedCloud(depth, camera, scalar);
+  ASSERT_EQ(a.points.size(), b.points.size());
+  ASSERT_EQ(a.plane_points.size(), b.plane_points.size());
+  int normals = 0, planar = 0, first_bad = -1;
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    const bool same = a.valid[i] == b.valid[i] && a.has_normal[i] == b.has_normal[i] && a.planar[i] == b.planar[i] &&
+                      std::memcmp(a.points[i].data(), b.points[i].data(), sizeof(float) * 3) == 0 &&
+                      std::memcmp(a.normals[i].data(), b.normals[i].data(), sizeof(float) * 3) == 0 &&
+                      std::memcmp(a.plane_points[i].data(), b.plane_points[i].data(), sizeof(float) * 3) == 0;
+    if (!same && first_bad < 0) first_bad = static_cast<int>(i);
+    normals += b.has_normal[i], planar += b.planar[i];
+  }
+  EXPECT_EQ(first_bad, -1) << "pixel (" << first_bad % camera.width << ", " << first_bad / camera.width << "): has "
+                           << int(a.has_normal[std::max(first_bad, 0)]) << " / " << int(b.has_normal[std::max(first_bad, 0)])
+                           << ", planar " << int(a.planar[std::max(first_bad, 0)]) << " / "
+                           << int(b.planar[std::max(first_bad, 0)]) << ", normal "
+                           << a.normals[std::max(first_bad, 0)].transpose() << " / "
+                           << b.normals[std::max(first_bad, 0)].transpose();
+  EXPECT_GT(normals, int(a.points.size()) / 2);
+  EXPECT_GT(planar, normals / 4);
   EXPECT_LT(planar, normals);
 }
 
