@@ -487,8 +487,10 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
                                                               r.graph.accel_tilt.z()}},
                                           {"up_in_map", {r.graph.up_in_map.x(), r.graph.up_in_map.y(),
                                                          r.graph.up_in_map.z()}},
-                                          {"gyro_bias_first_rad_s", {r.graph.gyro_bias_first.x(), r.graph.gyro_bias_first.y(), r.graph.gyro_bias_first.z()}},
-                                          {"gyro_bias_last_rad_s", {r.graph.gyro_bias_last.x(), r.graph.gyro_bias_last.y(), r.graph.gyro_bias_last.z()}},
+                                          {"gyro_bias_first_rad_s", {r.graph.gyro_bias_first.x(), r.graph.gyro_bias_first.y(),
+                                                                     r.graph.gyro_bias_first.z()}},
+                                          {"gyro_bias_last_rad_s", {r.graph.gyro_bias_last.x(), r.graph.gyro_bias_last.y(),
+                                                                    r.graph.gyro_bias_last.z()}},
                                           {"solve_ms", r.graph.solve_ms}}}}},
              {"timing", {{"registration_ms_per_frame", r.registration_ms_per_frame},
                          {"registration_ms_median", r.registration_ms_median}}}};
