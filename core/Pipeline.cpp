@@ -9,6 +9,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include <tbb/parallel_for.h>
+
 #include "core/Error.hpp"
 
 namespace scanbench {
@@ -43,15 +45,20 @@ bool PipelineOptions::IsValid(std::string* error) const {
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
                     const NormalOptions& normals) {
   RigView view;
-  view.clouds.reserve(frame.frames.size());
   for (const Frame& f : frame.frames) {
     const auto& cam = calibration.cameras.at(f.camera);
-    view.clouds.push_back(makeOrganizedCloud(f.depth_m, cam.intrinsics, normals));
-    view.clouds.back().bgr = f.bgr;
     view.intrinsics.push_back(cam.intrinsics);
     view.T_cart_cam.push_back(cam.T_cart_cam);
     view.cameras.push_back(f.camera);
   }
+  // The cameras' clouds side by side (each is its own; their serial parts, the allocations,
+  // overlap): the same clouds on any thread count.
+  view.clouds.resize(frame.frames.size());
+  tbb::parallel_for(std::size_t(0), frame.frames.size(), [&](std::size_t c) {
+    const Frame& f = frame.frames[c];
+    view.clouds[c] = makeOrganizedCloud(f.depth_m, view.intrinsics[c], normals);
+    view.clouds[c].bgr = f.bgr;
+  });
   return view;
 }
 
