@@ -144,16 +144,16 @@ struct OwnWindow {
   const Eigen::Vector3d& mean;
 };
 
+/// Rows a band of the window pass holds (both paths: a band's sums start afresh at its first row,
+/// so the band decides the bits).
+constexpr int kBand = 64;
+
 /// For each pixel whose four neighbours `radius` pixels away (left, right, up, down) have
 /// windows of that radius which lie in the image, are complete and are edge-free (depth spread
 /// within `max_var`): visit(u, v, (right - left) x (down - up) of those windows' means, own),
 /// `own` the pixel's own window where it passes the same test, else null. Bands of rows are
 /// summed independently, each from its own first row: the result does not depend on the
 /// thread count.
-/// Rows a band of the window pass holds (both paths: a band's sums start afresh at its first row,
-/// so the band decides the bits).
-constexpr int kBand = 64;
-
 template <typename Visit>
 void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eigen::Vector2f>& rays, int w, int h,
                          int radius, double max_var, Visit&& visit) {
@@ -204,7 +204,6 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
     }
   });
 }
-
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define SCANBENCH_ORGANIZED_CLOUD_AVX2 1

@@ -47,24 +47,24 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('run')
     ap.add_argument('dataset')
-    a = ap.parse_args()
-    times = np.array([f['t'] for f in json.load(open(a.run + '/process.json'))['frames']])
-    gt = np.loadtxt(a.dataset + '/cart/groundtruth.txt')
+    args = ap.parse_args()
+    times = np.array([f['t'] for f in json.load(open(args.run + '/process.json'))['frames']])
+    gt = np.loadtxt(args.dataset + '/cart/groundtruth.txt')
     rot = Slerp(gt[:, 0], Rotation.from_quat(gt[:, 4:8]))(times)
     pos = np.stack([np.interp(times, gt[:, 0], gt[:, k]) for k in (1, 2, 3)], 1)
     truth = [pose(pos[k], rot[k].as_quat()) for k in range(len(times))]
 
     rows = {}
-    for a_, b, Z, info in read_edges(a.run + '/pose_graph.g2o'):
+    for a, b, Z, info in read_edges(args.run + '/pose_graph.g2o'):
         # Wheel odometry: information on the translation along x alone.
         odometry = np.count_nonzero(info) == 1 and info[0, 0] > 0
-        E = np.linalg.inv(Z) @ np.linalg.inv(truth[a_]) @ truth[b]
+        E = np.linalg.inv(Z) @ np.linalg.inv(truth[a]) @ truth[b]
         q = Rotation.from_matrix(E[:3, :3]).as_quat()
         if q[3] < 0:
             q = -q
         e = np.concatenate([E[:3, 3], q[:3]])  # g2o's error vector
         err = np.concatenate([2 * q[:3] * 1e6, E[:3, 3] * 1e6])
-        rows.setdefault(('odometry' if odometry else 'registration', b - a_), []).append(
+        rows.setdefault(('odometry' if odometry else 'registration', b - a), []).append(
             (e @ info @ e / (1 if odometry else 6), err))
 
     names = ['wx', 'wy', 'wz', 'vx', 'vy', 'vz']
