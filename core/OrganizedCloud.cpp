@@ -1,5 +1,7 @@
 #include "core/OrganizedCloud.hpp"
 
+#include "core/CpuFeatures.hpp"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -207,11 +209,6 @@ void forEachWindowNormal(const std::vector<float>& depth, const std::vector<Eige
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define SCANBENCH_ORGANIZED_CLOUD_AVX2 1
-
-bool cpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 
 /// What the AVX2 window pass reads and writes.
 struct WindowPass {

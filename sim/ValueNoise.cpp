@@ -1,5 +1,7 @@
 #include "sim/ValueNoise.hpp"
 
+#include "core/CpuFeatures.hpp"
+
 #include <immintrin.h>
 
 namespace scanbench {
@@ -79,10 +81,6 @@ __attribute__((target("avx2"))) void valueNoise8(const float* x, const float* y,
   _mm256_storeu_ps(out, lerp8(y0, y1, w[2]));
 }
 
-bool cpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #endif
 
 }  // namespace
