@@ -1,10 +1,12 @@
 #include "sim/KinectV2Model.hpp"
 
+#include "core/CpuFeatures.hpp"
 #include "sim/KeyedRandom.hpp"
 #include "sim/TimeOfFlight.hpp"
 #include "sim/ValueNoise.hpp"
 
 #include <emmintrin.h>
+#include <immintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -226,6 +228,125 @@ double returnAmplitude(const KinectV2Options& o, const Material& m, double range
   const double specular = m.specular > 0 ? m.specular * o.specular_gain * std::pow(cos_inc, o.specular_exponent) : 0.0;
   return (m.nir_reflectivity * cos_inc + specular) / (range_m * range_m);
 }
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define SCANBENCH_TOF_DECODE_AVX2 1
+
+/// Four single-return pixels (one return in each capture, no edge, no mirror lobe), lane by
+/// lane, as the scalar decode reads them.
+struct PlainLanes {
+  alignas(32) double range[3][4];    ///< each capture's range along the pixel's ray
+  alignas(32) double cos_inc[3][4];  ///< |cos| of each capture's incidence (the first's is the centre's)
+  alignas(32) double nir[3][4];      ///< each capture's surface's NIR reflectivity
+  alignas(32) double deviate[3][4];  ///< the pixel's three normal deviates (zero without noise)
+  alignas(32) double z_centre[4];    ///< the first capture's depth (the single-precision product)
+  alignas(32) double range2[4];      ///< the first capture's squared range (single precision)
+  alignas(32) double ray_z[4];       ///< the pixel's ray's z in the camera frame
+};
+
+void copyLane(PlainLanes& l, int from, int to) {
+  for (int k = 0; k < 3; ++k) {
+    l.range[k][to] = l.range[k][from];
+    l.cos_inc[k][to] = l.cos_inc[k][from];
+    l.nir[k][to] = l.nir[k][from];
+    l.deviate[k][to] = l.deviate[k][from];
+  }
+  l.z_centre[to] = l.z_centre[from];
+  l.range2[to] = l.range2[from];
+  l.ray_z[to] = l.ray_z[from];
+}
+
+/// The options and constants the decode of a single-return pixel uses.
+struct PlainConstants {
+  double min_amplitude, saturation_amplitude, cos_max, ambient_nir;
+  double a0, a1, a2, a3;  ///< the axial noise's coefficients (mm)
+  double reference_nir, sqrt_f2, max_residual_m, systematic_m, min_range_m, max_range_m;
+  std::array<double, 3> wrap, weight;
+  double inv_weight_sum;
+  bool noise;
+};
+
+__attribute__((target("avx2"))) inline __m256d splat(double x) { return _mm256_set1_pd(x); }
+
+/// The scalar decode of four single-return pixels (renderTofDepth's decodePixel with one return
+/// per capture and no lobe, multipath, interference or wiggling), one per lane of an AVX2
+/// register: each lane the same double operations in the same order (no fused multiply-adds).
+/// Writes each lane's depth (0: invalid) to `out` and returns a bit per lane whose three
+/// ranges decodeTofRanges leaves to the phase search (the caller decodes those itself).
+__attribute__((target("avx2"))) int decodePlainAvx2(const PlainLanes& in, const PlainConstants& c, float* out) {
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  // returnAmplitude: (rho cos + 0) / r^2.
+  __m256d a[3], r[3];
+  for (int k = 0; k < 3; ++k) {
+    r[k] = _mm256_load_pd(in.range[k]);
+    a[k] = _mm256_div_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_load_pd(in.nir[k]), _mm256_load_pd(in.cos_inc[k])), zero),
+                         _mm256_mul_pd(r[k], r[k]));
+  }
+  const __m256d cos_centre = _mm256_load_pd(in.cos_inc[0]);
+  const __m256d ambient = _mm256_mul_pd(splat(c.ambient_nir), _mm256_load_pd(in.nir[0]));
+  const __m256d amplitude = _mm256_min_pd(_mm256_min_pd(a[0], a[1]), a[2]);
+  // Too weak, saturated or too oblique: no depth, whatever the decode.
+  const __m256d rejected =
+      _mm256_or_pd(_mm256_or_pd(_mm256_cmp_pd(amplitude, splat(c.min_amplitude), _CMP_LT_OQ),
+                                _mm256_cmp_pd(_mm256_add_pd(a[0], ambient), splat(c.saturation_amplitude), _CMP_GT_OQ)),
+                   _mm256_cmp_pd(cos_centre, splat(c.cos_max), _CMP_LT_OQ));
+  // acosUnit(min(1, cos)).
+  const __m256d x = _mm256_min_pd(cos_centre, one);
+  __m256d p = _mm256_add_pd(_mm256_mul_pd(splat(-0.0012624911), x), splat(0.0066700901));
+  for (const double coefficient : {-0.0170881256, 0.0308918810, -0.0501743046, 0.0889789874, -0.2145988016, 1.5707963050})
+    p = _mm256_add_pd(_mm256_mul_pd(p, x), splat(coefficient));
+  const __m256d theta = _mm256_mul_pd(_mm256_sqrt_pd(_mm256_max_pd(_mm256_sub_pd(one, x), zero)), p);
+  // kinectAxialSigma.
+  const __m256d z = _mm256_load_pd(in.z_centre);
+  const __m256d rest = _mm256_sub_pd(splat(M_PI / 2), theta);
+  const __m256d g = _mm256_div_pd(_mm256_mul_pd(theta, theta), _mm256_mul_pd(rest, rest));
+  const __m256d mm = _mm256_add_pd(
+      _mm256_add_pd(_mm256_add_pd(splat(c.a0), _mm256_mul_pd(splat(c.a1), z)), _mm256_mul_pd(_mm256_mul_pd(splat(c.a2), z), z)),
+      _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(splat(c.a3), z), _mm256_sqrt_pd(z)), g));
+  const __m256d sigma_ref = _mm256_mul_pd(_mm256_max_pd(mm, zero), splat(1e-3));
+  const __m256d a_ref = _mm256_div_pd(_mm256_mul_pd(splat(c.reference_nir), cos_centre), _mm256_load_pd(in.range2));
+  // The noisy ranges.
+  __m256d d[3];
+  const __m256d scale = _mm256_mul_pd(
+      _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(sigma_ref, splat(4.0)), splat(M_PI)), splat(c.sqrt_f2)),
+                    splat(kSpeedOfLight)),
+      a_ref);
+  const __m256d lit = _mm256_cmp_pd(ambient, zero, _CMP_NEQ_UQ);
+  for (int k = 0; k < 3; ++k) {
+    __m256d noise = zero;
+    if (c.noise) {
+      __m256d sigma = _mm256_div_pd(scale, a[k]);
+      const __m256d shot = _mm256_mul_pd(sigma, _mm256_sqrt_pd(_mm256_add_pd(one, _mm256_div_pd(ambient, a[k]))));
+      sigma = _mm256_blendv_pd(sigma, shot, lit);
+      noise = _mm256_and_pd(_mm256_mul_pd(sigma, _mm256_load_pd(in.deviate[k])), _mm256_cmp_pd(a[k], zero, _CMP_GT_OQ));
+    }
+    d[k] = _mm256_add_pd(r[k], _mm256_div_pd(_mm256_mul_pd(noise, splat(c.wrap[k])), splat(2 * M_PI)));
+  }
+  // decodeTofRanges.
+  const __m256d lo = _mm256_min_pd(_mm256_min_pd(d[0], d[1]), d[2]);
+  const __m256d hi = _mm256_max_pd(_mm256_max_pd(d[0], d[1]), d[2]);
+  const __m256d direct = _mm256_and_pd(_mm256_and_pd(_mm256_cmp_pd(lo, zero, _CMP_GE_OQ), _mm256_cmp_pd(hi, splat(9.0), _CMP_LE_OQ)),
+                                       _mm256_cmp_pd(_mm256_sub_pd(hi, lo), splat(0.1), _CMP_LE_OQ));
+  const __m256d mean = _mm256_mul_pd(
+      _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(splat(c.weight[0]), d[0]), _mm256_mul_pd(splat(c.weight[1]), d[1])),
+                    _mm256_mul_pd(splat(c.weight[2]), d[2])),
+      splat(c.inv_weight_sum));
+  __m256d cost = zero;
+  for (int k = 0; k < 3; ++k) {
+    const __m256d dev = _mm256_sub_pd(d[k], mean);
+    cost = _mm256_add_pd(cost, _mm256_mul_pd(_mm256_mul_pd(splat(c.weight[k]), dev), dev));
+  }
+  const __m256d residual = _mm256_sqrt_pd(_mm256_mul_pd(cost, splat(c.inv_weight_sum)));
+  const __m256d depth = _mm256_mul_pd(_mm256_add_pd(mean, splat(c.systematic_m)), _mm256_load_pd(in.ray_z));
+  const __m256d invalid =
+      _mm256_or_pd(_mm256_or_pd(rejected, _mm256_cmp_pd(residual, splat(c.max_residual_m), _CMP_NLE_UQ)),
+                   _mm256_or_pd(_mm256_cmp_pd(depth, splat(c.min_range_m), _CMP_LT_OQ),
+                                _mm256_cmp_pd(depth, splat(c.max_range_m), _CMP_GT_OQ)));
+  _mm_storeu_ps(out, _mm256_cvtpd_ps(_mm256_andnot_pd(invalid, depth)));
+  const int rejected_lanes = _mm256_movemask_pd(rejected), direct_lanes = _mm256_movemask_pd(direct);
+  return ~(rejected_lanes | direct_lanes) & 0xf;
+}
+#endif
 
 }  // namespace
 
@@ -744,121 +865,182 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   cv::Mat& decoded = decoded_tls;
   decoded.create(H, W, CV_32FC1);
   decoded.setTo(0);
+  // One pixel's depth as the device decodes it (0: no valid return).
+  const auto decodePixel = [&](int i) -> float {
+    const RayHit& centre = hits[i];
+    if (centre.range <= 0) return 0.0f;
+    const Eigen::Vector3f& dir = dirs0[i];
+    const double cos_centre = std::abs(double(centre.normal.dot(dir)));
+    // The pixel's returns, summed as phasors, each frequency from its own capture. One
+    // return (most pixels) needs no sum: its phase is its range's, its amplitude its own,
+    // and its range (`single`) is kept for the decode.
+    double amplitude_sum = 0;
+    std::array<double, 3> phase, magnitude, single;
+    const int e = edge_index[i];
+    bool one_return = e < 0;
+    for (int k = 0; k < 3; ++k) {
+      const Capture& c = captures[k];
+      if (e < 0) {
+        const RayHit& h = (*c.hits)[i];
+        single[k] = h.range;
+        if (k > 0 && c.hits == captures[0].hits) {  // the same return as the first capture's
+          magnitude[k] = magnitude[0];
+          continue;
+        }
+        const double cos_inc = std::abs(double(h.normal.dot((*c.dirs)[i])));
+        const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
+        magnitude[k] = a;
+        if (k == 0) amplitude_sum = a;
+        continue;
+      }
+      // In single precision: phases of a few tens of radians keep a resolution of about
+      // 1e-6 rad, well under a micrometre of range.
+      float re = 0, im = 0;
+      for (int q = 0; q < 4; ++q) {
+        const RayHit& h = (*c.sub_hits)[e * 4 + q];
+        if (h.range <= 0) continue;
+        const double cos_inc = std::abs(double(h.normal.dot((*c.sub_dirs)[e * 4 + q])));
+        const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
+        const float ph = float(tofPhase(h.range, kKinectFrequencies[k]));
+        re += float(a) * std::cos(ph);
+        im += float(a) * std::sin(ph);
+        if (k == 0) amplitude_sum += a;
+      }
+      phase[k] = std::atan2(im, re);
+      magnitude[k] = std::sqrt(re * re + im * im);
+    }
+    // Another return joins: the single return becomes a phasor too.
+    const auto toPhasors = [&] {
+      if (!one_return) return;
+      for (int k = 0; k < 3; ++k) phase[k] = tofPhase(single[k], kKinectFrequencies[k]);
+      one_return = false;
+    };
+    if (paths > 0) {  // the indirect returns join each frequency's sum
+      const std::size_t first = std::size_t(i) * paths;
+      if (std::any_of(path_amplitude.begin() + first, path_amplitude.begin() + first + paths, [](float a) { return a > 0; }))
+        toPhasors();
+      for (int k = 0; k < 3 && !one_return; ++k) {
+        std::complex<double> S = std::polar(magnitude[k], phase[k]);
+        for (int s = 0; s < paths; ++s) {
+          const std::size_t j = first + s;
+          if (path_amplitude[j] > 0) S += std::polar(double(path_amplitude[j]), tofPhase(path_range[j], kKinectFrequencies[k]));
+        }
+        phase[k] = std::arg(S);
+        magnitude[k] = std::abs(S);
+      }
+    }
+    double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
+    if (interfering && foreign[i] > 0) {
+      toPhasors();
+      ambient += foreign[i];
+      for (int k = 0; k < 3; ++k) {
+        const std::complex<double> S = std::polar(magnitude[k], phase[k]) + double(foreign[i]) * foreign_phase[k];
+        phase[k] = std::arg(S);
+        magnitude[k] = std::abs(S);
+      }
+    }
+    const double amplitude = std::min({magnitude[0], magnitude[1], magnitude[2]});
+    if (amplitude < options_.min_amplitude || amplitude_sum + ambient > options_.saturation_amplitude) return 0.0f;
+    if (cos_centre < cos_max) return 0.0f;
+    // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
+    // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
+    const double z_centre = centre.range * rays_cam_[i].z();
+    const double sigma_ref = kinectAxialSigma(options_, z_centre, acosUnit(std::min(1.0, cos_centre)));
+    const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
+    // Three normal deviates keyed by the pixel.
+    std::array<double, 3> noise_rad{0.0, 0.0, 0.0};
+    if (options_.noise) {
+      const double scale = sigma_ref * 4 * M_PI * sqrt_f2 / kSpeedOfLight * a_ref;
+      for (int k = 0; k < 3; ++k) {
+        if (magnitude[k] <= 0) continue;
+        double sigma_rad = scale / magnitude[k];
+        if (ambient != 0) sigma_rad *= std::sqrt(1.0 + ambient / magnitude[k]);  // shot noise of the ambient light
+        noise_rad[k] = sigma_rad * normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
+      }
+    }
+    TofDecoded d;
+    bool decoded_pixel = false;
+    if (one_return) {  // the noisy phases' ranges, without the search when they agree
+      std::array<double, 3> noisy;
+      for (int k = 0; k < 3; ++k) noisy[k] = single[k] + noise_rad[k] * wrapRange(kKinectFrequencies[k]) / (2 * M_PI);
+      decoded_pixel = decodeTofRanges(noisy, options_.max_unwrap_residual_m, d);
+      if (!decoded_pixel)
+        for (int k = 0; k < 3; ++k) phase[k] = tofPhase(noisy[k], kKinectFrequencies[k]);
+    } else {
+      for (int k = 0; k < 3; ++k) phase[k] += noise_rad[k];
+    }
+    if (!decoded_pixel) d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
+    if (!d.valid) return 0.0f;
+    double range = d.range_m + systematic_m;
+    if (options_.wiggling_amplitude_mm > 0)
+      range += 1e-3 * options_.wiggling_amplitude_mm * std::sin(2 * M_PI * d.range_m / options_.wiggling_period_m);
+    const double z = range * rays_cam_[i].z();
+    if (z < options_.min_range_m || z > options_.max_range_m) return 0.0f;
+    return static_cast<float>(z);
+  };
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+  // Pixels with one return in each capture and no mirror lobe, four at a time where the CPU
+  // has AVX2 (the same bits as decodePixel, which takes the others and the lanes the ranges'
+  // shortcut leaves to the phase search).
+  const bool simd = options_.simd && cpuHasAvx2() && paths == 0 && !interfering && options_.wiggling_amplitude_mm <= 0;
+  PlainConstants pc{};
+  std::vector<std::uint8_t> lobe(world.materials.size());
+  if (simd) {
+    pc = {options_.min_amplitude, options_.saturation_amplitude, cos_max, options_.ambient_nir,
+          options_.noise_a0_mm, options_.noise_a1_mm, options_.noise_a2_mm, options_.noise_a3_mm,
+          options_.reference_nir, sqrt_f2, options_.max_unwrap_residual_m, systematic_m,
+          options_.min_range_m, options_.max_range_m, {}, tofRangeWeights().weight, tofRangeWeights().inv_weight_sum,
+          options_.noise};
+    for (int k = 0; k < 3; ++k) pc.wrap[k] = wrapRange(kKinectFrequencies[k]);
+    for (std::size_t m = 0; m < lobe.size(); ++m) lobe[m] = world.materials[m].specular > 0;
+  }
+#else
+  const bool simd = false;
+#endif
   tbb::parallel_for(0, H, [&](int v) {
     float* out = decoded.ptr<float>(v);
+    if (!simd) {
+      for (int u = 0; u < W; ++u) out[u] = decodePixel(v * W + u);
+      return;
+    }
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+    PlainLanes lanes;
+    int lane_u[4], n = 0;
+    const auto flush = [&] {
+      for (int j = n; j < 4; ++j) copyLane(lanes, 0, j);  // spare lanes repeat the first
+      float z[4];
+      const int search = decodePlainAvx2(lanes, pc, z);
+      for (int j = 0; j < n; ++j) out[lane_u[j]] = (search >> j) & 1 ? decodePixel(v * W + lane_u[j]) : z[j];
+      n = 0;
+    };
     for (int u = 0; u < W; ++u) {
       const int i = v * W + u;
       const RayHit& centre = hits[i];
-      if (centre.range <= 0) continue;
-      const Eigen::Vector3f& dir = dirs0[i];
-      const double cos_centre = std::abs(double(centre.normal.dot(dir)));
-      // The pixel's returns, summed as phasors, each frequency from its own capture. One
-      // return (most pixels) needs no sum: its phase is its range's, its amplitude its own,
-      // and its range (`single`) is kept for the decode.
-      double amplitude_sum = 0;
-      std::array<double, 3> phase, magnitude, single;
-      const int e = edge_index[i];
-      bool one_return = e < 0;
+      bool plain = centre.range > 0 && edge_index[i] < 0;
+      for (int k = 0; k < 3 && plain; ++k) {
+        const RayHit& h = (*captures[k].hits)[i];
+        plain = h.range > 0 && !lobe[h.material];
+      }
+      if (!plain) {
+        out[u] = decodePixel(i);
+        continue;
+      }
       for (int k = 0; k < 3; ++k) {
-        const Capture& c = captures[k];
-        if (e < 0) {
-          const RayHit& h = (*c.hits)[i];
-          single[k] = h.range;
-          if (k > 0 && c.hits == captures[0].hits) {  // the same return as the first capture's
-            magnitude[k] = magnitude[0];
-            continue;
-          }
-          const double cos_inc = std::abs(double(h.normal.dot((*c.dirs)[i])));
-          const double a = h.range > 0 ? returnAmplitude(options_, world.materials[h.material], h.range, cos_inc) : 0.0;
-          magnitude[k] = a;
-          if (k == 0) amplitude_sum = a;
-          continue;
-        }
-        // In single precision: phases of a few tens of radians keep a resolution of about
-        // 1e-6 rad, well under a micrometre of range.
-        float re = 0, im = 0;
-        for (int q = 0; q < 4; ++q) {
-          const RayHit& h = (*c.sub_hits)[e * 4 + q];
-          if (h.range <= 0) continue;
-          const double cos_inc = std::abs(double(h.normal.dot((*c.sub_dirs)[e * 4 + q])));
-          const double a = 0.25 * returnAmplitude(options_, world.materials[h.material], h.range, cos_inc);
-          const float ph = float(tofPhase(h.range, kKinectFrequencies[k]));
-          re += float(a) * std::cos(ph);
-          im += float(a) * std::sin(ph);
-          if (k == 0) amplitude_sum += a;
-        }
-        phase[k] = std::atan2(im, re);
-        magnitude[k] = std::sqrt(re * re + im * im);
+        const RayHit& h = (*captures[k].hits)[i];
+        lanes.range[k][n] = h.range;
+        lanes.cos_inc[k][n] = std::abs(double(h.normal.dot((*captures[k].dirs)[i])));
+        lanes.nir[k][n] = world.materials[h.material].nir_reflectivity;
+        lanes.deviate[k][n] =
+            options_.noise ? normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL) : 0.0;
       }
-      // Another return joins: the single return becomes a phasor too.
-      const auto toPhasors = [&] {
-        if (!one_return) return;
-        for (int k = 0; k < 3; ++k) phase[k] = tofPhase(single[k], kKinectFrequencies[k]);
-        one_return = false;
-      };
-      if (paths > 0) {  // the indirect returns join each frequency's sum
-        const std::size_t first = std::size_t(i) * paths;
-        if (std::any_of(path_amplitude.begin() + first, path_amplitude.begin() + first + paths, [](float a) { return a > 0; }))
-          toPhasors();
-        for (int k = 0; k < 3 && !one_return; ++k) {
-          std::complex<double> S = std::polar(magnitude[k], phase[k]);
-          for (int s = 0; s < paths; ++s) {
-            const std::size_t j = first + s;
-            if (path_amplitude[j] > 0) S += std::polar(double(path_amplitude[j]), tofPhase(path_range[j], kKinectFrequencies[k]));
-          }
-          phase[k] = std::arg(S);
-          magnitude[k] = std::abs(S);
-        }
-      }
-      double ambient = options_.ambient_nir * world.materials[centre.material].nir_reflectivity;
-      if (interfering && foreign[i] > 0) {
-        toPhasors();
-        ambient += foreign[i];
-        for (int k = 0; k < 3; ++k) {
-          const std::complex<double> S = std::polar(magnitude[k], phase[k]) + double(foreign[i]) * foreign_phase[k];
-          phase[k] = std::arg(S);
-          magnitude[k] = std::abs(S);
-        }
-      }
-      const double amplitude = std::min({magnitude[0], magnitude[1], magnitude[2]});
-      if (amplitude < options_.min_amplitude || amplitude_sum + ambient > options_.saturation_amplitude) continue;
-      if (cos_centre < cos_max) continue;
-      // Phase noise: Fankhauser's axial sigma on a reference target at this range and angle,
-      // larger as the pixel's return is weaker than that target's (sigma_phase ~ 1 / amplitude).
-      const double z_centre = centre.range * rays_cam_[i].z();
-      const double sigma_ref = kinectAxialSigma(options_, z_centre, acosUnit(std::min(1.0, cos_centre)));
-      const double a_ref = options_.reference_nir * cos_centre / (centre.range * centre.range);
-      // Three normal deviates keyed by the pixel.
-      std::array<double, 3> noise_rad{0.0, 0.0, 0.0};
-      if (options_.noise) {
-        const double scale = sigma_ref * 4 * M_PI * sqrt_f2 / kSpeedOfLight * a_ref;
-        for (int k = 0; k < 3; ++k) {
-          if (magnitude[k] <= 0) continue;
-          double sigma_rad = scale / magnitude[k];
-          if (ambient != 0) sigma_rad *= std::sqrt(1.0 + ambient / magnitude[k]);  // shot noise of the ambient light
-          noise_rad[k] = sigma_rad * normalDeviate(frame_seed ^ (std::uint64_t(i) * 3 + k) * 0x9E3779B97F4A7C15ULL);
-        }
-      }
-      TofDecoded d;
-      bool decoded_pixel = false;
-      if (one_return) {  // the noisy phases' ranges, without the search when they agree
-        std::array<double, 3> noisy;
-        for (int k = 0; k < 3; ++k) noisy[k] = single[k] + noise_rad[k] * wrapRange(kKinectFrequencies[k]) / (2 * M_PI);
-        decoded_pixel = decodeTofRanges(noisy, options_.max_unwrap_residual_m, d);
-        if (!decoded_pixel)
-          for (int k = 0; k < 3; ++k) phase[k] = tofPhase(noisy[k], kKinectFrequencies[k]);
-      } else {
-        for (int k = 0; k < 3; ++k) phase[k] += noise_rad[k];
-      }
-      if (!decoded_pixel) d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
-      if (!d.valid) continue;
-      double range = d.range_m + systematic_m;
-      if (options_.wiggling_amplitude_mm > 0)
-        range += 1e-3 * options_.wiggling_amplitude_mm * std::sin(2 * M_PI * d.range_m / options_.wiggling_period_m);
-      const double z = range * rays_cam_[i].z();
-      if (z < options_.min_range_m || z > options_.max_range_m) continue;
-      out[u] = static_cast<float>(z);
+      lanes.z_centre[n] = centre.range * rays_cam_[i].z();
+      lanes.range2[n] = centre.range * centre.range;
+      lanes.ray_z[n] = rays_cam_[i].z();
+      lane_u[n++] = u;
+      if (n == 4) flush();
     }
+    if (n > 0) flush();
+#endif
   });
   // The driver's bilateral filter: each valid pixel becomes the weighted mean of its valid 3 x 3
   // neighbours, weights exp(-d_px^2 / 2) exp(-dz^2 / (2 sigma^2)).

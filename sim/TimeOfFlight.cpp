@@ -84,6 +84,14 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases, double max_resid
   return answer(best_mean, best_cost, max_residual_m);
 }
 
+const TofRangeWeights& tofRangeWeights() {
+  static const TofRangeWeights w = [] {
+    const DecodeConstants c;
+    return TofRangeWeights{c.weight, c.inv_weight_sum};
+  }();
+  return w;
+}
+
 bool decodeTofRanges(const std::array<double, 3>& d, double max_residual_m, TofDecoded& out) {
   static const DecodeConstants c;
   const double lo = std::min({d[0], d[1], d[2]}), hi = std::max({d[0], d[1], d[2]});

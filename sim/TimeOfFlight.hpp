@@ -41,4 +41,12 @@ TofDecoded decodeTofPhases(const std::array<double, 3>& phases_rad, double max_r
 /// written to `out` without the search. False, and `out` untouched, otherwise.
 bool decodeTofRanges(const std::array<double, 3>& ranges_m, double max_residual_m, TofDecoded& out);
 
+/// The decode's weights: each frequency's f^2 and one over their sum, as decodeTofRanges uses
+/// them (for a batched decode that must give its answers to the bit).
+struct TofRangeWeights {
+  std::array<double, 3> weight;
+  double inv_weight_sum;
+};
+const TofRangeWeights& tofRangeWeights();
+
 }  // namespace scanbench

@@ -4,8 +4,10 @@
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "TestWorlds.hpp"
+#include "core/CpuFeatures.hpp"
 #include "scenes/MeshShapes.hpp"
 
 namespace scanbench {
@@ -481,6 +483,37 @@ TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
   ASSERT_GT(o.both, 150000);
   EXPECT_GT(o.close, 0.997 * o.both);
   EXPECT_LT(o.one, 0.001 * o.both);
+}
+
+TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
+  // The rail seen by the rig's camera, still and moving at 0.1 m/s between the captures, with
+  // the effects that enter the single-return decode (noise, ambient light's shot noise and
+  // saturation, offset and warm-up drift) and without noise: the decode four pixels at a time
+  // gives every depth the scalar decode gives, to the bit.
+  if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar decode is the only one";
+  const World w = buildRailWorld(testing::tinyTrack(2.0));
+  const RayCaster caster(w.mesh);
+  const RigCalibration rig = testing::railRig(w);
+  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  std::array<Eigen::Isometry3d, 3> moving = {T, T, T};
+  moving[1].translation() += T.linear().col(0) * 0.001;
+  moving[2].translation() += T.linear().col(0) * 0.002;
+  KinectV2Options lit;
+  lit.ambient_nir = 2.0;
+  lit.range_offset_mm = 1.5;
+  lit.temperature_drift_mm = 2.0;
+  KinectV2Options clean;
+  clean.noise = false;
+  for (const KinectV2Options& o : {KinectV2Options{}, lit, clean})
+    for (const auto& at : {std::array<Eigen::Isometry3d, 3>{T, T, T}, moving}) {
+      KinectV2Options scalar = o;
+      scalar.simd = false;
+      const cv::Mat a = KinectV2Model(o).render(caster, w, at, 0.5, 0, 42, 3).depth_m;
+      const cv::Mat b = KinectV2Model(scalar).render(caster, w, at, 0.5, 0, 42, 3).depth_m;
+      ASSERT_GT(cv::countNonZero(a), 150000);
+      EXPECT_EQ(std::memcmp(a.data, b.data, a.total() * a.elemSize()), 0)
+          << "ambient " << o.ambient_nir << ", noise " << o.noise << ", moving " << !at[2].isApprox(at[0]);
+    }
 }
 
 }  // namespace
