@@ -575,40 +575,49 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // motion_replane_m moves a ray's landing point (2.2 px at 0.5 m) or the parallax samples of a
   // nearer surface.
   constexpr int kEdgeClearance = 3;
-  thread_local std::vector<std::uint8_t> edge_free_tls, edge_row_tls;
+  thread_local std::vector<std::uint8_t> edge_free_tls, edge_row_tls, edge_pairs_tls;
   bool edge_free_made = false;
   const auto edgeFree = [&]() -> const std::vector<std::uint8_t>& {
     std::vector<std::uint8_t>& edge_free = edge_free_tls;
     if (edge_free_made) return edge_free;
+    // Whether each pixel meets a crease with its right (bit 0) and lower (bit 1) neighbour,
+    // each pair once: either has no hit, they lie on different meshes, or their normals are
+    // more than 26 deg apart.
+    std::vector<std::uint8_t>& pairs = edge_pairs_tls;
     std::vector<std::uint8_t>& near_row = edge_row_tls;  // an edge within the clearance along the row
+    pairs.resize(edge.size());
     near_row.resize(edge.size());
     edge_free.resize(edge.size());
-    const auto crease = [&](const RayHit& a, int uu, int vv) {
-      if (uu < 0 || vv < 0 || uu >= W || vv >= H) return false;
-      const RayHit& b = hits[std::size_t(vv) * W + uu];
-      return b.range <= 0 || b.mesh != a.mesh || a.normal.dot(b.normal) < 0.9f;
+    const auto crease = [](const RayHit& a, const RayHit& b) {
+      return a.range <= 0 || b.range <= 0 || b.mesh != a.mesh || a.normal.dot(b.normal) < 0.9f;
     };
     tbb::parallel_for(0, H, [&](int v) {
-      const std::uint8_t* e = edge.data() + std::size_t(v) * W;
-      std::uint8_t* out = near_row.data() + std::size_t(v) * W;
+      const std::size_t row = std::size_t(v) * W;
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = row + u;
+        pairs[i] = std::uint8_t((u + 1 < W && crease(hits[i], hits[i + 1])) | (v + 1 < H && crease(hits[i], hits[i + W])) << 1);
+      }
+    });
+    tbb::parallel_for(0, H, [&](int v) {
+      const std::size_t row = std::size_t(v) * W;
       int last = -1000000;  // the last edge or crease at or before u + clearance
       for (int u = 0; u < W + kEdgeClearance; ++u) {
         if (u < W) {
-          const RayHit& h = hits[std::size_t(v) * W + u];
-          if (e[u] || h.range <= 0 || crease(h, u + 1, v) || crease(h, u - 1, v) || crease(h, u, v + 1) ||
-              crease(h, u, v - 1))
+          const std::size_t i = row + u;
+          if (edge[i] || hits[i].range <= 0 || pairs[i] || (u > 0 && (pairs[i - 1] & 1)) || (v > 0 && (pairs[i - W] & 2)))
             last = u;
         }
         const int c = u - kEdgeClearance;  // the pixel whose window ends at u
-        if (c >= 0) out[c] = last >= c - kEdgeClearance ? 1 : 0;
+        if (c >= 0) near_row[row + c] = last >= c - kEdgeClearance ? 1 : 0;
       }
     });
-    tbb::parallel_for(0, W, [&](int u) {
-      int last = -1000000;
-      for (int v = 0; v < H + kEdgeClearance; ++v) {
-        if (v < H && near_row[std::size_t(v) * W + u]) last = v;
-        const int c = v - kEdgeClearance;
-        if (c >= 0) edge_free[std::size_t(c) * W + u] = last >= c - kEdgeClearance ? 0 : 1;
+    tbb::parallel_for(0, H, [&](int v) {
+      const int v0 = std::max(0, v - kEdgeClearance), v1 = std::min(H - 1, v + kEdgeClearance);
+      std::uint8_t* out = edge_free.data() + std::size_t(v) * W;
+      std::fill(out, out + W, std::uint8_t(1));
+      for (int vv = v0; vv <= v1; ++vv) {
+        const std::uint8_t* near = near_row.data() + std::size_t(vv) * W;
+        for (int u = 0; u < W; ++u) out[u] &= std::uint8_t(near[u] ^ 1);
       }
     });
     edge_free_made = true;
