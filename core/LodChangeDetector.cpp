@@ -243,11 +243,31 @@ bool inView(const ChangeViewpoint& vp, const Eigen::Vector3d& p) {
          std::abs(q.y()) <= vp.tan_half_y * q.z();
 }
 
+/// The `viewpoints` that may have one of `members` in view: those within their reach (the far
+/// corner of the field of view at the maximum range) of the members' bounding sphere. The
+/// others have none in view, so a run's thousands of viewpoints cost a cluster only a distance
+/// each.
+std::vector<const ChangeViewpoint*> viewpointsNear(const std::vector<Eigen::Vector3f>& members,
+                                                   const std::vector<ChangeViewpoint>& viewpoints) {
+  std::vector<const ChangeViewpoint*> near;
+  if (members.empty()) return near;
+  Eigen::Vector3d lo = members[0].cast<double>(), hi = lo;
+  for (const Eigen::Vector3f& m : members) lo = lo.cwiseMin(m.cast<double>()), hi = hi.cwiseMax(m.cast<double>());
+  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  const double radius = 0.5 * (hi - lo).norm();
+  for (const ChangeViewpoint& vp : viewpoints) {
+    const double reach = vp.max_range_m * std::sqrt(1.0 + vp.tan_half_x * vp.tan_half_x + vp.tan_half_y * vp.tan_half_y);
+    if ((centre - vp.origin).norm() <= reach + radius + 1e-6) near.push_back(&vp);
+  }
+  return near;
+}
+
 /// The mean over `members` of the number of `viewpoints` that have each in view.
 double meanViews(const std::vector<Eigen::Vector3f>& members, const std::vector<ChangeViewpoint>& viewpoints) {
+  const std::vector<const ChangeViewpoint*> near = viewpointsNear(members, viewpoints);
   std::size_t views = 0;
   for (const Eigen::Vector3f& m : members)
-    for (const ChangeViewpoint& vp : viewpoints) views += inView(vp, m.cast<double>());
+    for (const ChangeViewpoint* vp : near) views += inView(*vp, m.cast<double>());
   return members.empty() ? 0.0 : double(views) / double(members.size());
 }
 
@@ -257,12 +277,14 @@ double meanViews(const std::vector<Eigen::Vector3f>& members, const std::vector<
 double backedFraction(const std::vector<Eigen::Vector3f>& members, const PointMap& map,
                       const std::vector<ChangeViewpoint>& viewpoints, double depth, double radius) {
   const std::size_t step = std::max<std::size_t>(1, members.size() / 40);
+  const std::vector<const ChangeViewpoint*> near = viewpointsNear(members, viewpoints);
   std::size_t rays = 0, backed = 0;
   std::size_t index;
   double d2;
   for (std::size_t m = 0; m < members.size(); m += step) {
     const Eigen::Vector3d p = members[m].cast<double>();
-    for (const ChangeViewpoint& vp : viewpoints) {
+    for (const ChangeViewpoint* vp_near : near) {
+      const ChangeViewpoint& vp = *vp_near;
       if (!inView(vp, p)) continue;
       const Eigen::Vector3d ray = (p - vp.origin).normalized();
       ++rays;

@@ -278,6 +278,18 @@ TEST(LodChangeDetector, MaterialGoneMustHaveBeenInViewOfTheNewRun) {
   off.min_missing_views = 0;
   EXPECT_TRUE(gone(3, 10, off));
   EXPECT_TRUE(gone(0, 0, {}));  // no viewpoints: not tested
+  // A viewpoint with the bump at the far corner of its view, near its maximum range, sees it as
+  // one right above it does (a run's distant viewpoints are set aside by their reach).
+  ChangeViewpoint corner = above;
+  const double z = 0.98 * corner.max_range_m;
+  corner.origin = Eigen::Vector3d(0.51 - 0.99 * corner.tan_half_x * z, 0.21 + 0.99 * corner.tan_half_y * z, 0.01 + z);
+  std::vector<ChangeViewpoint> corners(4, corner);
+  corners.insert(corners.end(), 1000, away);
+  const auto seen_far = detectChangesLod(next, prior, {}, nullptr, corners);
+  ASSERT_EQ(seen_far.size(), 1u);
+  EXPECT_LT(seen_far[0].height_m, 0);
+  corners.erase(corners.begin());
+  EXPECT_TRUE(detectChangesLod(next, prior, {}, nullptr, corners).empty());
   // Material added is not held to it.
   const auto added = detectChangesLod(surface(0.0, 1.0, 0.0, 0.4, bump), PointMap(next), {}, nullptr, {above});
   ASSERT_EQ(added.size(), 1u);
