@@ -72,6 +72,7 @@ Cloud::Ptr toPcl(const RigView& view, double voxel_m) {
     }
   }
   Cloud::Ptr out(new Cloud);
+  if (all->empty()) return out;  // PCL's grid overflows its voxel count on an empty cloud's bounds
   pcl::VoxelGrid<pcl::PointNormal> grid;
   const float leaf = static_cast<float>(voxel_m);
   grid.setLeafSize(leaf, leaf, leaf);
