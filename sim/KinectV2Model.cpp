@@ -995,12 +995,20 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   PlainConstants pc{};
   std::vector<std::uint8_t> lobe(world.materials.size());
   if (simd) {
-    pc = {options_.min_amplitude, options_.saturation_amplitude, cos_max, options_.ambient_nir,
-          options_.noise_a0_mm, options_.noise_a1_mm, options_.noise_a2_mm, options_.noise_a3_mm,
-          options_.reference_nir, sqrt_f2, options_.max_unwrap_residual_m, systematic_m,
-          options_.min_range_m, options_.max_range_m, {}, tofRangeWeights().weight, tofRangeWeights().inv_weight_sum,
-          options_.noise};
+    pc.min_amplitude = options_.min_amplitude;
+    pc.saturation_amplitude = options_.saturation_amplitude;
+    pc.cos_max = cos_max;
+    pc.ambient_nir = options_.ambient_nir;
+    pc.a0 = options_.noise_a0_mm, pc.a1 = options_.noise_a1_mm, pc.a2 = options_.noise_a2_mm, pc.a3 = options_.noise_a3_mm;
+    pc.reference_nir = options_.reference_nir;
+    pc.sqrt_f2 = sqrt_f2;
+    pc.max_residual_m = options_.max_unwrap_residual_m;
+    pc.systematic_m = systematic_m;
+    pc.min_range_m = options_.min_range_m, pc.max_range_m = options_.max_range_m;
     for (int k = 0; k < 3; ++k) pc.wrap[k] = wrapRange(kKinectFrequencies[k]);
+    pc.weight = tofRangeWeights().weight;
+    pc.inv_weight_sum = tofRangeWeights().inv_weight_sum;
+    pc.noise = options_.noise;
     for (std::size_t m = 0; m < lobe.size(); ++m) lobe[m] = world.materials[m].specular > 0;
   }
 #else
