@@ -346,6 +346,34 @@ __attribute__((target("avx2"))) int decodePlainAvx2(const PlainLanes& in, const 
   const int rejected_lanes = _mm256_movemask_pd(rejected), direct_lanes = _mm256_movemask_pd(direct);
   return ~(rejected_lanes | direct_lanes) & 0xf;
 }
+
+/// The driver's edge filter (renderTofDepth's) on the pixels u0 <= u < u1 of a row with a row
+/// above and below it (`rows`: above, at, below), eight at a time; u1 - u0 a multiple of 8 and
+/// 1 <= u0, u1 < the width. The scalar filter's float comparisons, minima and maxima.
+__attribute__((target("avx2"))) void edgeFilterAvx2(const float* const rows[3], float* out, int u0, int u1,
+                                                    float edge_jump_m) {
+  const __m256 zero = _mm256_setzero_ps();
+  for (int u = u0; u < u1; u += 8) {
+    const __m256 z = _mm256_loadu_ps(rows[1] + u);
+    const __m256 tau = _mm256_max_ps(_mm256_mul_ps(_mm256_set1_ps(0.01f), z), _mm256_set1_ps(0.005f));
+    const __m256 near_bound = _mm256_sub_ps(z, tau), far_bound = _mm256_add_ps(z, tau);
+    __m256 nearer = zero, farther = zero, lo = z, hi = z;
+    for (int dv = 0; dv < 3; ++dv)
+      for (int du = -1; du <= 1; ++du) {
+        if (dv == 1 && du == 0) continue;
+        const __m256 q = _mm256_loadu_ps(rows[dv] + u + du);
+        const __m256 valid = _mm256_cmp_ps(q, zero, _CMP_GT_OQ);
+        nearer = _mm256_or_ps(nearer, _mm256_and_ps(valid, _mm256_cmp_ps(q, near_bound, _CMP_LT_OQ)));
+        farther = _mm256_or_ps(farther, _mm256_and_ps(valid, _mm256_cmp_ps(q, far_bound, _CMP_GT_OQ)));
+        lo = _mm256_blendv_ps(lo, _mm256_min_ps(q, lo), valid);
+        hi = _mm256_blendv_ps(hi, _mm256_max_ps(q, hi), valid);
+      }
+    const __m256 jump = _mm256_cmp_ps(_mm256_sub_ps(hi, lo), _mm256_set1_ps(edge_jump_m), _CMP_GT_OQ);
+    const __m256 keep = _mm256_andnot_ps(_mm256_and_ps(jump, _mm256_and_ps(nearer, farther)),
+                                         _mm256_cmp_ps(z, zero, _CMP_GT_OQ));
+    _mm256_storeu_ps(out + u, _mm256_and_ps(keep, z));
+  }
+}
 #endif
 
 }  // namespace
@@ -1091,26 +1119,43 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // 1 % or 5 mm) is a mixed return and is dropped. Steep but continuous surfaces stay.
   if (options_.edge_filter) {
     depth_m = cv::Mat(H, W, CV_32FC1, cv::Scalar(0));
+    const float edge_jump_m = float(options_.edge_jump_m);
+    const auto filterPixel = [&](int v, int u) {
+      const float z = decoded.at<float>(v, u);
+      if (z <= 0) return;
+      const float tau = std::max(0.005f, 0.01f * z);
+      bool nearer = false, farther = false;
+      float lo = z, hi = z;
+      for (int dv = -1; dv <= 1; ++dv)
+        for (int du = -1; du <= 1; ++du) {
+          const int uu = u + du, vv = v + dv;
+          if ((du == 0 && dv == 0) || uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+          const float q = decoded.at<float>(vv, uu);
+          if (q <= 0) continue;
+          nearer |= q < z - tau;
+          farther |= q > z + tau;
+          lo = std::min(lo, q), hi = std::max(hi, q);
+        }
+      const bool jump = hi - lo > edge_jump_m;
+      if (!(jump && nearer && farther)) depth_m.at<float>(v, u) = z;
+    };
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+    const bool simd_rows = options_.simd && cpuHasAvx2();
+#else
+    const bool simd_rows = false;
+#endif
     tbb::parallel_for(0, H, [&](int v) {
-      for (int u = 0; u < W; ++u) {
-        const float z = decoded.at<float>(v, u);
-        if (z <= 0) continue;
-        const float tau = std::max(0.005f, 0.01f * z);
-        bool nearer = false, farther = false;
-        float lo = z, hi = z;
-        for (int dv = -1; dv <= 1; ++dv)
-          for (int du = -1; du <= 1; ++du) {
-            const int uu = u + du, vv = v + dv;
-            if ((du == 0 && dv == 0) || uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-            const float q = decoded.at<float>(vv, uu);
-            if (q <= 0) continue;
-            nearer |= q < z - tau;
-            farther |= q > z + tau;
-            lo = std::min(lo, q), hi = std::max(hi, q);
-          }
-        const bool jump = hi - lo > float(options_.edge_jump_m);
-        if (!(jump && nearer && farther)) depth_m.at<float>(v, u) = z;
+      int u = 0;
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+      if (simd_rows && v > 0 && v + 1 < H && W > 9) {  // the interior eight pixels at a time
+        const float* rows[3] = {decoded.ptr<float>(v - 1), decoded.ptr<float>(v), decoded.ptr<float>(v + 1)};
+        const int u1 = 1 + (W - 2) / 8 * 8;
+        filterPixel(v, 0);
+        edgeFilterAvx2(rows, depth_m.ptr<float>(v), 1, u1, edge_jump_m);
+        u = u1;
       }
+#endif
+      for (; u < W; ++u) filterPixel(v, u);
     });
   } else {
     decoded.copyTo(depth_m);  // the scratch stays with the thread

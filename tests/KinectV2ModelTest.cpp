@@ -489,7 +489,7 @@ TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
   // The rail seen by the rig's camera, still and moving at 0.1 m/s between the captures, with
   // the effects that enter the single-return decode (noise, ambient light's shot noise and
   // saturation, offset and warm-up drift) and without noise: the decode four pixels at a time
-  // gives every depth the scalar decode gives, to the bit.
+  // and the edge filter eight at a time give every depth the scalar passes give, to the bit.
   if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar decode is the only one";
   const World w = buildRailWorld(testing::tinyTrack(2.0));
   const RayCaster caster(w.mesh);
