@@ -1021,7 +1021,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // shortcut leaves to the phase search).
   const bool simd = options_.simd && cpuHasAvx2() && paths == 0 && !interfering && options_.wiggling_amplitude_mm <= 0;
   PlainConstants pc{};
-  std::vector<std::uint8_t> lobe(world.materials.size());
+  std::vector<std::uint8_t> lobe;  // per material: a mirror lobe (those pixels take the scalar decode)
   if (simd) {
     pc.min_amplitude = options_.min_amplitude;
     pc.saturation_amplitude = options_.saturation_amplitude;
@@ -1037,7 +1037,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     pc.weight = tofRangeWeights().weight;
     pc.inv_weight_sum = tofRangeWeights().inv_weight_sum;
     pc.noise = options_.noise;
-    for (std::size_t m = 0; m < lobe.size(); ++m) lobe[m] = world.materials[m].specular > 0;
+    for (const Material& m : world.materials) lobe.push_back(m.specular > 0);
   }
 #else
   const bool simd = false;
