@@ -374,6 +374,40 @@ __attribute__((target("avx2"))) void edgeFilterAvx2(const float* const rows[3], 
     _mm256_storeu_ps(out + u, _mm256_and_ps(keep, z));
   }
 }
+
+/// The gamma table's levels as 32-bit integers, for gathers.
+const std::array<std::int32_t, 4097> kGammaLevels = [] {
+  std::array<std::int32_t, 4097> t{};
+  for (int i = 0; i <= 4096; ++i) t[i] = kGammaTable[i];
+  return t;
+}();
+
+/// Eight pixels encoded as encodePixel encodes each, the same bits: `linear` holds their
+/// channels interleaved (24 floats), `noise` one value per pixel; out[0..23] gets the bytes.
+__attribute__((target("avx2"))) void encodeEightAvx2(const float* linear, const float* noise, std::uint8_t* out) {
+  const __m256 one = _mm256_set1_ps(1.0f), zero = _mm256_setzero_ps();
+  const __m256 levels = _mm256_set1_ps(4096.0f), half = _mm256_set1_ps(0.5f);
+  const __m256 pixel_noise = _mm256_loadu_ps(noise);
+  // Which pixel each of the 24 channels belongs to, eight channels to a vector.
+  const __m256i pixel_of[3] = {_mm256_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2), _mm256_setr_epi32(2, 3, 3, 3, 4, 4, 4, 5),
+                               _mm256_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7)};
+  // The low byte of each 32-bit lane to the lane's first four bytes, then both lanes' together.
+  const __m256i low_bytes = _mm256_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 4, 8, 12,
+                                             -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  const __m256i join = _mm256_setr_epi32(0, 4, 1, 1, 1, 1, 1, 1);
+  for (int k = 0; k < 3; ++k) {
+    const __m256 x = _mm256_max_ps(_mm256_min_ps(_mm256_loadu_ps(linear + 8 * k), one), zero);
+    const __m256i index = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(x, levels), half));
+    const __m256i table = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), kGammaLevels.data(), index,
+                                                      _mm256_set1_epi32(-1), 4);
+    const __m256 level = _mm256_add_ps(_mm256_cvtepi32_ps(table), _mm256_permutevar8x32_ps(pixel_noise, pixel_of[k]));
+    // Rounded to nearest as cvRound; saturated to 8 bits as the two saturating packs do.
+    const __m256i rounded = _mm256_min_epi32(_mm256_max_epi32(_mm256_cvtps_epi32(level), _mm256_setzero_si256()),
+                                             _mm256_set1_epi32(255));
+    const __m256i bytes = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(rounded, low_bytes), join);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(out + 8 * k), _mm256_castsi256_si128(bytes));
+  }
+}
 #endif
 
 }  // namespace
@@ -1382,10 +1416,20 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   const float* base = sharp.ptr<float>(0);
   const float x_max = float(W - 2), y_max = float(H - 2);  // bilinear taps without clamping below these
   const std::size_t stride = sharp.step1();  // floats per row
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+  const bool simd_encode = options_.simd && cpuHasAvx2();
+#endif
   tbb::parallel_for(0, H, [&](int v) {
     const cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
     const float* s_row = sharp.ptr<float>(v);
     std::uint8_t* out = bgr.ptr<std::uint8_t>(v);
+    // The row's blurred linear channels (interleaved, a float of padding for the last pixel's
+    // 4-float store) and noise, encoded after.
+    thread_local std::vector<float> row_linear_tls, row_noise_tls;
+    row_linear_tls.resize(std::size_t(3) * W + 1);
+    row_noise_tls.resize(std::size_t(W));
+    float* row_linear = row_linear_tls.data();
+    float* row_noise = row_noise_tls.data();
     for (int u = 0; u < W; ++u) {
       const float dx = mv[u][0], dy = mv[u][1];
       const float len = std::min(64.0f, std::max(std::abs(dx), std::abs(dy)));  // at most 64 samples
@@ -1435,8 +1479,15 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
                           float(int(h >> 48));
         noise = sigma * (sum / 65536.0f - 2.0f) * 1.7320508f;
       }
-      encodePixel(linear, noise, out + 3 * u);
+      _mm_storeu_ps(row_linear + 3 * u, linear);  // its lane 3 is the next pixel's to write
+      row_noise[u] = noise;
     }
+    int u = 0;
+#ifdef SCANBENCH_TOF_DECODE_AVX2
+    if (simd_encode)
+      for (; u + 8 <= W; u += 8) encodeEightAvx2(row_linear + 3 * u, row_noise + u, out + 3 * u);
+#endif
+    for (; u < W; ++u) encodePixel(_mm_loadu_ps(row_linear + 3 * u), row_noise[u], out + 3 * u);
   });
   return bgr;
 }

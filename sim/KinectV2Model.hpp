@@ -117,9 +117,10 @@ struct KinectV2Options {
   /// over an exposure).
   bool interference = false;
   double interference_coherence = 0.1;
-  /// Decode the pixels with one return in each capture four at a time, and run the edge filter
-  /// on eight at a time, with AVX2 where the CPU has it: the same bits as the scalar passes
-  /// (false: the scalar passes alone; for tests and benchmarks, not a scenario key).
+  /// Decode the pixels with one return in each capture four at a time, run the edge filter on
+  /// eight at a time and encode the color image eight pixels at a time, with AVX2 where the CPU
+  /// has it: the same bits as the scalar passes (false: the scalar passes alone; for tests and
+  /// benchmarks, not a scenario key).
   bool simd = true;
   bool IsValid(std::string* error) const;
 };

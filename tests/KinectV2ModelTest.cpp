@@ -516,5 +516,42 @@ TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
     }
 }
 
+TEST(KinectV2Model, SimdColorEncodeIsTheScalarEncodeBitForBit) {
+  // The rail seen by the rig's color camera moving 1 cm over the exposure (a blur of several
+  // pixels): the encode eight pixels at a time gives every byte the scalar encode gives, with
+  // the default noise, with none, and with noise that saturates both ends; and on an image
+  // whose width is not a multiple of eight (the row's last pixels scalar).
+  if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar encode is the only one";
+  const World w = buildRailWorld(testing::tinyTrack(2.0));
+  const RayCaster caster(w.mesh);
+  const RigCalibration rig = testing::railRig(w);
+  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  Eigen::Isometry3d T_close = T;
+  T_close.translation() += T.linear().col(0) * 0.01;
+  KinectV2Options quiet, loud, narrow;
+  quiet.color.noise_dn = 0;
+  loud.color.noise_dn = 50;
+  narrow.color.intrinsics.width = 637;
+  narrow.color.intrinsics.height = 359;
+  narrow.color.intrinsics.cx = 318.0;
+  narrow.color.intrinsics.cy = 179.0;
+  for (const KinectV2Options& o : {KinectV2Options{}, quiet, loud, narrow}) {
+    KinectV2Options scalar = o;
+    scalar.simd = false;
+    const cv::Mat a = KinectV2Model(o).renderColor(caster, w, T, T_close, 42, 3);
+    const cv::Mat b = KinectV2Model(scalar).renderColor(caster, w, T, T_close, 42, 3);
+    ASSERT_EQ(a.size(), b.size());
+    ASSERT_GT(cv::countNonZero(a.reshape(1)), int(a.total()));  // most channels lit
+    EXPECT_EQ(std::memcmp(a.data, b.data, a.total() * a.elemSize()), 0)
+        << "noise " << o.color.noise_dn << " DN, width " << a.cols;
+    if (o.color.noise_dn == 50) {  // both ends saturate
+      double lo = 0, hi = 0;
+      cv::minMaxLoc(a.reshape(1), &lo, &hi);
+      EXPECT_EQ(lo, 0.0);
+      EXPECT_EQ(hi, 255.0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace scanbench
