@@ -261,6 +261,7 @@ struct PlainConstants {
   double min_amplitude, saturation_amplitude, cos_max, ambient_nir;
   double a0, a1, a2, a3;  ///< the axial noise's coefficients (mm)
   double reference_nir, sqrt_f2, max_residual_m, systematic_m, min_range_m, max_range_m;
+  double wiggling_m, wiggling_period_m;  ///< the wiggling's amplitude (0: none) and period
   std::array<double, 3> wrap, weight;
   double inv_weight_sum;
   bool noise;
@@ -269,8 +270,9 @@ struct PlainConstants {
 __attribute__((target("avx2"))) inline __m256d splat(double x) { return _mm256_set1_pd(x); }
 
 /// The scalar decode of four single-return pixels (renderTofDepth's decodePixel with one return
-/// per capture and no lobe, multipath, interference or wiggling), one per lane of an AVX2
-/// register: each lane the same double operations in the same order (no fused multiply-adds).
+/// per capture and no lobe, multipath or interference), one per lane of an AVX2 register: each
+/// lane the same double operations in the same order (no fused multiply-adds; the wiggling's
+/// sine lane by lane with the library's).
 /// Writes each lane's depth (0: invalid) to `out` and returns a bit per lane whose three
 /// ranges decodeTofRanges leaves to the phase search (the caller decodes those itself).
 __attribute__((target("avx2"))) int decodePlainAvx2(const PlainLanes& in, const PlainConstants& c, float* out) {
@@ -337,7 +339,14 @@ __attribute__((target("avx2"))) int decodePlainAvx2(const PlainLanes& in, const 
     cost = _mm256_add_pd(cost, _mm256_mul_pd(_mm256_mul_pd(splat(c.weight[k]), dev), dev));
   }
   const __m256d residual = _mm256_sqrt_pd(_mm256_mul_pd(cost, splat(c.inv_weight_sum)));
-  const __m256d depth = _mm256_mul_pd(_mm256_add_pd(mean, splat(c.systematic_m)), _mm256_load_pd(in.ray_z));
+  __m256d range = _mm256_add_pd(mean, splat(c.systematic_m));
+  if (c.wiggling_m > 0) {
+    alignas(32) double decoded_m[4], wiggle[4];
+    _mm256_store_pd(decoded_m, mean);
+    for (int j = 0; j < 4; ++j) wiggle[j] = c.wiggling_m * std::sin(2 * M_PI * decoded_m[j] / c.wiggling_period_m);
+    range = _mm256_add_pd(range, _mm256_load_pd(wiggle));
+  }
+  const __m256d depth = _mm256_mul_pd(range, _mm256_load_pd(in.ray_z));
   const __m256d invalid =
       _mm256_or_pd(_mm256_or_pd(rejected, _mm256_cmp_pd(residual, splat(c.max_residual_m), _CMP_NLE_UQ)),
                    _mm256_or_pd(_mm256_cmp_pd(depth, splat(c.min_range_m), _CMP_LT_OQ),
@@ -1043,7 +1052,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     if (!decoded_pixel) d = decodeTofPhases(phase, options_.max_unwrap_residual_m);
     if (!d.valid) return 0.0f;
     double range = d.range_m + systematic_m;
-    if (options_.wiggling_amplitude_mm > 0)
+    if (options_.wiggling_amplitude_mm > 0)  // (1e-3 A) sin(...), as the AVX2 decode computes it
       range += 1e-3 * options_.wiggling_amplitude_mm * std::sin(2 * M_PI * d.range_m / options_.wiggling_period_m);
     const double z = range * rays_cam_[i].z();
     if (z < options_.min_range_m || z > options_.max_range_m) return 0.0f;
@@ -1053,7 +1062,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
   // Pixels with one return in each capture and no mirror lobe, four at a time where the CPU
   // has AVX2 (the same bits as decodePixel, which takes the others and the lanes the ranges'
   // shortcut leaves to the phase search).
-  const bool simd = options_.simd && cpuHasAvx2() && paths == 0 && !interfering && options_.wiggling_amplitude_mm <= 0;
+  const bool simd = options_.simd && cpuHasAvx2() && paths == 0 && !interfering;
   PlainConstants pc{};
   std::vector<std::uint8_t> lobe;  // per material: a mirror lobe (those pixels take the scalar decode)
   if (simd) {
@@ -1067,6 +1076,8 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     pc.max_residual_m = options_.max_unwrap_residual_m;
     pc.systematic_m = systematic_m;
     pc.min_range_m = options_.min_range_m, pc.max_range_m = options_.max_range_m;
+    pc.wiggling_m = options_.wiggling_amplitude_mm > 0 ? 1e-3 * options_.wiggling_amplitude_mm : 0.0;
+    pc.wiggling_period_m = options_.wiggling_period_m;
     for (int k = 0; k < 3; ++k) pc.wrap[k] = wrapRange(kKinectFrequencies[k]);
     pc.weight = tofRangeWeights().weight;
     pc.inv_weight_sum = tofRangeWeights().inv_weight_sum;

@@ -488,7 +488,7 @@ TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
 TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
   // The rail seen by the rig's camera, still and moving at 0.1 m/s between the captures, with
   // the effects that enter the single-return decode (noise, ambient light's shot noise and
-  // saturation, offset and warm-up drift) and without noise: the decode four pixels at a time
+  // saturation, offset, wiggling and warm-up drift) and without noise: the decode four at a time
   // and the edge filter eight at a time give every depth the scalar passes give, to the bit.
   if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar decode is the only one";
   const World w = buildRailWorld(testing::tinyTrack(2.0));
@@ -502,6 +502,7 @@ TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
   lit.ambient_nir = 2.0;
   lit.range_offset_mm = 1.5;
   lit.temperature_drift_mm = 2.0;
+  lit.wiggling_amplitude_mm = 3.0;
   KinectV2Options clean;
   clean.noise = false;
   for (const KinectV2Options& o : {KinectV2Options{}, lit, clean})
