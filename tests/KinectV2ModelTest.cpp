@@ -542,7 +542,7 @@ TEST(KinectV2Model, SimdColorEncodeIsTheScalarEncodeBitForBit) {
     const cv::Mat a = KinectV2Model(o).renderColor(caster, w, T, T_close, 42, 3);
     const cv::Mat b = KinectV2Model(scalar).renderColor(caster, w, T, T_close, 42, 3);
     ASSERT_EQ(a.size(), b.size());
-    ASSERT_GT(cv::countNonZero(a.reshape(1)), int(a.total()));  // most channels lit
+    ASSERT_GT(cv::countNonZero(a.reshape(1)), int(a.total()) * 3 / 2);  // most channels lit
     EXPECT_EQ(std::memcmp(a.data, b.data, a.total() * a.elemSize()), 0)
         << "noise " << o.color.noise_dn << " DN, width " << a.cols;
     if (o.color.noise_dn == 50) {  // both ends saturate
