@@ -230,7 +230,7 @@ double returnAmplitude(const KinectV2Options& o, const Material& m, double range
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#define SCANBENCH_TOF_DECODE_AVX2 1
+#define SCANBENCH_SENSOR_AVX2 1
 
 /// Four single-return pixels (one return in each capture, no edge, no mirror lobe), lane by
 /// lane, as the scalar decode reads them.
@@ -418,6 +418,16 @@ __attribute__((target("avx2"))) void encodeEightAvx2(const float* linear, const 
   }
 }
 #endif
+
+/// Whether the AVX2 passes (decode, edge filter, color encode) run: asked for and the CPU has it.
+bool avx2Passes(const KinectV2Options& o) {
+#ifdef SCANBENCH_SENSOR_AVX2
+  return o.simd && cpuHasAvx2();
+#else
+  (void)o;
+  return false;
+#endif
+}
 
 }  // namespace
 
@@ -1058,11 +1068,11 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
     if (z < options_.min_range_m || z > options_.max_range_m) return 0.0f;
     return static_cast<float>(z);
   };
-#ifdef SCANBENCH_TOF_DECODE_AVX2
+#ifdef SCANBENCH_SENSOR_AVX2
   // Pixels with one return in each capture and no mirror lobe, four at a time where the CPU
   // has AVX2 (the same bits as decodePixel, which takes the others and the lanes the ranges'
   // shortcut leaves to the phase search).
-  const bool simd = options_.simd && cpuHasAvx2() && paths == 0 && !interfering;
+  const bool simd = avx2Passes(options_) && paths == 0 && !interfering;
   PlainConstants pc{};
   std::vector<std::uint8_t> lobe;  // per material: a mirror lobe (those pixels take the scalar decode)
   if (simd) {
@@ -1093,7 +1103,7 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       for (int u = 0; u < W; ++u) out[u] = decodePixel(v * W + u);
       return;
     }
-#ifdef SCANBENCH_TOF_DECODE_AVX2
+#ifdef SCANBENCH_SENSOR_AVX2
     PlainLanes lanes;
     int lane_u[4], n = 0;
     const auto flush = [&] {
@@ -1184,14 +1194,10 @@ void KinectV2Model::renderTofDepth(const RayCaster& caster, const World& world,
       const bool jump = hi - lo > edge_jump_m;
       if (!(jump && nearer && farther)) depth_m.at<float>(v, u) = z;
     };
-#ifdef SCANBENCH_TOF_DECODE_AVX2
-    const bool simd_rows = options_.simd && cpuHasAvx2();
-#else
-    const bool simd_rows = false;
-#endif
+    [[maybe_unused]] const bool simd_rows = avx2Passes(options_);
     tbb::parallel_for(0, H, [&](int v) {
       int u = 0;
-#ifdef SCANBENCH_TOF_DECODE_AVX2
+#ifdef SCANBENCH_SENSOR_AVX2
       if (simd_rows && v > 0 && v + 1 < H && W > 9) {  // the interior eight pixels at a time
         const float* rows[3] = {decoded.ptr<float>(v - 1), decoded.ptr<float>(v), decoded.ptr<float>(v + 1)};
         const int u1 = 1 + (W - 2) / 8 * 8;
@@ -1427,9 +1433,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
   const float* base = sharp.ptr<float>(0);
   const float x_max = float(W - 2), y_max = float(H - 2);  // bilinear taps without clamping below these
   const std::size_t stride = sharp.step1();  // floats per row
-#ifdef SCANBENCH_TOF_DECODE_AVX2
-  const bool simd_encode = options_.simd && cpuHasAvx2();
-#endif
+  [[maybe_unused]] const bool simd_encode = avx2Passes(options_);
   tbb::parallel_for(0, H, [&](int v) {
     const cv::Vec2f* mv = motion.ptr<cv::Vec2f>(v);
     const float* s_row = sharp.ptr<float>(v);
@@ -1494,7 +1498,7 @@ cv::Mat KinectV2Model::renderColor(const RayCaster& caster, const World& world,
       row_noise[u] = noise;
     }
     int u = 0;
-#ifdef SCANBENCH_TOF_DECODE_AVX2
+#ifdef SCANBENCH_SENSOR_AVX2
     if (simd_encode)
       for (; u + 8 <= W; u += 8) encodeEightAvx2(row_linear + 3 * u, row_noise + u, out + 3 * u);
 #endif

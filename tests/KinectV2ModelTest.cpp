@@ -13,6 +13,13 @@
 namespace scanbench {
 namespace {
 
+/// The 2 m test track, its caster, and the rail rig's first camera 1 m along it.
+struct RailCamera {
+  World w = buildRailWorld(testing::tinyTrack(2.0));
+  RayCaster caster{w.mesh};
+  Eigen::Isometry3d T = testing::cartAt(w, 1.0) * testing::railRig(w).cameras[0].T_cart_cam;
+};
+
 /// A 4 x 4 m plate facing the camera at distance z, tilted by theta about the camera's x axis.
 World plateWorld(double z, double theta) {
   World w;
@@ -81,11 +88,9 @@ TEST(KinectV2Model, InvalidOutsideWorkingRange) {
 }
 
 TEST(KinectV2Model, SameSeedSameFrameOnAnyThreadCount) {
-  const World w = buildRailWorld(testing::tinyTrack(2.0));
-  const RayCaster caster(w.mesh);
+  const RailCamera scene;
+  const auto& [w, caster, T] = scene;
   const KinectV2Model sensor{KinectV2Options{}};
-  const RigCalibration rig = testing::railRig(w);
-  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
   Eigen::Isometry3d T_close = T;
   T_close.translation() += T.linear().col(0) * 0.01;  // the color exposure sees 1 cm of motion
   // Moving at 0.1 m/s between the three captures: moved rays met with seen triangles.
@@ -409,9 +414,8 @@ TEST(RayCaster, ATriangleMetAgainIsWhereTraversalMetIt) {
   EXPECT_EQ(single.intersectTriangle(0, 0, {0.2f, 0.2f, -1.0f}, down), 0.0f);  // behind the origin
   EXPECT_EQ(single.intersectTriangle(0, 0, {0.2f, 0.2f, 1.0f}, {1, 0, 0}), 0.0f);  // along its plane
   // On the rail world, every hit of a camera's rays met again, from the same origin.
-  const World w = buildRailWorld(testing::tinyTrack(2.0));
-  const RayCaster caster(w.mesh);
-  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * testing::railRig(w).cameras[0].T_cart_cam;
+  const RailCamera scene;
+  const auto& [w, caster, T] = scene;
   const PinholeCamera K = KinectV2Options{}.intrinsics;
   int hits = 0, agree = 0;
   for (int v = 0; v < K.height; v += 4)
@@ -460,10 +464,8 @@ TEST(KinectV2Model, MovedRaysMetWithSeenTrianglesMatchCastingEveryCaptureAnew) {
   // captures (1 and 2 mm): each moved ray of the last capture met exactly with the triangle the
   // first capture saw where it lands (cast again where that cannot be trusted), the middle
   // capture's from the triangles the first and last saw, against casting every capture whole.
-  const World w = buildRailWorld(testing::tinyTrack(2.0));
-  const RayCaster caster(w.mesh);
-  const RigCalibration rig = testing::railRig(w);
-  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  const RailCamera scene;
+  const auto& [w, caster, T] = scene;
   std::array<Eigen::Isometry3d, 3> at = {T, T, T};
   at[1].translation().x() += 0.001;
   at[2].translation().x() += 0.002;
@@ -491,10 +493,8 @@ TEST(KinectV2Model, SimdDecodeIsTheScalarDecodeBitForBit) {
   // saturation, offset, wiggling and warm-up drift) and without noise: the decode four at a time
   // and the edge filter eight at a time give every depth the scalar passes give, to the bit.
   if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar decode is the only one";
-  const World w = buildRailWorld(testing::tinyTrack(2.0));
-  const RayCaster caster(w.mesh);
-  const RigCalibration rig = testing::railRig(w);
-  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  const RailCamera scene;
+  const auto& [w, caster, T] = scene;
   std::array<Eigen::Isometry3d, 3> moving = {T, T, T};
   moving[1].translation() += T.linear().col(0) * 0.001;
   moving[2].translation() += T.linear().col(0) * 0.002;
@@ -523,10 +523,8 @@ TEST(KinectV2Model, SimdColorEncodeIsTheScalarEncodeBitForBit) {
   // the default noise, with none, and with noise that saturates both ends; and on an image
   // whose width is not a multiple of eight (the row's last pixels scalar).
   if (!cpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU: the scalar encode is the only one";
-  const World w = buildRailWorld(testing::tinyTrack(2.0));
-  const RayCaster caster(w.mesh);
-  const RigCalibration rig = testing::railRig(w);
-  const Eigen::Isometry3d T = testing::cartAt(w, 1.0) * rig.cameras[0].T_cart_cam;
+  const RailCamera scene;
+  const auto& [w, caster, T] = scene;
   Eigen::Isometry3d T_close = T;
   T_close.translation() += T.linear().col(0) * 0.01;
   KinectV2Options quiet, loud, narrow;
