@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,8 +17,11 @@
 #include <map>
 #include <iostream>
 #include <memory>
+#include <numeric>
 #include <optional>
+#include <random>
 #include <stdexcept>
+#include <utility>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -1022,14 +1026,10 @@ SourceOptions sourceOptions(const std::string& calibration, const std::vector<do
 }
 }  // namespace
 
-int commandProcess(const ProcessArgs& args) {
-  std::optional<PriorMap> prior;
-  if (!args.prior_map.empty()) prior.emplace(PriorMap::open(args.prior_map));
-  SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
-  source.rig_tolerance_s = args.rig_tolerance_ms * 1e-3;
-  Trajectory truth;
-  if (!args.truth.empty()) truth = readTumTrajectory(args.truth);
-  StagedDirectory out(args.out, kProcessMarker);
+namespace {
+
+/// The core's options from process's arguments.
+PipelineOptions pipelineOptions(const ProcessArgs& args) {
   PipelineOptions options;
   options.method = parseRegistrationMethod(args.method);
   options.pose_graph = args.mapping == "posegraph";
@@ -1048,6 +1048,20 @@ int commandProcess(const ProcessArgs& args) {
   if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
+  return options;
+}
+
+}  // namespace
+
+int commandProcess(const ProcessArgs& args) {
+  std::optional<PriorMap> prior;
+  if (!args.prior_map.empty()) prior.emplace(PriorMap::open(args.prior_map));
+  SourceOptions source = sourceOptions(args.calibration, args.intrinsics, args.depth_scale);
+  source.rig_tolerance_s = args.rig_tolerance_ms * 1e-3;
+  Trajectory truth;
+  if (!args.truth.empty()) truth = readTumTrajectory(args.truth);
+  StagedDirectory out(args.out, kProcessMarker);
+  const PipelineOptions options = pipelineOptions(args);
   const RoadProfileOptions road;
   // A survey's map is written as it is built: memory stays that of the tiles around the cart.
   const ProcessOutput o = processDataset(args.dataset, options, prior ? &*prior : nullptr, out.path(),
@@ -1490,6 +1504,205 @@ int commandPairBias(const PairBiasArgs& args) {
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
                                     {"gaps", runs}});
+  out.commit();
+  return 0;
+}
+
+namespace {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+/// (rotation vector, translation) of a small rigid motion, and back.
+Vec6 logSmall(const Eigen::Isometry3d& E) {
+  const Eigen::AngleAxisd aa(E.linear());
+  Vec6 v;
+  v.head<3>() = aa.axis() * aa.angle();
+  v.tail<3>() = E.translation();
+  return v;
+}
+Eigen::Isometry3d expSmall(const Vec6& v) {
+  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
+  const double angle = v.head<3>().norm();
+  if (angle > 0) E.linear() = Eigen::AngleAxisd(angle, v.head<3>() / angle).toRotationMatrix();
+  E.translation() = v.tail<3>();
+  return E;
+}
+
+/// A standard normal deviate from a 64-bit engine, the same on every platform (Box-Muller on
+/// the engine's raw bits; std::normal_distribution is the library's own).
+struct Normal {
+  std::mt19937_64 engine;
+  std::optional<double> spare;
+  double operator()() {
+    if (spare) return *std::exchange(spare, std::nullopt);
+    const double u1 = (double(engine() >> 11) + 0.5) * 0x1.0p-53, u2 = double(engine() >> 11) * 0x1.0p-53;
+    const double r = std::sqrt(-2.0 * std::log(u1)), a = 2.0 * M_PI * u2;
+    spare = r * std::sin(a);
+    return r * std::cos(a);
+  }
+};
+
+}  // namespace
+
+int commandGraphOracle(const GraphOracleArgs& args) {
+  static const std::vector<std::string> kModes = {"measured", "debiased", "bias", "noise", "truth"};
+  if (args.modes.empty()) throw InputError("--modes: expected at least one of measured debiased bias noise truth");
+  for (const auto& m : args.modes)
+    if (std::find(kModes.begin(), kModes.end(), m) == kModes.end())
+      throw InputError("--modes: unknown mode '" + m + "' (measured, debiased, bias, noise, truth)");
+  const std::string& dataset = args.process.dataset;
+  const std::string cart_path = dataset + "/cart/groundtruth.txt";
+  if (!fs::is_regular_file(cart_path))
+    throw InputError(dataset + ": no cart/groundtruth.txt (the experiment needs the cart's true poses)");
+  const Trajectory cart_truth = readTumTrajectory(cart_path);
+  SourceOptions source_options;
+  source_options.rig_tolerance_s = args.process.rig_tolerance_ms * 1e-3;
+  const std::unique_ptr<FrameSource> source = openFrameSource(dataset, source_options);
+  const RigCalibration& calib = source->calibration();
+  std::vector<Trajectory> camera_truth(calib.cameras.size());
+  for (std::size_t c = 0; c < calib.cameras.size(); ++c) camera_truth[c] = source->groundTruth(int(c));
+  if (camera_truth[0].empty()) throw InputError(dataset + ": no cam0 ground truth");
+  PipelineOptions po = pipelineOptions(args.process);
+  po.pose_graph = true;
+  StagedDirectory out(args.process.out, "graph_oracle.json");
+  const std::string d = out.path();
+
+  // The run as process runs it, its graph kept as built.
+  std::optional<PoseGraph> built;
+  RunResult run;
+  {
+    Progress progress("graph-oracle");
+    try {
+      run = processRun(*source, po, nullptr, [&](std::size_t k, std::size_t n) { progress(k, n); },
+                       [](const std::vector<MapPoint>&) {}, {}, [&](const PoseGraph& g) { built = g; });
+    } catch (const InputError& e) {
+      throw InputError(dataset + ": " + e.what());
+    }
+  }
+  if (!built) throw InputError(dataset + ": no pose graph was built");
+  for (std::size_t c = 0; c < calib.cameras.size(); ++c)
+    if (run.cameras[c].size() != run.cart.size())
+      throw InputError(dataset + ": " + calib.cameras[c].name + " has " + std::to_string(run.cameras[c].size()) +
+                       " frames for " + std::to_string(run.cart.size()) +
+                       " rig frames (cameras at their own rates are not supported here)");
+  std::vector<Eigen::Isometry3d> truth(run.cart.size());
+  for (std::size_t k = 0; k < run.cart.size(); ++k) {
+    const double t = run.cart[k].t;
+    if (t < cart_truth.front().t || t > cart_truth.back().t)
+      throw InputError(cart_path + ": no true pose at rig frame " + std::to_string(k) + " (t=" + formatTimestamp(t) + ")");
+    truth[k] = interpolatePose(cart_truth, t);
+  }
+
+  // Each registration edge's error from the truth (pose i's frame), and their statistics per gap.
+  const std::vector<RelativeEdge>& edges = built->relativeEdges();
+  std::vector<Vec6> error(edges.size(), Vec6::Zero());
+  std::vector<Eigen::Isometry3d> true_edge(edges.size());
+  struct GapStats {
+    int edges = 0;
+    Vec6 mean = Vec6::Zero();
+    Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  };
+  std::map<int, GapStats> gaps;
+  for (std::size_t k = 0; k < edges.size(); ++k) {
+    const RelativeEdge& e = edges[k];
+    true_edge[k] = truth[e.j].inverse() * truth[e.i];
+    if (e.source != RelativeSource::registration) continue;
+    error[k] = logSmall(true_edge[k].inverse() * e.T_j_i);
+    GapStats& g = gaps[e.i - e.j];
+    ++g.edges;
+    g.mean += error[k];
+  }
+  for (auto& [gap, g] : gaps) g.mean /= g.edges;
+  for (std::size_t k = 0; k < edges.size(); ++k)
+    if (edges[k].source == RelativeSource::registration) {
+      GapStats& g = gaps[edges[k].i - edges[k].j];
+      const Vec6 r = error[k] - g.mean;
+      g.cov += r * r.transpose() / std::max(1, g.edges - 1);
+    }
+
+  json gap_rows = json::array();
+  std::printf("registration edges against the truth (pose i's cart frame; x along the track, y left, z up)\n");
+  std::printf("%4s %6s | %-46s | %-46s\n", "gap", "edges", "mean: roll pitch yaw (urad), x y z (um)", "std");
+  for (const auto& [gap, g] : gaps) {
+    Vec6 mean = g.mean * 1e6, sd = g.cov.diagonal().cwiseSqrt() * 1e6;
+    std::printf("%4d %6d | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap, g.edges,
+                mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sd[0], sd[1], sd[2], sd[3], sd[4], sd[5]);
+    gap_rows.push_back({{"gap", gap}, {"edges", g.edges},
+                        {"axes", {"roll_urad", "pitch_urad", "yaw_urad", "x_um", "y_um", "z_um"}},
+                        {"mean", std::vector<double>(mean.data(), mean.data() + 6)},
+                        {"std", std::vector<double>(sd.data(), sd.data() + 6)}});
+  }
+
+  json modes = json::object();
+  std::printf("\n%-9s %9s %9s %9s %9s %11s %9s\n", "edges", "ATE mm", "along mm", "across mm", "up mm", "drift %", "RPE mm");
+  for (const std::string& mode : args.modes) {
+    PoseGraph graph = *built;
+    Normal normal{std::mt19937_64(args.seed), std::nullopt};
+    std::map<int, Eigen::Matrix<double, 6, 6>> chol;
+    for (const auto& [gap, g] : gaps) chol[gap] = g.cov.llt().matrixL();
+    for (std::size_t k = 0; k < edges.size(); ++k) {
+      const RelativeEdge& e = edges[k];
+      if (e.source != RelativeSource::registration || mode == "measured") continue;
+      const GapStats& g = gaps.at(e.i - e.j);
+      Vec6 v = Vec6::Zero();
+      if (mode == "debiased") v = error[k] - g.mean;
+      else if (mode == "bias") v = g.mean;
+      else if (mode == "noise") {
+        Vec6 z;
+        for (int a = 0; a < 6; ++a) z[a] = normal();
+        v = chol.at(e.i - e.j) * z;
+      }
+      graph.setRelativeMeasurement(k, true_edge[k] * expSmall(v));
+    }
+    const PoseGraphSummary summary = graph.optimize(po.graph);
+    std::vector<Trajectory> cams(calib.cameras.size());
+    for (std::size_t k = 0; k < run.cart.size(); ++k)
+      for (std::size_t c = 0; c < cams.size(); ++c)
+        cams[c].push_back({run.cameras[c][k].t, graph.pose(int(k)) * calib.cameras[c].T_cart_cam});
+    for (std::size_t c = 0; c < cams.size(); ++c) {
+      fs::create_directories(d + "/" + mode + "/" + calib.cameras[c].name);
+      writeTumTrajectory(d + "/" + mode + "/" + calib.cameras[c].name + "/trajectory.txt", cams[c],
+                         "camera pose from the pose graph with its registration edges " + mode + " (graph-oracle)");
+    }
+    const TrajectoryMetrics m = evaluateTrajectory(cams[0], camera_truth[0]);
+    // The error along world x, y, z with positions and orientations aligned (the track runs
+    // along x): as scripts/trajectory_error.py splits it.
+    Eigen::Vector3d sq = Eigen::Vector3d::Zero();
+    int n = 0;
+    const Trajectory& tr = camera_truth[0];
+    for (const TimedPose& p : cams[0]) {
+      auto it = std::lower_bound(tr.begin(), tr.end(), p.t, [](const TimedPose& a, double t) { return a.t < t; });
+      if (it != tr.begin() && (it == tr.end() || p.t - (it - 1)->t <= it->t - p.t)) --it;
+      if (it == tr.end() || std::abs(it->t - p.t) > 0.01) continue;
+      const Eigen::Vector3d e = m.T_truth_estimate_full * p.T.translation() - it->T.translation();
+      sq += e.cwiseProduct(e);
+      ++n;
+    }
+    const Eigen::Vector3d rms = (sq / std::max(1, n)).cwiseSqrt() * 1e3;
+    std::printf("%-9s %9.3f %9.2f %9.2f %9.2f %+11.4f %9.3f\n", mode.c_str(), m.ate_rmse_m * 1e3, rms.x(), rms.y(),
+                rms.z(), m.along_track_drift_percent, m.rpe_trans_rmse_m * 1e3);
+    modes[mode] = {{"ate_mm", m.ate_rmse_m * 1e3}, {"along_mm", rms.x()}, {"across_mm", rms.y()}, {"up_mm", rms.z()},
+                   {"along_track_drift_percent", m.along_track_drift_percent},
+                   {"rpe_trans_mm", m.rpe_trans_rmse_m * 1e3}, {"rpe_rot_deg", m.rpe_rot_rmse_rad * 180 / M_PI},
+                   {"rpe_1m_rot_deg", m.rpe_1m_rot_rmse_rad * 180 / M_PI},
+                   {"solver_iterations", summary.iterations}, {"converged", summary.converged}};
+  }
+  writeJson(d + "/graph_oracle.json",
+            {{"dataset", dataset}, {"posegraph_span", po.pose_graph_span}, {"gravity", po.use_gravity},
+             {"gyro", po.use_gyro}, {"odometry", po.use_odometry}, {"plane_points", po.normals.plane_points},
+             {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
+             {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
+             {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,
+                                                         [](int a, const auto& g) { return a + g.second.edges; })},
+                        {"all_relative", edges.size()}, {"gravity", run.gravity_edges}, {"gyro", run.gyro_edges}}},
+             {"modes_meaning",
+              {{"measured", "the registration edges as measured"},
+               {"debiased", "each edge's error less its gap's mean error: the noise kept, the bias gone"},
+               {"bias", "every edge of a gap off the truth by the gap's mean error: the bias alone"},
+               {"noise", "each edge off the truth by an independent draw of its gap's error covariance"},
+               {"truth", "every registration edge exact"}}},
+             {"gaps", gap_rows},
+             {"modes", modes}});
   out.commit();
   return 0;
 }

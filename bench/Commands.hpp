@@ -1,6 +1,7 @@
 #pragma once
 /// The `scanbench` subcommands (shared/DESIGN.md "The command line"). Each writes its output
 /// into a temporary directory that is renamed into place only when complete.
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -137,6 +138,20 @@ struct PairBiasArgs {
   double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
 };
 int commandPairBias(const PairBiasArgs& args);
+
+/// What the pose graph makes of a survey when its registration edges are replaced from the
+/// truth: `measured` (as they are), `debiased` (each edge's error less the mean error of the
+/// edges of its length: the noise and its correlations kept, the bias gone), `bias` (each edge
+/// off by its length's mean error alone), `noise` (independent draws of each length's error
+/// covariance), `truth` (exact). The wheel, gravity and gyro edges stay as measured. Writes
+/// DIR/MODE/camN/trajectory.txt and DIR/graph_oracle.json (each length's mean error and std,
+/// each mode's ATE and its split along, across and up); needs cart/groundtruth.txt.
+struct GraphOracleArgs {
+  ProcessArgs process;  ///< the dataset, --out and process's options; the mapping is the pose graph
+  std::vector<std::string> modes = {"measured", "debiased", "bias", "noise", "truth"};
+  std::uint64_t seed = 1;  ///< the `noise` mode's draws
+};
+int commandGraphOracle(const GraphOracleArgs& args);
 
 /// The rig's camera extrinsics refined from a recording's own motion (core/ExtrinsicCalibration):
 /// writes DIR/calibration.yaml (the recording's calibration with the refined extrinsics, for

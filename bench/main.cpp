@@ -196,6 +196,22 @@ int main(int argc, char** argv) {
   c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)")
       ->check(CLI::Range(0.05, 100.0));
 
+  GraphOracleArgs oracle;
+  auto* c_oracle = c_exp->add_subcommand(
+      "graph-oracle", "the pose graph with its registration edges replaced from the truth: bias against noise");
+  c_oracle->add_option("dataset", oracle.process.dataset, "a simulated recording (cart/groundtruth.txt)")->required();
+  c_oracle->add_option("--out", oracle.process.out, "output directory")->required();
+  c_oracle->add_option("--modes", oracle.modes, "measured debiased bias noise truth (all)");
+  c_oracle->add_option("--seed", oracle.seed, "the noise mode's draws (1)");
+  c_oracle->add_option("--posegraph-span", oracle.process.posegraph_span, "skip edges to 2 .. N frames back")
+      ->check(CLI::Range(1, 32));
+  c_oracle->add_flag("--gravity", oracle.process.gravity, "the accelerometer holds roll and pitch to gravity");
+  c_oracle->add_flag("--gyro", oracle.process.gyro, "the gyroscope between consecutive frames");
+  c_oracle->add_flag("--plane-points", oracle.process.plane_points, "ours: plane points");
+  c_oracle->add_flag("--subpixel-target", oracle.process.subpixel_target, "ours: the target interpolated");
+  c_oracle->add_flag("--no-odometry", oracle.process.no_odometry, "ignore the wheel odometry");
+  c_oracle->add_flag("--no-imu", oracle.process.no_imu, "ignore the IMU for the start's rotation");
+
   MeshesArgs meshes;
   auto* c_meshes = c_exp->add_subcommand(
       "meshes", "the thesis's figs. 5.6 / 6.9: height-field meshes at 50 cm, 1 cm and 1 mm (PLY + PNG + CSV)");
@@ -280,6 +296,7 @@ int main(int argc, char** argv) {
     if (*c_railhead) return commandRailheadReliability(railhead);
     if (*c_accumulation) return commandErrorAccumulation(accumulation);
     if (*c_bias) return commandPairBias(bias);
+    if (*c_oracle) return commandGraphOracle(oracle);
     if (*c_roughness) return commandRoadRoughness(roughness);
     if (*c_meshes) return commandMeshes(meshes);
   } catch (const InputError& e) {

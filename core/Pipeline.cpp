@@ -582,7 +582,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // the information it has in the directions the geometry does constrain.
           Information6 info = options.motion_prior_information * Information6::Identity();
           if (pair && pair->partial()) info += bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m);
-          graph.addRelative(k, k - 1, T_prev.inverse() * T, info);
+          graph.addRelative(k, k - 1, T_prev.inverse() * T, info, RelativeSource::motion_prior);
         }
         if (odo_delta) {
           // Along the cart's x only: the wheels say nothing of the rest.
@@ -591,7 +591,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           const double sigma = options.odometry_sigma_fraction * std::abs(*odo_delta) + options.odometry_sigma_floor_m;
           Information6 info = Information6::Zero();
           info(3, 3) = 1.0 / (sigma * sigma);
-          graph.addRelative(k, k - 1, Z, info);
+          graph.addRelative(k, k - 1, Z, info, RelativeSource::odometry);
           ++result.odometry_edges;
         }
         // Skip edges to older frames of the window, from the chained estimate.

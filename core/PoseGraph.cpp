@@ -138,10 +138,11 @@ int PoseGraph::addPose(const Eigen::Isometry3d& T) {
   return size() - 1;
 }
 
-void PoseGraph::addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& info) {
+void PoseGraph::addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& info,
+                            RelativeSource source) {
   if (i < 0 || j < 0 || i >= size() || j >= size() || i == j)
     throw std::out_of_range("PoseGraph::addRelative: bad pose index");
-  relative_.push_back({i, j, T_j_i, info});
+  relative_.push_back({i, j, T_j_i, info, source});
 }
 
 void PoseGraph::addAbsolute(int i, const Eigen::Isometry3d& T, const Information6& info) {
@@ -220,7 +221,7 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     problem.AddParameterBlock(p.data(), 4, &quaternion);
     problem.AddParameterBlock(p.data() + 4, 3);
   }
-  for (const Relative& e : relative_) {
+  for (const RelativeEdge& e : relative_) {
     auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
         Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
         sqrtInformation(e.information)}});
@@ -311,7 +312,7 @@ void PoseGraph::writeG2o(std::ostream& out) const {
   Information6 M = Information6::Zero();
   M.block<3, 3>(0, 3) = 2 * Eigen::Matrix3d::Identity();
   M.block<3, 3>(3, 0) = Eigen::Matrix3d::Identity();
-  for (const Relative& e : relative_) {
+  for (const RelativeEdge& e : relative_) {
     const Eigen::Quaterniond q(e.T_j_i.rotation());
     const Eigen::Vector3d& t = e.T_j_i.translation();
     out << "EDGE_SE3:QUAT " << e.j << ' ' << e.i << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' ' << q.x() << ' '

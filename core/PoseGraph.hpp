@@ -57,13 +57,27 @@ struct PoseGraphSummary {
   double solve_ms = 0.0;
 };
 
+/// What a relative edge comes from (its measurement may be edited by experiments that know the
+/// truth, which need to tell the registrations apart from the wheels).
+enum class RelativeSource { registration, odometry, motion_prior };
+
+/// A relative edge: T_j_i measures T_j^-1 * T_i, with information on the body-frame
+/// perturbation (omega, v) of pose i.
+struct RelativeEdge {
+  int i, j;
+  Eigen::Isometry3d T_j_i;
+  Information6 information;
+  RelativeSource source;
+};
+
 class PoseGraph {
  public:
   /// Adds a pose with its initial value; returns its index.
   int addPose(const Eigen::Isometry3d& T_map_cart);
   /// Measurement of T_j^-1 * T_i (pose i seen from pose j) with information on the body-frame
   /// perturbation (omega, v) of pose i.
-  void addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& information);
+  void addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& information,
+                   RelativeSource source = RelativeSource::registration);
   /// Measurement of pose i itself in the map frame.
   void addAbsolute(int i, const Eigen::Isometry3d& T_map_cart, const Information6& information);
   /// The accelerometer about pose i (at time t), which lies between poses `prev` and `next`
@@ -96,6 +110,10 @@ class PoseGraph {
   PoseGraphSummary optimize(const PoseGraphOptions& options);
 
   int size() const { return static_cast<int>(poses_.size()); }
+  /// The relative edges in the order they were added.
+  const std::vector<RelativeEdge>& relativeEdges() const { return relative_; }
+  /// Replaces edge k's measurement (its information and source stay).
+  void setRelativeMeasurement(std::size_t k, const Eigen::Isometry3d& T_j_i) { relative_.at(k).T_j_i = T_j_i; }
   Eigen::Isometry3d pose(int i) const;
 
   /// The graph in g2o's text format, so that g2o, GTSAM or a script can read the problem this
@@ -109,11 +127,6 @@ class PoseGraph {
   void writeG2o(std::ostream& out) const;
 
  private:
-  struct Relative {
-    int i, j;
-    Eigen::Isometry3d T_j_i;
-    Information6 information;
-  };
   struct Absolute {
     int i;
     Eigen::Isometry3d T;
@@ -121,7 +134,7 @@ class PoseGraph {
   };
   // Per pose: quaternion (x, y, z, w as Eigen stores it) and translation.
   std::vector<Eigen::Matrix<double, 7, 1>> poses_;
-  std::vector<Relative> relative_;
+  std::vector<RelativeEdge> relative_;
   std::vector<Absolute> absolute_;
   struct Gravity {
     int prev, i, next;

@@ -1075,6 +1075,54 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
                      {scaled, "no ground-truth pose"});
 }
 
+TEST(Cli, GraphOracleSplitsTheRegistrationsBiasFromTheirNoise) {
+  // Eight noise-free rig frames 5 cm apart read with their depths 0.1 % short (depth_scale 5005
+  // for 5000): every registration measures its motion 0.0999 % short, a bias shared by every
+  // edge of a length. Its mean per length is that bias; less it (debiased) the edges are the
+  // truth, so the graph is too, as with exact edges; the bias alone, like the edges as measured,
+  // stretches the path short against the truth.
+  const std::string dir = testing::tempDir("cli_graph_oracle");
+  const std::string ds = noiseFreeDataset(dir + "/ds", 8, 2.5, true);
+  RigCalibration calibration = readCalibration(ds + "/calibration.yaml");
+  calibration.depth_scale = 5005.0;
+  writeCalibration(ds + "/calibration.yaml", calibration);
+  const Outcome o = runCli("experiment graph-oracle " + ds + " --out " + dir + "/o --posegraph-span 3 --no-odometry");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto j = nlohmann::json::parse(std::ifstream(dir + "/o/graph_oracle.json"));
+  ASSERT_EQ(j["gaps"].size(), 3u);
+  for (int g = 0; g < 3; ++g) {
+    const auto& row = j["gaps"][g];
+    EXPECT_EQ(row["gap"].get<int>(), g + 1);
+    EXPECT_EQ(row["edges"].get<int>(), 7 - g);
+    const double expected = -(1.0 - 5000.0 / 5005.0) * 0.05 * (g + 1) * 1e6;  // -50 um a 5 cm
+    // The pipeline's stopping rule leaves each edge 20-30 um from its minimum.
+    EXPECT_NEAR(row["mean"][3].get<double>(), expected, 0.2 * std::abs(expected)) << row.dump();
+  }
+  const auto& m = j["modes"];
+  for (const char* mode : {"measured", "debiased", "bias", "noise", "truth"}) {
+    ASSERT_TRUE(m.contains(mode)) << mode;
+    EXPECT_EQ(readTumTrajectory(dir + "/o/" + mode + "/cam0/trajectory.txt").size(), 8u) << mode;
+  }
+  // 0.35 m of path 0.1 % short, aligned about its middle: +-0.17 mm at the ends.
+  for (const char* mode : {"measured", "bias"}) {
+    EXPECT_NEAR(m[mode]["along_track_drift_percent"].get<double>(), -0.0999, 0.015) << mode;
+    EXPECT_GT(m[mode]["ate_mm"].get<double>(), 0.07) << mode;
+  }
+  // Less their bias, what is left of the edges' error (or independent draws of its spread)
+  // moves the path by a few micrometres; exact edges (no wheel, no IMU here) give the truth.
+  for (const char* mode : {"debiased", "noise"}) {
+    EXPECT_LT(std::abs(m[mode]["along_track_drift_percent"].get<double>()), 0.02) << mode;
+    EXPECT_LT(m[mode]["ate_mm"].get<double>(), 0.025) << mode;
+  }
+  EXPECT_LT(m["truth"]["ate_mm"].get<double>(), 1e-4);
+  // Bad input: an unknown mode, a recording without the cart's truth.
+  expectCleanFailure(runCli("experiment graph-oracle " + ds + " --out " + dir + "/bad --modes measured drift"),
+                     dir + "/bad", {"--modes", "drift"});
+  std::filesystem::remove(ds + "/cart/groundtruth.txt");
+  expectCleanFailure(runCli("experiment graph-oracle " + ds + " --out " + dir + "/bad"), dir + "/bad",
+                     {ds, "cart/groundtruth.txt"});
+}
+
 TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
   // Fourteen noise-free rig frames 5 cm apart along a straight track, with wheel odometry and
   // the cart's truth; the calibration the recording carries is off by tenths of a degree and
