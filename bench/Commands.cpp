@@ -1040,6 +1040,7 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   options.use_gravity = args.gravity;
   options.use_gyro = args.gyro;
   if (!std::isnan(args.gravity_sigma_floor)) options.gravity_sigma_floor_mps2 = args.gravity_sigma_floor;
+  if (!std::isnan(args.accel_bias_walk)) options.graph.accel_bias_walk = args.accel_bias_walk;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
@@ -1690,6 +1691,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   writeJson(d + "/graph_oracle.json",
             {{"dataset", dataset}, {"posegraph_span", po.pose_graph_span}, {"gravity", po.use_gravity},
              {"gyro", po.use_gyro}, {"odometry", po.use_odometry}, {"plane_points", po.normals.plane_points},
+             {"gravity_sigma_floor_mps2", po.gravity_sigma_floor_mps2}, {"accel_bias_walk", po.graph.accel_bias_walk},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
              {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
              {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,

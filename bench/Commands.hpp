@@ -44,6 +44,8 @@ struct ProcessArgs {
   bool gyro = false;                ///< pose graph: gyroscope edges
   /// PipelineOptions::gravity_sigma_floor_mps2; NaN: the core's default.
   double gravity_sigma_floor = std::numeric_limits<double>::quiet_NaN();
+  /// PoseGraphOptions::accel_bias_walk; NaN: the core's default.
+  double accel_bias_walk = std::numeric_limits<double>::quiet_NaN();
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();

@@ -741,6 +741,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.pipeline.use_gravity = r.get<bool>("mapping.gravity", sc.pipeline.use_gravity);
   sc.pipeline.gravity_sigma_floor_mps2 =
       r.number("mapping.gravity_sigma_floor_mps2", sc.pipeline.gravity_sigma_floor_mps2, 1e-9, 10.0);
+  sc.pipeline.graph.accel_bias_walk = r.number("mapping.accel_bias_walk", sc.pipeline.graph.accel_bias_walk, 0.0, 1.0);
   sc.pipeline.use_gyro = r.get<bool>("mapping.gyro", sc.pipeline.use_gyro);
   sc.pipeline.gyro_noise_density = r.number("mapping.gyro_noise_density", sc.pipeline.gyro_noise_density, 1e-9, 1.0);
   sc.pipeline.graph.gyro_bias_walk = r.number("mapping.gyro_bias_walk", sc.pipeline.graph.gyro_bias_walk, 1e-12, 1.0);

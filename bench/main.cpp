@@ -80,6 +80,9 @@ int main(int argc, char** argv) {
   c_proc->add_option("--gravity-sigma-floor", proc.gravity_sigma_floor,
                      "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
       ->check(CLI::Range(1e-9, 10.0));
+  c_proc->add_option("--accel-bias-walk", proc.accel_bias_walk,
+                     "pose graph, --gravity: the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
+      ->check(CLI::Range(0.0, 1.0));
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
                      "cameras' frames this close in time (cart clock) make one rig frame (20)")
       ->check(CLI::Range(0.0, 1000.0));
@@ -207,6 +210,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 32));
   c_oracle->add_flag("--gravity", oracle.process.gravity, "the accelerometer holds roll and pitch to gravity");
   c_oracle->add_flag("--gyro", oracle.process.gyro, "the gyroscope between consecutive frames");
+  c_oracle->add_option("--gravity-sigma-floor", oracle.process.gravity_sigma_floor,
+                       "the least std of an accelerometer mean, m/s^2 (0.006)")
+      ->check(CLI::Range(1e-9, 10.0));
+  c_oracle->add_option("--accel-bias-walk", oracle.process.accel_bias_walk,
+                       "the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
+      ->check(CLI::Range(0.0, 1.0));
   c_oracle->add_flag("--plane-points", oracle.process.plane_points, "ours: plane points");
   c_oracle->add_flag("--subpixel-target", oracle.process.subpixel_target, "ours: the target interpolated");
   c_oracle->add_flag("--no-odometry", oracle.process.no_odometry, "ignore the wheel odometry");

@@ -23,9 +23,10 @@ Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_m
 
 bool PoseGraphOptions::IsValid(std::string* error) const {
   if (!(huber > 0) || max_iterations < 1 || !(gravity_mps2 > 0) || !(accel_tilt_sigma_rad > 0) ||
-      !(gyro_bias_walk > 0)) {
+      !(gyro_bias_walk > 0) || !(accel_bias_walk >= 0)) {
     if (error)
-      *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad, gyro_bias_walk > 0 and max_iterations >= 1 required";
+      *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad, gyro_bias_walk > 0, accel_bias_walk >= 0 and "
+               "max_iterations >= 1 required";
     return false;
   }
   return true;
@@ -158,7 +159,9 @@ void PoseGraph::addGravity(int prev, int i, int next, double t_prev, double t, d
   if (prev == i || next == i || prev == next || !(h1 > 0) || !(h2 > 0) || !(sigma.minCoeff() > 0) ||
       !f.allFinite())
     throw std::invalid_argument("PoseGraph::addGravity: three distinct poses, intervals > 0 and stds > 0 required");
-  gravity_.push_back({prev, i, next, h1, h2, f, sigma});
+  if (!gravity_.empty() && !(t > gravity_.back().t))
+    throw std::invalid_argument("PoseGraph::addGravity: edges must be added in time order");
+  gravity_.push_back({prev, i, next, t, h1, h2, f, sigma});
 }
 
 void PoseGraph::addGyro(int prev, int i, double t_prev, double t, const Eigen::Matrix3d& R_measured, double sigma_rad) {
@@ -264,7 +267,10 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   // (on the 100 m rail survey: no convergence in 50 iterations, 109 to converge; from the
   // registrations' own solution the gravity edges start within a few stds).
   if (registrations) solve();
-  Eigen::Vector3d up = Eigen::Vector3d::Zero(), tilt = Eigen::Vector3d::Zero();
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  // One tilt for the run, or one per edge walking with the bias.
+  const bool walking = options.accel_bias_walk > 0;
+  std::vector<Eigen::Vector3d> tilt(walking ? gravity_.size() : std::size_t(1), Eigen::Vector3d::Zero());
   if (!gravity_.empty()) {
     // The map's 'up' starts where the measured forces point on average (no tilt).
     for (const Gravity& e : gravity_) up += pose(e.i).linear() * e.f.normalized();
@@ -272,16 +278,24 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     problem.AddParameterBlock(up.data(), 3, &sphere);
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TiltPrior, 3, 3>(
                                  new TiltPrior{1.0 / options.accel_tilt_sigma_rad}),
-                             nullptr, tilt.data());
-    for (const Gravity& e : gravity_) {
+                             nullptr, tilt.front().data());
+    for (std::size_t k = 0; k < gravity_.size(); ++k) {
+      const Gravity& e = gravity_[k];
       // The direction's std: the force's over its length.
       auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3>(new GravityError{
           e.h1, e.h2, options.gravity_mps2, e.f.normalized(), (e.sigma / e.f.norm()).cwiseInverse()});
+      double* c = tilt[walking ? k : 0].data();
       problem.AddResidualBlock(cost, &loss, poses_[e.prev].data() + 4, poses_[e.i].data(), poses_[e.i].data() + 4,
-                               poses_[e.next].data() + 4, up.data(), tilt.data());
+                               poses_[e.next].data() + 4, up.data(), c);
+      if (walking && k > 0) {
+        const double dt = std::max(1e-3, e.t - gravity_[k - 1].t);
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasWalk, 3, 3, 3>(new BiasWalk{
+                                     options.gravity_mps2 / (options.accel_bias_walk * std::sqrt(dt))}),
+                                 nullptr, tilt[k - 1].data(), c);
+      }
     }
     solve();
-    out.accel_tilt = tilt;
+    out.accel_tilt = tilt.front();
     out.up_in_map = up;
   }
   if (!bias.empty()) {

@@ -36,6 +36,10 @@ struct PoseGraphOptions {
   /// Gyro edges (addGyro): the gyroscope's bias random walk, rad/s/sqrt(s), which ties each
   /// interval's bias to the next one's.
   double gyro_bias_walk = 2e-5;
+  /// Gravity edges: the accelerometer's bias random walk, m/s^2/sqrt(s). 0: its tilt is one
+  /// constant for the whole run; above 0, each edge has its own, tied to the edge before it by
+  /// this walk (over g, as a direction), the first held near zero by accel_tilt_sigma_rad.
+  double accel_bias_walk = 0.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -83,8 +87,9 @@ class PoseGraph {
   /// The accelerometer about pose i (at time t), which lies between poses `prev` and `next`
   /// (at t_prev < t < t_next; h1 = t - t_prev, h2 = t_next - t): `f_cart` is its specific force
   /// averaged with the hat weight of ImuLog::specificForceAbout, with std `sigma` per axis, in
-  /// pose i's cart axes. Its direction measures that of R_i^T (a + g up), plus a small constant
-  /// tilt c (the accelerometer's bias and misalignment): a = 2 (v2 - v1) / (h1 + h2) is the same
+  /// pose i's cart axes. Its direction measures that of R_i^T (a + g up), plus a small tilt c
+  /// (the accelerometer's bias and misalignment; one constant, or walking from edge to edge with
+  /// PoseGraphOptions::accel_bias_walk: add the edges in time order): a = 2 (v2 - v1) / (h1 + h2) is the same
   /// weighted mean of the acceleration, exactly, from the mean velocities v1, v2 the positions
   /// give over the two intervals; up is the map's 'up'; up and c are solved for. Only the
   /// direction: a MEMS bias walks (about 1 mg over the 1000 s of the 100 m rail survey), and
@@ -138,7 +143,7 @@ class PoseGraph {
   std::vector<Absolute> absolute_;
   struct Gravity {
     int prev, i, next;
-    double h1, h2;
+    double t, h1, h2;
     Eigen::Vector3d f, sigma;
   };
   std::vector<Gravity> gravity_;

@@ -458,6 +458,59 @@ TEST(PoseGraph, GravityHoldsPitchWhereTheChainDrifts) {
                std::out_of_range);
 }
 
+TEST(PoseGraph, AWalkingAccelerometerBiasIsNotReadAsPitch) {
+  // 200 level poses 0.5 s apart along map x at 0.1 m/s, the registrations exact with 10 urad
+  // and 10 um of std. The accelerometer's bias along the cart's x walks from 0 to 3e-3 m/s^2
+  // over the 100 s (0.3 mrad of tilt), as a bias walk of 3e-4 m/s^2/sqrt(s) does, under
+  // 2e-3 m/s^2 of noise. Held to one tilt for the run, the poses' pitch follows the bias's walk
+  // (0.27 mrad from the first pose's at worst, the path 0.35 mm off its chord); with the walk in
+  // the model it goes into the tilts, and the path stays level (0.06 mrad, 0.08 mm).
+  const int n = 200;
+  const double dt = 0.5, g0 = 9.80665;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 2e-3);
+  const auto build = [&](PoseGraph& g) {
+    for (int i = 0; i < n; ++i) g.addPose(along(0.05 * i));
+    Information6 info = Information6::Identity() / (10e-6 * 10e-6);
+    for (int i = 1; i < n; ++i) g.addRelative(i, i - 1, along(0.05 * (i - 1)).inverse() * along(0.05 * i), info);
+    for (int i = 1; i + 1 < n; ++i) {
+      const double bias_x = 3e-3 * i / (n - 1);
+      const Eigen::Vector3d f = Eigen::Vector3d(bias_x, 0, g0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      g.addGravity(i - 1, i, i + 1, (i - 1) * dt, i * dt, (i + 1) * dt, f, Eigen::Vector3d::Constant(2e-3));
+    }
+    g.fix(0);
+  };
+  PoseGraph constant, walking;
+  build(constant);
+  build(walking);
+  PoseGraphOptions options;
+  EXPECT_TRUE(constant.optimize(options).converged);
+  options.accel_bias_walk = 3e-4;
+  const PoseGraphSummary s = walking.optimize(options);
+  EXPECT_TRUE(s.converged);
+  const auto worst = [&](const PoseGraph& graph, double* z, double* pitch) {
+    *z = *pitch = 0;
+    // Against the level line through the first and the last pose (the alignment's freedom).
+    const Eigen::Vector3d a = graph.pose(0).translation(), b = graph.pose(n - 1).translation();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Isometry3d T = graph.pose(i);
+      const double line_z = a.z() + (b.z() - a.z()) * (T.translation().x() - a.x()) / (b.x() - a.x());
+      *z = std::max(*z, std::abs(T.translation().z() - line_z));
+      *pitch = std::max(*pitch, std::abs(std::asin(T.linear()(0, 2)) - std::asin(graph.pose(0).linear()(0, 2))));
+    }
+  };
+  double z_constant, pitch_constant, z_walking, pitch_walking;
+  worst(constant, &z_constant, &pitch_constant);
+  worst(walking, &z_walking, &pitch_walking);
+  EXPECT_GT(pitch_constant, 0.2e-3);  // the bias's walk read as pitch
+  EXPECT_GT(z_constant, 0.25e-3);
+  EXPECT_LT(pitch_walking, 0.3 * pitch_constant);
+  EXPECT_LT(z_walking, 0.3 * z_constant);
+  PoseGraphOptions bad;
+  bad.accel_bias_walk = -1e-4;
+  EXPECT_FALSE(bad.IsValid(nullptr));
+}
+
 TEST(PoseGraph, GyroEdgesSharpenEachIntervalsTurnAndFindTheBias) {
   // 400 poses 0.5 s apart along a straight line. Each registration edge reads the heading
   // change with 100 urad of noise (everything else exact); the gyro reads each interval's with
