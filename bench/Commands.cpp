@@ -1041,6 +1041,7 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   options.use_gyro = args.gyro;
   if (!std::isnan(args.gravity_sigma_floor)) options.gravity_sigma_floor_mps2 = args.gravity_sigma_floor;
   if (!std::isnan(args.accel_bias_walk)) options.graph.accel_bias_walk = args.accel_bias_walk;
+  if (!std::isnan(args.edge_pitch_bias_urad)) options.graph.edge_pitch_bias_sigma_rad = args.edge_pitch_bias_urad * 1e-6;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
@@ -1656,6 +1657,8 @@ int commandGraphOracle(const GraphOracleArgs& args) {
       graph.setRelativeMeasurement(k, true_edge[k] * expSmall(v));
     }
     const PoseGraphSummary summary = graph.optimize(po.graph);
+    for (const auto& [group, b] : summary.edge_pitch_bias)
+      std::printf("  %s: gap %d pitch bias %.2f urad\n", mode.c_str(), group, b * 1e6);
     std::vector<Trajectory> cams(calib.cameras.size());
     for (std::size_t k = 0; k < run.cart.size(); ++k)
       for (std::size_t c = 0; c < cams.size(); ++c)

@@ -46,6 +46,8 @@ struct ProcessArgs {
   double gravity_sigma_floor = std::numeric_limits<double>::quiet_NaN();
   /// PoseGraphOptions::accel_bias_walk; NaN: the core's default.
   double accel_bias_walk = std::numeric_limits<double>::quiet_NaN();
+  /// PoseGraphOptions::edge_pitch_bias_sigma_rad, in urad; NaN: the core's default.
+  double edge_pitch_bias_urad = std::numeric_limits<double>::quiet_NaN();
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();

@@ -742,6 +742,8 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.pipeline.gravity_sigma_floor_mps2 =
       r.number("mapping.gravity_sigma_floor_mps2", sc.pipeline.gravity_sigma_floor_mps2, 1e-9, 10.0);
   sc.pipeline.graph.accel_bias_walk = r.number("mapping.accel_bias_walk", sc.pipeline.graph.accel_bias_walk, 0.0, 1.0);
+  sc.pipeline.graph.edge_pitch_bias_sigma_rad =
+      r.number("mapping.edge_pitch_bias_sigma_urad", sc.pipeline.graph.edge_pitch_bias_sigma_rad * 1e6, 0.0, 1e4) * 1e-6;
   sc.pipeline.use_gyro = r.get<bool>("mapping.gyro", sc.pipeline.use_gyro);
   sc.pipeline.gyro_noise_density = r.number("mapping.gyro_noise_density", sc.pipeline.gyro_noise_density, 1e-9, 1.0);
   sc.pipeline.graph.gyro_bias_walk = r.number("mapping.gyro_bias_walk", sc.pipeline.graph.gyro_bias_walk, 1e-12, 1.0);

@@ -80,6 +80,9 @@ int main(int argc, char** argv) {
   c_proc->add_option("--gravity-sigma-floor", proc.gravity_sigma_floor,
                      "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
       ->check(CLI::Range(1e-9, 10.0));
+  c_proc->add_option("--edge-pitch-bias-urad", proc.edge_pitch_bias_urad,
+                     "pose graph, --gravity: each edge length's pitch bias solved for, with this prior std (urad; 0: none)")
+      ->check(CLI::Range(0.0, 1e4));
   c_proc->add_option("--accel-bias-walk", proc.accel_bias_walk,
                      "pose graph, --gravity: the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(CLI::Range(0.0, 1.0));
@@ -213,6 +216,9 @@ int main(int argc, char** argv) {
   c_oracle->add_option("--gravity-sigma-floor", oracle.process.gravity_sigma_floor,
                        "the least std of an accelerometer mean, m/s^2 (0.006)")
       ->check(CLI::Range(1e-9, 10.0));
+  c_oracle->add_option("--edge-pitch-bias-urad", oracle.process.edge_pitch_bias_urad,
+                       "with gravity: each edge length's pitch bias solved for, with this prior std (urad; 0: none)")
+      ->check(CLI::Range(0.0, 1e4));
   c_oracle->add_option("--accel-bias-walk", oracle.process.accel_bias_walk,
                        "the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(CLI::Range(0.0, 1.0));

@@ -576,7 +576,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // cameras' frame rates differ; then the other cameras' older frames enter at their
           // chained poses).
           graph.addRelative(k, static_cast<int>(pair_to), result.cart[pair_to].T.inverse() * pair->T_map_cart,
-                            bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m));
+                            bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m), RelativeSource::registration,
+                            k - static_cast<int>(pair_to));
         } else {
           // Keep the graph connected through the motion prior, weakly; a degenerate pair adds
           // the information it has in the directions the geometry does constrain.
@@ -621,7 +622,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             continue;
           }
           graph.addRelative(k, k - static_cast<int>(back), T_older.inverse() * rs.T_map_cart,
-                            bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m));
+                            bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m), RelativeSource::registration,
+                            static_cast<int>(back));
           ++result.skip_edges;
         }
       }

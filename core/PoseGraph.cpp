@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <chrono>
+#include <map>
 #include <ostream>
 #include <stdexcept>
 
@@ -23,10 +24,10 @@ Information6 bodyInformation(const Information6& H, const Eigen::Isometry3d& T_m
 
 bool PoseGraphOptions::IsValid(std::string* error) const {
   if (!(huber > 0) || max_iterations < 1 || !(gravity_mps2 > 0) || !(accel_tilt_sigma_rad > 0) ||
-      !(gyro_bias_walk > 0) || !(accel_bias_walk >= 0)) {
+      !(gyro_bias_walk > 0) || !(accel_bias_walk >= 0) || !(edge_pitch_bias_sigma_rad >= 0)) {
     if (error)
-      *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad, gyro_bias_walk > 0, accel_bias_walk >= 0 and "
-               "max_iterations >= 1 required";
+      *error = "pose graph: huber, gravity_mps2, accel_tilt_sigma_rad, gyro_bias_walk > 0, accel_bias_walk and "
+               "edge_pitch_bias_sigma_rad >= 0 and max_iterations >= 1 required";
     return false;
   }
   return true;
@@ -69,6 +70,45 @@ struct RelativeError : PoseMeasurement {
   }
 };
 
+/// Z measures T_j^-1 * T_i, read with a pitch bias b: the residual's pitch less it.
+struct BiasedRelativeError : PoseMeasurement {
+  template <typename T>
+  bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, const T* b, T* out) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> Qi(qi), Qj(qj);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> Ti(ti), Tj(tj);
+    const Eigen::Quaternion<T> qj_inv = Qj.conjugate();
+    const Eigen::Quaternion<T> q = qj_inv * Qi;
+    const Eigen::Matrix<T, 3, 1> t = qj_inv * (Ti - Tj);
+    const Eigen::Quaternion<T> qz_inv = q_z_inv.cast<T>();
+    Eigen::Matrix<T, 6, 1> r;
+    r.template head<3>() = T(2) * (qz_inv * q).vec();
+    r(1) += b[0];
+    r.template tail<3>() = qz_inv * (t - t_z.cast<T>());
+    Eigen::Map<Eigen::Matrix<T, 6, 1>>{out} = sqrt_info.cast<T>() * r;
+    return true;
+  }
+};
+
+/// A scalar's walk from one edge to the next, in stds.
+struct ScalarWalk {
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* out) const {
+    out[0] = (b[0] - a[0]) * T(inv_sigma);
+    return true;
+  }
+};
+
+/// A scalar's prior: value / sigma.
+struct ScalarPrior {
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* v, T* out) const {
+    out[0] = v[0] * T(inv_sigma);
+    return true;
+  }
+};
+
 /// Z measures T_i.
 struct AbsoluteError : PoseMeasurement {
   template <typename T>
@@ -85,9 +125,11 @@ struct GravityError {
   Eigen::Vector3d f_dir, inv_sigma;
   template <typename T>
   bool operator()(const T* t_prev, const T* qi, const T* ti, const T* t_next, const T* up, const T* tilt,
-                  T* out) const {
+                  const T* walk, T* out) const {
     using V3 = Eigen::Matrix<T, 3, 1>;
-    const Eigen::Map<const V3> Tp(t_prev), Ti(ti), Tn(t_next), Up(up), C(tilt);
+    const Eigen::Map<const V3> Tp(t_prev), Ti(ti), Tn(t_next), Up(up);
+    V3 C = Eigen::Map<const V3>(tilt);
+    C.x() += walk[0];  // the along-track tilt's walk since the first edge
     const V3 v1 = (Ti - Tp) / T(h1), v2 = (Tn - Ti) / T(h2);
     const V3 a = (v2 - v1) * T(2.0 / (h1 + h2));
     const V3 predicted = Eigen::Map<const Eigen::Quaternion<T>>(qi).conjugate() * (a + T(g) * Up);
@@ -140,10 +182,10 @@ int PoseGraph::addPose(const Eigen::Isometry3d& T) {
 }
 
 void PoseGraph::addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& info,
-                            RelativeSource source) {
+                            RelativeSource source, int bias_group) {
   if (i < 0 || j < 0 || i >= size() || j >= size() || i == j)
     throw std::out_of_range("PoseGraph::addRelative: bad pose index");
-  relative_.push_back({i, j, T_j_i, info, source});
+  relative_.push_back({i, j, T_j_i, info, source, bias_group});
 }
 
 void PoseGraph::addAbsolute(int i, const Eigen::Isometry3d& T, const Information6& info) {
@@ -224,12 +266,29 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     problem.AddParameterBlock(p.data(), 4, &quaternion);
     problem.AddParameterBlock(p.data() + 4, 3);
   }
+  std::map<int, double> pitch_bias;  // per group, where solved for
+  const bool biased = options.edge_pitch_bias_sigma_rad > 0 && !gravity_.empty();
   for (const RelativeEdge& e : relative_) {
-    auto* cost = new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{{
-        Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
-        sqrtInformation(e.information)}});
-    problem.AddResidualBlock(cost, &loss, poses_[e.i].data(), poses_[e.i].data() + 4,
-                             poses_[e.j].data(), poses_[e.j].data() + 4);
+    const PoseMeasurement z{Eigen::Quaterniond(e.T_j_i.rotation()).conjugate(), e.T_j_i.translation(),
+                            sqrtInformation(e.information)};
+    if (biased && e.bias_group >= 0) {
+      double* b = &pitch_bias[e.bias_group];
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<BiasedRelativeError, 6, 4, 3, 4, 3, 1>(new BiasedRelativeError{z}), &loss,
+          poses_[e.i].data(), poses_[e.i].data() + 4, poses_[e.j].data(), poses_[e.j].data() + 4, b);
+      continue;
+    }
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RelativeError, 6, 4, 3, 4, 3>(new RelativeError{z}),
+                             &loss, poses_[e.i].data(), poses_[e.i].data() + 4, poses_[e.j].data(),
+                             poses_[e.j].data() + 4);
+  }
+  for (auto& [group, b] : pitch_bias) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ScalarPrior, 1, 1>(
+                                 new ScalarPrior{1.0 / options.edge_pitch_bias_sigma_rad}),
+                             nullptr, &b);
+    // Solved with the gravity edges only: alone, the registrations cannot tell a shared bias
+    // from the track's own pitch.
+    problem.SetParameterBlockConstant(&b);
   }
   for (const Absolute& e : absolute_) {
     auto* cost = new ceres::AutoDiffCostFunction<AbsoluteError, 6, 4, 3>(new AbsoluteError{{
@@ -267,10 +326,11 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
   // (on the 100 m rail survey: no convergence in 50 iterations, 109 to converge; from the
   // registrations' own solution the gravity edges start within a few stds).
   if (registrations) solve();
-  Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  // One tilt for the run, or one per edge walking with the bias.
+  Eigen::Vector3d up = Eigen::Vector3d::Zero(), tilt = Eigen::Vector3d::Zero();
+  // The along-track tilt's walk from the first edge, one per edge (the first held at zero: the
+  // tilt is the first edge's), or none.
   const bool walking = options.accel_bias_walk > 0;
-  std::vector<Eigen::Vector3d> tilt(walking ? gravity_.size() : std::size_t(1), Eigen::Vector3d::Zero());
+  std::vector<double> walk(walking ? gravity_.size() : std::size_t(1), 0.0);
   if (!gravity_.empty()) {
     // The map's 'up' starts where the measured forces point on average (no tilt).
     for (const Gravity& e : gravity_) up += pose(e.i).linear() * e.f.normalized();
@@ -278,24 +338,27 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     problem.AddParameterBlock(up.data(), 3, &sphere);
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TiltPrior, 3, 3>(
                                  new TiltPrior{1.0 / options.accel_tilt_sigma_rad}),
-                             nullptr, tilt.front().data());
+                             nullptr, tilt.data());
     for (std::size_t k = 0; k < gravity_.size(); ++k) {
       const Gravity& e = gravity_[k];
       // The direction's std: the force's over its length.
-      auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3>(new GravityError{
+      auto* cost = new ceres::AutoDiffCostFunction<GravityError, 3, 3, 4, 3, 3, 3, 3, 1>(new GravityError{
           e.h1, e.h2, options.gravity_mps2, e.f.normalized(), (e.sigma / e.f.norm()).cwiseInverse()});
-      double* c = tilt[walking ? k : 0].data();
+      double* w = &walk[walking ? k : 0];
       problem.AddResidualBlock(cost, &loss, poses_[e.prev].data() + 4, poses_[e.i].data(), poses_[e.i].data() + 4,
-                               poses_[e.next].data() + 4, up.data(), c);
+                               poses_[e.next].data() + 4, up.data(), tilt.data(), w);
+      if (k == 0) problem.SetParameterBlockConstant(w);
       if (walking && k > 0) {
         const double dt = std::max(1e-3, e.t - gravity_[k - 1].t);
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasWalk, 3, 3, 3>(new BiasWalk{
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ScalarWalk, 1, 1, 1>(new ScalarWalk{
                                      options.gravity_mps2 / (options.accel_bias_walk * std::sqrt(dt))}),
-                                 nullptr, tilt[k - 1].data(), c);
+                                 nullptr, &walk[k - 1], w);
       }
     }
+    for (auto& [group, b] : pitch_bias) problem.SetParameterBlockVariable(&b);
     solve();
-    out.accel_tilt = tilt.front();
+    for (const auto& [group, b] : pitch_bias) out.edge_pitch_bias.emplace_back(group, b);
+    out.accel_tilt = tilt;
     out.up_in_map = up;
   }
   if (!bias.empty()) {

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <iosfwd>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace scanbench {
@@ -36,10 +37,16 @@ struct PoseGraphOptions {
   /// Gyro edges (addGyro): the gyroscope's bias random walk, rad/s/sqrt(s), which ties each
   /// interval's bias to the next one's.
   double gyro_bias_walk = 2e-5;
-  /// Gravity edges: the accelerometer's bias random walk, m/s^2/sqrt(s). 0: its tilt is one
-  /// constant for the whole run; above 0, each edge has its own, tied to the edge before it by
-  /// this walk (over g, as a direction), the first held near zero by accel_tilt_sigma_rad.
+  /// Gravity edges: the accelerometer's bias random walk along the cart's x, m/s^2/sqrt(s), the
+  /// part that trades with pitch. 0: its tilt is one constant for the whole run; above 0 the
+  /// tilt about the cart's y (its x component) walks from edge to edge by this (over g, as a
+  /// direction), from the first edge's. Across the cart the tilt stays one constant: on the
+  /// 100 m rail survey its walk as well cost a millimetre across the track (docs/vehicles.md).
   double accel_bias_walk = 0.0;
+  /// Above 0: each group of relative edges (RelativeEdge::bias_group; the pipeline groups its
+  /// registrations by how many frames they span) reads the pitch off by a constant of its own,
+  /// solved for with this std as its prior; gravity edges make it observable.
+  double edge_pitch_bias_sigma_rad = 0.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -53,6 +60,8 @@ struct PoseGraphSummary {
   /// cart axes; added to the bias the rotations were integrated with).
   Eigen::Vector3d gyro_bias_first = Eigen::Vector3d::Zero(), gyro_bias_last = Eigen::Vector3d::Zero();
   Eigen::Vector3d accel_tilt = Eigen::Vector3d::Zero();  ///< rad, cart axes (gravity edges)
+  /// Each bias group's pitch bias (rad), by group, where solved for.
+  std::vector<std::pair<int, double>> edge_pitch_bias;
   Eigen::Vector3d up_in_map = Eigen::Vector3d::UnitZ();  ///< the map's 'up' (gravity edges)
   double initial_cost = 0.0;
   double final_cost = 0.0;
@@ -72,6 +81,9 @@ struct RelativeEdge {
   Eigen::Isometry3d T_j_i;
   Information6 information;
   RelativeSource source;
+  /// Edges of one group share a pitch bias, solved for where PoseGraphOptions::
+  /// edge_pitch_bias_sigma_rad > 0 (-1: none).
+  int bias_group = -1;
 };
 
 class PoseGraph {
@@ -81,7 +93,7 @@ class PoseGraph {
   /// Measurement of T_j^-1 * T_i (pose i seen from pose j) with information on the body-frame
   /// perturbation (omega, v) of pose i.
   void addRelative(int i, int j, const Eigen::Isometry3d& T_j_i, const Information6& information,
-                   RelativeSource source = RelativeSource::registration);
+                   RelativeSource source = RelativeSource::registration, int bias_group = -1);
   /// Measurement of pose i itself in the map frame.
   void addAbsolute(int i, const Eigen::Isometry3d& T_map_cart, const Information6& information);
   /// The accelerometer about pose i (at time t), which lies between poses `prev` and `next`

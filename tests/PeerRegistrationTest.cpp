@@ -511,6 +511,56 @@ TEST(PoseGraph, AWalkingAccelerometerBiasIsNotReadAsPitch) {
   EXPECT_FALSE(bad.IsValid(nullptr));
 }
 
+TEST(PoseGraph, EachEdgeLengthsPitchBiasComesOutAgainstGravity) {
+  // 200 level poses 0.5 s apart along map x at 0.1 m/s. Every registration over one frame reads
+  // the pitch 20 urad low, every one over two frames 20 urad high (10 urad and 10 um of std
+  // each); the accelerometer is level with a constant bias and 2e-3 m/s^2 of noise. The two
+  // lengths disagree on the path's bend, and the graph splits the difference against gravity:
+  // the poses pitch off level. With a pitch bias per length solved for, gravity shows each one
+  // (the edges' lengths set apart by their bias groups), and the path stays level.
+  const int n = 200;
+  const double dt = 0.5, g0 = 9.80665;
+  const double bias_of[3] = {0.0, -20e-6, 20e-6};
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> noise(0.0, 2e-3);
+  const auto build = [&](PoseGraph& g) {
+    for (int i = 0; i < n; ++i) g.addPose(along(0.05 * i));
+    const Information6 info = Information6::Identity() / (10e-6 * 10e-6);
+    for (int i = 1; i < n; ++i)
+      for (int gap = 1; gap <= 2 && gap <= i; ++gap)
+        g.addRelative(i, i - gap, along(0.05 * (i - gap)).inverse() * along(0.05 * i) * pitchedBy(bias_of[gap]), info,
+                      RelativeSource::registration, gap);
+    for (int i = 1; i + 1 < n; ++i) {
+      const Eigen::Vector3d f =
+          Eigen::Vector3d(0.01, -0.02, g0) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      g.addGravity(i - 1, i, i + 1, (i - 1) * dt, i * dt, (i + 1) * dt, f, Eigen::Vector3d::Constant(2e-3));
+    }
+    g.fix(0);
+  };
+  PoseGraph plain, biased;
+  build(plain);
+  build(biased);
+  PoseGraphOptions options;
+  EXPECT_TRUE(plain.optimize(options).converged);
+  EXPECT_TRUE(plain.optimize(options).edge_pitch_bias.empty());
+  options.edge_pitch_bias_sigma_rad = 100e-6;
+  const PoseGraphSummary s = biased.optimize(options);
+  EXPECT_TRUE(s.converged);
+  ASSERT_EQ(s.edge_pitch_bias.size(), 2u);
+  for (const auto& [group, b] : s.edge_pitch_bias) {
+    ASSERT_TRUE(group == 1 || group == 2) << group;
+    EXPECT_NEAR(b, bias_of[group], 2e-6) << "group " << group;
+  }
+  const auto worstPitch = [&](const PoseGraph& graph) {
+    double worst = 0;
+    for (int i = 0; i < n; ++i)
+      worst = std::max(worst, std::abs(std::asin(graph.pose(i).linear()(0, 2)) - std::asin(graph.pose(0).linear()(0, 2))));
+    return worst;
+  };
+  EXPECT_GT(worstPitch(plain), 0.1e-3);
+  EXPECT_LT(worstPitch(biased), 0.25 * worstPitch(plain));  // 0.30 mrad -> 0.05
+}
+
 TEST(PoseGraph, GyroEdgesSharpenEachIntervalsTurnAndFindTheBias) {
   // 400 poses 0.5 s apart along a straight line. Each registration edge reads the heading
   // change with 100 urad of noise (everything else exact); the gyro reads each interval's with
