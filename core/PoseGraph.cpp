@@ -47,44 +47,41 @@ struct PoseMeasurement {
   Eigen::Vector3d t_z;
   Information6 sqrt_info;
 
-  /// out = sqrt_info * Log(Z^-1 * (q, t)), (omega, v), first order.
+  /// out = sqrt_info * Log(Z^-1 * (q, t)), (omega, v), first order; with `pitch_bias`, its
+  /// pitch (omega's y) less that.
   template <typename T>
-  void residual(const Eigen::Quaternion<T>& q, const Eigen::Matrix<T, 3, 1>& t, T* out) const {
+  void residual(const Eigen::Quaternion<T>& q, const Eigen::Matrix<T, 3, 1>& t, T* out,
+                const T* pitch_bias = nullptr) const {
     const Eigen::Quaternion<T> qz_inv = q_z_inv.cast<T>();
     Eigen::Matrix<T, 6, 1> r;
     r.template head<3>() = T(2) * (qz_inv * q).vec();
+    if (pitch_bias) r(1) += *pitch_bias;
     r.template tail<3>() = qz_inv * (t - t_z.cast<T>());
     Eigen::Map<Eigen::Matrix<T, 6, 1>>{out} = sqrt_info.cast<T>() * r;
   }
 };
 
-/// Z measures T_j^-1 * T_i.
+/// Z measures T_j^-1 * T_i (read with a pitch bias b, where given).
 struct RelativeError : PoseMeasurement {
   template <typename T>
-  bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, T* out) const {
+  void relative(const T* qi, const T* ti, const T* qj, const T* tj, const T* b, T* out) const {
     const Eigen::Map<const Eigen::Quaternion<T>> Qi(qi), Qj(qj);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> Ti(ti), Tj(tj);
     const Eigen::Quaternion<T> qj_inv = Qj.conjugate();
-    residual<T>(qj_inv * Qi, qj_inv * (Ti - Tj), out);
+    residual<T>(qj_inv * Qi, qj_inv * (Ti - Tj), out, b);
+  }
+  template <typename T>
+  bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, T* out) const {
+    relative<T>(qi, ti, qj, tj, nullptr, out);
     return true;
   }
 };
 
-/// Z measures T_j^-1 * T_i, read with a pitch bias b: the residual's pitch less it.
-struct BiasedRelativeError : PoseMeasurement {
+/// The same with the edge's group's pitch bias b, the residual's pitch less it.
+struct BiasedRelativeError : RelativeError {
   template <typename T>
   bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, const T* b, T* out) const {
-    const Eigen::Map<const Eigen::Quaternion<T>> Qi(qi), Qj(qj);
-    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> Ti(ti), Tj(tj);
-    const Eigen::Quaternion<T> qj_inv = Qj.conjugate();
-    const Eigen::Quaternion<T> q = qj_inv * Qi;
-    const Eigen::Matrix<T, 3, 1> t = qj_inv * (Ti - Tj);
-    const Eigen::Quaternion<T> qz_inv = q_z_inv.cast<T>();
-    Eigen::Matrix<T, 6, 1> r;
-    r.template head<3>() = T(2) * (qz_inv * q).vec();
-    r(1) += b[0];
-    r.template tail<3>() = qz_inv * (t - t_z.cast<T>());
-    Eigen::Map<Eigen::Matrix<T, 6, 1>>{out} = sqrt_info.cast<T>() * r;
+    relative<T>(qi, ti, qj, tj, b, out);
     return true;
   }
 };
@@ -274,7 +271,7 @@ PoseGraphSummary PoseGraph::optimize(const PoseGraphOptions& options) {
     if (biased && e.bias_group >= 0) {
       double* b = &pitch_bias[e.bias_group];
       problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<BiasedRelativeError, 6, 4, 3, 4, 3, 1>(new BiasedRelativeError{z}), &loss,
+          new ceres::AutoDiffCostFunction<BiasedRelativeError, 6, 4, 3, 4, 3, 1>(new BiasedRelativeError{{z}}), &loss,
           poses_[e.i].data(), poses_[e.i].data() + 4, poses_[e.j].data(), poses_[e.j].data() + 4, b);
       continue;
     }
