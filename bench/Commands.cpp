@@ -19,9 +19,7 @@
 #include <memory>
 #include <numeric>
 #include <optional>
-#include <random>
 #include <stdexcept>
-#include <utility>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -45,6 +43,7 @@
 #include "scenes/WorldTruth.hpp"
 #include "scenes/TrackAlignment.hpp"
 #include "scenes/WorldTiling.hpp"
+#include "sim/KeyedRandom.hpp"
 #include "sim/RayCaster.hpp"
 #include "sim/WorldWindow.hpp"
 #include "sim/TopView.hpp"
@@ -1364,13 +1363,9 @@ std::function<Eigen::Isometry3d(const RigFrame&, std::size_t)> rigTruth(const st
       const double t = rig.frames.front().t - calibration.cameras.at(rig.frames.front().camera).clock_offset_s;
       if (t >= cart.front().t && t <= cart.back().t) return interpolatePose(cart, t);
     }
-    for (const Frame& f : rig.frames) {
-      const Trajectory& tr = truth.at(f.camera);  // in time order: the stamp nearest f.t
-      auto it = std::lower_bound(tr.begin(), tr.end(), f.t, [](const TimedPose& p, double t) { return p.t < t; });
-      if (it != tr.begin() && (it == tr.end() || f.t - (it - 1)->t <= it->t - f.t)) --it;
-      if (it != tr.end() && std::abs(it->t - f.t) < 1e-3)
-        return Eigen::Isometry3d(it->T * calibration.cameras.at(f.camera).T_cart_cam.inverse());
-    }
+    for (const Frame& f : rig.frames)
+      if (const TimedPose* p = nearestPose(truth.at(f.camera), f.t, 1e-3))
+        return Eigen::Isometry3d(p->T * calibration.cameras.at(f.camera).T_cart_cam.inverse());
     throw InputError(dataset + ": rig frame " + std::to_string(index) +
                      " has no ground-truth pose (camN/groundtruth.txt at its time stamp)");
   };
@@ -1514,36 +1509,6 @@ namespace {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-/// (rotation vector, translation) of a small rigid motion, and back.
-Vec6 logSmall(const Eigen::Isometry3d& E) {
-  const Eigen::AngleAxisd aa(E.linear());
-  Vec6 v;
-  v.head<3>() = aa.axis() * aa.angle();
-  v.tail<3>() = E.translation();
-  return v;
-}
-Eigen::Isometry3d expSmall(const Vec6& v) {
-  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
-  const double angle = v.head<3>().norm();
-  if (angle > 0) E.linear() = Eigen::AngleAxisd(angle, v.head<3>() / angle).toRotationMatrix();
-  E.translation() = v.tail<3>();
-  return E;
-}
-
-/// A standard normal deviate from a 64-bit engine, the same on every platform (Box-Muller on
-/// the engine's raw bits; std::normal_distribution is the library's own).
-struct Normal {
-  std::mt19937_64 engine;
-  std::optional<double> spare;
-  double operator()() {
-    if (spare) return *std::exchange(spare, std::nullopt);
-    const double u1 = (double(engine() >> 11) + 0.5) * 0x1.0p-53, u2 = double(engine() >> 11) * 0x1.0p-53;
-    const double r = std::sqrt(-2.0 * std::log(u1)), a = 2.0 * M_PI * u2;
-    spare = r * std::sin(a);
-    return r * std::cos(a);
-  }
-};
-
 }  // namespace
 
 int commandGraphOracle(const GraphOracleArgs& args) {
@@ -1609,7 +1574,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
     const RelativeEdge& e = edges[k];
     true_edge[k] = truth[e.j].inverse() * truth[e.i];
     if (e.source != RelativeSource::registration) continue;
-    error[k] = logSmall(true_edge[k].inverse() * e.T_j_i);
+    error[k] = logTwist(true_edge[k].inverse() * e.T_j_i);
     GapStats& g = gaps[e.i - e.j];
     ++g.edges;
     g.mean += error[k];
@@ -1635,13 +1600,12 @@ int commandGraphOracle(const GraphOracleArgs& args) {
                         {"std", std::vector<double>(sd.data(), sd.data() + 6)}});
   }
 
+  std::map<int, Eigen::Matrix<double, 6, 6>> chol;  // the noise mode's draws: each length's covariance
+  for (const auto& [gap, g] : gaps) chol[gap] = g.cov.llt().matrixL();
   json modes = json::object();
   std::printf("\n%-9s %9s %9s %9s %9s %11s %9s\n", "edges", "ATE mm", "along mm", "across mm", "up mm", "drift %", "RPE mm");
   for (const std::string& mode : args.modes) {
     PoseGraph graph = *built;
-    Normal normal{std::mt19937_64(args.seed), std::nullopt};
-    std::map<int, Eigen::Matrix<double, 6, 6>> chol;
-    for (const auto& [gap, g] : gaps) chol[gap] = g.cov.llt().matrixL();
     for (std::size_t k = 0; k < edges.size(); ++k) {
       const RelativeEdge& e = edges[k];
       if (e.source != RelativeSource::registration || mode == "measured") continue;
@@ -1650,15 +1614,18 @@ int commandGraphOracle(const GraphOracleArgs& args) {
       if (mode == "debiased") v = error[k] - g.mean;
       else if (mode == "bias") v = g.mean;
       else if (mode == "noise") {
-        Vec6 z;
-        for (int a = 0; a < 6; ++a) z[a] = normal();
+        Vec6 z;  // keyed by the seed, the edge and the axis: the same draws in any mode order
+        for (int a = 0; a < 6; ++a) z[a] = normalDeviate(splitmix64(args.seed) ^ (6 * std::uint64_t(k) + a));
         v = chol.at(e.i - e.j) * z;
       }
-      graph.setRelativeMeasurement(k, true_edge[k] * expSmall(v));
+      graph.setRelativeMeasurement(k, true_edge[k] * expTwist(v));
     }
     const PoseGraphSummary summary = graph.optimize(po.graph);
-    for (const auto& [group, b] : summary.edge_pitch_bias)
+    json pitch_bias = json::object();
+    for (const auto& [group, b] : summary.edge_pitch_bias) {
       std::printf("  %s: gap %d pitch bias %.2f urad\n", mode.c_str(), group, b * 1e6);
+      pitch_bias[std::to_string(group)] = b * 1e6;
+    }
     std::vector<Trajectory> cams(calib.cameras.size());
     for (std::size_t k = 0; k < run.cart.size(); ++k)
       for (std::size_t c = 0; c < cams.size(); ++c)
@@ -1673,15 +1640,12 @@ int commandGraphOracle(const GraphOracleArgs& args) {
     // along x): as scripts/trajectory_error.py splits it.
     Eigen::Vector3d sq = Eigen::Vector3d::Zero();
     int n = 0;
-    const Trajectory& tr = camera_truth[0];
-    for (const TimedPose& p : cams[0]) {
-      auto it = std::lower_bound(tr.begin(), tr.end(), p.t, [](const TimedPose& a, double t) { return a.t < t; });
-      if (it != tr.begin() && (it == tr.end() || p.t - (it - 1)->t <= it->t - p.t)) --it;
-      if (it == tr.end() || std::abs(it->t - p.t) > 0.01) continue;
-      const Eigen::Vector3d e = m.T_truth_estimate_full * p.T.translation() - it->T.translation();
-      sq += e.cwiseProduct(e);
-      ++n;
-    }
+    for (const TimedPose& p : cams[0])
+      if (const TimedPose* t = nearestPose(camera_truth[0], p.t, 0.01)) {
+        const Eigen::Vector3d e = m.T_truth_estimate_full * p.T.translation() - t->T.translation();
+        sq += e.cwiseProduct(e);
+        ++n;
+      }
     const Eigen::Vector3d rms = (sq / std::max(1, n)).cwiseSqrt() * 1e3;
     std::printf("%-9s %9.3f %9.2f %9.2f %9.2f %+11.4f %9.3f\n", mode.c_str(), m.ate_rmse_m * 1e3, rms.x(), rms.y(),
                 rms.z(), m.along_track_drift_percent, m.rpe_trans_rmse_m * 1e3);
@@ -1690,11 +1654,13 @@ int commandGraphOracle(const GraphOracleArgs& args) {
                    {"rpe_trans_mm", m.rpe_trans_rmse_m * 1e3}, {"rpe_rot_deg", m.rpe_rot_rmse_rad * 180 / M_PI},
                    {"rpe_1m_rot_deg", m.rpe_1m_rot_rmse_rad * 180 / M_PI},
                    {"solver_iterations", summary.iterations}, {"converged", summary.converged}};
+    if (!pitch_bias.empty()) modes[mode]["edge_pitch_bias_urad"] = pitch_bias;
   }
   writeJson(d + "/graph_oracle.json",
             {{"dataset", dataset}, {"posegraph_span", po.pose_graph_span}, {"gravity", po.use_gravity},
              {"gyro", po.use_gyro}, {"odometry", po.use_odometry}, {"plane_points", po.normals.plane_points},
              {"gravity_sigma_floor_mps2", po.gravity_sigma_floor_mps2}, {"accel_bias_walk", po.graph.accel_bias_walk},
+             {"edge_pitch_bias_sigma_urad", po.graph.edge_pitch_bias_sigma_rad * 1e6},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
              {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
              {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,

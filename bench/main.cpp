@@ -13,6 +13,33 @@
 #include "core/Error.hpp"
 #include "core/PeerRegistration.hpp"
 
+namespace {
+
+/// The registration and pose-graph options `process` and `experiment graph-oracle` share.
+void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
+  using CLI::Range;
+  c->add_option("--posegraph-span", a.posegraph_span, "pose graph: skip edges to 2 .. N frames back")->check(Range(1, 32));
+  c->add_flag("--subpixel-target", a.subpixel_target,
+              "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
+  c->add_flag("--plane-points", a.plane_points,
+              "ours: each point registered where its pixel's ray meets its window's plane (the noise averaged)");
+  c->add_flag("--no-odometry", a.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
+  c->add_flag("--no-imu", a.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
+  c->add_flag("--gravity", a.gravity, "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
+  c->add_flag("--gyro", a.gyro, "pose graph: the gyroscope (cart/imu.txt) between consecutive frames, its bias solved for");
+  c->add_option("--gravity-sigma-floor", a.gravity_sigma_floor,
+                "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
+      ->check(Range(1e-9, 10.0));
+  c->add_option("--edge-pitch-bias-urad", a.edge_pitch_bias_urad,
+                "pose graph, --gravity: each edge length's pitch bias solved for, with this prior std (urad; 0: none)")
+      ->check(Range(0.0, 1e4));
+  c->add_option("--accel-bias-walk", a.accel_bias_walk,
+                "pose graph, --gravity: the accelerometer's bias walk along the cart, m/s^2/sqrt(s) (0: a constant tilt)")
+      ->check(Range(0.0, 1.0));
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace scanbench;
   CLI::App app{"scanbench: RGB-D rail and road inspection, simulated and scored"};
@@ -52,8 +79,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(scanbench::registrationMethodNames()));
   c_proc->add_option("--mapping", proc.mapping, "chain the pairs or solve a pose graph")
       ->check(CLI::IsMember({"chain", "posegraph"}));
-  c_proc->add_option("--posegraph-span", proc.posegraph_span, "pose graph: skip edges to 2 .. N frames back")
-      ->check(CLI::Range(1, 32));
+  addRegistrationOptions(c_proc, proc);
   c_proc->add_option("--skip-edge-blur-exponent", proc.skip_edge_blur_exponent,
                      "pose graph, ours' color term: a skip edge k frames back blurs the texture by k^E (2; 0: not more)")
       ->check(CLI::Range(0.0, 3.0));
@@ -62,30 +88,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_flag("--refine-extrinsics", proc.refine_extrinsics,
                    "refine the cameras' extrinsics from the run's own motion first, and process with them");
-  c_proc->add_flag("--subpixel-target", proc.subpixel_target,
-                   "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
   c_proc->add_option("--max-plane-residual-mm", proc.max_plane_residual_mm,
                      "ours: the points registered lie on windows within this RMS of their plane (2.5)")
       ->check(CLI::Range(0.05, 50.0));
-  c_proc->add_flag("--plane-points", proc.plane_points,
-                   "ours: each point registered where its pixel's ray meets its window's plane (the noise averaged)");
   c_proc->add_option("--finest-gate-mm", proc.finest_gate_mm, "ours: the finest level's correspondence gate (default 8)")
       ->check(CLI::Range(0.05, 100.0));
-  c_proc->add_flag("--no-odometry", proc.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
-  c_proc->add_flag("--no-imu", proc.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
-  c_proc->add_flag("--gravity", proc.gravity,
-                   "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
-  c_proc->add_flag("--gyro", proc.gyro,
-                   "pose graph: the gyroscope (cart/imu.txt) between consecutive frames, its bias solved for");
-  c_proc->add_option("--gravity-sigma-floor", proc.gravity_sigma_floor,
-                     "pose graph: the least std of an accelerometer mean, m/s^2 (0.006)")
-      ->check(CLI::Range(1e-9, 10.0));
-  c_proc->add_option("--edge-pitch-bias-urad", proc.edge_pitch_bias_urad,
-                     "pose graph, --gravity: each edge length's pitch bias solved for, with this prior std (urad; 0: none)")
-      ->check(CLI::Range(0.0, 1e4));
-  c_proc->add_option("--accel-bias-walk", proc.accel_bias_walk,
-                     "pose graph, --gravity: the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
-      ->check(CLI::Range(0.0, 1.0));
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
                      "cameras' frames this close in time (cart clock) make one rig frame (20)")
       ->check(CLI::Range(0.0, 1000.0));
@@ -209,23 +216,7 @@ int main(int argc, char** argv) {
   c_oracle->add_option("--out", oracle.process.out, "output directory")->required();
   c_oracle->add_option("--modes", oracle.modes, "measured debiased bias noise truth (all)");
   c_oracle->add_option("--seed", oracle.seed, "the noise mode's draws (1)");
-  c_oracle->add_option("--posegraph-span", oracle.process.posegraph_span, "skip edges to 2 .. N frames back")
-      ->check(CLI::Range(1, 32));
-  c_oracle->add_flag("--gravity", oracle.process.gravity, "the accelerometer holds roll and pitch to gravity");
-  c_oracle->add_flag("--gyro", oracle.process.gyro, "the gyroscope between consecutive frames");
-  c_oracle->add_option("--gravity-sigma-floor", oracle.process.gravity_sigma_floor,
-                       "the least std of an accelerometer mean, m/s^2 (0.006)")
-      ->check(CLI::Range(1e-9, 10.0));
-  c_oracle->add_option("--edge-pitch-bias-urad", oracle.process.edge_pitch_bias_urad,
-                       "with gravity: each edge length's pitch bias solved for, with this prior std (urad; 0: none)")
-      ->check(CLI::Range(0.0, 1e4));
-  c_oracle->add_option("--accel-bias-walk", oracle.process.accel_bias_walk,
-                       "the accelerometer's bias walk, m/s^2/sqrt(s) (0: a constant tilt)")
-      ->check(CLI::Range(0.0, 1.0));
-  c_oracle->add_flag("--plane-points", oracle.process.plane_points, "ours: plane points");
-  c_oracle->add_flag("--subpixel-target", oracle.process.subpixel_target, "ours: the target interpolated");
-  c_oracle->add_flag("--no-odometry", oracle.process.no_odometry, "ignore the wheel odometry");
-  c_oracle->add_flag("--no-imu", oracle.process.no_imu, "ignore the IMU for the start's rotation");
+  addRegistrationOptions(c_oracle, oracle.process);
 
   MeshesArgs meshes;
   auto* c_meshes = c_exp->add_subcommand(

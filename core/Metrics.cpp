@@ -33,21 +33,8 @@ Eigen::Isometry3d alignRigid(const std::vector<Eigen::Vector3d>& source,
 TrajectoryMetrics evaluateTrajectory(const Trajectory& estimate, const Trajectory& truth,
                                      double max_dt_s) {
   std::vector<std::pair<const TimedPose*, const TimedPose*>> pairs;
-  for (const auto& e : estimate) {
-    const auto it = std::lower_bound(truth.begin(), truth.end(), e.t,
-                                     [](const TimedPose& p, double t) { return p.t < t; });
-    const TimedPose* best = nullptr;
-    double best_dt = max_dt_s;
-    for (auto c : {it, it == truth.begin() ? it : it - 1}) {
-      if (c == truth.end()) continue;
-      const double dt = std::abs(c->t - e.t);
-      if (dt <= best_dt) {
-        best_dt = dt;
-        best = &*c;
-      }
-    }
-    if (best) pairs.emplace_back(&e, best);
-  }
+  for (const auto& e : estimate)
+    if (const TimedPose* best = nearestPose(truth, e.t, max_dt_s)) pairs.emplace_back(&e, best);
   if (pairs.size() < 3)
     throw InputError("trajectory evaluation: only " + std::to_string(pairs.size()) +
                      " estimated poses have a ground-truth pose within " +

@@ -102,4 +102,20 @@ Eigen::Isometry3d expTwist(const Eigen::Matrix<double, 6, 1>& omega_v) {
   return T;
 }
 
+Eigen::Matrix<double, 6, 1> logTwist(const Eigen::Isometry3d& T) {
+  const Eigen::AngleAxisd aa(T.linear());
+  Eigen::Matrix<double, 6, 1> v;
+  v.head<3>() = aa.axis() * aa.angle();
+  v.tail<3>() = T.translation();
+  return v;
+}
+
+const TimedPose* nearestPose(const Trajectory& trajectory, double t, double max_dt_s) {
+  auto it = std::lower_bound(trajectory.begin(), trajectory.end(), t,
+                             [](const TimedPose& p, double tt) { return p.t < tt; });
+  if (it != trajectory.begin() && (it == trajectory.end() || t - (it - 1)->t <= it->t - t)) --it;
+  if (it == trajectory.end() || !(std::abs(it->t - t) <= max_dt_s)) return nullptr;
+  return &*it;
+}
+
 }  // namespace scanbench

@@ -44,5 +44,11 @@ Eigen::Isometry3d orthonormalized(const Eigen::Isometry3d& T);
 /// exp map of a twist (omega, v) as used by the Gauss-Newton updates: rotation by |omega|
 /// about omega, then translation v (first-order SE(3) retraction).
 Eigen::Isometry3d expTwist(const Eigen::Matrix<double, 6, 1>& omega_v);
+/// Its inverse: (rotation vector, translation) of T.
+Eigen::Matrix<double, 6, 1> logTwist(const Eigen::Isometry3d& T);
+
+/// The pose whose stamp is nearest t (the earlier on a tie), or null when none lies within
+/// max_dt_s. The trajectory must be sorted by time.
+const TimedPose* nearestPose(const Trajectory& trajectory, double t, double max_dt_s);
 
 }  // namespace scanbench
