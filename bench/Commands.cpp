@@ -472,6 +472,7 @@ ProcessOutput processDataset(const std::string& dataset, const PipelineOptions& 
              {"prior_loads", r.prior_loads},
              {"registration", {{"method", registrationMethodName(options.method)},
                                {"mapping", options.pose_graph ? "posegraph" : "chain"},
+                               {"bias_corrected_gaps", options.registration_bias.size()},
                                {"skip_edges", r.skip_edges},
                                {"used_odometry", r.used_odometry},
                                {"used_imu", r.used_imu},
@@ -1027,6 +1028,58 @@ SourceOptions sourceOptions(const std::string& calibration, const std::vector<do
 
 namespace {
 
+/// What a registration's bias depends on among the pipeline's options: registration_bias.json
+/// records them, and a run applies the file only with the same.
+json registrationBiasConditions(const PipelineOptions& o) {
+  return {{"method", registrationMethodName(o.method)},
+          {"plane_points", o.normals.plane_points},
+          {"subpixel_target", o.odometry.subpixel_target},
+          {"max_plane_residual_mm", o.normals.max_plane_residual_m * 1e3},
+          {"finest_gate_mm", o.odometry.max_correspondence_m.back() * 1e3},
+          {"photometric_weight_mm", o.odometry.photometric.weight_m * 1e3},
+          {"skip_edge_blur_exponent", o.skip_edge_blur_exponent}};
+}
+
+/// registration_bias.json (written by experiment graph-oracle) into `o`, checked against the
+/// options it was measured with.
+void readRegistrationBias(const std::string& path, PipelineOptions& o) {
+  const json j = readJson(path);
+  const json want = registrationBiasConditions(o);
+  if (!j.is_object() || !j.contains("registration") || !j["registration"].is_object() || !j.contains("gaps") ||
+      !j["gaps"].is_array())
+    throw InputError(path + ": not a registration bias file (expected 'registration' and 'gaps')");
+  for (const auto& [key, value] : want.items()) {
+    const json& got = j["registration"].value(key, json());
+    const bool same = value.is_number() ? got.is_number() && std::abs(got.get<double>() - value.get<double>()) < 1e-9
+                                        : got == value;
+    if (!same)
+      throw InputError(path + ": measured with registration " + key + " = " + (got.is_null() ? "?" : got.dump()) +
+                       ", this run has " + value.dump());
+  }
+  o.registration_bias.clear();
+  for (const json& row : j["gaps"]) {
+    const auto vec3 = [&](const char* key) {
+      if (!row.is_object() || !row.contains(key) || !row[key].is_array() || row[key].size() != 3)
+        throw InputError(path + ": each gap needs '" + std::string(key) + "' as three numbers");
+      Eigen::Vector3d v;
+      for (int a = 0; a < 3; ++a) {
+        if (!row[key][a].is_number()) throw InputError(path + ": '" + std::string(key) + "' must hold numbers");
+        v[a] = row[key][a].get<double>();
+      }
+      return v;
+    };
+    if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer())
+      throw InputError(path + ": each gap needs an integer 'gap'");
+    const int gap = row["gap"].get<int>();
+    if (o.registration_bias.count(gap)) throw InputError(path + ": gap " + std::to_string(gap) + " given twice");
+    Eigen::Matrix<double, 6, 1> b;
+    b << vec3("rotation_rad"), vec3("translation_m");
+    o.registration_bias[gap] = b;
+  }
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError(path + ": " + error);
+}
+
 /// The core's options from process's arguments.
 PipelineOptions pipelineOptions(const ProcessArgs& args) {
   PipelineOptions options;
@@ -1049,6 +1102,10 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
+  if (!args.registration_bias.empty()) {
+    if (!options.pose_graph) throw InputError("--registration-bias: for the pose graph (--mapping posegraph)");
+    readRegistrationBias(args.registration_bias, options);
+  }
   return options;
 }
 
@@ -1529,8 +1586,9 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   std::vector<Trajectory> camera_truth(calib.cameras.size());
   for (std::size_t c = 0; c < calib.cameras.size(); ++c) camera_truth[c] = source->groundTruth(int(c));
   if (camera_truth[0].empty()) throw InputError(dataset + ": no cam0 ground truth");
-  PipelineOptions po = pipelineOptions(args.process);
-  po.pose_graph = true;
+  ProcessArgs process_args = args.process;
+  process_args.mapping = "posegraph";
+  const PipelineOptions po = pipelineOptions(process_args);
   StagedDirectory out(args.process.out, "graph_oracle.json");
   const std::string d = out.path();
 
@@ -1566,6 +1624,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   std::vector<Eigen::Isometry3d> true_edge(edges.size());
   struct GapStats {
     int edges = 0;
+    double baseline_m = 0;
     Vec6 mean = Vec6::Zero();
     Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
   };
@@ -1578,8 +1637,9 @@ int commandGraphOracle(const GraphOracleArgs& args) {
     GapStats& g = gaps[e.i - e.j];
     ++g.edges;
     g.mean += error[k];
+    g.baseline_m += true_edge[k].translation().norm();
   }
-  for (auto& [gap, g] : gaps) g.mean /= g.edges;
+  for (auto& [gap, g] : gaps) g.mean /= g.edges, g.baseline_m /= g.edges;
   for (std::size_t k = 0; k < edges.size(); ++k)
     if (edges[k].source == RelativeSource::registration) {
       GapStats& g = gaps[edges[k].i - edges[k].j];
@@ -1599,6 +1659,24 @@ int commandGraphOracle(const GraphOracleArgs& args) {
                         {"mean", std::vector<double>(mean.data(), mean.data() + 6)},
                         {"std", std::vector<double>(sd.data(), sd.data() + 6)}});
   }
+
+  // The registrations' bias per gap for later runs (process --registration-bias): what this
+  // run's edges measured against the truth, plus what was taken off them already.
+  json bias_rows = json::array();
+  for (const auto& [gap, g] : gaps) {
+    const auto applied = po.registration_bias.find(gap);
+    const Vec6 b = applied == po.registration_bias.end() ? g.mean : Vec6(applied->second + g.mean);
+    const Vec6 sem = (g.cov.diagonal() / std::max(1, g.edges)).cwiseSqrt();
+    bias_rows.push_back({{"gap", gap}, {"edges", g.edges}, {"baseline_m", g.baseline_m},
+                         {"rotation_rad", {b[0], b[1], b[2]}}, {"translation_m", {b[3], b[4], b[5]}},
+                         {"rotation_sem_rad", {sem[0], sem[1], sem[2]}}, {"translation_sem_m", {sem[3], sem[4], sem[5]}}});
+  }
+  writeJson(d + "/registration_bias.json",
+            {{"what", "each registration edge's mean error against the truth, by the frames it spans (gap)"},
+             {"error", "logTwist(T_true^-1 T_measured) in the later frame's cart frame (x along the track, y left, "
+                       "z up): rotation vector then translation"},
+             {"dataset", dataset}, {"rig_frames", run.cart.size()}, {"posegraph_span", po.pose_graph_span},
+             {"registration", registrationBiasConditions(po)}, {"gaps", bias_rows}});
 
   std::map<int, Eigen::Matrix<double, 6, 6>> chol;  // the noise mode's draws: each length's covariance
   for (const auto& [gap, g] : gaps) chol[gap] = g.cov.llt().matrixL();
@@ -1662,6 +1740,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
              {"gravity_sigma_floor_mps2", po.gravity_sigma_floor_mps2}, {"accel_bias_walk", po.graph.accel_bias_walk},
              {"edge_pitch_bias_sigma_urad", po.graph.edge_pitch_bias_sigma_rad * 1e6},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
+             {"registration_bias", args.process.registration_bias},
              {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
              {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,
                                                          [](int a, const auto& g) { return a + g.second.edges; })},

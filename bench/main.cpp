@@ -36,6 +36,9 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--accel-bias-walk", a.accel_bias_walk,
                 "pose graph, --gravity: the accelerometer's bias walk along the cart, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(Range(0.0, 1.0));
+  c->add_option("--registration-bias", a.registration_bias,
+                "pose graph: each registration edge less its gap's bias, measured on a reference run "
+                "(experiment graph-oracle's registration_bias.json)");
 }
 
 }  // namespace

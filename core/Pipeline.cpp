@@ -39,6 +39,20 @@ bool PipelineOptions::IsValid(std::string* error) const {
                         "and motion_prior_information, odometry, gravity and gyro sigmas > 0, imu_bias_gain in [0, 1] required";
     return false;
   }
+  if (!registration_bias.empty()) {
+    for (int gap = 1; gap <= pose_graph_span; ++gap)
+      if (!registration_bias.count(gap)) {
+        if (error) *error = "registration_bias: no bias for gap " + std::to_string(gap) + " (the pose graph's span is " +
+                            std::to_string(pose_graph_span) + ")";
+        return false;
+      }
+    for (const auto& [gap, b] : registration_bias)
+      if (gap < 1 || !b.allFinite() || b.head<3>().cwiseAbs().maxCoeff() > 0.01 || b.tail<3>().cwiseAbs().maxCoeff() > 0.01) {
+        if (error) *error = "registration_bias: gap " + std::to_string(gap) +
+                            ": gaps >= 1 and finite biases within 0.01 rad and 0.01 m required";
+        return false;
+      }
+  }
   return true;
 }
 
@@ -231,6 +245,11 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   // target; with the pose graph, older ones give the skip edges.
   std::deque<std::pair<std::shared_ptr<const RigView>, Eigen::Isometry3d>> window;
   const std::size_t window_size = graph_mode ? static_cast<std::size_t>(options.pose_graph_span) : 1;
+  // A registration edge less its gap's systematic error (options.registration_bias), if given.
+  const auto debiased = [&](const Eigen::Isometry3d& T_j_i, int gap) {
+    const auto it = options.registration_bias.find(gap);
+    return it == options.registration_bias.end() ? T_j_i : Eigen::Isometry3d(T_j_i * expTwist(-it->second));
+  };
   // Each camera's newest frame: its view, its place there and its rig frame. Where a rig
   // frame's cameras differ from its predecessor's (cameras at different frame rates), each of
   // its cameras is registered to that camera's own newest frame.
@@ -575,7 +594,8 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // To the newest rig frame the pair's clouds came from (the predecessor, unless the
           // cameras' frame rates differ; then the other cameras' older frames enter at their
           // chained poses).
-          graph.addRelative(k, static_cast<int>(pair_to), result.cart[pair_to].T.inverse() * pair->T_map_cart,
+          graph.addRelative(k, static_cast<int>(pair_to),
+                            debiased(result.cart[pair_to].T.inverse() * pair->T_map_cart, k - static_cast<int>(pair_to)),
                             bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m), RelativeSource::registration,
                             k - static_cast<int>(pair_to));
         } else {
@@ -621,7 +641,7 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             ++result.skip_edges_failed;
             continue;
           }
-          graph.addRelative(k, k - static_cast<int>(back), T_older.inverse() * rs.T_map_cart,
+          graph.addRelative(k, k - static_cast<int>(back), debiased(T_older.inverse() * rs.T_map_cart, int(back)),
                             bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m), RelativeSource::registration,
                             static_cast<int>(back));
           ++result.skip_edges;

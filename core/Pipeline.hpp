@@ -4,6 +4,7 @@
 /// map of the run, and change detection against the prior. Frames are streamed: one rig frame
 /// and its predecessor are held at a time.
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -112,6 +113,14 @@ struct PipelineOptions {
   /// interval of dt seconds has density x sqrt(dt) of angle noise per axis.
   bool use_gyro = false;
   double gyro_noise_density = 8.7e-5;
+  /// In the pose graph, the registrations' systematic error by the number of frames an edge
+  /// spans (gap -> twist, rad then m, in the later frame's cart frame as
+  /// logTwist(T_true^-1 T_measured)), measured on a reference run against its truth
+  /// (`experiment graph-oracle` writes it as registration_bias.json): each registration edge
+  /// enters the graph less its gap's bias, T_measured expTwist(-bias). It holds for the rig,
+  /// sensor, scene, speed and frame rate it was measured with. Empty: none; else every gap
+  /// 1 .. pose_graph_span must be there.
+  std::map<int, Eigen::Matrix<double, 6, 1>> registration_bias;
   /// Information (per unit, (rad, m)^-2) of the motion-prior edge that bridges a failed pair.
   double motion_prior_information = 1e2;
   ChangeDetectorOptions change;  ///< `thesis`: octree cells the map lacks

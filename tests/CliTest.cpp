@@ -1123,6 +1123,66 @@ TEST(Cli, GraphOracleSplitsTheRegistrationsBiasFromTheirNoise) {
                      {ds, "cart/groundtruth.txt"});
 }
 
+TEST(Cli, ARegistrationBiasMeasuredOnOneRunIsTakenOffAnother) {
+  // Two recordings whose frames read 0.1 % short (depth_scale 5005 for 5000), 8 and 11 rig
+  // frames on tracks of 2.5 and 3 m: graph-oracle measures the first one's bias per gap
+  // (registration_bias.json); the second, processed as a pose graph less that bias, no longer
+  // falls short along the track.
+  const std::string dir = testing::tempDir("cli_registration_bias");
+  const auto shortDepths = [](const std::string& ds) {
+    RigCalibration calibration = readCalibration(ds + "/calibration.yaml");
+    calibration.depth_scale = 5005.0;
+    writeCalibration(ds + "/calibration.yaml", calibration);
+    return ds;
+  };
+  const std::string reference = shortDepths(noiseFreeDataset(dir + "/reference", 8, 2.5, true));
+  const std::string run = shortDepths(noiseFreeDataset(dir + "/run", 11, 3.0, true));
+  const std::string graph = " --mapping posegraph --posegraph-span 3 --no-odometry";
+  Outcome o = runCli("experiment graph-oracle " + reference + " --out " + dir + "/o --posegraph-span 3 --no-odometry "
+                     "--modes measured");
+  ASSERT_EQ(o.code, 0) << o.output;
+  const std::string file = dir + "/o/registration_bias.json";
+  const auto bias = nlohmann::json::parse(std::ifstream(file));
+  ASSERT_EQ(bias["gaps"].size(), 3u);
+  for (int g = 0; g < 3; ++g) {
+    const auto& row = bias["gaps"][g];
+    EXPECT_EQ(row["gap"].get<int>(), g + 1);
+    EXPECT_NEAR(row["baseline_m"].get<double>(), 0.05 * (g + 1), 1e-3) << row.dump();
+    const double expected = -(1.0 - 5000.0 / 5005.0) * 0.05 * (g + 1);  // -50 um a 5 cm
+    EXPECT_NEAR(row["translation_m"][0].get<double>(), expected, 0.2 * std::abs(expected)) << row.dump();
+  }
+  const auto metric = [&](const std::string& out, const char* key) {
+    return nlohmann::json::parse(std::ifstream(out + "/report.json"))["trajectory"][key].get<double>();
+  };
+  const auto drift = [&](const std::string& out) { return metric(out, "along_track_drift_percent"); };
+  o = runCli("process " + run + " --out " + dir + "/as_measured" + graph);
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_NEAR(drift(dir + "/as_measured"), -0.0999, 0.015);
+  o = runCli("process " + run + " --out " + dir + "/less_bias" + graph + " --registration-bias " + file);
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_LT(std::abs(drift(dir + "/less_bias")), 0.02);
+  // 0.16 mm ATE as measured over the 0.5 m, 6 um less the bias.
+  EXPECT_LT(metric(dir + "/less_bias", "ate_rmse_m"), 0.2 * metric(dir + "/as_measured", "ate_rmse_m"));
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream(dir + "/less_bias/process.json"))["registration"]["bias_corrected_gaps"]
+                .get<int>(),
+            3);
+  // Bad input: other registration settings than the file's, a span beyond its gaps, the
+  // chain, a file that is not one.
+  expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad" + graph + " --plane-points --registration-bias " + file),
+                     dir + "/bad", {file, "plane_points"});
+  expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad --mapping posegraph --posegraph-span 4 "
+                            "--registration-bias " + file),
+                     dir + "/bad", {file, "gap 4"});
+  expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad --registration-bias " + file), dir + "/bad",
+                     {"--registration-bias", "posegraph"});
+  {
+    std::ofstream f(dir + "/broken.json");
+    f << "{\"registration\": {}, \"gaps\": [";
+  }
+  expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad" + graph + " --registration-bias " + dir + "/broken.json"),
+                     dir + "/bad", {dir + "/broken.json", "malformed JSON"});
+}
+
 TEST(Cli, CalibrateExtrinsicsFindsEachMountsPitchAndYawFromTheMotion) {
   // Fourteen noise-free rig frames 5 cm apart along a straight track, with wheel odometry and
   // the cart's truth; the calibration the recording carries is off by tenths of a degree and
