@@ -1040,44 +1040,54 @@ json registrationBiasConditions(const PipelineOptions& o) {
           {"skip_edge_blur_exponent", o.skip_edge_blur_exponent}};
 }
 
-/// registration_bias.json (written by experiment graph-oracle) into `o`, checked against the
-/// options it was measured with.
-void readRegistrationBias(const std::string& path, PipelineOptions& o) {
-  const json j = readJson(path);
+/// registration_bias.json files (written by experiment graph-oracle) into `o`, each checked
+/// against the options it was measured with; several are pooled, each gap's bias weighted by
+/// its edges.
+void readRegistrationBias(const std::vector<std::string>& paths, PipelineOptions& o) {
   const json want = registrationBiasConditions(o);
-  if (!j.is_object() || !j.contains("registration") || !j["registration"].is_object() || !j.contains("gaps") ||
-      !j["gaps"].is_array())
-    throw InputError(path + ": not a registration bias file (expected 'registration' and 'gaps')");
-  for (const auto& [key, value] : want.items()) {
-    const json& got = j["registration"].value(key, json());
-    const bool same = value.is_number() ? got.is_number() && std::abs(got.get<double>() - value.get<double>()) < 1e-9
-                                        : got == value;
-    if (!same)
-      throw InputError(path + ": measured with registration " + key + " = " + (got.is_null() ? "?" : got.dump()) +
-                       ", this run has " + value.dump());
+  std::map<int, std::pair<Eigen::Matrix<double, 6, 1>, double>> sums;  // gap -> (sum of n b, n)
+  for (const std::string& path : paths) {
+    const json j = readJson(path);
+    if (!j.is_object() || !j.contains("registration") || !j["registration"].is_object() || !j.contains("gaps") ||
+        !j["gaps"].is_array())
+      throw InputError(path + ": not a registration bias file (expected 'registration' and 'gaps')");
+    for (const auto& [key, value] : want.items()) {
+      const json& got = j["registration"].value(key, json());
+      const bool same = value.is_number() ? got.is_number() && std::abs(got.get<double>() - value.get<double>()) < 1e-9
+                                          : got == value;
+      if (!same)
+        throw InputError(path + ": measured with registration " + key + " = " + (got.is_null() ? "?" : got.dump()) +
+                         ", this run has " + value.dump());
+    }
+    std::set<int> seen;
+    for (const json& row : j["gaps"]) {
+      const auto vec3 = [&](const char* key) {
+        if (!row.is_object() || !row.contains(key) || !row[key].is_array() || row[key].size() != 3)
+          throw InputError(path + ": each gap needs '" + std::string(key) + "' as three numbers");
+        Eigen::Vector3d v;
+        for (int a = 0; a < 3; ++a) {
+          if (!row[key][a].is_number()) throw InputError(path + ": '" + std::string(key) + "' must hold numbers");
+          v[a] = row[key][a].get<double>();
+        }
+        return v;
+      };
+      if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer() || !row.contains("edges") ||
+          !row["edges"].is_number_integer() || row["edges"].get<int>() < 1)
+        throw InputError(path + ": each gap needs an integer 'gap' and its 'edges' (>= 1)");
+      const int gap = row["gap"].get<int>();
+      if (!seen.insert(gap).second) throw InputError(path + ": gap " + std::to_string(gap) + " given twice");
+      Eigen::Matrix<double, 6, 1> b;
+      b << vec3("rotation_rad"), vec3("translation_m");
+      const double n = row["edges"].get<int>();
+      auto& [sum, count] = sums.try_emplace(gap, Eigen::Matrix<double, 6, 1>::Zero(), 0.0).first->second;
+      sum += n * b;
+      count += n;
+    }
   }
   o.registration_bias.clear();
-  for (const json& row : j["gaps"]) {
-    const auto vec3 = [&](const char* key) {
-      if (!row.is_object() || !row.contains(key) || !row[key].is_array() || row[key].size() != 3)
-        throw InputError(path + ": each gap needs '" + std::string(key) + "' as three numbers");
-      Eigen::Vector3d v;
-      for (int a = 0; a < 3; ++a) {
-        if (!row[key][a].is_number()) throw InputError(path + ": '" + std::string(key) + "' must hold numbers");
-        v[a] = row[key][a].get<double>();
-      }
-      return v;
-    };
-    if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer())
-      throw InputError(path + ": each gap needs an integer 'gap'");
-    const int gap = row["gap"].get<int>();
-    if (o.registration_bias.count(gap)) throw InputError(path + ": gap " + std::to_string(gap) + " given twice");
-    Eigen::Matrix<double, 6, 1> b;
-    b << vec3("rotation_rad"), vec3("translation_m");
-    o.registration_bias[gap] = b;
-  }
+  for (const auto& [gap, s] : sums) o.registration_bias[gap] = s.first / s.second;
   std::string error;
-  if (!o.IsValid(&error)) throw InputError(path + ": " + error);
+  if (!o.IsValid(&error)) throw InputError(paths.front() + (paths.size() > 1 ? " (and the rest)" : "") + ": " + error);
 }
 
 /// The core's options from process's arguments.

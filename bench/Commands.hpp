@@ -48,9 +48,9 @@ struct ProcessArgs {
   double accel_bias_walk = std::numeric_limits<double>::quiet_NaN();
   /// PoseGraphOptions::edge_pitch_bias_sigma_rad, in urad; NaN: the core's default.
   double edge_pitch_bias_urad = std::numeric_limits<double>::quiet_NaN();
-  /// PipelineOptions::registration_bias from this file (experiment graph-oracle's
-  /// registration_bias.json); empty: none.
-  std::string registration_bias;
+  /// PipelineOptions::registration_bias from these files (experiment graph-oracle's
+  /// registration_bias.json; several pooled); empty: none.
+  std::vector<std::string> registration_bias;
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();

@@ -37,8 +37,8 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
                 "pose graph, --gravity: the accelerometer's bias walk along the cart, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(Range(0.0, 1.0));
   c->add_option("--registration-bias", a.registration_bias,
-                "pose graph: each registration edge less its gap's bias, measured on a reference run "
-                "(experiment graph-oracle's registration_bias.json)");
+                "pose graph: each registration edge less its gap's bias, measured on reference runs "
+                "(experiment graph-oracle's registration_bias.json; several files pooled)");
 }
 
 }  // namespace

@@ -1166,6 +1166,11 @@ TEST(Cli, ARegistrationBiasMeasuredOnOneRunIsTakenOffAnother) {
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(dir + "/less_bias/process.json"))["registration"]["bias_corrected_gaps"]
                 .get<int>(),
             3);
+  // Two files are pooled, each gap weighted by its edges: the same file twice is the file.
+  o = runCli("process " + run + " --out " + dir + "/pooled" + graph + " --registration-bias " + file + " " + file);
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_EQ(readTumTrajectory(dir + "/pooled/cam0/trajectory.txt").back().T.translation(),
+            readTumTrajectory(dir + "/less_bias/cam0/trajectory.txt").back().T.translation());
   // Bad input: other registration settings than the file's, a span beyond its gaps, the
   // chain, a file that is not one.
   expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad" + graph + " --plane-points --registration-bias " + file),
