@@ -1043,7 +1043,15 @@ json registrationBiasConditions(const PipelineOptions& o) {
 /// registration_bias.json files (written by experiment graph-oracle) into `o`, each checked
 /// against the options it was measured with; several are pooled, each gap's bias weighted by
 /// its edges.
-void readRegistrationBias(const std::vector<std::string>& paths, PipelineOptions& o) {
+void readRegistrationBias(const std::vector<std::string>& paths, const std::vector<std::string>& axes,
+                          PipelineOptions& o) {
+  static const std::vector<std::string> kAxes = {"roll", "pitch", "yaw", "x", "y", "z"};
+  Eigen::Matrix<double, 6, 1> keep = Eigen::Matrix<double, 6, 1>::Zero();
+  for (const std::string& a : axes) {
+    const auto it = std::find(kAxes.begin(), kAxes.end(), a);
+    if (it == kAxes.end()) throw InputError("--registration-bias-axes: unknown axis '" + a + "' (roll pitch yaw x y z)");
+    keep[it - kAxes.begin()] = 1.0;
+  }
   const json want = registrationBiasConditions(o);
   std::map<int, std::pair<Eigen::Matrix<double, 6, 1>, double>> sums;  // gap -> (sum of n b, n)
   for (const std::string& path : paths) {
@@ -1085,7 +1093,7 @@ void readRegistrationBias(const std::vector<std::string>& paths, PipelineOptions
     }
   }
   o.registration_bias.clear();
-  for (const auto& [gap, s] : sums) o.registration_bias[gap] = s.first / s.second;
+  for (const auto& [gap, s] : sums) o.registration_bias[gap] = (s.first / s.second).cwiseProduct(keep);
   std::string error;
   if (!o.IsValid(&error)) throw InputError(paths.front() + (paths.size() > 1 ? " (and the rest)" : "") + ": " + error);
 }
@@ -1114,7 +1122,7 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   options.change_method = args.inspection;
   if (!args.registration_bias.empty()) {
     if (!options.pose_graph) throw InputError("--registration-bias: for the pose graph (--mapping posegraph)");
-    readRegistrationBias(args.registration_bias, options);
+    readRegistrationBias(args.registration_bias, args.registration_bias_axes, options);
   }
   return options;
 }
@@ -1751,6 +1759,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
              {"edge_pitch_bias_sigma_urad", po.graph.edge_pitch_bias_sigma_rad * 1e6},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
              {"registration_bias", args.process.registration_bias},
+             {"registration_bias_axes", args.process.registration_bias_axes},
              {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
              {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,
                                                          [](int a, const auto& g) { return a + g.second.edges; })},

@@ -39,6 +39,9 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--registration-bias", a.registration_bias,
                 "pose graph: each registration edge less its gap's bias, measured on reference runs "
                 "(experiment graph-oracle's registration_bias.json; several files pooled)");
+  c->add_option("--registration-bias-axes", a.registration_bias_axes,
+                "with --registration-bias: the components taken off, of roll pitch yaw x y z (all)")
+      ->check(CLI::IsMember({"roll", "pitch", "yaw", "x", "y", "z"}));
 }
 
 }  // namespace

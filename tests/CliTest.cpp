@@ -1166,6 +1166,13 @@ TEST(Cli, ARegistrationBiasMeasuredOnOneRunIsTakenOffAnother) {
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(dir + "/less_bias/process.json"))["registration"]["bias_corrected_gaps"]
                 .get<int>(),
             3);
+  // Only the components asked for come off: without x the run falls short as before.
+  o = runCli("process " + run + " --out " + dir + "/pitch_only" + graph + " --registration-bias " + file +
+             " --registration-bias-axes roll pitch yaw");
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_NEAR(drift(dir + "/pitch_only"), -0.0999, 0.015);
+  EXPECT_EQ(runCli("process " + run + " --out " + dir + "/bad" + graph + " --registration-bias " + file +
+                   " --registration-bias-axes heave").code, 2);
   // Two files are pooled, each gap weighted by its edges: the same file twice is the file.
   o = runCli("process " + run + " --out " + dir + "/pooled" + graph + " --registration-bias " + file + " " + file);
   ASSERT_EQ(o.code, 0) << o.output;
