@@ -1045,12 +1045,12 @@ json registrationBiasConditions(const PipelineOptions& o) {
 /// its edges.
 void readRegistrationBias(const std::vector<std::string>& paths, const std::vector<std::string>& axes,
                           PipelineOptions& o) {
-  static const std::vector<std::string> kAxes = {"roll", "pitch", "yaw", "x", "y", "z"};
+  const std::vector<std::string>& names = kRegistrationBiasAxes;
   Eigen::Matrix<double, 6, 1> keep = Eigen::Matrix<double, 6, 1>::Zero();
   for (const std::string& a : axes) {
-    const auto it = std::find(kAxes.begin(), kAxes.end(), a);
-    if (it == kAxes.end()) throw InputError("--registration-bias-axes: unknown axis '" + a + "' (roll pitch yaw x y z)");
-    keep[it - kAxes.begin()] = 1.0;
+    const auto it = std::find(names.begin(), names.end(), a);
+    if (it == names.end()) throw InputError("--registration-bias-axes: unknown axis '" + a + "' (roll pitch yaw x y z)");
+    keep[it - names.begin()] = 1.0;
   }
   const json want = registrationBiasConditions(o);
   std::map<int, std::pair<Eigen::Matrix<double, 6, 1>, double>> sums;  // gap -> (sum of n b, n)
@@ -1120,6 +1120,8 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
+  if (args.registration_bias.empty() && args.registration_bias_axes != kRegistrationBiasAxes)
+    throw InputError("--registration-bias-axes: with --registration-bias only");
   if (!args.registration_bias.empty()) {
     if (!options.pose_graph) throw InputError("--registration-bias: for the pose graph (--mapping posegraph)");
     readRegistrationBias(args.registration_bias, args.registration_bias_axes, options);

@@ -30,6 +30,9 @@ struct ConvertArgs {
   std::string calibration;
   double depth_scale = 0;          ///< 0: the bag's own (16UC1: mm)
 };
+/// A registration bias's components in the order of its twist (registration_bias.json).
+inline const std::vector<std::string> kRegistrationBiasAxes = {"roll", "pitch", "yaw", "x", "y", "z"};
+
 struct ProcessArgs {
   std::string dataset;
   std::string out;
@@ -51,8 +54,8 @@ struct ProcessArgs {
   /// PipelineOptions::registration_bias from these files (experiment graph-oracle's
   /// registration_bias.json; several pooled); empty: none.
   std::vector<std::string> registration_bias;
-  /// The bias's components taken off (roll pitch yaw x y z, the cart's axes); the rest are left.
-  std::vector<std::string> registration_bias_axes = {"roll", "pitch", "yaw", "x", "y", "z"};
+  /// The bias's components taken off (of kRegistrationBiasAxes, the cart's axes); the rest are left.
+  std::vector<std::string> registration_bias_axes = kRegistrationBiasAxes;
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();

@@ -41,7 +41,7 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
                 "(experiment graph-oracle's registration_bias.json; several files pooled)");
   c->add_option("--registration-bias-axes", a.registration_bias_axes,
                 "with --registration-bias: the components taken off, of roll pitch yaw x y z (all)")
-      ->check(CLI::IsMember({"roll", "pitch", "yaw", "x", "y", "z"}));
+      ->check(CLI::IsMember(scanbench::kRegistrationBiasAxes));
 }
 
 }  // namespace

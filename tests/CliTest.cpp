@@ -1173,6 +1173,8 @@ TEST(Cli, ARegistrationBiasMeasuredOnOneRunIsTakenOffAnother) {
   EXPECT_NEAR(drift(dir + "/pitch_only"), -0.0999, 0.015);
   EXPECT_EQ(runCli("process " + run + " --out " + dir + "/bad" + graph + " --registration-bias " + file +
                    " --registration-bias-axes heave").code, 2);
+  expectCleanFailure(runCli("process " + run + " --out " + dir + "/bad" + graph + " --registration-bias-axes x"),
+                     dir + "/bad", {"--registration-bias-axes", "--registration-bias"});
   // Two files are pooled, each gap weighted by its edges: the same file twice is the file.
   o = runCli("process " + run + " --out " + dir + "/pooled" + graph + " --registration-bias " + file + " " + file);
   ASSERT_EQ(o.code, 0) << o.output;
