@@ -1069,8 +1069,11 @@ void readRegistrationBias(const std::vector<std::string>& paths, const std::vect
     }
     std::set<int> seen;
     for (const json& row : j["gaps"]) {
+      if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer() || !row.contains("edges") ||
+          !row["edges"].is_number_integer() || row["edges"].get<int>() < 1)
+        throw InputError(path + ": each gap needs an integer 'gap' and its 'edges' (>= 1)");
       const auto vec3 = [&](const char* key) {
-        if (!row.is_object() || !row.contains(key) || !row[key].is_array() || row[key].size() != 3)
+        if (!row.contains(key) || !row[key].is_array() || row[key].size() != 3)
           throw InputError(path + ": each gap needs '" + std::string(key) + "' as three numbers");
         Eigen::Vector3d v;
         for (int a = 0; a < 3; ++a) {
@@ -1079,9 +1082,6 @@ void readRegistrationBias(const std::vector<std::string>& paths, const std::vect
         }
         return v;
       };
-      if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer() || !row.contains("edges") ||
-          !row["edges"].is_number_integer() || row["edges"].get<int>() < 1)
-        throw InputError(path + ": each gap needs an integer 'gap' and its 'edges' (>= 1)");
       const int gap = row["gap"].get<int>();
       if (!seen.insert(gap).second) throw InputError(path + ": gap " + std::to_string(gap) + " given twice");
       Eigen::Matrix<double, 6, 1> b;

@@ -594,10 +594,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
           // To the newest rig frame the pair's clouds came from (the predecessor, unless the
           // cameras' frame rates differ; then the other cameras' older frames enter at their
           // chained poses).
+          const int gap = k - static_cast<int>(pair_to);
           graph.addRelative(k, static_cast<int>(pair_to),
-                            debiased(result.cart[pair_to].T.inverse() * pair->T_map_cart, k - static_cast<int>(pair_to)),
-                            bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m), RelativeSource::registration,
-                            k - static_cast<int>(pair_to));
+                            debiased(result.cart[pair_to].T.inverse() * pair->T_map_cart, gap),
+                            bodyInformation(pair->H, pair->T_map_cart, pair->rmse_m), RelativeSource::registration, gap);
         } else {
           // Keep the graph connected through the motion prior, weakly; a degenerate pair adds
           // the information it has in the directions the geometry does constrain.
@@ -641,9 +641,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
             ++result.skip_edges_failed;
             continue;
           }
-          graph.addRelative(k, k - static_cast<int>(back), debiased(T_older.inverse() * rs.T_map_cart, int(back)),
-                            bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m), RelativeSource::registration,
-                            static_cast<int>(back));
+          const int gap = static_cast<int>(back);
+          graph.addRelative(k, k - gap, debiased(T_older.inverse() * rs.T_map_cart, gap),
+                            bodyInformation(rs.H, rs.T_map_cart, rs.rmse_m), RelativeSource::registration, gap);
           ++result.skip_edges;
         }
       }
