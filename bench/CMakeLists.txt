@@ -1,4 +1,4 @@
-add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp ReportFiles.cpp Scenario.cpp Sweep.cpp HtmlReport.cpp)
+add_library(scanbench_cli STATIC Commands.cpp Experiments.cpp OutputDir.cpp ReportFiles.cpp RegistrationBias.cpp Scenario.cpp Sweep.cpp HtmlReport.cpp)
 target_link_libraries(scanbench_cli
   PUBLIC scanbench_sim scanbench_scenes scanbench_core scanbench_capture
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)

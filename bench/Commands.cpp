@@ -28,6 +28,7 @@
 #include "bench/HtmlReport.hpp"
 #include "bench/JsonFiles.hpp"
 #include "bench/OutputDir.hpp"
+#include "bench/RegistrationBias.hpp"
 #include "bench/ReportFiles.hpp"
 #include "bench/Scenario.hpp"
 #include "core/AtomicFile.hpp"
@@ -1028,76 +1029,6 @@ SourceOptions sourceOptions(const std::string& calibration, const std::vector<do
 
 namespace {
 
-/// What a registration's bias depends on among the pipeline's options: registration_bias.json
-/// records them, and a run applies the file only with the same.
-json registrationBiasConditions(const PipelineOptions& o) {
-  return {{"method", registrationMethodName(o.method)},
-          {"plane_points", o.normals.plane_points},
-          {"subpixel_target", o.odometry.subpixel_target},
-          {"max_plane_residual_mm", o.normals.max_plane_residual_m * 1e3},
-          {"finest_gate_mm", o.odometry.max_correspondence_m.back() * 1e3},
-          {"photometric_weight_mm", o.odometry.photometric.weight_m * 1e3},
-          {"skip_edge_blur_exponent", o.skip_edge_blur_exponent}};
-}
-
-/// registration_bias.json files (written by experiment graph-oracle) into `o`, each checked
-/// against the options it was measured with; several are pooled, each gap's bias weighted by
-/// its edges.
-void readRegistrationBias(const std::vector<std::string>& paths, const std::vector<std::string>& axes,
-                          PipelineOptions& o) {
-  const std::vector<std::string>& names = kRegistrationBiasAxes;
-  Eigen::Matrix<double, 6, 1> keep = Eigen::Matrix<double, 6, 1>::Zero();
-  for (const std::string& a : axes) {
-    const auto it = std::find(names.begin(), names.end(), a);
-    if (it == names.end()) throw InputError("--registration-bias-axes: unknown axis '" + a + "' (roll pitch yaw x y z)");
-    keep[it - names.begin()] = 1.0;
-  }
-  const json want = registrationBiasConditions(o);
-  std::map<int, std::pair<Eigen::Matrix<double, 6, 1>, double>> sums;  // gap -> (sum of n b, n)
-  for (const std::string& path : paths) {
-    const json j = readJson(path);
-    if (!j.is_object() || !j.contains("registration") || !j["registration"].is_object() || !j.contains("gaps") ||
-        !j["gaps"].is_array())
-      throw InputError(path + ": not a registration bias file (expected 'registration' and 'gaps')");
-    for (const auto& [key, value] : want.items()) {
-      const json& got = j["registration"].value(key, json());
-      const bool same = value.is_number() ? got.is_number() && std::abs(got.get<double>() - value.get<double>()) < 1e-9
-                                          : got == value;
-      if (!same)
-        throw InputError(path + ": measured with registration " + key + " = " + (got.is_null() ? "?" : got.dump()) +
-                         ", this run has " + value.dump());
-    }
-    std::set<int> seen;
-    for (const json& row : j["gaps"]) {
-      if (!row.is_object() || !row.contains("gap") || !row["gap"].is_number_integer() || !row.contains("edges") ||
-          !row["edges"].is_number_integer() || row["edges"].get<int>() < 1)
-        throw InputError(path + ": each gap needs an integer 'gap' and its 'edges' (>= 1)");
-      const auto vec3 = [&](const char* key) {
-        if (!row.contains(key) || !row[key].is_array() || row[key].size() != 3)
-          throw InputError(path + ": each gap needs '" + std::string(key) + "' as three numbers");
-        Eigen::Vector3d v;
-        for (int a = 0; a < 3; ++a) {
-          if (!row[key][a].is_number()) throw InputError(path + ": '" + std::string(key) + "' must hold numbers");
-          v[a] = row[key][a].get<double>();
-        }
-        return v;
-      };
-      const int gap = row["gap"].get<int>();
-      if (!seen.insert(gap).second) throw InputError(path + ": gap " + std::to_string(gap) + " given twice");
-      Eigen::Matrix<double, 6, 1> b;
-      b << vec3("rotation_rad"), vec3("translation_m");
-      const double n = row["edges"].get<int>();
-      auto& [sum, count] = sums.try_emplace(gap, Eigen::Matrix<double, 6, 1>::Zero(), 0.0).first->second;
-      sum += n * b;
-      count += n;
-    }
-  }
-  o.registration_bias.clear();
-  for (const auto& [gap, s] : sums) o.registration_bias[gap] = (s.first / s.second).cwiseProduct(keep);
-  std::string error;
-  if (!o.IsValid(&error)) throw InputError(paths.front() + (paths.size() > 1 ? " (and the rest)" : "") + ": " + error);
-}
-
 /// The core's options from process's arguments.
 PipelineOptions pipelineOptions(const ProcessArgs& args) {
   PipelineOptions options;
@@ -1329,6 +1260,7 @@ int commandRun(const RunArgs& args) {
                         {"cameras", kRigCameraCount}, {"registration", sc.registration_method},
                         {"mapping", sc.mapping_global}, {"inspection", sc.inspection_method},
                         {"sets", args.sets}};
+  if (!sc.registration_bias.empty()) report["scenario"]["registration_bias"] = sc.registration_bias;
   if (!sim.camera_fps.empty()) report["scenario"]["camera_fps"] = sim.camera_fps;
   const int frames = s1.camera_frames + s2.camera_frames;
   report["timing"]["sim_frames_per_s"] = frames / (s1.simulate_s + s2.simulate_s);

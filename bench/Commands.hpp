@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/RegistrationBias.hpp"
 #include "core/Pipeline.hpp"
 
 namespace scanbench {
@@ -30,9 +31,6 @@ struct ConvertArgs {
   std::string calibration;
   double depth_scale = 0;          ///< 0: the bag's own (16UC1: mm)
 };
-/// A registration bias's components in the order of its twist (registration_bias.json).
-inline const std::vector<std::string> kRegistrationBiasAxes = {"roll", "pitch", "yaw", "x", "y", "z"};
-
 struct ProcessArgs {
   std::string dataset;
   std::string out;

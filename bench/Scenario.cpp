@@ -1,5 +1,7 @@
 #include "bench/Scenario.hpp"
 
+#include "bench/RegistrationBias.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -10,6 +12,7 @@
 #include <tuple>
 #include <sstream>
 
+#include "bench/RegistrationBias.hpp"
 #include "core/Error.hpp"
 
 namespace scanbench {
@@ -113,6 +116,24 @@ class Reader {
       fail(key, e.str());
     }
     return number(key, 0.0, lo, hi);
+  }
+
+  /// A string or a list of strings (none: empty).
+  std::vector<std::string> strings(const std::string& key) {
+    const YAML::Node n = find(key);
+    if (!n || n.IsNull()) return {};
+    std::vector<std::string> v;
+    try {
+      if (n.IsScalar()) return {n.as<std::string>()};
+      if (!n.IsSequence()) fail(key, "expected a string or a list of strings, got a map");
+      for (const auto& e : n) {
+        if (!e.IsScalar()) fail(key, "expected a string or a list of strings");
+        v.push_back(e.as<std::string>());
+      }
+    } catch (const YAML::Exception&) {
+      fail(key, "expected a string or a list of strings");
+    }
+    return v;
   }
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
@@ -789,6 +810,29 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
 
   if (sc.world_type == "road" && !sc.simulation.camera_fps.empty())
     r.fail("cameras.fps", "one rate for both cameras on a road: the wheel-path profiles take the two cameras together");
+  // The registrations' bias measured on reference runs (experiment graph-oracle's
+  // registration_bias.json), taken off the pose graph's edges: last, as the files are checked
+  // against every registration option above.
+  std::vector<std::string> bias_files = r.strings("mapping.registration_bias");
+  std::vector<std::string> bias_axes = r.strings("mapping.registration_bias_axes");
+  for (const std::string& a : bias_axes)
+    if (std::find(kRegistrationBiasAxes.begin(), kRegistrationBiasAxes.end(), a) == kRegistrationBiasAxes.end())
+      r.fail("mapping.registration_bias_axes", "'" + a + "' is not one of: roll, pitch, yaw, x, y, z");
+  if (!bias_axes.empty() && bias_files.empty())
+    r.fail("mapping.registration_bias_axes", "with mapping.registration_bias only");
+  if (!bias_files.empty()) {
+    if (!sc.pipeline.pose_graph) r.fail("mapping.registration_bias", "for the pose graph (mapping.global: posegraph)");
+    // Relative paths from the scenario's folder.
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    for (std::string& f : bias_files)
+      if (std::filesystem::path(f).is_relative()) f = (folder / f).lexically_normal().string();
+    try {
+      readRegistrationBias(bias_files, bias_axes.empty() ? kRegistrationBiasAxes : bias_axes, sc.pipeline);
+    } catch (const InputError& e) {
+      r.fail("mapping.registration_bias", e.what());
+    }
+    sc.registration_bias = bias_files;
+  }
   r.rejectUnknown();
   // What the keys allow one by one must also hold together (timing of a frame's captures).
   if (std::string e; !sc.simulation.IsValid(&e)) r.fail("cameras.fps", e);

@@ -44,6 +44,8 @@ struct Scenario {
   PipelineOptions pipeline;
   std::string registration_method = "ours";
   std::string mapping_global = "chain";
+  /// mapping.registration_bias's files, resolved (their bias is in pipeline.registration_bias).
+  std::vector<std::string> registration_bias;
   std::string inspection_method = "thesis";
   double match_tolerance_m = 0.05;
   RoadProfileOptions road_profile;      ///< road worlds: the wheel-path profiles and IRI

@@ -23,6 +23,11 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
               "ours: the target's point and normal interpolated where a source point projects (not its nearest pixel's)");
   c->add_flag("--plane-points", a.plane_points,
               "ours: each point registered where its pixel's ray meets its window's plane (the noise averaged)");
+  c->add_option("--max-plane-residual-mm", a.max_plane_residual_mm,
+                "ours: the points registered lie on windows within this RMS of their plane (2.5)")
+      ->check(Range(0.05, 50.0));
+  c->add_option("--finest-gate-mm", a.finest_gate_mm, "ours: the finest level's correspondence gate (default 8)")
+      ->check(Range(0.05, 100.0));
   c->add_flag("--no-odometry", a.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c->add_flag("--no-imu", a.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c->add_flag("--gravity", a.gravity, "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
@@ -94,11 +99,6 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_flag("--refine-extrinsics", proc.refine_extrinsics,
                    "refine the cameras' extrinsics from the run's own motion first, and process with them");
-  c_proc->add_option("--max-plane-residual-mm", proc.max_plane_residual_mm,
-                     "ours: the points registered lie on windows within this RMS of their plane (2.5)")
-      ->check(CLI::Range(0.05, 50.0));
-  c_proc->add_option("--finest-gate-mm", proc.finest_gate_mm, "ours: the finest level's correspondence gate (default 8)")
-      ->check(CLI::Range(0.05, 100.0));
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
                      "cameras' frames this close in time (cart clock) make one rig frame (20)")
       ->check(CLI::Range(0.0, 1000.0));

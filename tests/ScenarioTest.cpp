@@ -1,10 +1,13 @@
 // Scenario parsing: defaults, --set overrides, and random defects resolved deterministically.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "TestWorlds.hpp"
+#include "bench/RegistrationBias.hpp"
 #include "bench/Scenario.hpp"
 #include "core/Error.hpp"
 
@@ -66,6 +69,55 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_THROW(loadScenario(path, {"mapping.extrinsic_prior_deg=0"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras"}), InputError);            // no '='
   EXPECT_THROW(loadScenario(path, {"world.length_m=[1, 2"}), InputError);  // bad YAML value
+}
+
+TEST(Scenario, RegistrationBiasFilesAreReadFromTheScenariosFolder) {
+  // A bias file as experiment graph-oracle writes it, for the scenario's own registration
+  // settings, beside the scenario: named relative to it, its bias reaches the pipeline.
+  const std::string path = scenarioFile("bias", "mapping: {global: posegraph, posegraph_span: 2}\n");
+  const std::string folder = std::filesystem::path(path).parent_path().string();
+  const Scenario plain = loadScenario(path, {});
+  EXPECT_TRUE(plain.pipeline.registration_bias.empty());
+  EXPECT_TRUE(plain.registration_bias.empty());
+  nlohmann::json gaps = nlohmann::json::array();
+  for (int g = 1; g <= 2; ++g)
+    gaps.push_back({{"gap", g}, {"edges", 10 * g}, {"baseline_m", 0.05 * g},
+                    {"rotation_rad", {1e-6 * g, -2e-6, 3e-6}}, {"translation_m", {-1e-5 * g, 2e-6, 0.0}}});
+  std::ofstream(folder + "/bias.json") << nlohmann::json{{"registration", registrationBiasConditions(plain.pipeline)},
+                                                         {"gaps", gaps}}.dump();
+  const Scenario sc = loadScenario(path, {"mapping.registration_bias=bias.json"});
+  ASSERT_EQ(sc.pipeline.registration_bias.size(), 2u);
+  EXPECT_DOUBLE_EQ(sc.pipeline.registration_bias.at(2)[0], 2e-6);
+  EXPECT_DOUBLE_EQ(sc.pipeline.registration_bias.at(2)[3], -2e-5);
+  EXPECT_EQ(sc.registration_bias, std::vector<std::string>{folder + "/bias.json"});
+  // Only the axes asked for; a list of files is pooled (the same file twice is the file).
+  const Scenario x = loadScenario(path, {"mapping.registration_bias=[bias.json, " + folder + "/bias.json]",
+                                         "mapping.registration_bias_axes=[x]"});
+  ASSERT_EQ(x.pipeline.registration_bias.size(), 2u);
+  EXPECT_EQ(x.pipeline.registration_bias.at(1)[0], 0.0);
+  EXPECT_EQ(x.pipeline.registration_bias.at(1)[4], 0.0);
+  EXPECT_DOUBLE_EQ(x.pipeline.registration_bias.at(1)[3], -1e-5);
+  // Bad input names the key and what is wrong.
+  const auto error = [&](const std::vector<std::string>& sets) {
+    try {
+      loadScenario(path, sets);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string key = "mapping.registration_bias";
+  for (const auto& [sets, words] : std::vector<std::pair<std::vector<std::string>, std::vector<std::string>>>{
+           {{key + "_axes=[x]"}, {key + "_axes", "with mapping.registration_bias only"}},
+           {{key + "=bias.json", key + "_axes=[heave]"}, {key + "_axes", "heave"}},
+           {{key + "=bias.json", "mapping.global=chain"}, {key, "posegraph"}},
+           {{key + "=bias.json", "registration.plane_points=true"}, {key, folder + "/bias.json", "plane_points"}},
+           {{key + "=bias.json", "mapping.posegraph_span=3"}, {key, "gap 3"}},
+           {{key + "=missing.json"}, {key, folder + "/missing.json", "not found"}},
+           {{key + "={file: bias.json}"}, {key, "a string or a list of strings"}}}) {
+    const std::string e = error(sets);
+    for (const std::string& w : words) EXPECT_NE(e.find(w), std::string::npos) << sets.front() << ": " << e;
+  }
 }
 
 TEST(Scenario, VehicleKeysReachBothVehicles) {
