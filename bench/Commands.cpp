@@ -1486,12 +1486,9 @@ int commandPairBias(const PairBiasArgs& args) {
   std::printf("%4s %6s %9s | %-48s | %-48s\n", "gap", "pairs", "baseline", "mean error: x y z (um), roll pitch yaw (urad)",
               "standard error of the mean");
   for (const auto& [gap, list] : errors) {
-    const double n = double(list.size());
-    Vec6 mean = Vec6::Zero(), sq = Vec6::Zero();
-    for (const Vec6& e : list) mean += e, sq += e.cwiseProduct(e);
-    mean /= n;
-    const Vec6 sd = (sq / n - mean.cwiseProduct(mean)).cwiseMax(0.0).cwiseSqrt();
-    const Vec6 sem = sd / std::sqrt(std::max(1.0, n - 1));
+    const ErrorStatistics s = errorStatistics(list);
+    const double n = double(s.count);
+    const Vec6 mean = s.mean, sd = s.std(), sem = s.sem();
     const auto arr = [](const Vec6& v) { return std::vector<double>(v.data(), v.data() + 6); };
     runs.push_back({{"gap", gap}, {"pairs", int(n)}, {"failed", failed[gap]},
                     {"baseline_m", baseline_m[gap] / n},
@@ -1575,38 +1572,32 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   std::vector<Vec6> error(edges.size(), Vec6::Zero());
   std::vector<Eigen::Isometry3d> true_edge(edges.size());
   struct GapStats {
-    int edges = 0;
+    ErrorStatistics error;
     double baseline_m = 0;
-    Vec6 mean = Vec6::Zero();
-    Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
   };
   std::map<int, GapStats> gaps;
+  std::map<int, std::vector<Vec6>> gap_errors;
   for (std::size_t k = 0; k < edges.size(); ++k) {
     const RelativeEdge& e = edges[k];
     true_edge[k] = truth[e.j].inverse() * truth[e.i];
     if (e.source != RelativeSource::registration) continue;
     error[k] = logTwist(true_edge[k].inverse() * e.T_j_i);
-    GapStats& g = gaps[e.i - e.j];
-    ++g.edges;
-    g.mean += error[k];
-    g.baseline_m += true_edge[k].translation().norm();
+    gap_errors[e.i - e.j].push_back(error[k]);
+    gaps[e.i - e.j].baseline_m += true_edge[k].translation().norm();
   }
-  for (auto& [gap, g] : gaps) g.mean /= g.edges, g.baseline_m /= g.edges;
-  for (std::size_t k = 0; k < edges.size(); ++k)
-    if (edges[k].source == RelativeSource::registration) {
-      GapStats& g = gaps[edges[k].i - edges[k].j];
-      const Vec6 r = error[k] - g.mean;
-      g.cov += r * r.transpose() / std::max(1, g.edges - 1);
-    }
+  for (auto& [gap, g] : gaps) {
+    g.error = errorStatistics(gap_errors[gap]);
+    g.baseline_m /= g.error.count;
+  }
 
   json gap_rows = json::array();
   std::printf("registration edges against the truth (pose i's cart frame; x along the track, y left, z up)\n");
   std::printf("%4s %6s | %-46s | %-46s\n", "gap", "edges", "mean: roll pitch yaw (urad), x y z (um)", "std");
   for (const auto& [gap, g] : gaps) {
-    Vec6 mean = g.mean * 1e6, sd = g.cov.diagonal().cwiseSqrt() * 1e6;
-    std::printf("%4d %6d | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap, g.edges,
+    Vec6 mean = g.error.mean * 1e6, sd = g.error.std() * 1e6;
+    std::printf("%4d %6d | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap, g.error.count,
                 mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sd[0], sd[1], sd[2], sd[3], sd[4], sd[5]);
-    gap_rows.push_back({{"gap", gap}, {"edges", g.edges},
+    gap_rows.push_back({{"gap", gap}, {"edges", g.error.count},
                         {"axes", {"roll_urad", "pitch_urad", "yaw_urad", "x_um", "y_um", "z_um"}},
                         {"mean", std::vector<double>(mean.data(), mean.data() + 6)},
                         {"std", std::vector<double>(sd.data(), sd.data() + 6)}});
@@ -1617,9 +1608,9 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   json bias_rows = json::array();
   for (const auto& [gap, g] : gaps) {
     const auto applied = po.registration_bias.find(gap);
-    const Vec6 b = applied == po.registration_bias.end() ? g.mean : Vec6(applied->second + g.mean);
-    const Vec6 sem = (g.cov.diagonal() / std::max(1, g.edges)).cwiseSqrt();
-    bias_rows.push_back({{"gap", gap}, {"edges", g.edges}, {"baseline_m", g.baseline_m},
+    const Vec6 b = applied == po.registration_bias.end() ? g.error.mean : Vec6(applied->second + g.error.mean);
+    const Vec6 sem = g.error.sem();
+    bias_rows.push_back({{"gap", gap}, {"edges", g.error.count}, {"baseline_m", g.baseline_m},
                          {"rotation_rad", {b[0], b[1], b[2]}}, {"translation_m", {b[3], b[4], b[5]}},
                          {"rotation_sem_rad", {sem[0], sem[1], sem[2]}}, {"translation_sem_m", {sem[3], sem[4], sem[5]}}});
   }
@@ -1631,7 +1622,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
              {"registration", registrationBiasConditions(po)}, {"gaps", bias_rows}});
 
   std::map<int, Eigen::Matrix<double, 6, 6>> chol;  // the noise mode's draws: each length's covariance
-  for (const auto& [gap, g] : gaps) chol[gap] = g.cov.llt().matrixL();
+  for (const auto& [gap, g] : gaps) chol[gap] = g.error.covariance.llt().matrixL();
   json modes = json::object();
   std::printf("\n%-9s %9s %9s %9s %9s %11s %9s\n", "edges", "ATE mm", "along mm", "across mm", "up mm", "drift %", "RPE mm");
   for (const std::string& mode : args.modes) {
@@ -1641,8 +1632,8 @@ int commandGraphOracle(const GraphOracleArgs& args) {
       if (e.source != RelativeSource::registration || mode == "measured") continue;
       const GapStats& g = gaps.at(e.i - e.j);
       Vec6 v = Vec6::Zero();
-      if (mode == "debiased") v = error[k] - g.mean;
-      else if (mode == "bias") v = g.mean;
+      if (mode == "debiased") v = error[k] - g.error.mean;
+      else if (mode == "bias") v = g.error.mean;
       else if (mode == "noise") {
         Vec6 z;  // keyed by the seed, the edge and the axis: the same draws in any mode order
         for (int a = 0; a < 6; ++a) z[a] = normalDeviate(splitmix64(args.seed) ^ (6 * std::uint64_t(k) + a));
@@ -1696,7 +1687,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
              {"registration_bias_axes", args.process.registration_bias_axes},
              {"rig_frames", run.cart.size()}, {"failed_frames", run.failed_frames},
              {"edges", {{"registration", std::accumulate(gaps.begin(), gaps.end(), 0,
-                                                         [](int a, const auto& g) { return a + g.second.edges; })},
+                                                         [](int a, const auto& g) { return a + g.second.error.count; })},
                         {"all_relative", edges.size()}, {"gravity", run.gravity_edges}, {"gyro", run.gyro_edges}}},
              {"modes_meaning",
               {{"measured", "the registration edges as measured"},

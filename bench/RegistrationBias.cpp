@@ -12,6 +12,19 @@
 
 namespace scanbench {
 
+ErrorStatistics errorStatistics(const std::vector<Eigen::Matrix<double, 6, 1>>& errors) {
+  ErrorStatistics s;
+  s.count = int(errors.size());
+  if (errors.empty()) return s;
+  for (const auto& e : errors) s.mean += e;
+  s.mean /= s.count;
+  for (const auto& e : errors) {
+    const Eigen::Matrix<double, 6, 1> r = e - s.mean;
+    s.covariance += r * r.transpose() / std::max(1, s.count - 1);
+  }
+  return s;
+}
+
 nlohmann::json registrationBiasConditions(const PipelineOptions& o) {
   return {{"method", registrationMethodName(o.method)},
           {"plane_points", o.normals.plane_points},
