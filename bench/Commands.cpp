@@ -1048,6 +1048,7 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   if (args.road_profile) options.extrinsics.refine.heading_vertical_sigma_mm_per_m = 8.0;  // a trailer on its springs
   if (!std::isnan(args.max_plane_residual_mm)) options.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (args.plane_points) options.normals.plane_points = true;
+  if (args.undistorted_grid) options.normals.undistorted_grid = true;
   if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   options.change_method = args.inspection;
@@ -1413,6 +1414,7 @@ int commandPairBias(const PairBiasArgs& args) {
   PipelineOptions po;
   if (!std::isnan(args.max_plane_residual_mm)) po.normals.max_plane_residual_m = args.max_plane_residual_mm * 1e-3;
   if (args.plane_points) po.normals.plane_points = true;
+  if (args.undistorted_grid) po.normals.undistorted_grid = true;
   IcpOptions icp = po.odometry;
   icp.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.finest_gate_mm)) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
@@ -1503,6 +1505,7 @@ int commandPairBias(const PairBiasArgs& args) {
                                     {"step", args.step},
                                     {"subpixel_target", args.subpixel_target},
                                     {"plane_points", po.normals.plane_points}, {"camera", args.camera},
+                                    {"undistorted_grid", po.normals.undistorted_grid},
                                     {"max_plane_residual_mm", po.normals.max_plane_residual_m * 1e3},
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
@@ -1680,6 +1683,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   writeJson(d + "/graph_oracle.json",
             {{"dataset", dataset}, {"posegraph_span", po.pose_graph_span}, {"gravity", po.use_gravity},
              {"gyro", po.use_gyro}, {"odometry", po.use_odometry}, {"plane_points", po.normals.plane_points},
+             {"undistorted_grid", po.normals.undistorted_grid},
              {"gravity_sigma_floor_mps2", po.gravity_sigma_floor_mps2}, {"accel_bias_walk", po.graph.accel_bias_walk},
              {"edge_pitch_bias_sigma_urad", po.graph.edge_pitch_bias_sigma_rad * 1e6},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
@@ -2029,7 +2033,7 @@ int commandMeshes(const MeshesArgs& args) {
         for (std::size_t f = 0; f < rig.frames.size(); ++f) {
           const auto& cam = calib.cameras.at(rig.frames[f].camera);
           OrganizedCloud cloud = makeOrganizedCloud(rig.frames[f].depth_m, cam.intrinsics, sc.pipeline.normals);
-          cloud.bgr = rig.frames[f].bgr;
+          cloud.bgr = toCloudGrid(rig.frames[f].bgr, cam.intrinsics, sc.pipeline.normals);
           fine.integrate(cloud, poses[f].second, 1, {fine_x0, fine_x1});
         }
       }

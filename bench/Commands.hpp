@@ -62,6 +62,7 @@ struct ProcessArgs {
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
   bool plane_points = false;        ///< ours: NormalOptions::plane_points
+  bool undistorted_grid = false;    ///< NormalOptions::undistorted_grid
   /// ours: the finest level's correspondence gate (IcpOptions::max_correspondence_m), in mm;
   /// NaN: the core's default.
   double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
@@ -137,6 +138,7 @@ struct PairBiasArgs {
   std::vector<int> gaps = {1, 2, 4};   ///< pair frame i with frame i + gap (the pose graph's spans)
   bool subpixel_target = false;
   bool plane_points = false;           ///< NormalOptions::plane_points
+  bool undistorted_grid = false;       ///< NormalOptions::undistorted_grid
   int camera = -1;                     ///< register this camera alone (-1: the rig jointly)
   /// Unless empty, each pair's source frame comes from this recording (the same world and cart,
   /// other noise draws: `sensor.noise_seed`), so that a gap of 0 pairs two draws of one pose:

@@ -28,6 +28,7 @@ ErrorStatistics errorStatistics(const std::vector<Eigen::Matrix<double, 6, 1>>& 
 nlohmann::json registrationBiasConditions(const PipelineOptions& o) {
   return {{"method", registrationMethodName(o.method)},
           {"plane_points", o.normals.plane_points},
+          {"undistorted_grid", o.normals.undistorted_grid},
           {"subpixel_target", o.odometry.subpixel_target},
           {"max_plane_residual_mm", o.normals.max_plane_residual_m * 1e3},
           {"finest_gate_mm", o.odometry.max_correspondence_m.back() * 1e3},

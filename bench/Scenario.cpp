@@ -775,6 +775,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   normals.max_plane_residual_m =
       r.number("registration.max_plane_residual_mm", normals.max_plane_residual_m * 1e3, 0.05, 50.0) * 1e-3;
   normals.plane_points = r.get<bool>("registration.plane_points", normals.plane_points);
+  normals.undistorted_grid = r.get<bool>("registration.undistorted_grid", normals.undistorted_grid);
   sc.pipeline.use_imu = r.get<bool>("registration.use_imu", sc.pipeline.use_imu);
   sc.pipeline.imu_bias_gain = r.number("registration.imu_bias_gain", sc.pipeline.imu_bias_gain, 0.0, 1.0);
   sc.inspection_method = r.choice("inspection.method", "thesis", {"thesis", "ours"});

@@ -28,6 +28,8 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
       ->check(Range(0.05, 50.0));
   c->add_option("--finest-gate-mm", a.finest_gate_mm, "ours: the finest level's correspondence gate (default 8)")
       ->check(Range(0.05, 100.0));
+  c->add_flag("--undistorted-grid", a.undistorted_grid,
+              "ours: each frame's points laid out on its undistorted pinhole's grid (the windows alike across the image)");
   c->add_flag("--no-odometry", a.no_odometry, "ignore the dataset's wheel odometry (cart/odometry.txt)");
   c->add_flag("--no-imu", a.no_imu, "ignore the dataset's IMU (cart/imu.txt) for the start's rotation");
   c->add_flag("--gravity", a.gravity, "pose graph: the accelerometer (cart/imu.txt) holds roll and pitch to gravity");
@@ -206,6 +208,7 @@ int main(int argc, char** argv) {
   c_bias->add_option("--source", bias.source_dataset,
                      "each pair's source frame from this recording (other noise draws of the same run; allows gap 0)");
   c_bias->add_flag("--plane-points", bias.plane_points, "each point registered where its ray meets its window's plane");
+  c_bias->add_flag("--undistorted-grid", bias.undistorted_grid, "each frame's points laid out on its undistorted pinhole's grid");
   c_bias->add_flag("--subpixel-target", bias.subpixel_target, "the target interpolated where each point projects");
   c_bias->add_option("--camera", bias.camera, "register this camera alone (default: the rig jointly)")
       ->check(CLI::Range(0, 63));

@@ -71,19 +71,54 @@ std::vector<Eigen::Vector2f> pixelRays(const PinholeCamera& camera) {
   return rays;
 }
 
-std::shared_ptr<const std::vector<Eigen::Vector2f>> sharedPixelRays(const PinholeCamera& camera) {
+namespace {
+
+/// `make(camera)` computed once per distinct camera and shared (thread-safe; the last 16 kept).
+template <typename T, typename Make>
+std::shared_ptr<const T> perCamera(const PinholeCamera& camera, Make&& make) {
   const auto same = [](const PinholeCamera& a, const PinholeCamera& b) {
     return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx &&
            a.cy == b.cy && a.k1 == b.k1 && a.k2 == b.k2 && a.k3 == b.k3 && a.p1 == b.p1 && a.p2 == b.p2;
   };
   static std::mutex mutex;
-  static std::vector<std::pair<PinholeCamera, std::shared_ptr<const std::vector<Eigen::Vector2f>>>> cache;
+  static std::vector<std::pair<PinholeCamera, std::shared_ptr<const T>>> cache;
   std::lock_guard<std::mutex> lock(mutex);
-  for (const auto& [c, rays] : cache)
-    if (same(c, camera)) return rays;
+  for (const auto& [c, value] : cache)
+    if (same(c, camera)) return value;
   if (cache.size() >= 16) cache.erase(cache.begin());
-  cache.emplace_back(camera, std::make_shared<const std::vector<Eigen::Vector2f>>(pixelRays(camera)));
+  cache.emplace_back(camera, std::make_shared<const T>(make(camera)));
   return cache.back().second;
+}
+
+}  // namespace
+
+std::shared_ptr<const std::vector<Eigen::Vector2f>> sharedPixelRays(const PinholeCamera& camera) {
+  return perCamera<std::vector<Eigen::Vector2f>>(camera, pixelRays);
+}
+
+UndistortedGrid undistortedGrid(const PinholeCamera& camera) {
+  const PinholeCamera pinhole = camera.undistorted();
+  const auto rays = sharedPixelRays(camera);
+  UndistortedGrid grid;
+  const std::size_t n = std::size_t(camera.width) * camera.height;
+  grid.raw_pixel.assign(n, -1);
+  grid.rays.resize(n);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const std::size_t i = std::size_t(v) * camera.width + u;
+      const Eigen::Vector3d ray = pinhole.unproject(u, v, 1.0);
+      const Eigen::Vector2d px = camera.project(ray);
+      const long ru = std::lround(px.x()), rv = std::lround(px.y());
+      grid.rays[i] = ray.head<2>().cast<float>();
+      if (ru < 0 || rv < 0 || ru >= camera.width || rv >= camera.height) continue;
+      grid.raw_pixel[i] = int(rv * camera.width + ru);
+      grid.rays[i] = (*rays)[std::size_t(grid.raw_pixel[i])];
+    }
+  return grid;
+}
+
+std::shared_ptr<const UndistortedGrid> sharedUndistortedGrid(const PinholeCamera& camera) {
+  return perCamera<UndistortedGrid>(camera, undistortedGrid);
 }
 
 }  // namespace scanbench

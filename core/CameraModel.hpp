@@ -92,4 +92,15 @@ std::vector<Eigen::Vector2f> pixelRays(const PinholeCamera& camera);
 /// The same, computed once per distinct camera and shared (thread-safe).
 std::shared_ptr<const std::vector<Eigen::Vector2f>> sharedPixelRays(const PinholeCamera& camera);
 
+/// A raw image's pixels laid out on its undistorted pinhole's grid (PinholeCamera::undistorted(),
+/// same size): each grid pixel takes the raw pixel nearest to where the grid pixel's ray meets
+/// the raw image (none, -1, where that falls outside it), and keeps that raw pixel's own ray.
+struct UndistortedGrid {
+  std::vector<int> raw_pixel;          ///< row-major raw pixel index per grid pixel, or -1
+  std::vector<Eigen::Vector2f> rays;   ///< the raw pixel's ray (x/z, y/z); the grid's own where none
+};
+UndistortedGrid undistortedGrid(const PinholeCamera& camera);
+/// The same, computed once per distinct camera and shared (thread-safe).
+std::shared_ptr<const UndistortedGrid> sharedUndistortedGrid(const PinholeCamera& camera);
+
 }  // namespace scanbench

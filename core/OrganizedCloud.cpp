@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -458,9 +459,12 @@ __attribute__((target("avx2"))) void windowGroupAvx2(const WindowPass& p, int g)
 #endif
 }  // namespace
 
-OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
-                                  const NormalOptions& options) {
-  CV_Assert(depth_m.type() == CV_32FC1);
+namespace {
+
+/// makeOrganizedCloud's work: `rays` are each pixel's (x/z, y/z).
+OrganizedCloud makeOrganizedCloudFromRays(const cv::Mat& depth_m, const PinholeCamera& camera,
+                                          const NormalOptions& options,
+                                          const std::shared_ptr<const std::vector<Eigen::Vector2f>>& rays) {
   const int w = depth_m.cols, h = depth_m.rows;
   OrganizedCloud cloud;
   cloud.width = w;
@@ -473,8 +477,7 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
   cloud.edge_normal.assign(n, 0);
   cloud.planar.assign(n, 0);
 
-  CV_Assert(w == camera.width && h == camera.height);
-  const auto rays = sharedPixelRays(camera);
+  CV_Assert(w == camera.width && h == camera.height && rays->size() == std::size_t(w) * h);
   // Rows (and the windows' bands of rows) are independent: the result does not depend on the
   // thread count.
   auto rows = [&](auto&& body) {
@@ -582,6 +585,36 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
                         });
   }
   return cloud;
+}
+
+}  // namespace
+
+PinholeCamera cloudCamera(const PinholeCamera& camera, const NormalOptions& options) {
+  return options.undistorted_grid ? camera.undistorted() : camera;
+}
+
+cv::Mat toCloudGrid(const cv::Mat& image, const PinholeCamera& camera, const NormalOptions& options) {
+  if (image.empty() || !options.undistorted_grid || !camera.hasDistortion()) return image;
+  CV_Assert(image.cols == camera.width && image.rows == camera.height && image.isContinuous());
+  const auto grid = sharedUndistortedGrid(camera);
+  cv::Mat out(image.size(), image.type(), cv::Scalar::all(0));
+  const std::size_t bytes = image.elemSize();
+  for (std::size_t i = 0; i < grid->raw_pixel.size(); ++i)
+    if (const int j = grid->raw_pixel[i]; j >= 0) std::memcpy(out.data + i * bytes, image.data + std::size_t(j) * bytes, bytes);
+  return out;
+}
+
+OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
+                                  const NormalOptions& options) {
+  CV_Assert(depth_m.type() == CV_32FC1);
+  if (options.undistorted_grid && camera.hasDistortion()) {
+    NormalOptions raw = options;
+    raw.undistorted_grid = false;
+    const auto grid = sharedUndistortedGrid(camera);
+    const std::shared_ptr<const std::vector<Eigen::Vector2f>> rays(grid, &grid->rays);  // shares the grid
+    return makeOrganizedCloudFromRays(toCloudGrid(depth_m, camera, options), camera.undistorted(), raw, rays);
+  }
+  return makeOrganizedCloudFromRays(depth_m, camera, options, sharedPixelRays(camera));
 }
 
 const Texture& OrganizedCloud::texture(const PhotometricOptions& options) const {

@@ -34,6 +34,15 @@ struct NormalOptions {
   /// other frame, and so which target pixel it meets, with its residual: each pair biased by
   /// the noise. The windows' plane carries little of it (README, "Each pair's bias").
   bool plane_points = false;
+  /// The cloud laid out on the undistorted pinhole's grid (PinholeCamera::undistorted(); see
+  /// UndistortedGrid): each grid pixel holds its nearest raw pixel's own point, its depth along
+  /// its own ray. The windows the normals and the plane test take then cover the surface alike
+  /// across the image, as they do through a lens without distortion; on the raw grid the lens
+  /// stretches them differently from place to place, so two frames see a patch through
+  /// differently shaped windows, which biases the pair (noise-free rail frames: README, "The
+  /// lens's distortion and the windows"). Registration and mapping then project into
+  /// cloudCamera(). Off by default.
+  bool undistorted_grid = false;
   /// The points four pixels at a time (SSE2), and the window pass with AVX2 where the CPU has
   /// it, four bands of rows at a time: the same bits as the scalar passes, which `false` runs
   /// (tests compare the two).
@@ -87,5 +96,12 @@ struct OrganizedCloud {
 /// differences.
 OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
                                   const NormalOptions& options = {});
+/// The camera a cloud made from `camera`'s images with these options is laid out on: `camera`,
+/// or with NormalOptions::undistorted_grid its undistorted pinhole.
+PinholeCamera cloudCamera(const PinholeCamera& camera, const NormalOptions& options);
+/// An image of `camera`'s (any type, e.g. the color registered to depth) laid out as the cloud is
+/// (NormalOptions::undistorted_grid: its raw pixels on the undistorted grid, zero where none;
+/// otherwise the image itself). Empty stays empty.
+cv::Mat toCloudGrid(const cv::Mat& image, const PinholeCamera& camera, const NormalOptions& options);
 
 }  // namespace scanbench

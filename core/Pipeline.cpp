@@ -61,7 +61,7 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
   RigView view;
   for (const Frame& f : frame.frames) {
     const auto& cam = calibration.cameras.at(f.camera);
-    view.intrinsics.push_back(cam.intrinsics);
+    view.intrinsics.push_back(cloudCamera(cam.intrinsics, normals));
     view.T_cart_cam.push_back(cam.T_cart_cam);
     view.cameras.push_back(f.camera);
   }
@@ -70,8 +70,9 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
   view.clouds.resize(frame.frames.size());
   tbb::parallel_for(std::size_t(0), frame.frames.size(), [&](std::size_t c) {
     const Frame& f = frame.frames[c];
-    view.clouds[c] = makeOrganizedCloud(f.depth_m, view.intrinsics[c], normals);
-    view.clouds[c].bgr = f.bgr;
+    const PinholeCamera& raw = calibration.cameras.at(f.camera).intrinsics;
+    view.clouds[c] = makeOrganizedCloud(f.depth_m, raw, normals);
+    view.clouds[c].bgr = toCloudGrid(f.bgr, raw, normals);
   });
   return view;
 }

@@ -220,5 +220,67 @@ TEST(OrganizedCloud, PlanePointsLieOnTheWindowsPlane) {
   EXPECT_LT(plane, raw / 5) << raw;  // the window's 49 points: 1/7 of it
 }
 
+TEST(OrganizedCloud, AnUndistortedGridHoldsTheRawPointsWithoutTheLensDistortion) {
+  // A tilted plane through the default unit's lens: on the undistorted grid every point is a
+  // raw pixel's own point, found where it projects through the undistorted pinhole, and the
+  // plane's normal is the same; the color goes where its pixel does.
+  PinholeCamera camera;
+  ASSERT_TRUE(camera.hasDistortion());
+  const auto rays = sharedPixelRays(camera);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.4, -1.0).normalized();
+  const double c = n.dot(Eigen::Vector3d(0, 0, 0.85));
+  cv::Mat depth(camera.height, camera.width, CV_32FC1), bgr(camera.height, camera.width, CV_8UC3);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector2f& ray = (*rays)[v * camera.width + u];
+      depth.at<float>(v, u) = float(c / n.dot(Eigen::Vector3d(ray.x(), ray.y(), 1.0)));
+      bgr.at<cv::Vec3b>(v, u) = cv::Vec3b(u & 255, v & 255, (u >> 8) | ((v >> 8) << 4));  // the pixel, encoded
+    }
+  NormalOptions o;
+  o.undistorted_grid = true;
+  const OrganizedCloud raw = makeOrganizedCloud(depth, camera);
+  const OrganizedCloud grid = makeOrganizedCloud(depth, camera, o);
+  const PinholeCamera pinhole = cloudCamera(camera, o);
+  EXPECT_FALSE(pinhole.hasDistortion());
+  EXPECT_EQ(pinhole.fx, camera.fx);
+  const cv::Mat colors = toCloudGrid(bgr, camera, o);
+  ASSERT_EQ(grid.points.size(), raw.points.size());
+  int valid = 0, raw_valid = 0, normals = 0;
+  double worst_px = 0, mean_px = 0, worst_normal = 0;
+  for (int v = 0; v < grid.height; ++v)
+    for (int u = 0; u < grid.width; ++u) {
+      const int i = grid.index(u, v);
+      raw_valid += raw.valid[i];
+      if (!grid.valid[i]) continue;
+      ++valid;
+      // The raw pixel the grid pixel holds, read back from its color.
+      const cv::Vec3b k = colors.at<cv::Vec3b>(v, u);
+      const int ru = k[0] | ((k[2] & 15) << 8), rv = k[1] | ((k[2] >> 4) << 8);
+      ASSERT_TRUE(raw.valid[raw.index(ru, rv)]);
+      ASSERT_EQ(grid.points[i], raw.points[raw.index(ru, rv)]) << u << "," << v;
+      const Eigen::Vector2d px = pinhole.project(grid.points[i].cast<double>());
+      worst_px = std::max(worst_px, (px - Eigen::Vector2d(u, v)).norm());
+      mean_px += (px - Eigen::Vector2d(u, v)).norm();
+      if (grid.has_normal[i]) {
+        ++normals;
+        worst_normal = std::max(worst_normal, (grid.normals[i].cast<double>() - n).norm());
+      }
+    }
+  // Half a raw pixel off, on average; in the corners, where the lens squeezes the image most, up to a pixel.
+  EXPECT_LT(mean_px / valid, 0.45);
+  EXPECT_LT(worst_px, 1.1);
+  EXPECT_GT(valid, raw_valid * 9 / 10);
+  EXPECT_GT(normals, valid * 9 / 10);
+  EXPECT_LT(worst_normal, 1e-4);
+  // Without distortion the grid is the image's own.
+  const PinholeCamera plain = camera.undistorted();
+  const OrganizedCloud a = makeOrganizedCloud(depth, plain), b = makeOrganizedCloud(depth, plain, o);
+  EXPECT_EQ(a.points, b.points);
+  EXPECT_EQ(a.normals, b.normals);
+  EXPECT_EQ(a.planar, b.planar);
+  EXPECT_EQ(cv::norm(toCloudGrid(bgr, plain, o), bgr, cv::NORM_INF), 0.0);
+  EXPECT_TRUE(toCloudGrid(cv::Mat(), camera, o).empty());
+}
+
 }  // namespace
 }  // namespace scanbench

@@ -46,6 +46,8 @@ TEST(Scenario, SetOverridesAndDefaults) {
   EXPECT_FALSE(sc.pipeline.normals.plane_points);
   EXPECT_TRUE(loadScenario(path, {"registration.plane_points=true"}).pipeline.normals.plane_points);
   EXPECT_THROW(loadScenario(path, {"registration.plane_points=3"}), InputError);
+  EXPECT_FALSE(sc.pipeline.normals.undistorted_grid);
+  EXPECT_TRUE(loadScenario(path, {"registration.undistorted_grid=true"}).pipeline.normals.undistorted_grid);
   // A rig measured by hand, and its extrinsics refined from the run.
   EXPECT_EQ(sc.simulation.extrinsic_error_deg, 0.0);
   EXPECT_FALSE(sc.pipeline.refine_extrinsics);
