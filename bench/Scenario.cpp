@@ -1,7 +1,5 @@
 #include "bench/Scenario.hpp"
 
-#include "bench/RegistrationBias.hpp"
-
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>

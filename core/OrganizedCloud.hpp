@@ -39,9 +39,9 @@ struct NormalOptions {
   /// its own ray. The windows the normals and the plane test take then cover the surface alike
   /// across the image, as they do through a lens without distortion; on the raw grid the lens
   /// stretches them differently from place to place, so two frames see a patch through
-  /// differently shaped windows, which biases the pair (noise-free rail frames: README, "The
-  /// lens's distortion and the windows"). Registration and mapping then project into
-  /// cloudCamera(). Off by default.
+  /// differently shaped windows, which biases the pair (noise-free rail frames: docs/registration.md,
+  /// "The lens's distortion and the windows"; with the sensor's noise it does not pay).
+  /// Registration and mapping then project into cloudCamera(). Off by default.
   bool undistorted_grid = false;
   /// The points four pixels at a time (SSE2), and the window pass with AVX2 where the CPU has
   /// it, four bands of rows at a time: the same bits as the scalar passes, which `false` runs
