@@ -1436,7 +1436,7 @@ int commandPairBias(const PairBiasArgs& args) {
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   std::map<int, std::vector<Vec6>> errors;
   std::map<int, double> baseline_m;
-  std::map<int, int> failed;
+  std::map<int, int> pairs, failed;
   const Eigen::Isometry3d start = targetTruth(source->read(0), 0);
   Progress progress("pair-bias");
   std::size_t opened = 0, total = (frames - 1) / std::size_t(args.step) + 1;
@@ -1473,9 +1473,14 @@ int commandPairBias(const PairBiasArgs& args) {
       Vec6 e;
       e.head<3>() = true_rel.linear() * E.translation() * 1e6;
       e.tail<3>() = true_rel.linear() * (aa.axis() * aa.angle()) * 1e6;
-      errors[gap].push_back(e);
-      baseline_m[gap] += true_rel.translation().norm();
-      if (!r.ok) ++failed[gap];
+      // The statistics are the registered pairs'; a failed one is counted (and in the CSV).
+      ++pairs[gap];
+      if (r.ok) {
+        errors[gap].push_back(e);
+        baseline_m[gap] += true_rel.translation().norm();
+      } else {
+        ++failed[gap];
+      }
       char row[256];
       std::snprintf(row, sizeof row, "%d,%zu,%.4f,%.4f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", gap, i,
                     (T_target.translation() - start.translation()).norm(), true_rel.translation().norm(),
@@ -1485,19 +1490,20 @@ int commandPairBias(const PairBiasArgs& args) {
   }
   progress(total, total);
   json runs = json::array();
-  std::printf("%4s %6s %9s | %-48s | %-48s\n", "gap", "pairs", "baseline", "mean error: x y z (um), roll pitch yaw (urad)",
-              "standard error of the mean");
-  for (const auto& [gap, list] : errors) {
-    const ErrorStatistics s = errorStatistics(list);
+  std::printf("%4s %6s %6s %9s | %-48s | %-48s\n", "gap", "pairs", "failed", "baseline",
+              "mean error: x y z (um), roll pitch yaw (urad)", "standard error of the mean");
+  for (const auto& [gap, count] : pairs) {
+    const ErrorStatistics s = errorStatistics(errors[gap]);
     const double n = double(s.count);
     const Vec6 mean = s.mean, sd = s.std(), sem = s.sem();
-    const auto arr = [](const Vec6& v) { return std::vector<double>(v.data(), v.data() + 6); };
-    runs.push_back({{"gap", gap}, {"pairs", int(n)}, {"failed", failed[gap]},
-                    {"baseline_m", baseline_m[gap] / n},
+    // None registered: no statistics (null).
+    const auto arr = [&](const Vec6& v) { return n > 0 ? json(std::vector<double>(v.data(), v.data() + 6)) : json(); };
+    runs.push_back({{"gap", gap}, {"pairs", count}, {"failed", failed[gap]},
+                    {"baseline_m", n > 0 ? json(baseline_m[gap] / n) : json()},
                     {"axes", {"x_um", "y_um", "z_um", "roll_urad", "pitch_urad", "yaw_urad"}},
                     {"mean", arr(mean)}, {"std", arr(sd)}, {"sem", arr(sem)}});
-    std::printf("%4d %6d %7.3f m | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap,
-                int(n), baseline_m[gap] / n, mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sem[0], sem[1],
+    std::printf("%4d %6d %6d %7.3f m | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap,
+                count, failed[gap], n > 0 ? baseline_m[gap] / n : 0.0, mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sem[0], sem[1],
                 sem[2], sem[3], sem[4], sem[5]);
   }
   writeText(d + "/pair_bias.csv", csv);

@@ -1004,6 +1004,26 @@ TEST(Cli, PairBiasMeasuresEachPairFromItsTruePose) {
   EXPECT_TRUE(p["plane_points"].get<bool>());
   EXPECT_FALSE(j["plane_points"].get<bool>());
   for (int a = 0; a < 6; ++a) EXPECT_LT(std::abs(p["gaps"][0]["mean"][a].get<double>()), 40.0) << p.dump();
+  // A gate too tight for any pair: every pair fails, is counted, and leaves the statistics.
+  ASSERT_EQ(runCli("experiment pair-bias " + ds + " --out " + dir + "/f --step 1 --gaps 1 --finest-gate-mm 0.05").code, 0);
+  const auto f = nlohmann::json::parse(std::ifstream(dir + "/f/pair_bias.json"));
+  ASSERT_EQ(f["gaps"].size(), 1u);
+  EXPECT_EQ(f["gaps"][0]["pairs"].get<int>(), 5);
+  EXPECT_EQ(f["gaps"][0]["failed"].get<int>(), 5);
+  EXPECT_TRUE(f["gaps"][0]["mean"].is_null()) << f.dump();
+  EXPECT_TRUE(f["gaps"][0]["baseline_m"].is_null()) << f.dump();
+  {
+    std::ifstream csv(dir + "/f/pair_bias.csv");
+    std::string line;
+    int rows = 0;
+    for (std::getline(csv, line); std::getline(csv, line); ++rows) {
+      std::stringstream ss(line);
+      std::string cell;
+      for (int k = 0; k < 5; ++k) std::getline(ss, cell, ',');
+      EXPECT_EQ(cell, "0") << line;  // the ok column
+    }
+    EXPECT_EQ(rows, 5);
+  }
   // The same frames read with depths 0.1 % short (depth_scale 5005 for 5000): the scene is the
   // true one scaled about the camera, so each motion comes out 0.0999 % short along the track
   // (backwards too: its error then lies forwards).
