@@ -1434,9 +1434,13 @@ int commandPairBias(const PairBiasArgs& args) {
   const std::string d = out.path();
   std::string csv = "gap,frame,distance_m,baseline_m,ok,ex_um,ey_um,ez_um,roll_urad,pitch_urad,yaw_urad\n";
   using Vec6 = Eigen::Matrix<double, 6, 1>;
-  std::map<int, std::vector<Vec6>> errors;
-  std::map<int, double> baseline_m;
-  std::map<int, int> pairs, failed;
+  // Per gap: the registered pairs' errors and summed baselines, and the pairs that failed.
+  struct GapPairs {
+    std::vector<Vec6> errors;
+    double baseline_m = 0;
+    int failed = 0;
+  };
+  std::map<int, GapPairs> gaps;
   const Eigen::Isometry3d start = targetTruth(source->read(0), 0);
   Progress progress("pair-bias");
   std::size_t opened = 0, total = (frames - 1) / std::size_t(args.step) + 1;
@@ -1474,12 +1478,12 @@ int commandPairBias(const PairBiasArgs& args) {
       e.head<3>() = true_rel.linear() * E.translation() * 1e6;
       e.tail<3>() = true_rel.linear() * (aa.axis() * aa.angle()) * 1e6;
       // The statistics are the registered pairs'; a failed one is counted (and in the CSV).
-      ++pairs[gap];
+      GapPairs& g = gaps[gap];
       if (r.ok) {
-        errors[gap].push_back(e);
-        baseline_m[gap] += true_rel.translation().norm();
+        g.errors.push_back(e);
+        g.baseline_m += true_rel.translation().norm();
       } else {
-        ++failed[gap];
+        ++g.failed;
       }
       char row[256];
       std::snprintf(row, sizeof row, "%d,%zu,%.4f,%.4f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", gap, i,
@@ -1492,18 +1496,19 @@ int commandPairBias(const PairBiasArgs& args) {
   json runs = json::array();
   std::printf("%4s %6s %6s %9s | %-48s | %-48s\n", "gap", "pairs", "failed", "baseline",
               "mean error: x y z (um), roll pitch yaw (urad)", "standard error of the mean");
-  for (const auto& [gap, count] : pairs) {
-    const ErrorStatistics s = errorStatistics(errors[gap]);
-    const double n = double(s.count);
+  for (const auto& [gap, g] : gaps) {
+    const ErrorStatistics s = errorStatistics(g.errors);
+    const int count = s.count + g.failed;
+    const double n = double(s.count), baseline = n > 0 ? g.baseline_m / n : 0.0;
     const Vec6 mean = s.mean, sd = s.std(), sem = s.sem();
     // None registered: no statistics (null).
     const auto arr = [&](const Vec6& v) { return n > 0 ? json(std::vector<double>(v.data(), v.data() + 6)) : json(); };
-    runs.push_back({{"gap", gap}, {"pairs", count}, {"failed", failed[gap]},
-                    {"baseline_m", n > 0 ? json(baseline_m[gap] / n) : json()},
+    runs.push_back({{"gap", gap}, {"pairs", count}, {"failed", g.failed},
+                    {"baseline_m", n > 0 ? json(baseline) : json()},
                     {"axes", {"x_um", "y_um", "z_um", "roll_urad", "pitch_urad", "yaw_urad"}},
                     {"mean", arr(mean)}, {"std", arr(sd)}, {"sem", arr(sem)}});
     std::printf("%4d %6d %6d %7.3f m | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f | %7.2f %7.2f %7.2f  %7.2f %7.2f %7.2f\n", gap,
-                count, failed[gap], n > 0 ? baseline_m[gap] / n : 0.0, mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sem[0], sem[1],
+                count, g.failed, baseline, mean[0], mean[1], mean[2], mean[3], mean[4], mean[5], sem[0], sem[1],
                 sem[2], sem[3], sem[4], sem[5]);
   }
   writeText(d + "/pair_bias.csv", csv);
@@ -1581,21 +1586,22 @@ int commandGraphOracle(const GraphOracleArgs& args) {
   std::vector<Vec6> error(edges.size(), Vec6::Zero());
   std::vector<Eigen::Isometry3d> true_edge(edges.size());
   struct GapStats {
-    ErrorStatistics error;
+    std::vector<Vec6> errors;
     double baseline_m = 0;
+    ErrorStatistics error;  // of `errors`
   };
   std::map<int, GapStats> gaps;
-  std::map<int, std::vector<Vec6>> gap_errors;
   for (std::size_t k = 0; k < edges.size(); ++k) {
     const RelativeEdge& e = edges[k];
     true_edge[k] = truth[e.j].inverse() * truth[e.i];
     if (e.source != RelativeSource::registration) continue;
     error[k] = logTwist(true_edge[k].inverse() * e.T_j_i);
-    gap_errors[e.i - e.j].push_back(error[k]);
-    gaps[e.i - e.j].baseline_m += true_edge[k].translation().norm();
+    GapStats& g = gaps[e.i - e.j];
+    g.errors.push_back(error[k]);
+    g.baseline_m += true_edge[k].translation().norm();
   }
   for (auto& [gap, g] : gaps) {
-    g.error = errorStatistics(gap_errors[gap]);
+    g.error = errorStatistics(g.errors);
     g.baseline_m /= g.error.count;
   }
 

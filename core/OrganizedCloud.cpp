@@ -593,15 +593,24 @@ PinholeCamera cloudCamera(const PinholeCamera& camera, const NormalOptions& opti
   return options.undistorted_grid ? camera.undistorted() : camera;
 }
 
-cv::Mat toCloudGrid(const cv::Mat& image, const PinholeCamera& camera, const NormalOptions& options) {
-  if (image.empty() || !options.undistorted_grid || !camera.hasDistortion()) return image;
-  CV_Assert(image.cols == camera.width && image.rows == camera.height && image.isContinuous());
-  const auto grid = sharedUndistortedGrid(camera);
+namespace {
+
+/// `image`'s raw pixels on `grid` (zero where none).
+cv::Mat gatherToGrid(const cv::Mat& image, const UndistortedGrid& grid) {
+  CV_Assert(image.isContinuous() && image.total() == grid.raw_pixel.size());
   cv::Mat out(image.size(), image.type(), cv::Scalar::all(0));
   const std::size_t bytes = image.elemSize();
-  for (std::size_t i = 0; i < grid->raw_pixel.size(); ++i)
-    if (const int j = grid->raw_pixel[i]; j >= 0) std::memcpy(out.data + i * bytes, image.data + std::size_t(j) * bytes, bytes);
+  for (std::size_t i = 0; i < grid.raw_pixel.size(); ++i)
+    if (const int j = grid.raw_pixel[i]; j >= 0) std::memcpy(out.data + i * bytes, image.data + std::size_t(j) * bytes, bytes);
   return out;
+}
+
+}  // namespace
+
+cv::Mat toCloudGrid(const cv::Mat& image, const PinholeCamera& camera, const NormalOptions& options) {
+  if (image.empty() || !options.undistorted_grid || !camera.hasDistortion()) return image;
+  CV_Assert(image.cols == camera.width && image.rows == camera.height);
+  return gatherToGrid(image, *sharedUndistortedGrid(camera));
 }
 
 OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& camera,
@@ -612,7 +621,8 @@ OrganizedCloud makeOrganizedCloud(const cv::Mat& depth_m, const PinholeCamera& c
     raw.undistorted_grid = false;
     const auto grid = sharedUndistortedGrid(camera);
     const std::shared_ptr<const std::vector<Eigen::Vector2f>> rays(grid, &grid->rays);  // shares the grid
-    return makeOrganizedCloudFromRays(toCloudGrid(depth_m, camera, options), camera.undistorted(), raw, rays);
+    CV_Assert(depth_m.cols == camera.width && depth_m.rows == camera.height);
+    return makeOrganizedCloudFromRays(gatherToGrid(depth_m, *grid), camera.undistorted(), raw, rays);
   }
   return makeOrganizedCloudFromRays(depth_m, camera, options, sharedPixelRays(camera));
 }
