@@ -1051,6 +1051,8 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   if (args.undistorted_grid) options.normals.undistorted_grid = true;
   if (!std::isnan(args.finest_gate_mm)) options.odometry.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
+  if (args.photometric_always) options.odometry.photometric.only_when_degenerate = false;
+  options.lamp_shading_frames = std::size_t(args.lamp_shading_frames);
   options.change_method = args.inspection;
   if (args.registration_bias.empty() && args.registration_bias_axes != kRegistrationBiasAxes)
     throw InputError("--registration-bias-axes: with --registration-bias only");
@@ -1393,7 +1395,7 @@ int commandPairBias(const PairBiasArgs& args) {
   const std::unique_ptr<FrameSource> source = openFrameSource(args.dataset);
   const std::unique_ptr<FrameSource> other = two_draws ? openFrameSource(args.source_dataset) : nullptr;
   const FrameSource& sources = two_draws ? *other : *source;
-  const RigCalibration& calibration = source->calibration();
+  RigCalibration calibration = source->calibration();
   const int cameras = static_cast<int>(calibration.cameras.size());
   if (args.camera >= cameras)
     throw InputError("--camera: " + std::to_string(args.camera) + " but " + args.dataset + " has " +
@@ -1418,6 +1420,9 @@ int commandPairBias(const PairBiasArgs& args) {
   IcpOptions icp = po.odometry;
   icp.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.finest_gate_mm)) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
+  if (args.photometric_always) icp.photometric.only_when_degenerate = false;
+  if (args.lamp_shading_frames > 0 && icp.photometric.enabled())
+    estimateLampShading(*source, calibration, std::size_t(args.lamp_shading_frames));
   // From the truth the first step is the bias itself, far below the pipeline's stopping step:
   // converge fully, so that the pose is the objective's minimum.
   icp.convergence_step = 1e-10;
@@ -1519,6 +1524,8 @@ int commandPairBias(const PairBiasArgs& args) {
                                     {"undistorted_grid", po.normals.undistorted_grid},
                                     {"max_plane_residual_mm", po.normals.max_plane_residual_m * 1e3},
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
+                                    {"photometric_always", !icp.photometric.only_when_degenerate},
+                                    {"lamp_shading_frames", args.lamp_shading_frames},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
                                     {"gaps", runs}});
   out.commit();

@@ -57,6 +57,10 @@ struct ProcessArgs {
   double rig_tolerance_ms = kRigToleranceS * 1e3;  ///< SourceOptions::rig_tolerance_s
   /// ours' color term (IcpOptions::photometric.weight_m, in mm); NaN: the core's default.
   double photometric_weight_mm = std::numeric_limits<double>::quiet_NaN();
+  /// ours' color term on every pair, not only where the geometry is ill-conditioned
+  /// (PhotometricOptions::only_when_degenerate off).
+  bool photometric_always = false;
+  int lamp_shading_frames = 0;      ///< PipelineOptions::lamp_shading_frames
   bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target
   bool refine_extrinsics = false;   ///< PipelineOptions::refine_extrinsics (the prior's std: the core's default)
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
@@ -148,6 +152,8 @@ struct PairBiasArgs {
   /// correspondence gate) unless NaN: which windows and correspondences bias the minimum.
   double max_plane_residual_mm = std::numeric_limits<double>::quiet_NaN();
   double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
+  bool photometric_always = false;     ///< the color term on every pair (ProcessArgs)
+  int lamp_shading_frames = 0;         ///< PipelineOptions::lamp_shading_frames
 };
 int commandPairBias(const PairBiasArgs& args);
 

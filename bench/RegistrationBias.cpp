@@ -33,6 +33,8 @@ nlohmann::json registrationBiasConditions(const PipelineOptions& o) {
           {"max_plane_residual_mm", o.normals.max_plane_residual_m * 1e3},
           {"finest_gate_mm", o.odometry.max_correspondence_m.back() * 1e3},
           {"photometric_weight_mm", o.odometry.photometric.weight_m * 1e3},
+          {"photometric_always", !o.odometry.photometric.only_when_degenerate},
+          {"lamp_shading_frames", o.lamp_shading_frames},
           {"skip_edge_blur_exponent", o.skip_edge_blur_exponent}};
 }
 

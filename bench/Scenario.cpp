@@ -768,6 +768,9 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   sc.pipeline.graph.gyro_bias_walk = r.number("mapping.gyro_bias_walk", sc.pipeline.graph.gyro_bias_walk, 1e-12, 1.0);
   PhotometricOptions& photo = sc.pipeline.odometry.photometric;
   photo.weight_m = r.number("registration.photometric_weight_mm", photo.weight_m * 1e3, 0.0, 1000.0) * 1e-3;
+  photo.only_when_degenerate = !r.get<bool>("registration.photometric_always", !photo.only_when_degenerate);
+  sc.pipeline.lamp_shading_frames =
+      std::size_t(r.integer("registration.lamp_shading_frames", int(sc.pipeline.lamp_shading_frames), 0, 1000000));
   sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);
   NormalOptions& normals = sc.pipeline.normals;
   normals.max_plane_residual_m =

@@ -43,6 +43,17 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--accel-bias-walk", a.accel_bias_walk,
                 "pose graph, --gravity: the accelerometer's bias walk along the cart, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(Range(0.0, 1.0));
+  c->add_option("--skip-edge-blur-exponent", a.skip_edge_blur_exponent,
+                "pose graph, ours' color term: a skip edge k frames back blurs the texture by k^E (2; 0: not more)")
+      ->check(Range(0.0, 3.0));
+  c->add_option("--photometric-weight-mm", a.photometric_weight_mm,
+                "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
+      ->check(Range(0.0, 1000.0));
+  c->add_flag("--photometric-always", a.photometric_always,
+              "ours: the color term on every pair, not only where the geometry leaves a direction open");
+  c->add_option("--lamp-shading-frames", a.lamp_shading_frames,
+                "ours' color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
+      ->check(Range(0, 1000000));
   c->add_option("--registration-bias", a.registration_bias,
                 "pose graph: each registration edge less its gap's bias, measured on reference runs "
                 "(experiment graph-oracle's registration_bias.json; several files pooled)");
@@ -93,12 +104,6 @@ int main(int argc, char** argv) {
   c_proc->add_option("--mapping", proc.mapping, "chain the pairs or solve a pose graph")
       ->check(CLI::IsMember({"chain", "posegraph"}));
   addRegistrationOptions(c_proc, proc);
-  c_proc->add_option("--skip-edge-blur-exponent", proc.skip_edge_blur_exponent,
-                     "pose graph, ours' color term: a skip edge k frames back blurs the texture by k^E (2; 0: not more)")
-      ->check(CLI::Range(0.0, 3.0));
-  c_proc->add_option("--photometric-weight-mm", proc.photometric_weight_mm,
-                     "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
-      ->check(CLI::Range(0.0, 1000.0));
   c_proc->add_flag("--refine-extrinsics", proc.refine_extrinsics,
                    "refine the cameras' extrinsics from the run's own motion first, and process with them");
   c_proc->add_option("--rig-tolerance-ms", proc.rig_tolerance_ms,
@@ -217,6 +222,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 50.0));
   c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)")
       ->check(CLI::Range(0.05, 100.0));
+  c_bias->add_flag("--photometric-always", bias.photometric_always, "the color term on every pair");
+  c_bias->add_option("--lamp-shading-frames", bias.lamp_shading_frames,
+                     "the color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
+      ->check(CLI::Range(0, 1000000));
 
   GraphOracleArgs oracle;
   auto* c_oracle = c_exp->add_subcommand(

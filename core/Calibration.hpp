@@ -2,6 +2,7 @@
 /// Rig calibration: per camera intrinsics, extrinsics to the cart, clock offset; depth scale.
 /// Stored as `calibration.yaml` in OpenCV FileStorage YAML, readable by any YAML parser.
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -22,6 +23,10 @@ struct CameraCalibration {
   std::optional<ColorCameraCalibration> color;  ///< absent: color images are registered to depth
   Eigen::Isometry3d T_cart_cam = Eigen::Isometry3d::Identity();
   double clock_offset_s = 0.0;  ///< camera clock minus cart clock
+  /// The lamps' shading of the color registered to depth (CV_32FC1 log intensity on the depth
+  /// grid, see estimateLampShading), taken off the color before the color term's texture is
+  /// made. Estimated from the run, not stored in calibration.yaml; empty: none.
+  cv::Mat lamp_shading;
 };
 
 struct RigCalibration {

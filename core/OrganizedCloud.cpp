@@ -644,7 +644,7 @@ const Texture& OrganizedCloud::texture(const PhotometricOptions& options) const 
     // that could ask for this texture again.
     tbb::this_task_arena::isolate([&] {
       const cv::Mat mask(height, width, CV_8UC1, const_cast<unsigned char*>(valid.data()));
-      entry->texture = makeTexture(bgr, mask, options);
+      entry->texture = makeTexture(bgr, mask, options, lamp_shading);
     });
   });
   return entry->texture;

@@ -69,6 +69,7 @@ struct OrganizedCloud {
   /// edge normals and small raised structures included.)
   std::vector<unsigned char> planar;
   cv::Mat bgr;                               ///< color registered to depth (may be empty)
+  cv::Mat lamp_shading;                      ///< its lamps' shading (CameraCalibration; may be empty)
 
   int index(int u, int v) const { return v * width + u; }
   /// The color term's texture of `bgr` (empty without color), made on first use with those

@@ -26,7 +26,51 @@ bool PhotometricOptions::IsValid(std::string* error) const {
   return true;
 }
 
-Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options) {
+namespace {
+
+/// Natural log of (k + 0.5) / 255 for 8-bit levels k.
+const cv::Mat& logTable() {
+  static const cv::Mat table = [] {
+    cv::Mat t(1, 256, CV_32F);
+    for (int k = 0; k < 256; ++k) t.at<float>(k) = std::log((k + 0.5f) / 255.0f);
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
+void LampShading::add(const cv::Mat& bgr, const cv::Mat& valid) {
+  CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
+  if (sum_.empty()) {
+    sum_ = cv::Mat::zeros(bgr.size(), CV_64F);
+    count_ = cv::Mat::zeros(bgr.size(), CV_64F);
+  }
+  CV_Assert(bgr.size() == sum_.size());
+  cv::Mat gray, logi;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  const cv::Mat seen = (gray > 0) & (valid != 0);
+  cv::LUT(gray, logTable(), logi);
+  cv::add(sum_, logi, sum_, seen, CV_64F);
+  cv::add(count_, cv::Scalar(1.0), count_, seen, CV_64F);
+  ++frames_;
+}
+
+cv::Mat LampShading::estimate() const {
+  if (frames_ == 0) return {};
+  // Pixels seen in too few frames to average their surface out take the overall mean.
+  const cv::Mat seen = count_ >= std::max(5.0, 0.1 * frames_);
+  cv::Mat mean = sum_ / cv::max(count_, 1.0);
+  const double overall = cv::mean(mean, seen)[0];
+  mean.setTo(overall, ~seen);
+  cv::Mat out;
+  cv::subtract(mean, cv::Scalar(overall), out);
+  out.convertTo(out, CV_32F);
+  return out;
+}
+
+Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options,
+                    const cv::Mat& shading) {
   if (bgr.empty() || !options.enabled()) return {};
   CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
   cv::Mat gray;
@@ -36,15 +80,14 @@ Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricO
   cv::minMaxLoc(gray, &lo, &hi, nullptr, nullptr, seen);
   if (!(hi > lo)) return {};  // no texture: a constant fill or nothing seen
 
-  // Log intensity by table, zero where unseen.
-  static const cv::Mat kLog = [] {
-    cv::Mat t(1, 256, CV_32F);
-    for (int k = 0; k < 256; ++k) t.at<float>(k) = std::log((k + 0.5f) / 255.0f);
-    return t;
-  }();
+  // Log intensity by table less the lamps' shading, zero where unseen.
   cv::Mat mask, logi;
   seen.convertTo(mask, CV_32F, 1.0 / 255);
-  cv::LUT(gray, kLog, logi);
+  cv::LUT(gray, logTable(), logi);
+  if (!shading.empty()) {
+    CV_Assert(shading.type() == CV_32FC1 && shading.size() == bgr.size());
+    logi -= shading;
+  }
   logi = logi.mul(mask);
   // High-pass: the log intensity less its mean over the seen pixels of the window.
   const int r = options.highpass_radius_px;

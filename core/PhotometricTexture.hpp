@@ -42,6 +42,29 @@ struct Texture {
 /// Texture of `bgr` (CV_8UC3 registered to depth; black is unseen) where `valid` (CV_8UC1,
 /// non-zero where depth has a point). Empty when the image carries no texture (a constant
 /// fill, as a recording without color gets).
-Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options);
+/// `shading` (CV_32FC1, bgr's size, may be empty) is taken off the log intensity first: the
+/// lamps' part of it (LampShading).
+Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options,
+                    const cv::Mat& shading = cv::Mat());
+
+/// The lamps' shading of one camera's color, from the frames of a run. The enclosure's lamps
+/// move with the camera, so they light each pixel's view alike in every frame while the
+/// surface under it changes: the mean log intensity per pixel over many frames is the lamps'
+/// pattern (and the vignetting) with the surface's albedo averaged out. The high-pass takes off
+/// its mean over the window but not its slope and bend; what is left moves with the camera and
+/// pulls the color term towards standing still, and differently in two cameras: a yaw bias.
+class LampShading {
+ public:
+  /// Adds a frame's color registered to depth (CV_8UC3) where `valid` (CV_8UC1) has depth.
+  void add(const cv::Mat& bgr, const cv::Mat& valid);
+  int frames() const { return frames_; }
+  /// The mean log intensity per pixel less its mean over the image (CV_32FC1; pixels seen in
+  /// fewer than a tenth of the frames, or five, get none); empty without frames.
+  cv::Mat estimate() const;
+
+ private:
+  cv::Mat sum_, count_;  // CV_64FC1
+  int frames_ = 0;
+};
 
 }  // namespace scanbench

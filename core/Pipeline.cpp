@@ -56,6 +56,17 @@ bool PipelineOptions::IsValid(std::string* error) const {
   return true;
 }
 
+void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames) {
+  std::vector<LampShading> shading(calibration.cameras.size());
+  const std::size_t n = source.size(), take = std::min(n, frames);
+  for (std::size_t j = 0; j < take; ++j) {
+    const RigFrame rig = source.read(take > 1 ? j * (n - 1) / (take - 1) : 0);
+    for (const Frame& f : rig.frames)
+      if (!f.bgr.empty()) shading.at(f.camera).add(f.bgr, f.depth_m > 0);
+  }
+  for (std::size_t c = 0; c < shading.size(); ++c) calibration.cameras[c].lamp_shading = shading[c].estimate();
+}
+
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
                     const NormalOptions& normals) {
   RigView view;
@@ -73,6 +84,7 @@ RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
     const PinholeCamera& raw = calibration.cameras.at(f.camera).intrinsics;
     view.clouds[c] = makeOrganizedCloud(f.depth_m, raw, normals);
     view.clouds[c].bgr = toCloudGrid(f.bgr, raw, normals);
+    view.clouds[c].lamp_shading = toCloudGrid(calibration.cameras.at(f.camera).lamp_shading, raw, normals);
   });
   return view;
 }
@@ -238,7 +250,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
       refined.cameras[c].T_cart_cam = result.extrinsics->refinement.cameras.at(c).T_cart_cam;
     done_before = source.size();
   }
-  const RigCalibration& calib = options.refine_extrinsics ? refined : source.calibration();
+  RigCalibration calib = options.refine_extrinsics ? refined : source.calibration();
+  if (options.lamp_shading_frames > 0 && options.odometry.photometric.enabled())
+    estimateLampShading(source, calib, options.lamp_shading_frames);
   result.cameras.resize(calib.cameras.size());
   VoxelAccumulator map(options.map_voxel_m);
 

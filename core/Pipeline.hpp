@@ -73,6 +73,9 @@ struct PipelineOptions {
   /// 0.288, 0.259, 0.220, 0.195 mm for 0, 0.5, 1, 1.5, 2 (chained 0.205); 100 m road 32.59 mm
   /// at 0, 6.52 at 2 (chained 4.69). Rail frames do not use the color term.
   double skip_edge_blur_exponent = 2.0;
+  /// The color term takes each camera's lamp shading off its color (LampShading), estimated
+  /// first from this many rig frames spread over the run (0: none).
+  std::size_t lamp_shading_frames = 0;
   PoseGraphOptions graph;
   /// A pass over the run before registering it refines the cameras' extrinsics from their own
   /// motion (calibrateExtrinsics, with these options' normals and frame-to-frame ICP), and
@@ -237,6 +240,10 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PriorMap* prior = nullptr, const ProgressCallback& progress = {},
                      const MapSink& map_sink = {}, const ChangeSink& change_sink = {},
                      const PoseGraphSink& graph_sink = {});
+
+/// Each camera's lamp shading (CameraCalibration::lamp_shading) from up to `frames` rig frames
+/// of `source` spread evenly over it.
+void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames);
 
 /// Prepares a rig frame for registration (organised clouds with normals).
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,

@@ -208,6 +208,117 @@ TEST_F(PeerRegistrationTest, TheColorTermConstrainsWhatAFlatFloorLeavesOpen) {
   EXPECT_TRUE(rail_color.T_map_cart.isApprox(rail.T_map_cart, 0.0));
 }
 
+TEST_F(PeerRegistrationTest, ALampsPatternFixedInTheImageComesOffTheColorTerm) {
+  // The lamps move with the camera: they light each pixel's view alike in every frame, a pattern
+  // fixed in the image (here a hot spot and a sharp bright band, as a rail head's highlight),
+  // which the high-pass does not take off and which pulls the color term towards standing
+  // still. Taken off as the cameras' lamp shading, the floor's motion comes back.
+  const Eigen::Isometry3d T_a = testing::cartAt(*world_, 1.0), T_b = testing::cartAt(*world_, 1.05);
+  Eigen::Isometry3d init = T_b;
+  init.translation() += Eigen::Vector3d(0.003, -0.002, 0.002);
+  init.rotate(Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitZ()));
+  IcpOptions color;
+  color.photometric.weight_m = 0.5;
+  const auto lamps = [](int width, int height) {
+    cv::Mat log_gain(height, width, CV_32F);
+    for (int v = 0; v < height; ++v)
+      for (int u = 0; u < width; ++u) {
+        const double r2 = std::pow(u - 0.4 * width, 2) + std::pow(v - 0.5 * height, 2);
+        log_gain.at<float>(v, u) = float(0.5 * std::exp(-r2 / (2 * 60.0 * 60.0)) + (v % 40 < 3 ? 0.4 : 0.0));
+      }
+    return log_gain;
+  };
+  const auto lit = [&](bool shading_known) {
+    auto views = floorViews(T_a, T_b, true);
+    for (RigView* view : {&views.first, &views.second})
+      for (OrganizedCloud& cloud : view->clouds) {
+        const cv::Mat log_gain = lamps(cloud.width, cloud.height);
+        cv::Mat gain, bgr;
+        cv::exp(log_gain, gain);
+        cloud.bgr.convertTo(bgr, CV_32FC3);
+        cv::Mat gain3;
+        cv::merge(std::vector<cv::Mat>{gain, gain, gain}, gain3);
+        bgr = bgr.mul(gain3);
+        cv::Mat black;
+        cv::inRange(cloud.bgr, cv::Scalar::all(0), cv::Scalar::all(0), black);
+        bgr.convertTo(cloud.bgr, CV_8UC3);
+        cloud.bgr.setTo(cv::Scalar::all(0), black);  // unseen stays unseen
+        if (shading_known) cloud.lamp_shading = log_gain - cv::mean(log_gain)[0];
+      }
+    return views;
+  };
+  const auto error = [&](bool shading_known) {
+    const auto [a, b] = lit(shading_known);
+    const RegistrationResult r = registerToFrame(b, a, T_a, init, color);
+    EXPECT_TRUE(r.ok) << r.failure;
+    return T_b.inverse() * r.T_map_cart;
+  };
+  const Eigen::Isometry3d pulled = error(false), fixed = error(true);
+  // Short of the motion and turned (measured: -0.28 mm along, 0.90 mrad), against -0.015 mm
+  // and 0.057 mrad with the pattern taken off.
+  EXPECT_LT(pulled.translation().x(), -0.15e-3) << pulled.translation().transpose();
+  EXPECT_GT(Eigen::AngleAxisd(pulled.rotation()).angle(), 0.4e-3);
+  EXPECT_LT(fixed.translation().norm(), 0.05e-3) << fixed.translation().transpose();
+  EXPECT_LT(Eigen::AngleAxisd(fixed.rotation()).angle(), 0.15e-3);
+}
+
+TEST(PhotometricTexture, LampShadingIsEachPixelsMeanOverTheFrames) {
+  // Frames of ever new surfaces under one fixed pattern: the per-pixel mean log intensity
+  // holds the pattern, the surfaces averaged out; a texture less it is the surface's own.
+  const int w = 160, h = 120, frames = 80;
+  cv::Mat pattern(h, w, CV_32F);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+      pattern.at<float>(v, u) = float(0.3 * std::cos(u / 25.0) + (v % 30 < 2 ? 0.35 : 0.0));
+  cv::Mat valid(h, w, CV_8UC1, cv::Scalar(1));
+  valid(cv::Rect(0, 0, 20, 20)).setTo(0);  // never seen
+  std::uint32_t state = 11;
+  const auto surface = [&] {
+    cv::Mat bgr(h, w, CV_8UC3);
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        state = state * 1664525u + 1013904223u;
+        bgr.at<cv::Vec3b>(v, u) = cv::Vec3b::all(std::uint8_t(60 + 60 * double(state >> 24) / 255.0));
+      }
+    return bgr;
+  };
+  const auto lit = [&](const cv::Mat& bgr) {
+    cv::Mat out(bgr.size(), CV_8UC3);
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u)
+        out.at<cv::Vec3b>(v, u) =
+            cv::Vec3b::all(cv::saturate_cast<std::uint8_t>(bgr.at<cv::Vec3b>(v, u)[0] * std::exp(pattern.at<float>(v, u))));
+    return out;
+  };
+  LampShading lamps;
+  EXPECT_TRUE(lamps.estimate().empty());
+  for (int k = 0; k < frames; ++k) lamps.add(lit(surface()), valid);
+  EXPECT_EQ(lamps.frames(), frames);
+  const cv::Mat shading = lamps.estimate();
+  ASSERT_EQ(shading.type(), CV_32FC1);
+  const cv::Rect seen(20, 20, w - 20, h - 20);
+  const cv::Mat expected = pattern(seen) - cv::mean(pattern(seen))[0];
+  cv::Mat off = shading(seen) - expected;
+  off -= cv::mean(off)[0];
+  EXPECT_LT(cv::norm(off, cv::NORM_L2) / std::sqrt(double(off.total())), 0.03);
+  EXPECT_EQ(cv::countNonZero(shading(cv::Rect(0, 0, 20, 20))), 0);  // none where never seen
+
+  PhotometricOptions o;
+  o.weight_m = 0.5;
+  const cv::Mat bare = surface();
+  const cv::Mat under = lit(bare);
+  const cv::Mat all_valid(h, w, CV_8UC1, cv::Scalar(1));
+  const Texture own = makeTexture(bare, all_valid, o), corrected = makeTexture(under, all_valid, o, shading),
+                raw = makeTexture(under, all_valid, o);
+  const cv::Rect inside(30, 30, 100, 60);
+  const auto rms = [&](const cv::Mat& a, const cv::Mat& b) {
+    return cv::norm(a(inside), b(inside), cv::NORM_L2) / std::sqrt(double(inside.area()));
+  };
+  const double texture_rms = cv::norm(own.value(inside), cv::NORM_L2) / std::sqrt(double(inside.area()));
+  EXPECT_LT(rms(corrected.value, own.value), 0.25 * texture_rms);
+  EXPECT_GT(rms(raw.value, own.value), 0.5 * texture_rms);
+}
+
 TEST(PhotometricTexture, IgnoresShadingAndAnImageWithoutTexture) {
   // The texture is the log intensity less its local mean: a smooth shading factor over the
   // image leaves it nearly as it was, and a constant fill (a recording without color) has none.

@@ -224,6 +224,13 @@ TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
   EXPECT_DOUBLE_EQ(keys.pipeline.imu_bias_gain, 0.3);
   EXPECT_DOUBLE_EQ(keys.pipeline.skip_edge_blur_exponent, 1.0);
   EXPECT_THROW(loadScenario(path, {"registration.imu_bias_gain=2"}), InputError);
+  const Scenario color = loadScenario(path, {"registration.photometric_always=true", "registration.lamp_shading_frames=300"});
+  EXPECT_FALSE(color.pipeline.odometry.photometric.only_when_degenerate);
+  EXPECT_EQ(color.pipeline.lamp_shading_frames, 300u);
+  EXPECT_TRUE(loadScenario(path).pipeline.odometry.photometric.only_when_degenerate);
+  EXPECT_EQ(loadScenario(path).pipeline.lamp_shading_frames, 0u);
+  EXPECT_THROW(loadScenario(path, {"registration.lamp_shading_frames=-1"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"registration.photometric_always=maybe"}), InputError);
   EXPECT_THROW(loadScenario(path, {"cameras[1x].fps=5"}), InputError);
   // The cameras' offset must say clearly whether their frames make one rig frame when read
   // (within 20 ms) or two; frames of different instants must lie further apart than that.
