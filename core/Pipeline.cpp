@@ -56,13 +56,15 @@ bool PipelineOptions::IsValid(std::string* error) const {
   return true;
 }
 
-void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames) {
+void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames,
+                         const ProgressCallback& progress) {
   std::vector<LampShading> shading(calibration.cameras.size());
   const std::size_t n = source.size(), take = std::min(n, frames);
   for (std::size_t j = 0; j < take; ++j) {
     const RigFrame rig = source.read(take > 1 ? j * (n - 1) / (take - 1) : 0);
     for (const Frame& f : rig.frames)
       if (!f.bgr.empty()) shading.at(f.camera).add(f.bgr, f.depth_m > 0);
+    if (progress) progress(j + 1, take);
   }
   for (std::size_t c = 0; c < shading.size(); ++c) calibration.cameras[c].lamp_shading = shading[c].estimate();
 }
@@ -235,7 +237,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
   // Progress: one pass, or two with the pose graph (registration, then mapping); one more
   // before them where the extrinsics are refined.
   const std::size_t passes = (graph_mode ? 2 : 1) + (options.refine_extrinsics ? 1 : 0);
-  const std::size_t total = source.size() * passes;
+  const bool shading = options.lamp_shading_frames > 0 && options.odometry.photometric.enabled();
+  const std::size_t shading_frames = shading ? std::min(source.size(), options.lamp_shading_frames) : 0;
+  const std::size_t total = source.size() * passes + shading_frames;
   std::size_t done_before = 0;  // frames of the passes before this one, for progress
   RigCalibration refined;
   if (options.refine_extrinsics) {
@@ -251,8 +255,12 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
     done_before = source.size();
   }
   RigCalibration calib = options.refine_extrinsics ? refined : source.calibration();
-  if (options.lamp_shading_frames > 0 && options.odometry.photometric.enabled())
-    estimateLampShading(source, calib, options.lamp_shading_frames);
+  if (shading) {
+    estimateLampShading(source, calib, options.lamp_shading_frames, [&](std::size_t k, std::size_t) {
+      if (progress) progress(done_before + k, total);
+    });
+    done_before += shading_frames;
+  }
   result.cameras.resize(calib.cameras.size());
   VoxelAccumulator map(options.map_voxel_m);
 

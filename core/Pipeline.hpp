@@ -71,10 +71,13 @@ struct PipelineOptions {
   /// odometry.photometric.blur_px x k^this (0: as consecutive pairs). The color term drifts
   /// over longer baselines with a fine texture: pose-graph ATE on the 12 m class B road 0.505,
   /// 0.288, 0.259, 0.220, 0.195 mm for 0, 0.5, 1, 1.5, 2 (chained 0.205); 100 m road 32.59 mm
-  /// at 0, 6.52 at 2 (chained 4.69). Rail frames do not use the color term.
+  /// at 0, 6.52 at 2 (chained 4.69). Rail frames use the color term only with
+  /// odometry.photometric.only_when_degenerate off, and then better at 0 (by k^2 its texture is
+  /// gone from gap 4 on).
   double skip_edge_blur_exponent = 2.0;
   /// The color term takes each camera's lamp shading off its color (LampShading), estimated
-  /// first from this many rig frames spread over the run (0: none).
+  /// first from this many rig frames spread over the run, a pass of its own (0: none). A
+  /// refinement of the extrinsics (refine_extrinsics) runs before it, without it.
   std::size_t lamp_shading_frames = 0;
   PoseGraphOptions graph;
   /// A pass over the run before registering it refines the cameras' extrinsics from their own
@@ -242,8 +245,9 @@ RunResult processRun(const FrameSource& source, const PipelineOptions& options,
                      const PoseGraphSink& graph_sink = {});
 
 /// Each camera's lamp shading (CameraCalibration::lamp_shading) from up to `frames` rig frames
-/// of `source` spread evenly over it.
-void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames);
+/// of `source` spread evenly over it (`progress` after each frame read).
+void estimateLampShading(const FrameSource& source, RigCalibration& calibration, std::size_t frames,
+                         const ProgressCallback& progress = {});
 
 /// Prepares a rig frame for registration (organised clouds with normals).
 RigView makeRigView(const RigFrame& frame, const RigCalibration& calibration,
