@@ -180,6 +180,22 @@ void BM_Ours(benchmark::State& state, bool plane_points) {
   state.counters["iterations"] = iterations;  // the last pair's
 }
 
+/// Ours with the color term on every pair (registration.photometric_always; the rail pairs'
+/// geometry would not ask for it), the source's texture made in the loop with its clouds.
+void BM_OursColor(benchmark::State& state) {
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
+  IcpOptions icp = PipelineOptions{}.odometry;
+  icp.photometric.only_when_degenerate = false;
+  int photometric = 0;
+  runPairs(state, pairs(), [&](const Pair& p) {
+    const RigView source = makeRigView(p.source_frame, p.rig, {});
+    const RegistrationResult r = registerToFrame(source, p.target, p.T_target, p.init, icp);
+    photometric = r.photometric_correspondences;
+    return r;
+  });
+  state.counters["photometric"] = photometric;  // the last pair's color residuals
+}
+
 /// The preparation alone (both cameras' organised clouds and normals), part of every method.
 void BM_Prepare(benchmark::State& state, bool plane_points) {
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism, state.range(0));
@@ -239,6 +255,7 @@ BENCHMARK_CAPTURE(BM_Prepare, points, false)->Arg(1)->Arg(2)->ArgName("threads")
 BENCHMARK_CAPTURE(BM_Prepare, plane_points, true)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Ours, points, false)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Ours, plane_points, true)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_OursColor)->Arg(1)->Arg(2)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_icp, RegistrationMethod::kPclIcp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_gicp, RegistrationMethod::kPclGicp)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Peer, pcl_ndt, RegistrationMethod::kPclNdt)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->UseRealTime();
