@@ -38,21 +38,31 @@ const cv::Mat& logTable() {
   return table;
 }
 
+/// A color image's gray levels, where they were seen (non-black, and `valid`: CV_8UC1, non-zero
+/// where depth has a point), and their log intensity by table.
+struct LogIntensity {
+  cv::Mat gray, seen, logi;
+};
+LogIntensity logIntensity(const cv::Mat& bgr, const cv::Mat& valid) {
+  CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
+  LogIntensity l;
+  cv::cvtColor(bgr, l.gray, cv::COLOR_BGR2GRAY);
+  l.seen = (l.gray > 0) & (valid != 0);
+  cv::LUT(l.gray, logTable(), l.logi);
+  return l;
+}
+
 }  // namespace
 
 void LampShading::add(const cv::Mat& bgr, const cv::Mat& valid) {
-  CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
+  const LogIntensity l = logIntensity(bgr, valid);
   if (sum_.empty()) {
     sum_ = cv::Mat::zeros(bgr.size(), CV_64F);
     count_ = cv::Mat::zeros(bgr.size(), CV_64F);
   }
   CV_Assert(bgr.size() == sum_.size());
-  cv::Mat gray, logi;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-  const cv::Mat seen = (gray > 0) & (valid != 0);
-  cv::LUT(gray, logTable(), logi);
-  cv::add(sum_, logi, sum_, seen, CV_64F);
-  cv::add(count_, cv::Scalar(1.0), count_, seen, CV_64F);
+  cv::add(sum_, l.logi, sum_, l.seen, CV_64F);
+  cv::add(count_, cv::Scalar(1.0), count_, l.seen, CV_64F);
   ++frames_;
 }
 
@@ -72,18 +82,16 @@ cv::Mat LampShading::estimate() const {
 Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricOptions& options,
                     const cv::Mat& shading) {
   if (bgr.empty() || !options.enabled()) return {};
-  CV_Assert(bgr.type() == CV_8UC3 && valid.type() == CV_8UC1 && bgr.size() == valid.size());
-  cv::Mat gray;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-  const cv::Mat seen = (gray > 0) & (valid != 0);
+  LogIntensity l = logIntensity(bgr, valid);
+  const cv::Mat& seen = l.seen;
   double lo = 0, hi = 0;
-  cv::minMaxLoc(gray, &lo, &hi, nullptr, nullptr, seen);
+  cv::minMaxLoc(l.gray, &lo, &hi, nullptr, nullptr, seen);
   if (!(hi > lo)) return {};  // no texture: a constant fill or nothing seen
 
-  // Log intensity by table less the lamps' shading, zero where unseen.
-  cv::Mat mask, logi;
+  // Log intensity less the lamps' shading, zero where unseen.
+  cv::Mat mask;
+  cv::Mat& logi = l.logi;
   seen.convertTo(mask, CV_32F, 1.0 / 255);
-  cv::LUT(gray, logTable(), logi);
   if (!shading.empty()) {
     CV_Assert(shading.type() == CV_32FC1 && shading.size() == bgr.size());
     logi -= shading;
