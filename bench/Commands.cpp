@@ -1042,6 +1042,10 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   options.use_gyro = args.gyro;
   if (!std::isnan(args.gravity_sigma_floor)) options.gravity_sigma_floor_mps2 = args.gravity_sigma_floor;
   if (!std::isnan(args.accel_bias_walk)) options.graph.accel_bias_walk = args.accel_bias_walk;
+  if (!args.gyro && !(std::isnan(args.gyro_noise_density) && std::isnan(args.gyro_bias_walk)))
+    throw InputError("--gyro-noise-density, --gyro-bias-walk: with --gyro only");
+  if (!std::isnan(args.gyro_noise_density)) options.gyro_noise_density = args.gyro_noise_density;
+  if (!std::isnan(args.gyro_bias_walk)) options.graph.gyro_bias_walk = args.gyro_bias_walk;
   if (!std::isnan(args.edge_pitch_bias_urad)) options.graph.edge_pitch_bias_sigma_rad = args.edge_pitch_bias_urad * 1e-6;
   options.odometry.subpixel_target = args.subpixel_target;
   options.refine_extrinsics = args.refine_extrinsics;
@@ -1053,6 +1057,7 @@ PipelineOptions pipelineOptions(const ProcessArgs& args) {
   if (!std::isnan(args.photometric_weight_mm)) options.odometry.photometric.weight_m = args.photometric_weight_mm * 1e-3;
   if (args.photometric_always) options.odometry.photometric.only_when_degenerate = false;
   options.lamp_shading_frames = std::size_t(args.lamp_shading_frames);
+  options.odometry.photometric.highpass_radius_px = args.photometric_highpass_px;
   options.change_method = args.inspection;
   if (args.registration_bias.empty() && args.registration_bias_axes != kRegistrationBiasAxes)
     throw InputError("--registration-bias-axes: with --registration-bias only");
@@ -1421,6 +1426,7 @@ int commandPairBias(const PairBiasArgs& args) {
   icp.subpixel_target = args.subpixel_target;
   if (!std::isnan(args.finest_gate_mm)) icp.max_correspondence_m.back() = args.finest_gate_mm * 1e-3;
   if (args.photometric_always) icp.photometric.only_when_degenerate = false;
+  icp.photometric.highpass_radius_px = args.photometric_highpass_px;
   if (args.lamp_shading_frames > 0 && icp.photometric.enabled())
     estimateLampShading(*source, calibration, std::size_t(args.lamp_shading_frames));
   // From the truth the first step is the bias itself, far below the pipeline's stopping step:
@@ -1526,6 +1532,7 @@ int commandPairBias(const PairBiasArgs& args) {
                                     {"finest_gate_mm", icp.max_correspondence_m.back() * 1e3},
                                     {"photometric_always", !icp.photometric.only_when_degenerate},
                                     {"lamp_shading_frames", args.lamp_shading_frames},
+                                    {"photometric_highpass_px", icp.photometric.highpass_radius_px},
                                     {"error", "estimate less truth, in the target's cart frame (x along the track, y left, z up)"},
                                     {"gaps", runs}});
   out.commit();
@@ -1704,6 +1711,7 @@ int commandGraphOracle(const GraphOracleArgs& args) {
              {"gyro", po.use_gyro}, {"odometry", po.use_odometry}, {"plane_points", po.normals.plane_points},
              {"undistorted_grid", po.normals.undistorted_grid},
              {"gravity_sigma_floor_mps2", po.gravity_sigma_floor_mps2}, {"accel_bias_walk", po.graph.accel_bias_walk},
+             {"gyro_noise_density", po.gyro_noise_density}, {"gyro_bias_walk", po.graph.gyro_bias_walk},
              {"edge_pitch_bias_sigma_urad", po.graph.edge_pitch_bias_sigma_rad * 1e6},
              {"subpixel_target", po.odometry.subpixel_target}, {"seed", args.seed},
              {"registration_bias", args.process.registration_bias},

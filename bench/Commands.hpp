@@ -47,6 +47,10 @@ struct ProcessArgs {
   double gravity_sigma_floor = std::numeric_limits<double>::quiet_NaN();
   /// PoseGraphOptions::accel_bias_walk; NaN: the core's default.
   double accel_bias_walk = std::numeric_limits<double>::quiet_NaN();
+  /// PipelineOptions::gyro_noise_density and PoseGraphOptions::gyro_bias_walk (the unit's
+  /// datasheet); NaN: the core's defaults (the simulator's MEMS unit).
+  double gyro_noise_density = std::numeric_limits<double>::quiet_NaN();
+  double gyro_bias_walk = std::numeric_limits<double>::quiet_NaN();
   /// PoseGraphOptions::edge_pitch_bias_sigma_rad, in urad; NaN: the core's default.
   double edge_pitch_bias_urad = std::numeric_limits<double>::quiet_NaN();
   /// PipelineOptions::registration_bias from these files (experiment graph-oracle's
@@ -61,6 +65,7 @@ struct ProcessArgs {
   /// (PhotometricOptions::only_when_degenerate off).
   bool photometric_always = false;
   int lamp_shading_frames = 0;      ///< PipelineOptions::lamp_shading_frames
+  int photometric_highpass_px = PhotometricOptions{}.highpass_radius_px;  ///< PhotometricOptions::highpass_radius_px
   bool subpixel_target = false;     ///< ours: IcpOptions::subpixel_target
   bool refine_extrinsics = false;   ///< PipelineOptions::refine_extrinsics (the prior's std: the core's default)
   /// ours: NormalOptions::max_plane_residual_m, in mm; NaN: the core's default.
@@ -154,6 +159,7 @@ struct PairBiasArgs {
   double finest_gate_mm = std::numeric_limits<double>::quiet_NaN();
   bool photometric_always = false;     ///< the color term on every pair (ProcessArgs)
   int lamp_shading_frames = 0;         ///< PipelineOptions::lamp_shading_frames
+  int photometric_highpass_px = PhotometricOptions{}.highpass_radius_px;  ///< PhotometricOptions::highpass_radius_px
 };
 int commandPairBias(const PairBiasArgs& args);
 

@@ -35,6 +35,7 @@ nlohmann::json registrationBiasConditions(const PipelineOptions& o) {
           {"photometric_weight_mm", o.odometry.photometric.weight_m * 1e3},
           {"photometric_always", !o.odometry.photometric.only_when_degenerate},
           {"lamp_shading_frames", o.lamp_shading_frames},
+          {"photometric_highpass_px", o.odometry.photometric.highpass_radius_px},
           {"skip_edge_blur_exponent", o.skip_edge_blur_exponent}};
 }
 

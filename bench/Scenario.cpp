@@ -771,6 +771,7 @@ Scenario loadScenario(const std::string& path, const std::vector<std::string>& s
   photo.only_when_degenerate = !r.get<bool>("registration.photometric_always", !photo.only_when_degenerate);
   sc.pipeline.lamp_shading_frames =
       std::size_t(r.integer("registration.lamp_shading_frames", int(sc.pipeline.lamp_shading_frames), 0, 1000000));
+  photo.highpass_radius_px = r.integer("registration.photometric_highpass_px", photo.highpass_radius_px, 1, 64);
   sc.pipeline.odometry.subpixel_target = r.get<bool>("registration.subpixel_target", sc.pipeline.odometry.subpixel_target);
   NormalOptions& normals = sc.pipeline.normals;
   normals.max_plane_residual_m =

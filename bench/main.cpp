@@ -43,6 +43,12 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--accel-bias-walk", a.accel_bias_walk,
                 "pose graph, --gravity: the accelerometer's bias walk along the cart, m/s^2/sqrt(s) (0: a constant tilt)")
       ->check(Range(0.0, 1.0));
+  c->add_option("--gyro-noise-density", a.gyro_noise_density,
+                "pose graph, --gyro: the gyroscope's white noise, rad/s/sqrt(Hz) (8.7e-5, the simulator's)")
+      ->check(Range(1e-9, 1.0));
+  c->add_option("--gyro-bias-walk", a.gyro_bias_walk,
+                "pose graph, --gyro: the gyroscope's bias walk, rad/s/sqrt(s) (2e-5, the simulator's)")
+      ->check(Range(1e-12, 1.0));
   c->add_option("--skip-edge-blur-exponent", a.skip_edge_blur_exponent,
                 "pose graph, ours' color term: a skip edge k frames back blurs the texture by k^E (2; 0: not more)")
       ->check(Range(0.0, 3.0));
@@ -54,6 +60,9 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--lamp-shading-frames", a.lamp_shading_frames,
                 "ours' color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
       ->check(Range(0, 1000000));
+  c->add_option("--photometric-highpass-px", a.photometric_highpass_px,
+                "ours' color term: radius of the local mean the texture is taken against, pixels (2)")
+      ->check(Range(1, 64));
   c->add_option("--registration-bias", a.registration_bias,
                 "pose graph: each registration edge less its gap's bias, measured on reference runs "
                 "(experiment graph-oracle's registration_bias.json; several files pooled)");
@@ -226,6 +235,9 @@ int main(int argc, char** argv) {
   c_bias->add_option("--lamp-shading-frames", bias.lamp_shading_frames,
                      "the color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
       ->check(CLI::Range(0, 1000000));
+  c_bias->add_option("--photometric-highpass-px", bias.photometric_highpass_px,
+                     "the color term: radius of the local mean the texture is taken against, pixels (2)")
+      ->check(CLI::Range(1, 64));
 
   GraphOracleArgs oracle;
   auto* c_oracle = c_exp->add_subcommand(
@@ -296,7 +308,8 @@ int main(int argc, char** argv) {
     if (*c_proc) {
       // The pose graph's own options do nothing to a chain: say so rather than ignore them.
       if (proc.mapping != "posegraph")
-        for (const char* name : {"--posegraph-span", "--gravity", "--gyro", "--gravity-sigma-floor"})
+        for (const char* name : {"--posegraph-span", "--gravity", "--gyro", "--gravity-sigma-floor", "--accel-bias-walk",
+                                 "--edge-pitch-bias-urad", "--gyro-noise-density", "--gyro-bias-walk"})
           if (c_proc->count(name) > 0)
             throw InputError(std::string("process: ") + name + " needs --mapping posegraph");
       return commandProcess(proc);

@@ -26,8 +26,17 @@ struct PhotometricOptions {
   bool only_when_degenerate = true;
   /// Gaussian blur (pixels) of the texture before its gradients are taken.
   double blur_px = 1.0;
-  /// Radius (pixels) of the local mean the texture is taken against.
-  int highpass_radius_px = 8;
+  /// Radius (pixels) of the local mean the texture is taken against (a square window). Near a
+  /// hole in what the frame saw (a depth shadow, a pixel the color camera does not see) the
+  /// mean is over the seen part of the window only, so it sits off the pixel, towards the seen
+  /// side; where the hole's edge moves with the viewpoint (the ground a sleeper or a stone hides
+  /// from an oblique ray), that offset moves with the camera and pulls the color term towards
+  /// standing still. A small window leaves fewer pixels near a hole: at 2 (5 x 5) against 8
+  /// (17 x 17) rail pairs read their motion 27 instead of 48 um short at 5 cm and 39 instead of
+  /// 55 at 35 cm, each pair's yaw spreads 25-38 % less, and a 100 m rail survey less two other
+  /// surveys' bias comes to 0.99 mm against 3.64 (docs/registration.md, "The color term's
+  /// window").
+  int highpass_radius_px = 2;
   bool enabled() const { return weight_m > 0; }
   bool IsValid(std::string* error) const;
 };

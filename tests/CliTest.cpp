@@ -514,10 +514,14 @@ output: {exr: true}
     }
   }
   // The pose graph's options without the pose graph: refused by name, not ignored.
-  for (const char* option : {"--gravity", "--gyro", "--posegraph-span 6"})
+  for (const char* option : {"--gravity", "--gyro", "--posegraph-span 6", "--gyro-bias-walk 1e-6"})
     expectCleanFailure(runCli("process " + out + " --out " + dir + "/chain_with_graph_option " + option),
                        dir + "/chain_with_graph_option", {std::string(option).substr(0, std::string(option).find(' ')),
                                                           "--mapping posegraph"});
+  // The gyroscope's datasheet without its edges: refused, not ignored.
+  expectCleanFailure(runCli("process " + out + " --out " + dir + "/gyro_noise_without_gyro --mapping posegraph "
+                            "--gyro-noise-density 1e-5"),
+                     dir + "/gyro_noise_without_gyro", {"--gyro-noise-density", "with --gyro only"});
 }
 
 TEST(Cli, CamerasAtTheirOwnFrameRatesAreSimulatedAndRegisteredTogether) {

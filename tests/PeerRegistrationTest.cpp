@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <cstdio>
 #include <sstream>
 
 #include "TestWorlds.hpp"
@@ -254,8 +255,11 @@ TEST_F(PeerRegistrationTest, ALampsPatternFixedInTheImageComesOffTheColorTerm) {
     return T_b.inverse() * r.T_map_cart;
   };
   const Eigen::Isometry3d pulled = error(false), fixed = error(true);
-  // Short of the motion and turned (measured: -0.28 mm along, 0.90 mrad), against -0.015 mm
-  // and 0.057 mrad with the pattern taken off.
+  std::printf("lamps' pattern: pulled %.3f mm along, %.3f mrad; taken off %.3f mm, %.3f mrad\n",
+              pulled.translation().x() * 1e3, Eigen::AngleAxisd(pulled.rotation()).angle() * 1e3,
+              fixed.translation().norm() * 1e3, Eigen::AngleAxisd(fixed.rotation()).angle() * 1e3);
+  // Short of the motion and turned (measured: -0.24 mm along, 0.74 mrad), against 0.011 mm
+  // and 0.033 mrad with the pattern taken off.
   EXPECT_LT(pulled.translation().x(), -0.15e-3) << pulled.translation().transpose();
   EXPECT_GT(Eigen::AngleAxisd(pulled.rotation()).angle(), 0.4e-3);
   EXPECT_LT(fixed.translation().norm(), 0.05e-3) << fixed.translation().transpose();

@@ -224,9 +224,14 @@ TEST(Scenario, PerCameraFrameRatesImuAndSkipEdgeKeys) {
   EXPECT_DOUBLE_EQ(keys.pipeline.imu_bias_gain, 0.3);
   EXPECT_DOUBLE_EQ(keys.pipeline.skip_edge_blur_exponent, 1.0);
   EXPECT_THROW(loadScenario(path, {"registration.imu_bias_gain=2"}), InputError);
-  const Scenario color = loadScenario(path, {"registration.photometric_always=true", "registration.lamp_shading_frames=300"});
+  const Scenario color = loadScenario(path, {"registration.photometric_always=true", "registration.lamp_shading_frames=300",
+                                             "registration.photometric_highpass_px=5"});
   EXPECT_FALSE(color.pipeline.odometry.photometric.only_when_degenerate);
   EXPECT_EQ(color.pipeline.lamp_shading_frames, 300u);
+  EXPECT_EQ(color.pipeline.odometry.photometric.highpass_radius_px, 5);
+  EXPECT_EQ(loadScenario(path).pipeline.odometry.photometric.highpass_radius_px, 2);
+  EXPECT_THROW(loadScenario(path, {"registration.photometric_highpass_px=0"}), InputError);
+  EXPECT_THROW(loadScenario(path, {"registration.photometric_highpass_px=2.5"}), InputError);
   EXPECT_TRUE(loadScenario(path).pipeline.odometry.photometric.only_when_degenerate);
   EXPECT_EQ(loadScenario(path).pipeline.lamp_shading_frames, 0u);
   EXPECT_THROW(loadScenario(path, {"registration.lamp_shading_frames=-1"}), InputError);
