@@ -62,8 +62,8 @@ Texture makeTexture(const cv::Mat& bgr, const cv::Mat& valid, const PhotometricO
 /// pattern (and the vignetting) with the surface's albedo averaged out. The high-pass takes off
 /// its mean over the window but not its slope, bend and finer structure; what is left moves
 /// with the camera and pulls the color term towards standing still: rail pairs through the
-/// Kinect's lens turned by -29 urad at 5 cm, +50 at 35 cm (docs/registration.md, "The color
-/// term on rail, and the lamps' pattern").
+/// Kinect's lens turned by -26 urad at 5 cm, +26 at 35 cm (-29 and +50 with the 17 x 17 window
+/// before; docs/registration.md, "The color term on rail, and the lamps' pattern").
 class LampShading {
  public:
   /// Adds a frame's color registered to depth (CV_8UC3) where `valid` (CV_8UC1) has depth.
