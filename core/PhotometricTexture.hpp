@@ -33,9 +33,9 @@ struct PhotometricOptions {
   /// from an oblique ray), that offset moves with the camera and pulls the color term towards
   /// standing still. A small window leaves fewer pixels near a hole: at 2 (5 x 5) against 8
   /// (17 x 17) rail pairs read their motion 27 instead of 48 um short at 5 cm and 39 instead of
-  /// 55 at 35 cm, each pair's yaw spreads 25-38 % less, and a 100 m rail survey less two other
-  /// surveys' bias comes to 0.99 mm against 3.64 (docs/registration.md, "The color term's
-  /// window").
+  /// 55 at 35 cm, each pair's yaw spreads 25-38 % less, and the three 100 m rail surveys with
+  /// color, less two other surveys' bias, come to 0.99, 2.76 and 4.37 mm (the 0.99 was 3.64
+  /// with 17 x 17; docs/registration.md, "The color term's window").
   int highpass_radius_px = 2;
   bool enabled() const { return weight_m > 0; }
   bool IsValid(std::string* error) const;
