@@ -15,6 +15,19 @@
 
 namespace {
 
+/// Ours' color term's options, which `process`, `experiment graph-oracle` and `experiment
+/// pair-bias` share.
+void addColorOptions(CLI::App* c, bool& always, int& lamp_shading_frames, int& highpass_px) {
+  c->add_flag("--photometric-always", always,
+              "ours: the color term on every pair, not only where the geometry leaves a direction open");
+  c->add_option("--lamp-shading-frames", lamp_shading_frames,
+                "ours' color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
+      ->check(CLI::Range(0, 1000000));
+  c->add_option("--photometric-highpass-px", highpass_px,
+                "ours' color term: radius of the local mean the texture is taken against, pixels (2)")
+      ->check(CLI::Range(1, 64));
+}
+
 /// The registration and pose-graph options `process` and `experiment graph-oracle` share.
 void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   using CLI::Range;
@@ -55,14 +68,7 @@ void addRegistrationOptions(CLI::App* c, scanbench::ProcessArgs& a) {
   c->add_option("--photometric-weight-mm", a.photometric_weight_mm,
                 "ours: mm of point-to-plane residual one unit of log-intensity texture counts as (0: no color term)")
       ->check(Range(0.0, 1000.0));
-  c->add_flag("--photometric-always", a.photometric_always,
-              "ours: the color term on every pair, not only where the geometry leaves a direction open");
-  c->add_option("--lamp-shading-frames", a.lamp_shading_frames,
-                "ours' color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
-      ->check(Range(0, 1000000));
-  c->add_option("--photometric-highpass-px", a.photometric_highpass_px,
-                "ours' color term: radius of the local mean the texture is taken against, pixels (2)")
-      ->check(Range(1, 64));
+  addColorOptions(c, a.photometric_always, a.lamp_shading_frames, a.photometric_highpass_px);
   c->add_option("--registration-bias", a.registration_bias,
                 "pose graph: each registration edge less its gap's bias, measured on reference runs "
                 "(experiment graph-oracle's registration_bias.json; several files pooled)");
@@ -231,13 +237,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 50.0));
   c_bias->add_option("--finest-gate-mm", bias.finest_gate_mm, "the finest level's correspondence gate (default 8)")
       ->check(CLI::Range(0.05, 100.0));
-  c_bias->add_flag("--photometric-always", bias.photometric_always, "the color term on every pair");
-  c_bias->add_option("--lamp-shading-frames", bias.lamp_shading_frames,
-                     "the color term: each camera's lamp shading taken off, estimated from this many frames (0: none)")
-      ->check(CLI::Range(0, 1000000));
-  c_bias->add_option("--photometric-highpass-px", bias.photometric_highpass_px,
-                     "the color term: radius of the local mean the texture is taken against, pixels (2)")
-      ->check(CLI::Range(1, 64));
+  addColorOptions(c_bias, bias.photometric_always, bias.lamp_shading_frames, bias.photometric_highpass_px);
 
   GraphOracleArgs oracle;
   auto* c_oracle = c_exp->add_subcommand(

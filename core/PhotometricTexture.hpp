@@ -32,11 +32,11 @@ struct PhotometricOptions {
   /// side. Where the hole is on the ground and its edge shifts with the viewpoint (the ground a
   /// sleeper or a stone hides from an oblique ray), the color term is pulled towards standing
   /// still (holes fixed in the image were tried and do not pull; the mechanism is inferred from
-  /// which pixels, left out, take the pull away). A small window leaves fewer pixels near a hole: at 2 (5 x 5) against 8
-  /// (17 x 17) rail pairs read their motion 27 instead of 48 um short at 5 cm and 39 instead of
-  /// 55 at 35 cm, each pair's yaw spreads 25-38 % less, and the three 100 m rail surveys with
-  /// color, less two other surveys' bias, come to 0.99, 2.76 and 4.37 mm (the 0.99 was 3.64
-  /// with 17 x 17; docs/registration.md, "The color term's window").
+  /// which pixels, left out, take the pull away). A small window leaves fewer pixels near a
+  /// hole: at 2 (5 x 5) against 8 (17 x 17) rail pairs read their motion 27 instead of 48 um
+  /// short at 5 cm and 39 instead of 55 at 35 cm, each pair's yaw spreads 25-38 % less, and the
+  /// three 100 m rail surveys with color, less two other surveys' bias, come to 0.99, 2.76 and
+  /// 4.37 mm (the 0.99 was 3.64 with 17 x 17; docs/registration.md, "The color term's window").
   int highpass_radius_px = 2;
   bool enabled() const { return weight_m > 0; }
   bool IsValid(std::string* error) const;
